@@ -1,0 +1,47 @@
+// dvio: one binary for every case (PRODUCT.md §3).
+#include <fmt/core.h>
+
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <iostream>
+#include <vector>
+
+#include "commands.hpp"
+#include "dvio/error.hpp"
+#include "dvio/version.hpp"
+
+int main(int argc, char** argv) {
+  using namespace dvio::app;
+  CLI::App app{"dvio: visual-DVL-inertial odometry (MSCKF kernel with run-time plugins)"};
+  app.set_version_flag("--version", DVIO_VERSION_STRING);
+  app.require_subcommand(1);
+  GlobalOptions g;
+
+  std::vector<Command> commands;
+  commands.push_back(addRunCommand(app, g));
+  commands.push_back(addPluginsCommand(app, g));
+  commands.push_back(addSimCommand(app, g));
+  commands.push_back(addEvalCommand(app, g));
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  registerBuiltinDatasetSchemes();
+  try {
+    for (auto& c : commands)
+      if (c.sub && c.sub->parsed()) return c.run();
+  } catch (const dvio::UsageError& e) {
+    std::cerr << "dvio: " << e.what() << "\n";
+    return 2;
+  } catch (const dvio::Error& e) {
+    std::cerr << "dvio: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "dvio: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 2;
+}

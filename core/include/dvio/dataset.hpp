@@ -1,0 +1,71 @@
+// Dataset description (meta.yaml) and the in-memory dataset that both the directory reader and the
+// in-process simulator produce.  See docs/dataset.md for the file format.
+#pragma once
+
+#include <array>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "dvio/camera_model.hpp"
+#include "dvio/measurement.hpp"
+
+namespace dvio {
+
+/// Rigid transform of a child frame in a parent frame: R = R_child→parent, p = child origin in the
+/// parent frame.  `imu_T_dvl` therefore holds the paper's ^I_D R and ^I p_D.
+struct Extrinsic {
+  Quat q = Quat::Identity();
+  Vec3 p = Vec3::Zero();
+  Mat3 R() const { return q.toRotationMatrix(); }
+};
+
+struct ImuNoise {
+  double gyro_noise = 8.0e-5;   ///< rad/s/sqrt(Hz)
+  double accel_noise = 4.2e-4;  ///< m/s^2/sqrt(Hz)
+  double gyro_walk = 5.3e-6;    ///< rad/s^2/sqrt(Hz)
+  double accel_walk = 2.9e-5;   ///< m/s^3/sqrt(Hz)
+};
+
+struct DvlGeometry {
+  /// Unit beam directions in the DVL frame (beam i's return is at range_i * dir_i).
+  std::array<Vec3, 4> beam_dirs{Vec3::UnitZ(), Vec3::UnitZ(), Vec3::UnitZ(), Vec3::UnitZ()};
+  double beam_angle_deg = 25.0;  ///< Janus angle off the boresight
+};
+
+struct DatasetMeta {
+  std::string name;
+  // Nominal rates (Hz)
+  double imu_rate = 100.0, dvl_rate = 4.0, pressure_rate = 2.0, camera_rate = 15.0;
+  // Extrinsics (child in parent)
+  Extrinsic imu_T_dvl;       ///< ^I_D R, ^I p_D
+  Extrinsic imu_T_cam;       ///< ^I_C R, ^I p_C
+  Extrinsic dvl_T_pressure;  ///< ^D_P R, ^D p_P
+  PinholeRadtan camera;
+  DvlGeometry dvl;
+  // Environment
+  double water_density = 1000.0;  ///< kg/m^3
+  double gravity = 9.80733;       ///< m/s^2
+  double atmosphere_pa = 101325.0;
+  // Noise figures of the sensors (as simulated or from data sheets)
+  ImuNoise imu_noise;
+  double dvl_velocity_sigma = 0.05;  ///< m/s per axis of the solved velocity
+  double dvl_range_sigma = 0.02;     ///< m
+  double pressure_sigma = 20.0;      ///< Pa
+  double pixel_sigma = 1.0;          ///< px
+  // Sensor clock offsets t_IMU = t_sensor + t_d (s); the filter may estimate them.
+  double time_offset_dvl = 0.0, time_offset_camera = 0.0, time_offset_pressure = 0.0;
+  /// Free-form keys under `extra:` in meta.yaml, for third-party sensors.
+  std::map<std::string, std::string> extra;
+};
+
+struct Dataset {
+  std::string source;     ///< directory path or synthetic URI
+  std::string directory;  ///< folder holding the files (empty for in-process data)
+  DatasetMeta meta;
+  std::vector<ImuSample> imu;                               ///< time-sorted
+  std::map<std::string, std::vector<MeasurementPtr>> streams;  ///< per type, time-sorted
+  std::vector<StampedPose> groundtruth;                     ///< IMU pose in G (may be empty)
+};
+
+}  // namespace dvio

@@ -1,0 +1,89 @@
+// The services the filter kernel offers a plugin.  This is the whole surface a plugin may touch:
+// it reads the state, hands the kernel Jacobians and residuals, and asks it to clone, marginalize
+// or register variables.  It never changes the covariance itself.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "dvio/dataset.hpp"
+#include "dvio/log.hpp"
+#include "dvio/measurement.hpp"
+#include "dvio/roles.hpp"
+#include "dvio/state.hpp"
+#include "dvio/visibility.hpp"
+
+namespace dvio {
+
+class Plugin;
+
+/// Reader for a measurement file in a dataset folder, registered by the plugin that defines the type.
+struct MeasurementReader {
+  std::string type;      ///< stream name the measurements carry
+  std::string file;      ///< file name in the dataset folder, e.g. "heading.csv"
+  bool required = true;  ///< missing file: error (true) or an empty stream (false)
+  std::function<std::vector<MeasurementPtr>(const std::string& path, const DatasetMeta& meta)> read;
+};
+
+/// Options of one EKF update (Kernel::update).  Negative values take the kernel's configured defaults
+/// (config `filter.chi2_percentile`, `filter.chi2_multiplier`).
+struct UpdateOptions {
+  bool gate = true;
+  double chi2_percentile = -1.0;  ///< e.g. 0.95
+  double chi2_multiplier = -1.0;  ///< threshold = multiplier * quantile
+  std::string who;                ///< for statistics and log lines
+};
+
+struct UpdateResult {
+  bool accepted = false;
+  double chi2 = 0.0;       ///< r^T S^-1 r
+  double threshold = 0.0;  ///< gate value it was compared with
+};
+
+/// IMU reading (raw, not bias-corrected) at any time inside the loaded data, linearly interpolated.
+struct ImuReading {
+  double t = 0.0;
+  Vec3 w = Vec3::Zero();
+  Vec3 a = Vec3::Zero();
+};
+
+class DVIO_VISIBLE Kernel {
+ public:
+  virtual ~Kernel() = default;
+
+  // ---- read access
+  virtual const State& state() const = 0;
+  virtual const DatasetMeta& meta() const = 0;
+  /// The state the initializer produced (nullptr before initialization).
+  virtual const InitialState* initialState() const = 0;
+  virtual double gravity() const = 0;  ///< magnitude, m/s^2; gravity is -gravity() * e_z in G
+  virtual Logger& logger() = 0;
+  virtual ImuReading imuAt(double t) const = 0;
+
+  // ---- configuration services (Plugin::configure)
+  virtual void subscribe(Plugin& who, const std::string& type) = 0;
+  virtual void registerReader(const MeasurementReader& reader) = 0;
+
+  // ---- state services
+  /// Adds a variable (e.g. a calibration) with prior covariance P0 and no correlation.
+  virtual void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) = 0;
+  /// EKF update with a chi-square gate: H has one column block per variable of `vars`, in order.
+  virtual UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H,
+                              const Eigen::VectorXd& r, const Eigen::MatrixXd& R,
+                              const UpdateOptions& options = {}) = 0;
+  /// Clones the current IMU pose (state().time) into the window (stochastic cloning).
+  virtual PoseVarPtr cloneCurrent() = 0;
+  /// Removes a variable (a clone, usually) and its covariance rows/columns.
+  virtual void marginalize(const VariablePtr& v) = 0;
+
+  // ---- roles of other plugins, reached through the kernel
+  virtual ClonePolicy* clonePolicy() = 0;  ///< nullptr: the caller's default applies
+  virtual const std::vector<FeatureRefiner*>& featureRefiners() const = 0;
+
+  /// Adds a figure to the run summary ("<instance>.<key>"), printed at the end and in --json.
+  virtual void report(const std::string& who, const std::string& key, double value) = 0;
+};
+
+}  // namespace dvio

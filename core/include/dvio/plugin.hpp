@@ -1,0 +1,86 @@
+// Plugin interface and export macro.  A plugin is one class in one shared library:
+//
+//   class MySensor : public dvio::Plugin { ... };
+//   DVIO_PLUGIN_EXPORT(MySensor)
+//
+// Lifecycle: constructed by the factory -> declare() -> configure() with validated parameters ->
+// onMeasurement() for each subscribed measurement -> finish() -> destroyed (before its library
+// is unloaded).  See docs/plugin-guide.md.
+#pragma once
+
+#include <boost/dll/alias.hpp>
+#include <string>
+#include <vector>
+
+#include "dvio/kernel.hpp"
+#include "dvio/params.hpp"
+#include "dvio/roles.hpp"
+#include "dvio/version.hpp"
+#include "dvio/visibility.hpp"
+
+namespace dvio {
+
+enum class Role { SensorUpdate, ClonePolicy, FeatureRefiner, Initializer };
+
+inline const char* toString(Role r) {
+  switch (r) {
+    case Role::SensorUpdate: return "sensor-update";
+    case Role::ClonePolicy: return "clone-policy";
+    case Role::FeatureRefiner: return "feature-refiner";
+    case Role::Initializer: return "initializer";
+  }
+  return "?";
+}
+
+struct PluginInfo {
+  std::string name;         ///< the name a config uses (`type:` or the instance key)
+  std::string version;      ///< plugin's own version
+  std::string description;  ///< one line
+  std::vector<Role> roles;
+};
+
+class DVIO_VISIBLE Plugin {
+ public:
+  virtual ~Plugin() = default;
+
+  virtual PluginInfo info() const = 0;
+  /// Declares the parameters of an instance.
+  virtual void declare(ParamSchema& schema) const = 0;
+  /// Reads parameters, subscribes to streams, registers variables and readers.
+  virtual void configure(const Params& params, Kernel& kernel) = 0;
+
+  /// A subscribed measurement, with the state propagated to processingTime(m).
+  virtual void onMeasurement(const Measurement& m, Kernel& kernel) {
+    (void)m;
+    (void)kernel;
+  }
+  /// IMU-clock time at which `m` is to be processed (e.g. m.t + estimated time offset).
+  virtual double processingTime(const Measurement& m) const { return m.t; }
+  /// End of the run: report statistics.
+  virtual void finish(Kernel& kernel) { (void)kernel; }
+
+  virtual ClonePolicy* asClonePolicy() { return nullptr; }
+  virtual FeatureRefiner* asFeatureRefiner() { return nullptr; }
+  virtual Initializer* asInitializer() { return nullptr; }
+
+  /// Instance name from the config (set by the host before configure()).
+  const std::string& instanceName() const { return instance_; }
+  void setInstanceName(const std::string& n) { instance_ = n; }
+
+ private:
+  std::string instance_;
+};
+
+using PluginFactory = Plugin*();
+using PluginAbiFunction = int();
+
+}  // namespace dvio
+
+/// Exports `Class` as a dvio plugin: a factory and the SDK ABI stamp it was built against.
+#define DVIO_PLUGIN_EXPORT(Class)                                             \
+  namespace dvio_plugin_export {                                              \
+  inline ::dvio::Plugin* create() { return new Class(); }                     \
+  inline int abi() { return DVIO_SDK_ABI_MAJOR; }                             \
+  }                                                                           \
+  BOOST_DLL_ALIAS(dvio_plugin_export::create, dvio_plugin_create)             \
+  BOOST_DLL_ALIAS(dvio_plugin_export::abi, dvio_plugin_abi)

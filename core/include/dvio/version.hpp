@@ -1,0 +1,13 @@
+// SDK version and ABI stamp. A plugin records DVIO_SDK_ABI_MAJOR at build time (see plugin.hpp);
+// the loader refuses a plugin whose major differs from the host's.
+#pragma once
+
+#define DVIO_VERSION_MAJOR 0
+#define DVIO_VERSION_MINOR 1
+#define DVIO_VERSION_PATCH 0
+#define DVIO_VERSION_STRING "0.1.0"
+
+// Bump on any change to an SDK class layout or virtual table.
+#ifndef DVIO_SDK_ABI_MAJOR
+#define DVIO_SDK_ABI_MAJOR 1
+#endif

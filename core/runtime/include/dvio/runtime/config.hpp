@@ -1,0 +1,108 @@
+// Config system (PRODUCT.md §4): YAML files with `include:`, command-line `--set key.path=value`
+// overrides, and validation whose every error names the file, the line and the dotted key.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "dvio/dataset.hpp"
+#include "dvio/params.hpp"
+
+namespace dvio {
+
+/// A YAML value that remembers where it came from (file and 1-based line; "--set" for overrides).
+struct ConfigNode {
+  enum class Kind { Null, Scalar, Map, Seq };
+  Kind kind = Kind::Null;
+  std::string scalar;
+  std::vector<std::pair<std::string, ConfigNode>> map;  ///< insertion-ordered
+  std::vector<ConfigNode> seq;
+  std::string file;
+  int line = 0;
+
+  bool isMap() const { return kind == Kind::Map; }
+  bool isNull() const { return kind == Kind::Null; }
+  const ConfigNode* find(const std::string& key) const;
+  ConfigNode* find(const std::string& key);
+  void set(const std::string& key, ConfigNode value);
+  bool erase(const std::string& key);
+  /// "file:line" for messages.
+  std::string where() const;
+};
+
+/// Loads `path`, resolving `include:` (relative to the including file; cycles are errors) and
+/// merging: the including file's keys override the included ones, maps merge recursively.
+ConfigNode loadConfigFile(const std::string& path);
+
+/// Parses a YAML text (for tests and --set values).
+ConfigNode parseConfigText(const std::string& text, const std::string& origin);
+
+/// Applies one `key.path=value` override (value is YAML: numbers, [lists], ~ removes the key).
+/// List elements are addressed by index: `plugins.dvl_velocity.sigma.0=0.1`.
+void applyOverride(ConfigNode& root, const std::string& assignment);
+
+/// Typed access with file/line errors.
+double asDouble(const ConfigNode& n, const std::string& key);
+std::int64_t asInt(const ConfigNode& n, const std::string& key);
+bool asBool(const ConfigNode& n, const std::string& key);
+std::string asString(const ConfigNode& n, const std::string& key);
+std::vector<double> asDoubleList(const ConfigNode& n, const std::string& key);
+std::vector<std::string> asStringList(const ConfigNode& n, const std::string& key);
+
+/// Closest of `candidates` to `word` by edit distance, or "" when none is close.
+std::string didYouMean(const std::string& word, const std::vector<std::string>& candidates);
+
+/// Rejects keys of `map` not in `allowed` ("file:line: unknown key 'a.b' (did you mean 'c'?)").
+void checkKeys(const ConfigNode& map, const std::string& prefix, const std::vector<std::string>& allowed);
+
+/// Validates one plugin section against its declarations (the `type` key is skipped).
+Params validateParams(const ParamSchema& schema, const ConfigNode* section, const std::string& prefix,
+                      const std::string& instance, const ConfigNode& owner);
+
+// ------------------------------------------------------------------ the run configuration
+struct PluginInstanceConfig {
+  std::string instance;  ///< key in `plugins:`
+  std::string type;      ///< plugin name (= instance unless `type:` says otherwise)
+  ConfigNode section;    ///< its parameters
+};
+
+struct FilterOptions {
+  double chi2_percentile = 0.95;
+  double chi2_multiplier = 1.0;
+  double max_velocity = 5.0;          ///< m/s: beyond this the run is declared diverged
+  double max_position_sigma = 500.0;  ///< m
+  double gravity = -1.0;              ///< m/s^2; negative: from the dataset's meta.yaml
+};
+
+struct OutputOptions {
+  std::string trajectory;  ///< TUM file ("" none)
+  std::string covariance;  ///< per-pose covariance CSV ("" none)
+  double rate = 10.0;      ///< Hz, pose rate when no plugin consumes camera frames
+};
+
+struct RunConfig {
+  std::string file;  ///< top-level config path
+  std::string dataset = "synthetic:icewater?seed=1";
+  std::vector<std::string> plugin_path;  ///< absolute
+  ImuNoise imu;
+  std::map<std::string, bool> imu_given;  ///< which imu keys the config set (others from meta.yaml)
+  PluginInstanceConfig init;  ///< the initializer (type empty: none)
+  FilterOptions filter;
+  std::vector<PluginInstanceConfig> plugins;
+  OutputOptions output;
+  ConfigNode root;  ///< merged tree, for printing
+};
+
+/// Interprets the merged tree (unknown top-level keys and wrong types are InputErrors).
+RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file);
+
+/// Loads, applies overrides, interprets.
+RunConfig loadRunConfig(const std::string& path, const std::vector<std::string>& overrides);
+
+/// Renders a tree back as YAML (for `dvio run --print-config` and sweep configs).
+std::string toYaml(const ConfigNode& n);
+
+}  // namespace dvio

@@ -1,0 +1,136 @@
+// The kernel: loads the configured plugins, opens the dataset, initializes, and runs the event
+// loop that merges the time-sorted streams, propagates to each measurement and dispatches it to the
+// plugins subscribed to its type.  It implements the dvio::Kernel services plugins call.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "dvio/kernel.hpp"
+#include "dvio/plugin.hpp"
+#include "dvio/runtime/config.hpp"
+#include "dvio/runtime/filter_core.hpp"
+#include "dvio/runtime/plugin_loader.hpp"
+#include "dvio/runtime/trajectory_io.hpp"
+
+namespace dvio {
+
+/// Logger to stderr: "[   12.34 s] instance: message".
+class StderrLogger final : public Logger {
+ public:
+  explicit StderrLogger(LogLevel level = LogLevel::Info) : level_(level) {}
+  void log(LogLevel level, const std::string& who, const std::string& msg) override;
+  LogLevel level() const override { return level_; }
+  void setLevel(LogLevel l) { level_ = l; }
+  void setClock(const double* t) { clock_ = t; }
+  /// Messages logged so far (for tests and the run summary).
+  const std::vector<std::string>& history() const { return history_; }
+
+ private:
+  LogLevel level_;
+  const double* clock_ = nullptr;
+  std::vector<std::string> history_;
+};
+
+LogLevel parseLogLevel(const std::string& s);
+
+struct StreamStats {
+  long received = 0, processed = 0, dropped_late = 0, before_init = 0, gaps = 0;
+};
+
+struct RunSummary {
+  bool ok = true;
+  double fail_time = 0.0;
+  std::string failure;  ///< reason when !ok
+  std::string init_method;
+  double init_time = 0.0, end_time = 0.0;
+  double wall_seconds = 0.0;
+  std::vector<StampedPose> trajectory;
+  std::vector<PoseCovariance> covariances;
+  std::map<std::string, double> report;        ///< "<who>.<key>" -> value
+  std::map<std::string, StreamStats> streams;  ///< "<instance>/<type>"
+  std::map<std::string, UpdateStats> updates;
+};
+
+class Estimator final : public Kernel {
+ public:
+  /// Loads and validates every plugin named in `cfg` (InputError on any problem).
+  Estimator(const RunConfig& cfg, Logger& log);
+  ~Estimator() override;
+
+  /// Opens cfg.dataset (or `uri_or_dir` when not empty) and configures the plugins.
+  void open(const std::string& uri_or_dir = "");
+  /// Uses an in-memory dataset instead (tests).
+  void open(Dataset ds);
+
+  /// Runs to the end of the data.  A RunError (divergence, non-finite state) ends the run with
+  /// summary.ok = false; what was estimated until then is kept.
+  RunSummary run(const std::function<void(double fraction)>& progress = {});
+
+  const Dataset& dataset() const { return *dataset_; }
+  FilterCore& filter() { return *filter_; }
+  const std::vector<std::shared_ptr<Plugin>>& plugins() const { return plugins_; }
+
+  // ---- Kernel
+  const State& state() const override { return filter_->state(); }
+  const DatasetMeta& meta() const override { return dataset_->meta; }
+  const InitialState* initialState() const override { return initialized_ ? &init_state_ : nullptr; }
+  double gravity() const override { return gravity_; }
+  Logger& logger() override { return log_; }
+  ImuReading imuAt(double t) const override;
+  void subscribe(Plugin& who, const std::string& type) override;
+  void registerReader(const MeasurementReader& reader) override;
+  void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) override;
+  UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
+                      const Eigen::MatrixXd& R, const UpdateOptions& options) override;
+  PoseVarPtr cloneCurrent() override { return filter_->cloneCurrent(); }
+  void marginalize(const VariablePtr& v) override { filter_->marginalize(v); }
+  ClonePolicy* clonePolicy() override { return clone_policy_; }
+  const std::vector<FeatureRefiner*>& featureRefiners() const override { return refiners_; }
+  void report(const std::string& who, const std::string& key, double value) override;
+
+ private:
+  struct Subscription {
+    Plugin* plugin = nullptr;
+    std::string type;
+    const std::vector<MeasurementPtr>* stream = nullptr;
+    size_t cursor = 0;
+    double last_t = -1e300;
+    double gap_threshold = 1.0;
+    bool warned_late = false;
+    bool in_gap = false;
+  };
+
+  void configurePlugins();
+  void bindSubscriptions();
+  bool initialize(RunSummary& sum);
+  void record(RunSummary& sum);
+
+  RunConfig cfg_;
+  Logger& log_;
+  // Declaration order matters: the loader (libraries) outlives the plugins, which outlive the
+  // dataset (plugin-defined measurements have their code in the plugin libraries).
+  PluginLoader loader_;
+  std::vector<std::shared_ptr<Plugin>> plugins_;
+  std::shared_ptr<Plugin> init_plugin_;
+  std::unique_ptr<Dataset> dataset_;
+  std::vector<Params> params_;
+  Params init_params_;
+  std::vector<MeasurementReader> readers_;
+  std::unique_ptr<FilterCore> filter_;
+  std::vector<Subscription> subs_;
+  std::vector<std::pair<Plugin*, std::string>> pending_subs_;
+  ClonePolicy* clone_policy_ = nullptr;
+  std::vector<FeatureRefiner*> refiners_;
+  std::map<std::string, double> report_;
+  InitialState init_state_;
+  bool initialized_ = false;
+  bool configuring_ = false;
+  double gravity_ = 9.80733;
+};
+
+}  // namespace dvio

@@ -1,0 +1,515 @@
+#include "dvio/runtime/config.hpp"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <set>
+
+#include "dvio/error.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dvio {
+
+// ------------------------------------------------------------------ ConfigNode
+const ConfigNode* ConfigNode::find(const std::string& key) const {
+  for (const auto& kv : map)
+    if (kv.first == key) return &kv.second;
+  return nullptr;
+}
+ConfigNode* ConfigNode::find(const std::string& key) {
+  for (auto& kv : map)
+    if (kv.first == key) return &kv.second;
+  return nullptr;
+}
+void ConfigNode::set(const std::string& key, ConfigNode value) {
+  if (ConfigNode* n = find(key)) {
+    *n = std::move(value);
+    return;
+  }
+  map.emplace_back(key, std::move(value));
+}
+bool ConfigNode::erase(const std::string& key) {
+  for (auto it = map.begin(); it != map.end(); ++it)
+    if (it->first == key) {
+      map.erase(it);
+      return true;
+    }
+  return false;
+}
+std::string ConfigNode::where() const {
+  if (line > 0) return fmt::format("{}:{}", file, line);
+  return file;
+}
+
+// ------------------------------------------------------------------ loading
+namespace {
+
+ConfigNode fromYaml(const YAML::Node& y, const std::string& file) {
+  ConfigNode n;
+  n.file = file;
+  n.line = y.Mark().line >= 0 ? y.Mark().line + 1 : 0;
+  switch (y.Type()) {
+    case YAML::NodeType::Null:
+    case YAML::NodeType::Undefined: n.kind = ConfigNode::Kind::Null; break;
+    case YAML::NodeType::Scalar:
+      n.kind = ConfigNode::Kind::Scalar;
+      n.scalar = y.Scalar();
+      break;
+    case YAML::NodeType::Sequence:
+      n.kind = ConfigNode::Kind::Seq;
+      for (const auto& e : y) n.seq.push_back(fromYaml(e, file));
+      break;
+    case YAML::NodeType::Map:
+      n.kind = ConfigNode::Kind::Map;
+      for (const auto& kv : y) {
+        const std::string key = kv.first.as<std::string>();
+        if (n.find(key))
+          throw InputError(fmt::format("{}:{}: duplicate key '{}'.", file, kv.first.Mark().line + 1, key));
+        ConfigNode child = fromYaml(kv.second, file);
+        if (child.line == 0) child.line = kv.first.Mark().line + 1;
+        n.map.emplace_back(key, std::move(child));
+      }
+      break;
+  }
+  return n;
+}
+
+YAML::Node parseYamlFile(const std::string& path) {
+  try {
+    return YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path + ": cannot open the config file.");
+  } catch (const YAML::ParserException& e) {
+    throw InputError(fmt::format("{}:{}: YAML syntax error: {}.", path, e.mark.line + 1, e.msg));
+  }
+}
+
+/// Recursive merge: `over` wins; maps merge key by key.
+void merge(ConfigNode& base, const ConfigNode& over) {
+  if (base.isMap() && over.isMap()) {
+    for (const auto& kv : over.map) {
+      ConfigNode* b = base.find(kv.first);
+      if (b && b->isMap() && kv.second.isMap())
+        merge(*b, kv.second);
+      else
+        base.set(kv.first, kv.second);
+    }
+    return;
+  }
+  base = over;
+}
+
+ConfigNode loadRecursive(const std::string& path, std::vector<std::string>& stack, const std::string& from) {
+  std::error_code ec;
+  fs::path canon = fs::weakly_canonical(fs::absolute(path), ec);
+  const std::string key = canon.string();
+  if (std::find(stack.begin(), stack.end(), key) != stack.end()) {
+    std::string chain;
+    for (const auto& s : stack) chain += fs::path(s).filename().string() + " -> ";
+    chain += canon.filename().string();
+    throw InputError(fmt::format("{}: include cycle ({}).", from.empty() ? path : from, chain));
+  }
+  if (!fs::exists(canon)) {
+    if (from.empty()) throw InputError(path + ": config file not found.");
+    throw InputError(fmt::format("{}: included file '{}' not found.", from, path));
+  }
+  ConfigNode node = fromYaml(parseYamlFile(canon.string()), canon.string());
+  if (node.isNull()) {
+    node.kind = ConfigNode::Kind::Map;
+  }
+  if (!node.isMap()) throw InputError(fmt::format("{}:{}: a config file must be a YAML map.", canon.string(), node.line));
+  const ConfigNode* inc = node.find("include");
+  if (!inc) return node;
+  std::vector<const ConfigNode*> files;
+  if (inc->kind == ConfigNode::Kind::Scalar)
+    files.push_back(inc);
+  else if (inc->kind == ConfigNode::Kind::Seq)
+    for (const auto& e : inc->seq) files.push_back(&e);
+  else
+    throw InputError(fmt::format("{}: key 'include' must be a file name or a list of file names.", inc->where()));
+  stack.push_back(key);
+  ConfigNode base;
+  base.kind = ConfigNode::Kind::Map;
+  base.file = canon.string();
+  for (const ConfigNode* f : files) {
+    if (f->kind != ConfigNode::Kind::Scalar)
+      throw InputError(fmt::format("{}: 'include' entries must be file names.", f->where()));
+    fs::path p = f->scalar;
+    if (p.is_relative()) p = canon.parent_path() / p;
+    merge(base, loadRecursive(p.string(), stack, f->where()));
+  }
+  stack.pop_back();
+  ConfigNode self = node;
+  self.erase("include");
+  merge(base, self);
+  base.file = canon.string();
+  base.line = node.line;
+  return base;
+}
+
+}  // namespace
+
+ConfigNode loadConfigFile(const std::string& path) {
+  std::vector<std::string> stack;
+  return loadRecursive(path, stack, "");
+}
+
+ConfigNode parseConfigText(const std::string& text, const std::string& origin) {
+  try {
+    return fromYaml(YAML::Load(text), origin);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(fmt::format("{}: YAML syntax error: {}.", origin, e.msg));
+  }
+}
+
+namespace {
+bool isIndex(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+}  // namespace
+
+void applyOverride(ConfigNode& root, const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw UsageError(fmt::format("--set '{}': expected key.path=value.", assignment));
+  const std::string path = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  const std::string origin = "--set " + path;
+  ConfigNode value = parseConfigText(text.empty() ? "~" : text, origin);
+  value.file = origin;
+  std::vector<std::string> parts;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = path.find('.', start);
+    parts.push_back(path.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  for (const auto& p : parts)
+    if (p.empty()) throw UsageError(fmt::format("--set '{}': empty key in the path.", assignment));
+  ConfigNode* cur = &root;
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    const std::string& k = parts[i];
+    if (cur->kind == ConfigNode::Kind::Seq && isIndex(k)) {
+      const size_t idx = std::stoul(k);
+      if (idx >= cur->seq.size())
+        throw UsageError(fmt::format("--set {}: index {} is past the end of the list ({} elements).", path, idx,
+                                     cur->seq.size()));
+      cur = &cur->seq[idx];
+      continue;
+    }
+    if (cur->isNull()) {
+      cur->kind = ConfigNode::Kind::Map;
+      cur->file = origin;
+    }
+    if (!cur->isMap())
+      throw UsageError(fmt::format("--set {}: '{}' is not a map.", path, k));
+    ConfigNode* next = cur->find(k);
+    if (!next) {
+      ConfigNode m;
+      m.kind = ConfigNode::Kind::Map;
+      m.file = origin;
+      cur->set(k, m);
+      next = cur->find(k);
+    }
+    cur = next;
+  }
+  const std::string& last = parts.back();
+  if (cur->kind == ConfigNode::Kind::Seq && isIndex(last)) {
+    const size_t idx = std::stoul(last);
+    if (idx >= cur->seq.size())
+      throw UsageError(fmt::format("--set {}: index {} is past the end of the list ({} elements).", path, idx,
+                                   cur->seq.size()));
+    cur->seq[idx] = value;
+    return;
+  }
+  if (cur->isNull()) cur->kind = ConfigNode::Kind::Map;
+  if (!cur->isMap()) throw UsageError(fmt::format("--set {}: the parent of '{}' is not a map.", path, last));
+  if (value.isNull())
+    cur->erase(last);  // `~` removes the key (e.g. --set plugins.keyframe=~ drops a plugin)
+  else
+    cur->set(last, value);
+}
+
+// ------------------------------------------------------------------ typed access
+namespace {
+[[noreturn]] void typeError(const ConfigNode& n, const std::string& key, const char* want) {
+  std::string got = n.kind == ConfigNode::Kind::Scalar ? "'" + n.scalar + "'"
+                    : n.kind == ConfigNode::Kind::Map  ? "a map"
+                    : n.kind == ConfigNode::Kind::Seq  ? "a list"
+                                                       : "empty";
+  throw InputError(fmt::format("{}: key '{}' should be {} but is {}.", n.where(), key, want, got));
+}
+bool parseDouble(const std::string& s, double& v) {
+  if (s.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  v = std::strtod(s.c_str(), &end);
+  if (*end != '\0' || errno == ERANGE) {
+    if (s == ".inf" || s == "inf") {
+      v = HUGE_VAL;
+      return true;
+    }
+    return false;
+  }
+  return true;
+}
+}  // namespace
+
+double asDouble(const ConfigNode& n, const std::string& key) {
+  double v = 0;
+  if (n.kind != ConfigNode::Kind::Scalar || !parseDouble(n.scalar, v)) typeError(n, key, "a number");
+  return v;
+}
+std::int64_t asInt(const ConfigNode& n, const std::string& key) {
+  if (n.kind != ConfigNode::Kind::Scalar) typeError(n, key, "an integer");
+  char* end = nullptr;
+  errno = 0;
+  const long long v = std::strtoll(n.scalar.c_str(), &end, 10);
+  if (n.scalar.empty() || *end != '\0' || errno == ERANGE) typeError(n, key, "an integer");
+  return v;
+}
+bool asBool(const ConfigNode& n, const std::string& key) {
+  if (n.kind == ConfigNode::Kind::Scalar) {
+    const std::string& s = n.scalar;
+    if (s == "true" || s == "True" || s == "yes" || s == "on") return true;
+    if (s == "false" || s == "False" || s == "no" || s == "off") return false;
+  }
+  typeError(n, key, "true or false");
+}
+std::string asString(const ConfigNode& n, const std::string& key) {
+  if (n.kind != ConfigNode::Kind::Scalar) typeError(n, key, "a string");
+  return n.scalar;
+}
+std::vector<double> asDoubleList(const ConfigNode& n, const std::string& key) {
+  if (n.kind != ConfigNode::Kind::Seq) typeError(n, key, "a list of numbers");
+  std::vector<double> v;
+  for (size_t i = 0; i < n.seq.size(); ++i) v.push_back(asDouble(n.seq[i], fmt::format("{}[{}]", key, i)));
+  return v;
+}
+std::vector<std::string> asStringList(const ConfigNode& n, const std::string& key) {
+  if (n.kind == ConfigNode::Kind::Null) return {};
+  if (n.kind != ConfigNode::Kind::Seq) typeError(n, key, "a list of strings");
+  std::vector<std::string> v;
+  for (size_t i = 0; i < n.seq.size(); ++i) v.push_back(asString(n.seq[i], fmt::format("{}[{}]", key, i)));
+  return v;
+}
+
+std::string didYouMean(const std::string& word, const std::vector<std::string>& candidates) {
+  auto dist = [](const std::string& a, const std::string& b) {
+    std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
+    for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+    for (size_t i = 1; i <= a.size(); ++i) {
+      cur[0] = i;
+      for (size_t j = 1; j <= b.size(); ++j)
+        cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      std::swap(prev, cur);
+    }
+    return prev[b.size()];
+  };
+  std::string best;
+  size_t bestd = std::max<size_t>(2, word.size() / 3) + 1;
+  for (const auto& c : candidates) {
+    const size_t d = dist(word, c);
+    if (d < bestd) {
+      bestd = d;
+      best = c;
+    }
+  }
+  return best;
+}
+
+void checkKeys(const ConfigNode& map, const std::string& prefix, const std::vector<std::string>& allowed) {
+  for (const auto& kv : map.map) {
+    if (std::find(allowed.begin(), allowed.end(), kv.first) != allowed.end()) continue;
+    const std::string hint = didYouMean(kv.first, allowed);
+    throw InputError(fmt::format("{}: unknown key '{}{}'{}.", kv.second.where(), prefix, kv.first,
+                                 hint.empty() ? std::string() : fmt::format(" (did you mean '{}'?)", hint)));
+  }
+}
+
+Params validateParams(const ParamSchema& schema, const ConfigNode* section, const std::string& prefix,
+                      const std::string& instance, const ConfigNode& owner) {
+  Params out(instance);
+  std::vector<std::string> allowed{"type"};
+  for (const auto& s : schema.specs()) allowed.push_back(s.name);
+  if (section && !section->isNull()) {
+    if (!section->isMap())
+      throw InputError(fmt::format("{}: '{}' should be a map of parameters.", section->where(), prefix));
+    checkKeys(*section, prefix + ".", allowed);
+  }
+  for (const auto& spec : schema.specs()) {
+    const ConfigNode* n = section ? section->find(spec.name) : nullptr;
+    const std::string key = prefix + "." + spec.name;
+    if (!n) {
+      if (!spec.default_value)
+        throw InputError(fmt::format("{}: '{}' requires key '{}' ({}).", (section ? *section : owner).where(), prefix,
+                                     spec.name, spec.doc));
+      out.set(spec.name, *spec.default_value, false);
+      continue;
+    }
+    ParamValue v;
+    switch (spec.type) {
+      case ParamType::Bool: v = asBool(*n, key); break;
+      case ParamType::Int: v = asInt(*n, key); break;
+      case ParamType::Double: v = asDouble(*n, key); break;
+      case ParamType::String: {
+        std::string s = asString(*n, key);
+        if (!spec.choices.empty() && std::find(spec.choices.begin(), spec.choices.end(), s) == spec.choices.end()) {
+          std::string list;
+          for (const auto& c : spec.choices) list += (list.empty() ? "" : ", ") + c;
+          throw InputError(fmt::format("{}: key '{}' is '{}' but must be one of: {}.", n->where(), key, s, list));
+        }
+        v = s;
+        break;
+      }
+      case ParamType::DoubleList: {
+        auto l = asDoubleList(*n, key);
+        if (spec.list_size >= 0 && static_cast<int>(l.size()) != spec.list_size)
+          throw InputError(fmt::format("{}: key '{}' needs {} numbers but has {}.", n->where(), key, spec.list_size,
+                                       l.size()));
+        v = l;
+        break;
+      }
+      case ParamType::StringList: v = asStringList(*n, key); break;
+    }
+    out.set(spec.name, v, true);
+  }
+  return out;
+}
+
+// ------------------------------------------------------------------ run configuration
+RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
+  RunConfig rc;
+  rc.file = file;
+  rc.root = root;
+  checkKeys(root, "", {"dataset", "plugin_path", "imu", "init", "filter", "plugins", "output"});
+  const fs::path dir = fs::absolute(file).parent_path();
+
+  if (const ConfigNode* n = root.find("dataset")) rc.dataset = asString(*n, "dataset");
+  if (const ConfigNode* n = root.find("plugin_path")) {
+    for (size_t i = 0; i < n->seq.size() || (n->kind == ConfigNode::Kind::Scalar && i == 0); ++i) {
+      const ConfigNode& e = n->kind == ConfigNode::Kind::Scalar ? *n : n->seq[i];
+      fs::path p = asString(e, "plugin_path");
+      // Relative entries are relative to the file that wrote them.
+      if (p.is_relative()) p = fs::path(e.file).parent_path() / p;
+      rc.plugin_path.push_back(p.lexically_normal().string());
+      if (n->kind == ConfigNode::Kind::Scalar) break;
+    }
+    if (n->kind == ConfigNode::Kind::Map) throw InputError(fmt::format("{}: key 'plugin_path' should be a list of folders.", n->where()));
+  }
+  if (const ConfigNode* n = root.find("imu")) {
+    if (!n->isMap()) throw InputError(fmt::format("{}: key 'imu' should be a map.", n->where()));
+    checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk"});
+    auto get = [&](const char* k, double& dst) {
+      if (const ConfigNode* c = n->find(k)) {
+        dst = asDouble(*c, std::string("imu.") + k);
+        if (!(dst > 0.0)) throw InputError(fmt::format("{}: key 'imu.{}' must be positive.", c->where(), k));
+        rc.imu_given[k] = true;
+      }
+    };
+    get("gyro_noise", rc.imu.gyro_noise);
+    get("accel_noise", rc.imu.accel_noise);
+    get("gyro_walk", rc.imu.gyro_walk);
+    get("accel_walk", rc.imu.accel_walk);
+  }
+  if (const ConfigNode* n = root.find("filter")) {
+    if (!n->isMap()) throw InputError(fmt::format("{}: key 'filter' should be a map.", n->where()));
+    checkKeys(*n, "filter.", {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity"});
+    if (const ConfigNode* c = n->find("chi2_percentile")) {
+      rc.filter.chi2_percentile = asDouble(*c, "filter.chi2_percentile");
+      if (!(rc.filter.chi2_percentile > 0.0 && rc.filter.chi2_percentile < 1.0))
+        throw InputError(fmt::format("{}: key 'filter.chi2_percentile' must be in (0, 1).", c->where()));
+    }
+    if (const ConfigNode* c = n->find("chi2_multiplier")) rc.filter.chi2_multiplier = asDouble(*c, "filter.chi2_multiplier");
+    if (const ConfigNode* c = n->find("max_velocity")) rc.filter.max_velocity = asDouble(*c, "filter.max_velocity");
+    if (const ConfigNode* c = n->find("max_position_sigma"))
+      rc.filter.max_position_sigma = asDouble(*c, "filter.max_position_sigma");
+    if (const ConfigNode* c = n->find("gravity")) rc.filter.gravity = asDouble(*c, "filter.gravity");
+  }
+  if (const ConfigNode* n = root.find("init")) {
+    if (!n->isNull()) {
+      if (!n->isMap()) throw InputError(fmt::format("{}: key 'init' should be a map with a 'type'.", n->where()));
+      const ConfigNode* t = n->find("type");
+      if (!t) throw InputError(fmt::format("{}: 'init' needs a 'type' naming the initializer plugin.", n->where()));
+      rc.init.instance = "init";
+      rc.init.type = asString(*t, "init.type");
+      rc.init.section = *n;
+    }
+  }
+  if (const ConfigNode* n = root.find("plugins")) {
+    if (!n->isNull()) {
+      if (!n->isMap()) throw InputError(fmt::format("{}: key 'plugins' should be a map: instance name -> parameters.", n->where()));
+      for (const auto& kv : n->map) {
+        if (kv.second.isNull()) continue;  // `name: ~` drops the instance
+        PluginInstanceConfig pc;
+        pc.instance = kv.first;
+        pc.type = kv.first;
+        pc.section = kv.second;
+        if (!kv.second.isMap())
+          throw InputError(fmt::format("{}: 'plugins.{}' should be a map of parameters ({{}} for defaults).",
+                                       kv.second.where(), kv.first));
+        if (const ConfigNode* t = kv.second.find("type")) pc.type = asString(*t, "plugins." + kv.first + ".type");
+        rc.plugins.push_back(pc);
+      }
+    }
+  }
+  if (const ConfigNode* n = root.find("output")) {
+    if (!n->isMap()) throw InputError(fmt::format("{}: key 'output' should be a map.", n->where()));
+    checkKeys(*n, "output.", {"trajectory", "covariance", "rate"});
+    auto path = [&](const ConfigNode& c, const std::string& key) {
+      fs::path p = asString(c, key);
+      return p.string();
+    };
+    if (const ConfigNode* c = n->find("trajectory")) rc.output.trajectory = path(*c, "output.trajectory");
+    if (const ConfigNode* c = n->find("covariance")) rc.output.covariance = path(*c, "output.covariance");
+    if (const ConfigNode* c = n->find("rate")) {
+      rc.output.rate = asDouble(*c, "output.rate");
+      if (!(rc.output.rate > 0)) throw InputError(fmt::format("{}: key 'output.rate' must be positive.", c->where()));
+    }
+  }
+  (void)dir;
+  return rc;
+}
+
+RunConfig loadRunConfig(const std::string& path, const std::vector<std::string>& overrides) {
+  ConfigNode root = loadConfigFile(path);
+  for (const auto& o : overrides) applyOverride(root, o);
+  return interpretRunConfig(root, path);
+}
+
+namespace {
+void emit(YAML::Emitter& e, const ConfigNode& n) {
+  switch (n.kind) {
+    case ConfigNode::Kind::Null: e << YAML::Null; break;
+    case ConfigNode::Kind::Scalar: e << n.scalar; break;
+    case ConfigNode::Kind::Seq:
+      e << YAML::Flow << YAML::BeginSeq;
+      for (const auto& c : n.seq) emit(e, c);
+      e << YAML::EndSeq;
+      break;
+    case ConfigNode::Kind::Map:
+      e << YAML::BeginMap;
+      for (const auto& kv : n.map) {
+        e << YAML::Key << kv.first << YAML::Value;
+        emit(e, kv.second);
+      }
+      e << YAML::EndMap;
+      break;
+  }
+}
+}  // namespace
+
+std::string toYaml(const ConfigNode& n) {
+  YAML::Emitter e;
+  emit(e, n);
+  return std::string(e.c_str()) + "\n";
+}
+
+}  // namespace dvio

@@ -1,0 +1,354 @@
+#include "dvio/runtime/estimator.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "dvio/error.hpp"
+#include "dvio/runtime/dataset_io.hpp"
+
+namespace fs = std::filesystem;
+
+namespace dvio {
+
+// ------------------------------------------------------------------ logging
+LogLevel parseLogLevel(const std::string& s) {
+  if (s == "debug") return LogLevel::Debug;
+  if (s == "info") return LogLevel::Info;
+  if (s == "warn" || s == "warning") return LogLevel::Warn;
+  if (s == "error") return LogLevel::Error;
+  if (s == "off" || s == "quiet") return LogLevel::Off;
+  throw UsageError(fmt::format("--log-level '{}' is not one of debug, info, warn, error, off.", s));
+}
+
+void StderrLogger::log(LogLevel level, const std::string& who, const std::string& msg) {
+  static const char* names[] = {"debug", "info", "warn", "error", "off"};
+  std::string line = clock_ ? fmt::format("[{:9.2f} s] {}: {}", *clock_, who, msg) : fmt::format("{}: {}", who, msg);
+  history_.push_back(fmt::format("{} {}", names[static_cast<int>(level)], line));
+  if (level < level_) return;
+  std::fprintf(stderr, "%s%s\n", level >= LogLevel::Warn ? (level == LogLevel::Warn ? "warning: " : "error: ") : "",
+               line.c_str());
+}
+
+// ------------------------------------------------------------------ construction
+Estimator::Estimator(const RunConfig& cfg, Logger& log) : cfg_(cfg), log_(log), loader_(cfg.plugin_path) {
+  std::set<std::string> names;
+  for (const auto& pc : cfg_.plugins) {
+    auto p = loader_.create(pc.type);
+    p->setInstanceName(pc.instance);
+    ParamSchema schema;
+    p->declare(schema);
+    params_.push_back(validateParams(schema, &pc.section, "plugins." + pc.instance, pc.instance, cfg_.root));
+    plugins_.push_back(p);
+    if (ClonePolicy* cp = p->asClonePolicy()) {
+      if (clone_policy_)
+        throw InputError(fmt::format("{}: two clone policies are configured ('{}' and an earlier one); keep one.",
+                                     pc.section.where(), pc.instance));
+      clone_policy_ = cp;
+    }
+    if (FeatureRefiner* fr = p->asFeatureRefiner()) refiners_.push_back(fr);
+    if (p->asInitializer())
+      throw InputError(fmt::format("{}: '{}' is an initializer; configure it under 'init:' instead of 'plugins:'.",
+                                   pc.section.where(), pc.instance));
+  }
+  if (!cfg_.init.type.empty()) {
+    init_plugin_ = loader_.create(cfg_.init.type);
+    init_plugin_->setInstanceName("init");
+    if (!init_plugin_->asInitializer())
+      throw InputError(fmt::format("{}: init.type '{}' is not an initializer plugin.", cfg_.init.section.where(),
+                                   cfg_.init.type));
+    ParamSchema schema;
+    init_plugin_->declare(schema);
+    init_params_ = validateParams(schema, &cfg_.init.section, "init", "init", cfg_.root);
+  }
+}
+
+Estimator::~Estimator() {
+  // Measurements and plugin objects die before the loader unloads the libraries (member order).
+  subs_.clear();
+  dataset_.reset();
+}
+
+void Estimator::open(const std::string& uri_or_dir) {
+  const std::string src = uri_or_dir.empty() ? cfg_.dataset : uri_or_dir;
+  open(openDataset(src));
+}
+
+void Estimator::open(Dataset ds) {
+  dataset_ = std::make_unique<Dataset>(std::move(ds));
+  if (dataset_->imu.size() < 2)
+    throw InputError(fmt::format("{}: the dataset has no IMU samples (imu.csv).", dataset_->source));
+  ImuNoise noise = dataset_->meta.imu_noise;
+  if (cfg_.imu_given.count("gyro_noise")) noise.gyro_noise = cfg_.imu.gyro_noise;
+  if (cfg_.imu_given.count("accel_noise")) noise.accel_noise = cfg_.imu.accel_noise;
+  if (cfg_.imu_given.count("gyro_walk")) noise.gyro_walk = cfg_.imu.gyro_walk;
+  if (cfg_.imu_given.count("accel_walk")) noise.accel_walk = cfg_.imu.accel_walk;
+  gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : dataset_->meta.gravity;
+  filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
+  filter_->setImu(&dataset_->imu);
+  if (auto* sl = dynamic_cast<StderrLogger*>(&log_)) sl->setClock(&filter_->state().time);
+  configurePlugins();
+  bindSubscriptions();
+}
+
+void Estimator::configurePlugins() {
+  configuring_ = true;
+  if (init_plugin_) init_plugin_->configure(init_params_, *this);
+  for (size_t i = 0; i < plugins_.size(); ++i) plugins_[i]->configure(params_[i], *this);
+  configuring_ = false;
+  // Plugin-defined files are read now that their readers are known.
+  for (const auto& r : readers_) {
+    if (dataset_->streams.count(r.type) && !dataset_->streams[r.type].empty()) continue;
+    if (dataset_->directory.empty()) {
+      if (r.required)
+        throw InputError(fmt::format("{}: an in-process dataset has no '{}' stream (file {}) that a plugin needs.",
+                                     dataset_->source, r.type, r.file));
+      continue;
+    }
+    const fs::path p = fs::path(dataset_->directory) / r.file;
+    if (!fs::exists(p)) {
+      if (r.required) throw InputError(fmt::format("{}: file not found (needed for measurement type '{}').", p.string(), r.type));
+      continue;
+    }
+    auto ms = r.read(p.string(), dataset_->meta);
+    std::stable_sort(ms.begin(), ms.end(), [](const MeasurementPtr& a, const MeasurementPtr& b) { return a->t < b->t; });
+    dataset_->streams[r.type] = std::move(ms);
+  }
+}
+
+void Estimator::bindSubscriptions() {
+  subs_.clear();
+  for (const auto& [plugin, type] : pending_subs_) {
+    Subscription s;
+    s.plugin = plugin;
+    s.type = type;
+    auto it = dataset_->streams.find(type);
+    static const std::vector<MeasurementPtr> empty;
+    s.stream = it == dataset_->streams.end() ? &empty : &it->second;
+    if (s.stream->empty())
+      log_.log(LogLevel::Warn, plugin->instanceName(),
+               fmt::format("the dataset has no '{}' measurements; this plugin will receive nothing", type));
+    // A silence longer than 10 nominal periods (at least 1 s) is reported as a dropout.
+    if (s.stream->size() > 2) {
+      std::vector<double> dts;
+      for (size_t i = 1; i < std::min<size_t>(s.stream->size(), 50); ++i)
+        dts.push_back((*s.stream)[i]->t - (*s.stream)[i - 1]->t);
+      std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
+      s.gap_threshold = std::max(1.0, 10.0 * dts[dts.size() / 2]);
+    }
+    subs_.push_back(s);
+  }
+}
+
+// ------------------------------------------------------------------ Kernel services
+ImuReading Estimator::imuAt(double t) const {
+  size_t c = 0;
+  const ImuSample s = ImuPropagator::interpolate(dataset_->imu, t, c);
+  return ImuReading{t, s.w, s.a};
+}
+
+void Estimator::subscribe(Plugin& who, const std::string& type) {
+  if (!configuring_) throw Error(fmt::format("{}: subscribe() is only allowed in configure()", who.instanceName()));
+  pending_subs_.emplace_back(&who, type);
+}
+
+void Estimator::registerReader(const MeasurementReader& reader) {
+  if (!reader.read) throw Error(fmt::format("reader for '{}' has no read function", reader.type));
+  for (const auto& r : readers_)
+    if (r.type == reader.type) return;  // two instances of one plugin share the reader
+  readers_.push_back(reader);
+}
+
+void Estimator::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) { filter_->registerVariable(v, P0); }
+
+UpdateResult Estimator::update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H,
+                               const Eigen::VectorXd& r, const Eigen::MatrixXd& R, const UpdateOptions& options) {
+  return filter_->update(vars, H, r, R, options);
+}
+
+void Estimator::report(const std::string& who, const std::string& key, double value) {
+  report_[who + "." + key] = value;
+}
+
+// ------------------------------------------------------------------ the run
+bool Estimator::initialize(RunSummary& sum) {
+  if (!init_plugin_)
+    throw InputError(fmt::format("{}: no initializer configured (add 'init: {{ type: dvl_imu_init }}').", cfg_.file));
+  Initializer* init = init_plugin_->asInitializer();
+  const auto& imu = dataset_->imu;
+  std::vector<Subscription*> isubs;
+  for (auto& s : subs_)
+    if (s.plugin == init_plugin_.get()) isubs.push_back(&s);
+  size_t i = 0;
+  std::optional<InitialState> st;
+  while (!st) {
+    Subscription* next = nullptr;
+    for (auto* s : isubs)
+      if (s->cursor < s->stream->size() && (!next || (*s->stream)[s->cursor]->t < (*next->stream)[next->cursor]->t))
+        next = s;
+    const bool imu_left = i < imu.size();
+    if (!imu_left && !next) break;
+    if (imu_left && (!next || imu[i].t <= (*next->stream)[next->cursor]->t)) {
+      init->addImu(imu[i]);
+      filter_->state().time = imu[i].t;
+      ++i;
+    } else {
+      const auto& m = (*next->stream)[next->cursor++];
+      filter_->state().time = m->t;
+      init_plugin_->onMeasurement(*m, *this);
+      ++sum.streams[next->plugin->instanceName() + "/" + next->type].processed;
+    }
+    st = init->tryInitialize();
+  }
+  if (!st) {
+    sum.ok = false;
+    sum.fail_time = imu.back().t;
+    sum.failure = "the initializer never produced an initial state (data too short or never static/moving enough)";
+    return false;
+  }
+  init_state_ = *st;
+  initialized_ = true;
+  filter_->initialize(st->t, st->q_ItoG, st->p, st->v, st->bg, st->ba, st->P);
+  sum.init_method = st->method;
+  sum.init_time = st->t;
+  log_.log(LogLevel::Info, "init", fmt::format("initialized at t = {:.2f} s by the {} method", st->t, st->method));
+  return true;
+}
+
+void Estimator::record(RunSummary& sum) {
+  const State& s = filter_->state();
+  if (!sum.trajectory.empty() && s.time <= sum.trajectory.back().t) return;
+  StampedPose p;
+  p.t = s.time;
+  p.p = s.imu.p->value();
+  p.q = s.imu.q->quat();
+  sum.trajectory.push_back(p);
+  PoseCovariance c;
+  c.t = s.time;
+  c.P_rot = s.covariance().block<3, 3>(0, 0);
+  c.P_pos = s.covariance().block<3, 3>(3, 3);
+  sum.covariances.push_back(c);
+}
+
+RunSummary Estimator::run(const std::function<void(double)>& progress) {
+  if (!dataset_) open();
+  const auto wall0 = std::chrono::steady_clock::now();
+  RunSummary sum;
+  const auto& imu = dataset_->imu;
+  const double t_begin = imu.front().t, t_end = imu.back().t;
+  try {
+    if (!initialize(sum)) {
+      sum.end_time = filter_->state().time;
+      return sum;
+    }
+    const double t0 = filter_->state().time;
+    // Poses are written at each camera frame when a plugin consumes frames, else at output.rate.
+    bool frame_output = false;
+    for (const auto& s : subs_)
+      if (s.plugin != init_plugin_.get() && (s.type == mtype::kCamera || s.type == mtype::kFeatures)) frame_output = true;
+    const double out_dt = 1.0 / cfg_.output.rate;
+    double next_out = t0;
+    std::set<std::string> warned_late;
+    double next_progress = 0.0;
+    const Measurement* last_frame_recorded = nullptr;
+
+    for (auto& s : subs_) {
+      if (s.plugin == init_plugin_.get()) {
+        s.cursor = s.stream->size();  // the initializer is done
+        continue;
+      }
+      while (s.cursor < s.stream->size() && s.plugin->processingTime(*(*s.stream)[s.cursor]) < t0) {
+        ++s.cursor;
+        ++sum.streams[s.plugin->instanceName() + "/" + s.type].before_init;
+      }
+    }
+    record(sum);
+    while (true) {
+      Subscription* next = nullptr;
+      double next_t = 0.0;
+      for (auto& s : subs_) {
+        if (s.cursor >= s.stream->size()) continue;
+        const double pt = s.plugin->processingTime(*(*s.stream)[s.cursor]);
+        if (!next || pt < next_t) {
+          next = &s;
+          next_t = pt;
+        }
+      }
+      const double horizon = next ? std::min(next_t, t_end) : t_end;
+      if (!frame_output) {
+        while (next_out <= horizon) {
+          filter_->propagateTo(next_out);
+          filter_->checkHealth("propagation");
+          record(sum);
+          next_out += out_dt;
+        }
+      }
+      if (!next || next_t > t_end) break;
+      const MeasurementPtr& m = (*next->stream)[next->cursor++];
+      auto& st = sum.streams[next->plugin->instanceName() + "/" + next->type];
+      ++st.received;
+      // Dropout report: a stream silent for longer than its gap threshold.
+      if (next->last_t > -1e299 && m->t - next->last_t > next->gap_threshold) {
+        ++st.gaps;
+        log_.log(LogLevel::Warn, next->plugin->instanceName(),
+                 fmt::format("'{}' went silent at t = {:.2f} s and came back at t = {:.2f} s ({:.1f} s gap)",
+                             next->type, next->last_t, m->t, m->t - next->last_t));
+      }
+      next->last_t = m->t;
+      if (next_t < filter_->state().time - 1e-9) {
+        ++st.dropped_late;
+        if (!next->warned_late) {
+          next->warned_late = true;
+          log_.log(LogLevel::Warn, next->plugin->instanceName(),
+                   fmt::format("dropped a '{}' measurement {:.3f} s older than the state (further drops are counted)",
+                               next->type, filter_->state().time - next_t));
+        }
+        continue;
+      }
+      filter_->propagateTo(next_t);
+      next->plugin->onMeasurement(*m, *this);
+      ++st.processed;
+      filter_->checkHealth(fmt::format("'{}' from {}", next->type, next->plugin->instanceName()));
+      if (frame_output && (m->type == mtype::kCamera || m->type == mtype::kFeatures) && m.get() != last_frame_recorded) {
+        last_frame_recorded = m.get();
+        record(sum);
+      }
+      if (progress && t_end > t_begin) {
+        const double f = (filter_->state().time - t_begin) / (t_end - t_begin);
+        if (f >= next_progress) {
+          progress(f);
+          next_progress = f + 0.01;
+        }
+      }
+    }
+    filter_->propagateTo(t_end);
+    filter_->checkHealth("propagation");
+    record(sum);
+    for (auto& p : plugins_) p->finish(*this);
+  } catch (const RunError& e) {
+    // Rebuilt here: the exception object may live in a plugin library.
+    sum.ok = false;
+    sum.fail_time = e.time;
+    sum.failure = std::string(e.reason);
+    log_.log(LogLevel::Error, "kernel", fmt::format("run failed at t = {:.2f} s: {}", sum.fail_time, sum.failure));
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()));
+  } catch (const std::exception& e) {
+    sum.ok = false;
+    sum.fail_time = filter_->state().time;
+    sum.failure = fmt::format("a plugin threw: {}", e.what());
+    log_.log(LogLevel::Error, "kernel", fmt::format("run failed at t = {:.2f} s: {}", sum.fail_time, sum.failure));
+  }
+  sum.end_time = filter_->state().time;
+  sum.report = report_;
+  sum.updates = filter_->updateStats();
+  sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  if (progress) progress(1.0);
+  return sum;
+}
+
+}  // namespace dvio

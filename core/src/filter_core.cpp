@@ -1,0 +1,156 @@
+#include "dvio/runtime/filter_core.hpp"
+
+#include <fmt/format.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+#include "dvio/error.hpp"
+
+namespace dvio {
+
+FilterCore::FilterCore(const ImuNoise& noise, double gravity, const FilterOptions& opt)
+    : prop_(noise, gravity), opt_(opt) {}
+
+void FilterCore::initialize(double t, const Quat& q, const Vec3& p, const Vec3& v, const Vec3& bg, const Vec3& ba,
+                            const Eigen::Matrix<double, 15, 15>& P0) {
+  state_.time = t;
+  state_.imu.q->setQuat(q);
+  state_.imu.p->setValue(p);
+  state_.imu.v->setValue(v);
+  state_.imu.bg->setValue(bg);
+  state_.imu.ba->setValue(ba);
+  state_.mutableCovariance().topLeftCorner<15, 15>() = P0;
+  if (imu_) {
+    cursor_ = 0;
+    ImuPropagator::interpolate(*imu_, t, cursor_);
+  }
+}
+
+void FilterCore::propagateTo(double t) {
+  if (!imu_ || t <= state_.time) return;
+  prop_.propagate(state_, *imu_, t, cursor_);
+}
+
+UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H,
+                                const Eigen::VectorXd& r, const Eigen::MatrixXd& R, const UpdateOptions& o) {
+  const std::string who = o.who.empty() ? std::string("update") : o.who;
+  int cols = 0;
+  for (const auto& v : vars) {
+    if (!v || !v->inState())
+      throw Error(fmt::format("{}: update names a variable that is not in the state ('{}').", who, v ? v->name() : "null"));
+    cols += v->size();
+  }
+  const int m = static_cast<int>(r.size());
+  if (H.rows() != m || H.cols() != cols || R.rows() != m || R.cols() != m)
+    throw Error(fmt::format("{}: update sizes disagree (H {}x{}, r {}, R {}x{}, variables {} columns).", who, H.rows(),
+                            H.cols(), m, R.rows(), R.cols(), cols));
+  UpdateResult res;
+  if (m == 0) return res;
+  if (!H.allFinite() || !r.allFinite() || !R.allFinite())
+    throw RunError(state_.time, fmt::format("{} produced a non-finite Jacobian, residual or noise", who));
+
+  const Eigen::MatrixXd& P = state_.covariance();
+  const int n = state_.dim();
+  // P Hᵀ touching only the listed variables' columns: O(n m Σsize) instead of O(n² m).
+  Eigen::MatrixXd PHt = Eigen::MatrixXd::Zero(n, m);
+  int off = 0;
+  for (const auto& v : vars) {
+    PHt.noalias() += P.middleCols(v->index(), v->size()) * H.middleCols(off, v->size()).transpose();
+    off += v->size();
+  }
+  Eigen::MatrixXd S = R;
+  off = 0;
+  for (const auto& v : vars) {
+    S.noalias() += H.middleCols(off, v->size()) * PHt.middleRows(v->index(), v->size());
+    off += v->size();
+  }
+  S = 0.5 * (S + S.transpose()).eval();
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
+    throw RunError(state_.time, fmt::format("{}: innovation covariance is not positive definite", who));
+  res.chi2 = r.dot(ldlt.solve(r));
+  auto& st = stats_[who];
+  if (o.gate) {
+    const double pct = o.chi2_percentile > 0 ? o.chi2_percentile : opt_.chi2_percentile;
+    const double mul = o.chi2_multiplier > 0 ? o.chi2_multiplier : opt_.chi2_multiplier;
+    res.threshold = mul * chi2_.quantile(m, pct);
+    if (!(res.chi2 <= res.threshold)) {
+      ++st.rejected;
+      return res;
+    }
+  }
+  // K = P Hᵀ S⁻¹; x ← x ⊞ K r; P ← P − K S Kᵀ (= P − K (P Hᵀ)ᵀ), kept symmetric.
+  const Eigen::MatrixXd Kt = ldlt.solve(PHt.transpose());  // m x n
+  const Eigen::VectorXd dx = Kt.transpose() * r;
+  Eigen::MatrixXd& Pm = state_.mutableCovariance();
+  Pm.noalias() -= PHt * Kt;
+  Pm = 0.5 * (Pm + Pm.transpose()).eval();
+  for (int i = 0; i < n; ++i)
+    if (!(Pm(i, i) >= 0.0) || !std::isfinite(Pm(i, i)))
+      throw RunError(state_.time, fmt::format("covariance diagonal {} became {} after the update from {}", i,
+                                              Pm(i, i), who));
+  state_.boxplus(dx);
+  res.accepted = true;
+  ++st.accepted;
+  st.chi2_sum += res.chi2;
+  st.dof_sum += m;
+  return res;
+}
+
+PoseVarPtr FilterCore::cloneCurrent() {
+  if (state_.clone(state_.time)) return state_.clone(state_.time);
+  auto c = std::make_shared<PoseVar>(fmt::format("clone.{}", clone_counter_++), state_.time, state_.imu.q->quat(),
+                                     state_.imu.p->value());
+  // The clone equals the IMU pose [θ, p] (rows 0..5): its covariance rows copy those rows.
+  const int n = state_.dim();
+  const Eigen::MatrixXd& P = state_.covariance();
+  Eigen::MatrixXd cross(n + 6, 6);
+  cross.topRows(n) = P.leftCols(6);
+  cross.bottomRows(6) = P.topLeftCorner(6, 6);
+  state_.addVariable(c, cross);
+  state_.insertClone(c);
+  return c;
+}
+
+void FilterCore::marginalize(const VariablePtr& v) {
+  if (!v || !v->inState()) return;
+  if (v == state_.imu.q || v == state_.imu.p || v == state_.imu.v || v == state_.imu.bg || v == state_.imu.ba)
+    throw Error("the IMU state cannot be marginalized");
+  state_.removeVariable(v);
+}
+
+void FilterCore::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) {
+  if (P0.rows() != v->size() || P0.cols() != v->size())
+    throw Error(fmt::format("variable '{}' registered with a {}x{} prior for size {}", v->name(), P0.rows(), P0.cols(),
+                            v->size()));
+  if (state_.calibrationVar(v->name()))
+    throw Error(fmt::format("variable '{}' is registered twice", v->name()));
+  const int n = state_.dim();
+  Eigen::MatrixXd cross = Eigen::MatrixXd::Zero(n + v->size(), v->size());
+  cross.bottomRows(v->size()) = P0;
+  state_.addVariable(v, cross);
+  state_.insertCalibration(v);
+}
+
+void FilterCore::checkHealth(const std::string& context) const {
+  const auto& s = state_;
+  const double t = s.time;
+  if (!s.imu.q->quat().coeffs().allFinite() || !s.imu.p->value().allFinite() || !s.imu.v->value().allFinite() ||
+      !s.imu.bg->value().allFinite() || !s.imu.ba->value().allFinite())
+    throw RunError(t, fmt::format("the state became non-finite after {}", context));
+  const double speed = s.imu.v->value().norm();
+  if (speed > opt_.max_velocity)
+    throw RunError(t, fmt::format("diverged: speed {:.2f} m/s exceeds filter.max_velocity {:.2f} m/s after {}", speed,
+                                  opt_.max_velocity, context));
+  const auto& P = s.covariance();
+  for (int i = 0; i < s.dim(); ++i)
+    if (!(P(i, i) >= 0.0) || !std::isfinite(P(i, i)))
+      throw RunError(t, fmt::format("covariance diagonal {} is {} after {}", i, P(i, i), context));
+  const double sp = std::sqrt(P.block<3, 3>(3, 3).trace());
+  if (sp > opt_.max_position_sigma)
+    throw RunError(t, fmt::format("diverged: position sigma {:.1f} m exceeds filter.max_position_sigma {:.1f} m after {}",
+                                  sp, opt_.max_position_sigma, context));
+}
+
+}  // namespace dvio

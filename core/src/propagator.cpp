@@ -1,0 +1,171 @@
+#include "dvio/runtime/propagator.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace dvio {
+
+namespace {
+
+struct Deriv {
+  Eigen::Vector4d dq;  // quaternion derivative (w, x, y, z)
+  Vec3 dp, dv;
+};
+
+// q̇ = ½ q ⊗ [0, ω] (Hamilton, body rate), ṗ = v, v̇ = R(q) a + g.
+inline Deriv dynamics(const Eigen::Vector4d& qwxyz, const Vec3& v, const Vec3& w, const Vec3& a, const Vec3& g) {
+  const Quat q(qwxyz[0], qwxyz[1], qwxyz[2], qwxyz[3]);
+  const Quat qn = q.normalized();
+  Deriv d;
+  const Quat omega(0.0, w.x(), w.y(), w.z());
+  const Quat qd = q * omega;
+  d.dq << 0.5 * qd.w(), 0.5 * qd.x(), 0.5 * qd.y(), 0.5 * qd.z();
+  d.dp = v;
+  d.dv = qn * a + g;
+  return d;
+}
+
+}  // namespace
+
+ImuNavState ImuPropagator::step(const ImuNavState& x, const Vec3& w0_raw, const Vec3& a0_raw, const Vec3& w1_raw,
+                                const Vec3& a1_raw, double dt, Mat15* Phi, Mat15* Qd) const {
+  const Vec3 w0 = w0_raw - x.bg, w1 = w1_raw - x.bg;
+  const Vec3 a0 = a0_raw - x.ba, a1 = a1_raw - x.ba;
+  const Vec3 wm = 0.5 * (w0 + w1), am = 0.5 * (a0 + a1);
+
+  // RK4 on (q, p, v) with readings varying linearly over the step.
+  const Eigen::Vector4d q0(x.q.w(), x.q.x(), x.q.y(), x.q.z());
+  const Deriv k1 = dynamics(q0, x.v, w0, a0, g_);
+  const Deriv k2 = dynamics(q0 + 0.5 * dt * k1.dq, x.v + 0.5 * dt * k1.dv, wm, am, g_);
+  const Deriv k3 = dynamics(q0 + 0.5 * dt * k2.dq, x.v + 0.5 * dt * k2.dv, wm, am, g_);
+  const Deriv k4 = dynamics(q0 + dt * k3.dq, x.v + dt * k3.dv, w1, a1, g_);
+  const Eigen::Vector4d q1 = q0 + dt / 6.0 * (k1.dq + 2.0 * k2.dq + 2.0 * k3.dq + k4.dq);
+
+  ImuNavState y = x;
+  y.q = Quat(q1[0], q1[1], q1[2], q1[3]).normalized();
+  y.p = x.p + dt / 6.0 * (k1.dp + 2.0 * k2.dp + 2.0 * k3.dp + k4.dp);
+  y.v = x.v + dt / 6.0 * (k1.dv + 2.0 * k2.dv + 2.0 * k3.dv + k4.dv);
+
+  if (Phi || Qd) {
+    // Error dynamics for R = R̂ Exp(δθ) (docs/conventions.md), with ω, a held at their mid-step
+    // values and R at mid-step:
+    //   δθ̇ = -⌊ω⌋δθ - δbg - n_g,  δṗ = δv,  δv̇ = -R⌊a⌋δθ - R δba - R n_a,  δḃ = n_w.
+    // The blocks below are the closed-form integrals of that system over dt.
+    const Mat3 R = (x.q * expQuat(0.5 * dt * wm)).toRotationMatrix();
+    const Mat3 W = skew(wm);
+    const Mat3 A = R * skew(am);
+    const Mat3 I = Mat3::Identity();
+    const double dt2 = dt * dt, dt3 = dt2 * dt;
+    const Mat3 Jr = rightJacobianSO3(wm * dt);
+    const Mat3 S1 = dt * Jr;                   // ∫0^dt Exp(-ω s) ds
+    const Mat3 S2 = 0.5 * dt2 * I - W * dt3 / 6.0;  // ∫0^dt S1(s) ds (to 2nd order)
+
+    Mat15 F = Mat15::Identity();
+    F.block<3, 3>(0, 0) = expSO3(-wm * dt);
+    F.block<3, 3>(0, 9) = -S1;
+    F.block<3, 3>(3, 0) = -A * S2;
+    F.block<3, 3>(3, 6) = dt * I;
+    F.block<3, 3>(3, 9) = A * dt3 / 6.0;
+    F.block<3, 3>(3, 12) = -0.5 * dt2 * R;
+    F.block<3, 3>(6, 0) = -A * S1;
+    F.block<3, 3>(6, 9) = A * S2;
+    F.block<3, 3>(6, 12) = -dt * R;
+    if (Phi) *Phi = F;
+
+    if (Qd) {
+      // Qd ≈ ½ (Φ G Qc Gᵀ Φᵀ + G Qc Gᵀ) dt (trapezoid), G Qc Gᵀ block-diagonal since R Rᵀ = I.
+      const double sg2 = noise_.gyro_noise * noise_.gyro_noise, sa2 = noise_.accel_noise * noise_.accel_noise;
+      const double sbg2 = noise_.gyro_walk * noise_.gyro_walk, sba2 = noise_.accel_walk * noise_.accel_walk;
+      Mat15 GQG = Mat15::Zero();
+      GQG.block<3, 3>(0, 0) = sg2 * I;
+      GQG.block<3, 3>(6, 6) = sa2 * I;
+      GQG.block<3, 3>(9, 9) = sbg2 * I;
+      GQG.block<3, 3>(12, 12) = sba2 * I;
+      *Qd = 0.5 * dt * (F * GQG * F.transpose() + GQG);
+    }
+  }
+  return y;
+}
+
+ImuSample ImuPropagator::interpolate(const std::vector<ImuSample>& imu, double t, size_t& cursor) {
+  if (imu.empty()) return ImuSample{t, Vec3::Zero(), Vec3::Zero()};
+  if (t <= imu.front().t) {
+    ImuSample s = imu.front();
+    s.t = t;
+    return s;
+  }
+  if (t >= imu.back().t) {
+    ImuSample s = imu.back();
+    s.t = t;
+    return s;
+  }
+  // Move the cursor so that imu[cursor-1].t <= t < imu[cursor].t.
+  if (cursor >= imu.size() || cursor == 0 || imu[cursor - 1].t > t) {
+    cursor = static_cast<size_t>(std::upper_bound(imu.begin(), imu.end(), t,
+                                                  [](double v, const ImuSample& s) { return v < s.t; }) -
+                                 imu.begin());
+  }
+  while (cursor < imu.size() && imu[cursor].t <= t) ++cursor;
+  const ImuSample& a = imu[cursor - 1];
+  const ImuSample& b = imu[cursor];
+  const double l = (t - a.t) / (b.t - a.t);
+  ImuSample s;
+  s.t = t;
+  s.w = (1.0 - l) * a.w + l * b.w;
+  s.a = (1.0 - l) * a.a + l * b.a;
+  return s;
+}
+
+void ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor) const {
+  if (t <= state.time) return;
+  ImuNavState x;
+  x.q = state.imu.q->quat();
+  x.p = state.imu.p->value();
+  x.v = state.imu.v->value();
+  x.bg = state.imu.bg->value();
+  x.ba = state.imu.ba->value();
+
+  Mat15 PhiTot = Mat15::Identity(), QTot = Mat15::Zero(), Phi, Qd;
+  size_t c = cursor;
+  ImuSample s0 = interpolate(imu, state.time, c);
+  // Step through every sample strictly inside (state.time, t), then to t itself.
+  size_t k = c;
+  while (true) {
+    const bool last = (k >= imu.size() || imu[k].t >= t);
+    ImuSample s1;
+    if (last) {
+      size_t c2 = k;
+      s1 = interpolate(imu, t, c2);
+    } else {
+      s1 = imu[k];
+    }
+    const double dt = s1.t - s0.t;
+    if (dt > 0.0) {
+      x = step(x, s0.w, s0.a, s1.w, s1.a, dt, &Phi, &Qd);
+      PhiTot = Phi * PhiTot;
+      QTot = Phi * QTot * Phi.transpose() + Qd;
+    }
+    s0 = s1;
+    if (last) break;
+    ++k;
+  }
+  cursor = k;
+
+  state.imu.q->setQuat(x.q);
+  state.imu.p->setValue(x.p);
+  state.imu.v->setValue(x.v);
+
+  // P ← [Φ P_II Φᵀ + Q, Φ P_IX; P_XI Φᵀ, P_XX]; the IMU block is always first (State).
+  Eigen::MatrixXd& P = state.mutableCovariance();
+  const int n = static_cast<int>(P.rows());
+  const Mat15 PII = P.topLeftCorner<15, 15>();
+  P.topLeftCorner<15, 15>() = PhiTot * PII * PhiTot.transpose() + QTot;
+  if (n > 15) {
+    P.topRightCorner(15, n - 15) = PhiTot * P.topRightCorner(15, n - 15);
+    P.bottomLeftCorner(n - 15, 15) = P.topRightCorner(15, n - 15).transpose();
+  }
+  P.topLeftCorner<15, 15>() = 0.5 * (P.topLeftCorner<15, 15>() + P.topLeftCorner<15, 15>().transpose()).eval();
+  state.time = t;
+}
+
+}  // namespace dvio

@@ -1,0 +1,88 @@
+// Absolute trajectory error (ATE) of an estimate against ground truth, as the paper reports it
+// (Sec. V-B, Table II): poses associated by time, aligned over the first `align_window` seconds
+// (90 s in the paper) and the alignment applied to the whole run.  Used by `dvio eval`, by
+// `dvio run` (table at the end of a run) and by `dvio matrix` (Table II across cases).
+#pragma once
+
+#include <cstddef>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "dvio/eval/alignment.hpp"
+#include "dvio/eval/association.hpp"
+#include "dvio/measurement.hpp"
+#include "dvio/runtime/trajectory_io.hpp"
+
+namespace dvio::eval {
+
+struct EvalOptions {
+  AlignMode align = AlignMode::kPosYaw;
+  /// Alignment fitted on the pairs with t - t_first <= align_window (s); 0 = the whole run.
+  double align_window = 90.0;
+  AssociationOptions association;
+  /// Largest |t_cov - t_est| for a covariance row to belong to an estimated pose (s).  The run
+  /// writes both files at the same instants, so this only absorbs the printed precision.
+  double covariance_max_dt = 1e-4;
+  /// Names used in error messages and in the table (the file paths, for `dvio eval`).
+  std::string gt_name = "ground truth";
+  std::string est_name = "estimate";
+  std::string cov_name = "covariance";
+};
+
+/// Error of one associated pose after alignment.
+struct PoseError {
+  double t = 0.0;
+  Vec3 p_gt = Vec3::Zero();
+  Vec3 p_est = Vec3::Zero();  ///< aligned estimate
+  Quat q_gt = Quat::Identity();
+  Quat q_est = Quat::Identity();  ///< aligned estimate
+  Vec3 e_p = Vec3::Zero();        ///< p_est - p_gt (global frame, m)
+  double e_rot = 0.0;             ///< angle of R_gtᵀ R_est (rad)
+  bool in_window = false;         ///< used to fit the alignment
+  double errorXY() const { return e_p.head<2>().norm(); }
+};
+
+/// Normalized estimation error squared, mean over the poses that have a covariance row.  For a
+/// consistent filter the expectation equals the degrees of freedom (3 each).
+struct NeesResult {
+  std::size_t poses = 0;
+  double position = std::numeric_limits<double>::quiet_NaN();
+  double orientation = std::numeric_limits<double>::quiet_NaN();
+};
+
+struct EvalResult {
+  EvalOptions options;
+  std::size_t n_gt = 0, n_est = 0;
+  std::size_t n_pairs = 0;  ///< associated poses (all metrics are over these)
+  std::size_t n_align = 0;  ///< pairs inside the alignment window
+  double t_first = 0.0, t_last = 0.0;
+  Similarity alignment;
+  std::vector<PoseError> poses;
+
+  double rmse_x = 0.0, rmse_y = 0.0, rmse_z = 0.0;
+  double xy_paper = 0.0;     ///< the paper's "RMSE(X-Y)": (rmse_x + rmse_y) / 2
+  double rmse_planar = 0.0;  ///< sqrt(mean(dx² + dy²))
+  double rmse_3d = 0.0, mean_3d = 0.0;
+  double max_3d = 0.0, t_max_3d = 0.0;
+  double rmse_rot_deg = 0.0, max_rot_deg = 0.0;
+  double final_error_3d = 0.0, final_error_xy = 0.0;
+  double path_length = 0.0;  ///< ground-truth distance travelled over the associated poses (m)
+  double drift_percent = std::numeric_limits<double>::quiet_NaN();  ///< final_error_3d / path_length
+
+  bool has_nees = false;
+  NeesResult nees;
+};
+
+/// Associates, aligns and measures.  `cov` (optional) holds the estimate's marginal pose
+/// covariances for NEES.  Throws dvio::InputError naming the trajectory at fault when nothing
+/// overlaps in time, when the alignment window holds too few poses, or when a covariance is bad.
+EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
+                    const EvalOptions& options = {}, const std::vector<PoseCovariance>* cov = nullptr);
+
+/// Human-readable table: one labelled metric per line with its unit, columns aligned.
+std::string formatTable(const EvalResult& r);
+/// The same figures as a JSON object (NaN -> null); keys carry the unit (e.g. "rmse_x_m").
+std::string toJson(const EvalResult& r);
+
+}  // namespace dvio::eval

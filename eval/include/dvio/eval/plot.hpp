@@ -1,0 +1,47 @@
+// Plots drawn with OpenCV (no external plotting tool): the top view (x-y) of trajectories and a
+// time series of errors, with axes, ticks, labels and a legend.  `dvio eval --plot` stacks both;
+// `dvio matrix` can draw several estimates into one figure with the same functions.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "dvio/eval/evaluate.hpp"
+#include "dvio/math.hpp"
+
+namespace dvio::eval {
+
+/// Distinct, print-friendly colours (BGR) for series i = 0, 1, ...; ground truth uses kGtColor.
+cv::Scalar seriesColor(std::size_t i);
+inline const cv::Scalar kGtColor{40, 40, 40};
+
+struct PlotTrack {
+  std::string label;
+  std::vector<Vec3> p;  ///< positions; only x and y are drawn
+  cv::Scalar color = kGtColor;
+  int thickness = 2;
+};
+
+struct PlotCurve {
+  std::string label;
+  std::vector<double> t;
+  std::vector<double> y;
+  cv::Scalar color = kGtColor;
+};
+
+/// Top view with equal scale on both axes; a circle marks where each track starts.
+cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& title, cv::Size size);
+
+/// Curves over time; [shade_t0, shade_t1] (if t1 > t0) is shaded and labelled `shade_label`.
+cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& ylabel,
+                       cv::Size size, double shade_t0 = 0.0, double shade_t1 = 0.0,
+                       const std::string& shade_label = "");
+
+/// The `dvio eval --plot` figure: top view of ground truth and aligned estimate, XY error below.
+cv::Mat drawEvalFigure(const EvalResult& r);
+
+/// Writes an image; throws dvio::InputError naming the file when it cannot.
+void writeImage(const std::string& path, const cv::Mat& image);
+
+}  // namespace dvio::eval

@@ -1,0 +1,336 @@
+#include "dvio/eval/plot.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "dvio/error.hpp"
+
+namespace dvio::eval {
+namespace {
+
+const cv::Scalar kWhite{255, 255, 255};
+const cv::Scalar kBlack{0, 0, 0};
+const cv::Scalar kGrid{225, 225, 225};
+const cv::Scalar kShade{245, 228, 205};  // light blue (BGR)
+constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+constexpr double kTickScale = 0.45, kLabelScale = 0.55, kTitleScale = 0.6;
+constexpr int kShift = 4;  // sub-pixel bits for anti-aliased lines
+constexpr double kSub = 16.0;
+
+// Tick spacing of 1, 2 or 5 x 10^k giving about `target` intervals over `span`.
+double niceStep(double span, int target) {
+  const double raw = span / target;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  const double f = raw / mag;
+  return (f < 1.5 ? 1.0 : f < 3.0 ? 2.0 : f < 7.0 ? 5.0 : 10.0) * mag;
+}
+
+int decimalsFor(double step) { return std::max(0, static_cast<int>(std::ceil(-std::log10(step) - 1e-9))); }
+
+cv::Size textSize(const std::string& s, double scale, int* baseline = nullptr) {
+  int b = 0;
+  cv::Size sz = cv::getTextSize(s, kFont, scale, 1, &b);
+  if (baseline) *baseline = b;
+  return sz;
+}
+
+enum class Align { kLeft, kCenter, kRight };
+
+// Draws text with its top edge at y.
+void putText(cv::Mat& img, const std::string& s, cv::Point at, double scale, Align align,
+             const cv::Scalar& color = kBlack, int thickness = 1) {
+  const cv::Size sz = textSize(s, scale);
+  int x = at.x;
+  if (align == Align::kCenter) x -= sz.width / 2;
+  if (align == Align::kRight) x -= sz.width;
+  cv::putText(img, s, {x, at.y + sz.height}, kFont, scale, color, thickness, cv::LINE_AA);
+}
+
+// Text turned 90° counter-clockwise, centred on `center` (the y-axis label).
+void putVerticalText(cv::Mat& img, const std::string& s, cv::Point center, double scale) {
+  int base = 0;
+  const cv::Size sz = textSize(s, scale, &base);
+  cv::Mat strip(sz.height + base + 4, sz.width + 4, img.type(), kWhite);
+  cv::putText(strip, s, {2, sz.height + 2}, kFont, scale, kBlack, 1, cv::LINE_AA);
+  cv::Mat turned;
+  cv::rotate(strip, turned, cv::ROTATE_90_COUNTERCLOCKWISE);
+  cv::Rect roi(center.x - turned.cols / 2, center.y - turned.rows / 2, turned.cols, turned.rows);
+  roi &= cv::Rect(0, 0, img.cols, img.rows);
+  if (roi.area() > 0) turned(cv::Rect(0, 0, roi.width, roi.height)).copyTo(img(roi));
+}
+
+struct Axes {
+  cv::Rect box;
+  double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
+  cv::Point2d toPixel(double x, double y) const {
+    return {box.x + (x - x0) / (x1 - x0) * box.width, box.y + box.height - (y - y0) / (y1 - y0) * box.height};
+  }
+  cv::Point toFixed(double x, double y) const {
+    const cv::Point2d p = toPixel(x, y);
+    return {cvRound(p.x * kSub), cvRound(p.y * kSub)};
+  }
+};
+
+// Frame, grid, ticks, tick labels, axis labels and title around `ax.box`.
+void drawAxes(cv::Mat& img, const Axes& ax, const std::string& title, const std::string& xlabel,
+              const std::string& ylabel) {
+  const int nx = std::max(3, ax.box.width / 110), ny = std::max(3, ax.box.height / 70);
+  const double sx = niceStep(ax.x1 - ax.x0, nx), sy = niceStep(ax.y1 - ax.y0, ny);
+  const int dx = decimalsFor(sx), dy = decimalsFor(sy);
+  const int bottom = ax.box.y + ax.box.height, left = ax.box.x, right = ax.box.x + ax.box.width;
+  int widest_ylabel = 0;
+  for (double v = std::ceil(ax.x0 / sx) * sx; v <= ax.x1 + 1e-9 * sx; v += sx) {
+    const int px = cvRound(ax.toPixel(v, ax.y0).x);
+    cv::line(img, {px, ax.box.y}, {px, bottom}, kGrid, 1);
+    cv::line(img, {px, bottom}, {px, bottom + 5}, kBlack, 1);
+    putText(img, fmt::format("{:.{}f}", std::abs(v) < 0.5 * sx ? 0.0 : v, dx), {px, bottom + 9}, kTickScale,
+            Align::kCenter);
+  }
+  for (double v = std::ceil(ax.y0 / sy) * sy; v <= ax.y1 + 1e-9 * sy; v += sy) {
+    const int py = cvRound(ax.toPixel(ax.x0, v).y);
+    cv::line(img, {left, py}, {right, py}, kGrid, 1);
+    cv::line(img, {left - 5, py}, {left, py}, kBlack, 1);
+    const std::string s = fmt::format("{:.{}f}", std::abs(v) < 0.5 * sy ? 0.0 : v, dy);
+    const cv::Size sz = textSize(s, kTickScale);
+    widest_ylabel = std::max(widest_ylabel, sz.width);
+    putText(img, s, {left - 9, py - sz.height / 2}, kTickScale, Align::kRight);
+  }
+  cv::rectangle(img, ax.box, kBlack, 1);
+  const int tick_h = textSize("0", kTickScale).height;
+  putText(img, xlabel, {ax.box.x + ax.box.width / 2, bottom + 9 + tick_h + 10}, kLabelScale, Align::kCenter);
+  putVerticalText(img, ylabel, {left - 9 - widest_ylabel - 16, ax.box.y + ax.box.height / 2}, kLabelScale);
+  putText(img, title, {ax.box.x + ax.box.width / 2, ax.box.y - 28}, kTitleScale, Align::kCenter, kBlack, 1);
+}
+
+struct LegendEntry {
+  enum Kind { kLine, kMarker, kPatch };
+  std::string label;
+  cv::Scalar color;
+  Kind kind = kLine;
+};
+
+// Legend in the corner of the box that covers the fewest data points.
+void drawLegend(cv::Mat& img, const Axes& ax, const std::vector<LegendEntry>& entries,
+                const std::vector<cv::Point2d>& data) {
+  if (entries.empty()) return;
+  int w = 0;
+  for (const auto& e : entries) w = std::max(w, textSize(e.label, kLabelScale).width);
+  const int row = 22, pad = 8, sample = 30;
+  const cv::Size size(pad * 3 + sample + w, pad * 2 + row * static_cast<int>(entries.size()) - 4);
+  const int m = 10;
+  const std::array<cv::Point, 4> corners = {
+      cv::Point(ax.box.x + m, ax.box.y + m), cv::Point(ax.box.x + ax.box.width - m - size.width, ax.box.y + m),
+      cv::Point(ax.box.x + m, ax.box.y + ax.box.height - m - size.height),
+      cv::Point(ax.box.x + ax.box.width - m - size.width, ax.box.y + ax.box.height - m - size.height)};
+  std::size_t best = 0, best_count = std::numeric_limits<std::size_t>::max();
+  for (std::size_t c = 0; c < corners.size(); ++c) {
+    const cv::Rect r(corners[c], size);
+    std::size_t count = 0;
+    for (const auto& p : data)
+      if (r.contains(cv::Point(cvRound(p.x), cvRound(p.y)))) ++count;
+    if (count < best_count) {
+      best = c;
+      best_count = count;
+    }
+  }
+  const cv::Rect r(corners[best], size);
+  cv::rectangle(img, r, kWhite, cv::FILLED);
+  cv::rectangle(img, r, cv::Scalar(150, 150, 150), 1);
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    const int cy = r.y + pad + static_cast<int>(i) * row + 7;
+    const cv::Point a(r.x + pad, cy), b(r.x + pad + sample, cy);
+    switch (entries[i].kind) {
+      case LegendEntry::kMarker: cv::circle(img, (a + b) / 2, 6, entries[i].color, cv::FILLED, cv::LINE_AA); break;
+      case LegendEntry::kPatch:
+        cv::rectangle(img, a - cv::Point(0, 7), b + cv::Point(0, 7), entries[i].color, cv::FILLED);
+        break;
+      case LegendEntry::kLine: cv::line(img, a, b, entries[i].color, 3, cv::LINE_AA); break;
+    }
+    putText(img, entries[i].label, {r.x + 2 * pad + sample, cy - textSize("Ag", kLabelScale).height / 2 - 1},
+            kLabelScale, Align::kLeft);
+  }
+}
+
+cv::Rect plotBox(cv::Size size) {
+  const int left = 95, right = 25, top = 55, bottom = 62;
+  return {left, top, std::max(10, size.width - left - right), std::max(10, size.height - top - bottom)};
+}
+
+void drawPolyline(cv::Mat& img, const Axes& ax, const std::vector<cv::Point2d>& px, const cv::Scalar& color,
+                  int thickness) {
+  if (px.size() < 2) return;
+  std::vector<cv::Point> pts;
+  pts.reserve(px.size());
+  for (const auto& p : px) pts.emplace_back(cvRound(p.x * kSub), cvRound(p.y * kSub));
+  cv::Mat clip = img(ax.box);  // lines stay inside the frame
+  const cv::Point off(cvRound(ax.box.x * kSub), cvRound(ax.box.y * kSub));
+  for (auto& p : pts) p -= off;
+  cv::polylines(clip, pts, false, color, thickness, cv::LINE_AA, kShift);
+}
+
+}  // namespace
+
+cv::Scalar seriesColor(std::size_t i) {
+  // Tableau-10 without grey (BGR): blue, orange, green, red, purple, brown, pink, olive, cyan.
+  static const std::array<cv::Scalar, 9> palette = {
+      cv::Scalar(180, 119, 31), cv::Scalar(14, 127, 255), cv::Scalar(44, 160, 44),
+      cv::Scalar(40, 39, 214),  cv::Scalar(189, 103, 148), cv::Scalar(75, 86, 140),
+      cv::Scalar(194, 119, 227), cv::Scalar(34, 189, 188), cv::Scalar(207, 190, 23)};
+  return palette[i % palette.size()];
+}
+
+cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& title, cv::Size size) {
+  cv::Mat img(size, CV_8UC3, kWhite);
+  double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin, ymin = xmin, ymax = -xmin;
+  for (const auto& tr : tracks)
+    for (const Vec3& p : tr.p) {
+      xmin = std::min(xmin, p.x());
+      xmax = std::max(xmax, p.x());
+      ymin = std::min(ymin, p.y());
+      ymax = std::max(ymax, p.y());
+    }
+  if (!std::isfinite(xmin)) xmin = ymin = 0.0, xmax = ymax = 1.0;
+  // Equal scale on both axes (a top view must not distort shapes), 6% margin around the data.
+  Axes ax;
+  ax.box = plotBox(size);
+  const double span = std::max({xmax - xmin, ymax - ymin, 1e-3});
+  const double pad = 0.06 * span;
+  const double rx = xmax - xmin + 2 * pad, ry = ymax - ymin + 2 * pad;
+  const double scale = std::min(ax.box.width / rx, ax.box.height / ry);  // px per m
+  const double cx = 0.5 * (xmin + xmax), cy = 0.5 * (ymin + ymax);
+  ax.x0 = cx - 0.5 * ax.box.width / scale;
+  ax.x1 = cx + 0.5 * ax.box.width / scale;
+  ax.y0 = cy - 0.5 * ax.box.height / scale;
+  ax.y1 = cy + 0.5 * ax.box.height / scale;
+  drawAxes(img, ax, title, "x [m]", "y [m]");
+
+  std::vector<LegendEntry> legend;
+  std::vector<cv::Point2d> all;
+  for (const auto& tr : tracks) {
+    std::vector<cv::Point2d> px;
+    px.reserve(tr.p.size());
+    for (const Vec3& p : tr.p) px.push_back(ax.toPixel(p.x(), p.y()));
+    drawPolyline(img, ax, px, tr.color, tr.thickness);
+    all.insert(all.end(), px.begin(), px.end());
+    legend.push_back({tr.label, tr.color, LegendEntry::kLine});
+  }
+  for (const auto& tr : tracks)
+    if (!tr.p.empty()) {
+      const cv::Point2d s = ax.toPixel(tr.p.front().x(), tr.p.front().y());
+      cv::circle(img, {cvRound(s.x * kSub), cvRound(s.y * kSub)}, 6 * 16, tr.color, cv::FILLED, cv::LINE_AA,
+                 kShift);
+    }
+  if (!tracks.empty()) legend.push_back({"start", kGtColor, LegendEntry::kMarker});
+  drawLegend(img, ax, legend, all);
+  return img;
+}
+
+cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& ylabel,
+                       cv::Size size, double shade_t0, double shade_t1, const std::string& shade_label) {
+  cv::Mat img(size, CV_8UC3, kWhite);
+  double tmin = std::numeric_limits<double>::infinity(), tmax = -tmin, ymin = 0.0, ymax = 0.0;
+  for (const auto& c : curves) {
+    for (double t : c.t) {
+      tmin = std::min(tmin, t);
+      tmax = std::max(tmax, t);
+    }
+    for (double y : c.y)
+      if (std::isfinite(y)) {
+        ymin = std::min(ymin, y);
+        ymax = std::max(ymax, y);
+      }
+  }
+  if (!std::isfinite(tmin)) tmin = 0.0, tmax = 1.0;
+  if (tmax <= tmin) tmax = tmin + 1.0;
+  if (ymax <= ymin) ymax = ymin + 1.0;
+  Axes ax;
+  ax.box = plotBox(size);
+  ax.x0 = tmin;
+  ax.x1 = tmax;
+  ax.y0 = ymin;
+  ax.y1 = ymax + 0.08 * (ymax - ymin);
+  if (shade_t1 > shade_t0) {
+    const double a = std::max(shade_t0, ax.x0), b = std::min(shade_t1, ax.x1);
+    if (b > a) {
+      const cv::Point2d pa = ax.toPixel(a, ax.y1), pb = ax.toPixel(b, ax.y0);
+      cv::rectangle(img, cv::Point(cvRound(pa.x), cvRound(pa.y)), cv::Point(cvRound(pb.x), cvRound(pb.y)), kShade,
+                    cv::FILLED);
+    }
+  }
+  drawAxes(img, ax, title, "time since start [s]", ylabel);
+  std::vector<LegendEntry> legend;
+  std::vector<cv::Point2d> all;
+  for (const auto& c : curves) {
+    std::vector<cv::Point2d> px;
+    const std::size_t n = std::min(c.t.size(), c.y.size());
+    px.reserve(n);
+    for (std::size_t i = 0; i < n; ++i)
+      if (std::isfinite(c.y[i])) px.push_back(ax.toPixel(c.t[i], c.y[i]));
+    drawPolyline(img, ax, px, c.color, 2);
+    all.insert(all.end(), px.begin(), px.end());
+    legend.push_back({c.label, c.color, LegendEntry::kLine});
+  }
+  if (shade_t1 > shade_t0 && !shade_label.empty()) legend.push_back({shade_label, kShade, LegendEntry::kPatch});
+  drawLegend(img, ax, legend, all);
+  return img;
+}
+
+namespace {
+std::string baseName(const std::string& path) {
+  const auto k = path.find_last_of('/');
+  return k == std::string::npos ? path : path.substr(k + 1);
+}
+}  // namespace
+
+cv::Mat drawEvalFigure(const EvalResult& r) {
+  const EvalOptions& o = r.options;
+  PlotTrack gt{"ground truth (" + baseName(o.gt_name) + ")", {}, kGtColor, 2};
+  PlotTrack est{"estimate (" + baseName(o.est_name) + ")", {}, seriesColor(0), 2};
+  PlotCurve err{"XY error", {}, {}, seriesColor(3)};
+  gt.p.reserve(r.poses.size());
+  est.p.reserve(r.poses.size());
+  err.t.reserve(r.poses.size());
+  err.y.reserve(r.poses.size());
+  double t_window_end = r.t_first;
+  for (const PoseError& e : r.poses) {
+    gt.p.push_back(e.p_gt);
+    est.p.push_back(e.p_est);
+    err.t.push_back(e.t - r.t_first);
+    err.y.push_back(e.errorXY());
+    if (e.in_window) t_window_end = e.t;
+  }
+  std::string how = "not aligned";
+  if (o.align != AlignMode::kNone)
+    how = fmt::format("aligned with {} over {}", alignModeName(o.align),
+                      o.align_window > 0.0 ? fmt::format("the first {:g} s", o.align_window)
+                                           : std::string("the whole run"));
+  const int width = 1000;
+  cv::Mat top = drawTopView({gt, est}, "Top view (x-y), estimate " + how, {width, 720});
+  const bool shade = o.align != AlignMode::kNone && o.align_window > 0.0;
+  cv::Mat bottom = drawTimeSeries(
+      {err},
+      fmt::format("XY error sqrt(dx^2 + dy^2): RMSE planar {:.3f} m, paper XY {:.3f} m, max 3D {:.3f} m",
+                  r.rmse_planar, r.xy_paper, r.max_3d),
+      "XY error [m]", {width, 360}, 0.0, shade ? t_window_end - r.t_first : 0.0, "alignment window");
+  cv::Mat fig;
+  cv::vconcat(top, bottom, fig);
+  return fig;
+}
+
+void writeImage(const std::string& path, const cv::Mat& image) {
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, image);
+  } catch (const cv::Exception& e) {
+    throw InputError(path + ": cannot write the image (" + e.err + ").");
+  }
+  if (!ok) throw InputError(path + ": cannot write the image (check the folder and the extension, e.g. .png).");
+}
+
+}  // namespace dvio::eval

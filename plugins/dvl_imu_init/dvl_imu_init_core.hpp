@@ -1,0 +1,303 @@
+// DVL-IMU-pressure initialization (issue 4; after the paper's reference [INS-DVL-Pressure, Zhao
+// 2022] and Troni & Whitcomb 2015), header-only so that tests/plugins_init checks the very code
+// the plugin runs.
+//
+// Two alignments of roll, pitch and gyro bias (yaw is 0 by definition of G, docs/conventions.md):
+//
+//  * static: with ^G a = 0 and ω = 0 the accelerometer reads a_m = −R_ItoGᵀ g + b_a, so the mean
+//    specific force points "up" in the IMU frame; the mean gyro rate is b_g (Earth rate, 7.3e-5
+//    rad/s, is below a MEMS gyro's bias and is neglected).
+//
+//  * DVL-aided (moving start): gravity is the specific force minus the vehicle's acceleration, the
+//    latter known from the DVL (Troni & Whitcomb 2015: expected acceleration from the DVL velocity
+//    and its derivative, rotated into one frame).  Rather than differentiating the noisy 4 Hz
+//    velocity we fit it: in the IMU frame at the window start, I0, the velocity
+//    u(t) = R_0ᵀ ^G v(t) = ΔR(t) v_I(t) obeys du/dt = ΔR(t) f(t) + g_0 (f the specific force,
+//    g_0 = R_0ᵀ g, ΔR = R_0ᵀ R(t) from the gyro), so
+//        ΔR(τ_j) v_I(τ_j) − ∫_{t0}^{τ_j} ΔR f dt = v_0 + (τ_j − t_0) g_0                     (A)
+//    for every DVL sample j, with v_I = R_DtoI v_D − ω × p_ID (Eq. 5 inverted).  (A) is the DVL
+//    velocity fitted by the curve whose derivative is the rotated specific force plus gravity; it
+//    is linear in v_0 and g_0 and is solved by least squares together with a correction of the gyro
+//    bias (Gauss-Newton: ΔR depends on b_g through the usual preintegration Jacobian
+//    ΔR(b + δb) ≈ ΔR(b) Exp(J δb)), with a prior on b_g (the mean rate) for its component that
+//    the gravity direction cannot see (rotation about the vertical).  The accelerometer bias is not
+//    separable from g_0 over a short window and is neglected (it tilts the solution by |b_a⊥|/g,
+//    which the initial covariance carries as a correlation, see tiltAccelBiasJacobian).
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <vector>
+
+#include "dvio/math.hpp"
+#include "dvio/measurement.hpp"
+
+namespace dvio::init {
+
+/// A DVL velocity with its time already on the IMU clock (t_IMU = t_DVL + t_d).
+struct DvlSampleI {
+  double t = 0.0;
+  Vec3 v = Vec3::Zero();  ///< DVL-frame velocity
+};
+
+/// A pressure sample on the IMU clock.
+struct PressureSampleI {
+  double t = 0.0;
+  double pa = 0.0;
+};
+
+/// R_ItoG with yaw 0 whose "up" axis, seen from the IMU frame, is `up_I` (= R_ItoGᵀ e_z).
+/// With R = Rz(ψ) Ry(θ) Rx(φ): Rᵀ e_z = (−sin θ, sin φ cos θ, cos φ cos θ).
+inline Mat3 attitudeFromUp(const Vec3& up_I) {
+  const Vec3 u = up_I.normalized();
+  const double roll = std::atan2(u.y(), u.z());
+  const double pitch = std::atan2(-u.x(), std::hypot(u.y(), u.z()));
+  return rotationFromRpy(roll, pitch, 0.0);
+}
+
+/// Roll and pitch of R_ItoG (z-y-x convention of rotationFromRpy).
+inline Eigen::Vector2d rollPitchOf(const Mat3& R_ItoG) {
+  const Vec3 u = R_ItoG.transpose() * Vec3::UnitZ();
+  return {std::atan2(u.y(), u.z()), std::atan2(-u.x(), std::hypot(u.y(), u.z()))};
+}
+
+/// First-order tilt error caused by an accelerometer bias the alignment neglects: the alignment
+/// sees up + b_a/g instead of up, so (for R = R̂ Exp(δθ)) δθ = ⌊û⌋ b_a / g.  Used to correlate the
+/// initial orientation and accelerometer-bias covariance.
+inline Mat3 tiltAccelBiasJacobian(const Vec3& up_I, double gravity) {
+  return skew(up_I.normalized()) / gravity;
+}
+
+/// Statistics of the motion test over a window.
+struct MotionStats {
+  double gyro_std = 0.0;   ///< largest per-axis standard deviation of ω_m (rad/s)
+  double accel_std = 0.0;  ///< largest per-axis standard deviation of a_m (m/s^2)
+  double dvl_speed = 0.0;  ///< |mean DVL velocity| (m/s), 0 without DVL samples
+  int dvl_count = 0;
+};
+
+inline MotionStats motionStats(const ImuSample* imu, std::size_t n, const DvlSampleI* dvl, std::size_t nd) {
+  MotionStats s;
+  if (n < 2) return s;
+  Vec3 mw = Vec3::Zero(), ma = Vec3::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    mw += imu[i].w;
+    ma += imu[i].a;
+  }
+  mw /= static_cast<double>(n);
+  ma /= static_cast<double>(n);
+  Vec3 vw = Vec3::Zero(), va = Vec3::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    vw += (imu[i].w - mw).cwiseAbs2();
+    va += (imu[i].a - ma).cwiseAbs2();
+  }
+  s.gyro_std = std::sqrt(vw.maxCoeff() / static_cast<double>(n - 1));
+  s.accel_std = std::sqrt(va.maxCoeff() / static_cast<double>(n - 1));
+  if (nd > 0) {
+    Vec3 mv = Vec3::Zero();
+    for (std::size_t j = 0; j < nd; ++j) mv += dvl[j].v;
+    s.dvl_speed = (mv / static_cast<double>(nd)).norm();
+    s.dvl_count = static_cast<int>(nd);
+  }
+  return s;
+}
+
+struct StaticAlignment {
+  Mat3 R_ItoG = Mat3::Identity();
+  Vec3 bg = Vec3::Zero();
+  Vec3 up_I = Vec3::UnitZ();
+  double specific_force_norm = 0.0;  ///< |mean a_m|, compared with g as a sanity check
+  Vec3 mean_w = Vec3::Zero();
+};
+
+/// Static alignment over imu[0, n).
+inline StaticAlignment staticAlignment(const ImuSample* imu, std::size_t n) {
+  StaticAlignment out;
+  Vec3 mw = Vec3::Zero(), ma = Vec3::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    mw += imu[i].w;
+    ma += imu[i].a;
+  }
+  mw /= static_cast<double>(std::max<std::size_t>(n, 1));
+  ma /= static_cast<double>(std::max<std::size_t>(n, 1));
+  out.bg = mw;
+  out.mean_w = mw;
+  out.specific_force_norm = ma.norm();
+  out.up_I = ma.normalized();
+  out.R_ItoG = attitudeFromUp(out.up_I);
+  return out;
+}
+
+struct DvlAidedOptions {
+  Mat3 R_DtoI = Mat3::Identity();
+  Vec3 p_ID = Vec3::Zero();
+  Vec3 dvl_sigma = Vec3::Constant(0.05);  ///< per DVL axis, m/s
+  Vec3 bg_prior = Vec3::Zero();           ///< prior mean of b_g
+  double bg_prior_sigma = 1e-2;           ///< rad/s
+  int iterations = 4;                     ///< Gauss-Newton iterations on b_g
+};
+
+struct DvlAidedAlignment {
+  bool ok = false;
+  Mat3 R_ItoG_end = Mat3::Identity();  ///< at the last IMU sample, yaw 0
+  Vec3 up_end = Vec3::UnitZ();         ///< R_ItoGᵀ e_z at the last sample
+  Vec3 bg = Vec3::Zero();
+  Vec3 v_I_end = Vec3::Zero();  ///< IMU velocity in the IMU frame at the last sample
+  Vec3 g0 = Vec3::Zero();       ///< gravity in I0 (unconstrained estimate; |g0| ≈ g is a check)
+  double chi2_per_dof = 0.0;    ///< normalized residual of (A)
+  int dvl_used = 0;
+};
+
+/// Solves (A) over the IMU samples imu[0, n) and the DVL samples inside their time span.
+/// `scratch_*` vectors are reused between calls (no allocation once they have grown).
+class DvlAidedSolver {
+ public:
+  DvlAidedAlignment solve(const ImuSample* imu, std::size_t n, const DvlSampleI* dvl, std::size_t nd,
+                          const DvlAidedOptions& opt) {
+    DvlAidedAlignment out;
+    if (n < 3) return out;
+    const double t0 = imu[0].t, tN = imu[n - 1].t;
+    Vec3 b = opt.bg_prior;
+    Eigen::Matrix<double, 9, 1> x = Eigen::Matrix<double, 9, 1>::Zero();
+    for (int it = 0; it < std::max(1, opt.iterations); ++it) {
+      preintegrate(imu, n, b);
+      Eigen::Matrix<double, 9, 9> AtA = Eigen::Matrix<double, 9, 9>::Zero();
+      Eigen::Matrix<double, 9, 1> Atb = Eigen::Matrix<double, 9, 1>::Zero();
+      int used = 0;
+      for (std::size_t j = 0; j < nd; ++j) {
+        const double tau = dvl[j].t;
+        if (tau < t0 || tau > tN) continue;
+        Row row;
+        if (!rowAt(imu, n, tau, dvl[j].v, b, opt, row)) continue;
+        Eigen::Matrix<double, 3, 9> A;
+        A << Mat3::Identity(), (tau - t0) * Mat3::Identity(), -row.Y;
+        // Whitening: the DVL noise rotated into I0 has covariance M Σ Mᵀ, M = ΔR R_DtoI.
+        const Mat3 W = row.M * opt.dvl_sigma.cwiseInverse().asDiagonal() * row.M.transpose();
+        const Eigen::Matrix<double, 3, 9> WA = W * A;
+        const Vec3 Wy = W * row.y;
+        AtA += WA.transpose() * WA;
+        Atb += WA.transpose() * Wy;
+        ++used;
+      }
+      if (used < 4) return out;  // 12 equations for 9 unknowns at least
+      // Prior on the total bias b + δb ≈ bg_prior.
+      const double wp = 1.0 / (opt.bg_prior_sigma * opt.bg_prior_sigma);
+      AtA.block<3, 3>(6, 6) += wp * Mat3::Identity();
+      Atb.segment<3>(6) += wp * (opt.bg_prior - b);
+      x = AtA.ldlt().solve(Atb);
+      if (!x.allFinite()) return out;
+      b += x.segment<3>(6);
+      if (x.segment<3>(6).norm() < 1e-10) break;
+    }
+    // Final pass at the converged bias for the residual and the end-of-window quantities.
+    preintegrate(imu, n, b);
+    const Vec3 v0 = x.head<3>(), g0 = x.segment<3>(3);
+    double chi2 = 0.0;
+    int used = 0;
+    for (std::size_t j = 0; j < nd; ++j) {
+      const double tau = dvl[j].t;
+      if (tau < t0 || tau > tN) continue;
+      Row row;
+      if (!rowAt(imu, n, tau, dvl[j].v, b, opt, row)) continue;
+      const Mat3 W = row.M * opt.dvl_sigma.cwiseInverse().asDiagonal() * row.M.transpose();
+      chi2 += (W * (row.y - v0 - (tau - t0) * g0)).squaredNorm();
+      ++used;
+    }
+    out.chi2_per_dof = used > 3 ? chi2 / (3.0 * used - 9.0) : 0.0;
+    out.dvl_used = used;
+    out.g0 = g0;
+    out.bg = b;
+    // End of the window: up in I_end is ΔR_endᵀ (−ĝ_0) because g = −|g| e_z in G.
+    const Mat3& dR = dR_[n - 1];
+    out.up_end = dR.transpose() * (-g0.normalized());
+    out.R_ItoG_end = attitudeFromUp(out.up_end);
+    out.v_I_end = dR.transpose() * (v0 + (tN - t0) * g0 + S_[n - 1]);
+    out.ok = g0.allFinite() && out.v_I_end.allFinite();
+    return out;
+  }
+
+ private:
+  struct Row {
+    Vec3 y;  ///< left side of (A) at the current bias
+    Mat3 Y;  ///< ∂y/∂b_g
+    Mat3 M;  ///< ΔR R_DtoI (rotation of the DVL noise into I0)
+  };
+
+  /// ΔR_k = R_0ᵀ R(t_k), S_k = ∫ ΔR f dt (trapezoid), J_k = ∂ΔR_k/∂b_g (right perturbation) and
+  /// dS_k = ∂S_k/∂b_g at the IMU sample times.
+  void preintegrate(const ImuSample* imu, std::size_t n, const Vec3& b) {
+    dR_.resize(n);
+    S_.resize(n);
+    J_.resize(n);
+    dS_.resize(n);
+    dR_[0].setIdentity();
+    S_[0].setZero();
+    J_[0].setZero();
+    dS_[0].setZero();
+    for (std::size_t k = 0; k + 1 < n; ++k) {
+      const double dt = imu[k + 1].t - imu[k].t;
+      const Vec3 w = 0.5 * (imu[k].w + imu[k + 1].w) - b;
+      const Mat3 E = expSO3(w * dt);
+      dR_[k + 1] = dR_[k] * E;
+      J_[k + 1] = E.transpose() * J_[k] - rightJacobianSO3(w * dt) * dt;
+      S_[k + 1] = S_[k] + 0.5 * dt * (dR_[k] * imu[k].a + dR_[k + 1] * imu[k + 1].a);
+      dS_[k + 1] = dS_[k] - 0.5 * dt * (dR_[k] * skew(imu[k].a) * J_[k] + dR_[k + 1] * skew(imu[k + 1].a) * J_[k + 1]);
+    }
+  }
+
+  /// The row of (A) for a DVL sample at IMU time tau (interpolated inside its IMU interval).
+  bool rowAt(const ImuSample* imu, std::size_t n, double tau, const Vec3& v_D, const Vec3& b,
+             const DvlAidedOptions& opt, Row& row) const {
+    const auto it = std::upper_bound(imu, imu + n, tau, [](double t, const ImuSample& s) { return t < s.t; });
+    std::size_t k = static_cast<std::size_t>(it - imu);
+    k = k == 0 ? 0 : k - 1;
+    if (k + 1 >= n) k = n - 2;
+    const double dt = imu[k + 1].t - imu[k].t;
+    if (!(dt > 0.0)) return false;
+    const double s = std::clamp((tau - imu[k].t) / dt, 0.0, 1.0);
+    const double h = s * dt;
+    const Vec3 w_mid = 0.5 * (imu[k].w + imu[k + 1].w) - b;
+    const Mat3 E = expSO3(w_mid * h);
+    const Mat3 dR = dR_[k] * E;
+    const Mat3 J = E.transpose() * J_[k] - rightJacobianSO3(w_mid * h) * h;
+    const Vec3 f = (1.0 - s) * imu[k].a + s * imu[k + 1].a;
+    const Vec3 S = S_[k] + 0.5 * h * (dR_[k] * imu[k].a + dR * f);
+    const Mat3 dS = dS_[k] - 0.5 * h * (dR_[k] * skew(imu[k].a) * J_[k] + dR * skew(f) * J);
+    const Vec3 w = (1.0 - s) * imu[k].w + s * imu[k + 1].w - b;
+    // Eq. 5 inverted: v_I = R_DtoI v_D − ω × p_ID; ∂v_I/∂b_g = −⌊p_ID⌋.
+    const Vec3 v_I = opt.R_DtoI * v_D - w.cross(opt.p_ID);
+    row.y = dR * v_I - S;
+    // y(b + δb) = ΔR Exp(J δb) v_I(b + δb) − S − dS δb ≈ y − ΔR (⌊v_I⌋ J + ⌊p_ID⌋) δb − dS δb.
+    row.Y = -dR * (skew(v_I) * J + skew(opt.p_ID)) - dS;
+    row.M = dR * opt.R_DtoI;
+    return true;
+  }
+
+  std::vector<Mat3> dR_, J_, dS_;
+  std::vector<Vec3> S_;
+};
+
+/// Pressure at time t from the samples: a straight-line fit when they span enough time (so a
+/// vertical motion during the window does not bias the reference), else their mean.
+inline double pressureAt(const PressureSampleI* p, std::size_t n, double t) {
+  if (n == 0) return std::nan("");
+  double mt = 0.0, mp = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    mt += p[i].t;
+    mp += p[i].pa;
+  }
+  mt /= static_cast<double>(n);
+  mp /= static_cast<double>(n);
+  double stt = 0.0, stp = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    stt += (p[i].t - mt) * (p[i].t - mt);
+    stp += (p[i].t - mt) * (p[i].pa - mp);
+  }
+  if (n < 3 || stt < 1e-6) return mp;
+  return mp + (stp / stt) * (t - mt);
+}
+
+}  // namespace dvio::init

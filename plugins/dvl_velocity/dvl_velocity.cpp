@@ -1,0 +1,282 @@
+// dvl_velocity: the DVL velocity update of paper §III.C (Eq. 5), with the lever arm through the
+// bias-corrected gyro rate and, each switchable, the DVL-IMU rotation and translation, a DVL scale
+// factor and the DVL-IMU time offset estimated as calibration variables.  The model and its
+// Jacobians live in dvl_velocity_model.hpp (unit-tested against central differences).
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dvio/error.hpp"
+#include "dvio/kernel.hpp"
+#include "dvio/plugin.hpp"
+#include "dvl_velocity_model.hpp"
+
+namespace {
+
+using dvio::Mat3;
+using dvio::Quat;
+using dvio::Vec3;
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::string fmtNum(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+class DvlVelocityPlugin final : public dvio::Plugin {
+ public:
+  dvio::PluginInfo info() const override {
+    return {"dvl_velocity", "1.0.0",
+            "DVL bottom/ice-track velocity update (paper Eq. 5) with optional extrinsic, scale and time-offset "
+            "calibration",
+            {dvio::Role::SensorUpdate}};
+  }
+
+  void declare(dvio::ParamSchema& s) const override {
+    s.add("sigma", std::vector<double>{0.05, 0.05, 0.05}, "m/s", "measurement noise per DVL axis (1 sigma)", 3);
+    s.add("max_speed", 5.0, "m/s", "a velocity component beyond this is a sentinel (lost lock): sample skipped");
+    s.add("R_DtoI", std::vector<double>{}, "",
+          "DVL-to-IMU rotation ^I_D R as quaternion x,y,z,w; empty: meta.yaml imu_T_dvl");
+    s.add("p_ID", std::vector<double>{}, "m", "DVL origin in the IMU frame ^I p_D; empty: meta.yaml imu_T_dvl");
+    s.add("scale", 1.0, "", "initial DVL scale factor s (z = s h)");
+    s.add("time_offset", 0.0, "s",
+          "initial DVL time offset t_d (t_IMU = t_DVL + t_d); when not given, meta.yaml time_offset_dvl");
+    s.add("estimate_rotation", false, "estimate ^I_D R as a calibration variable");
+    s.add("sigma_rotation", 0.02, "rad", "prior sigma of the DVL-IMU rotation (each axis)");
+    s.add("estimate_translation", false, "estimate ^I p_D as a calibration variable");
+    s.add("sigma_translation", 0.02, "m", "prior sigma of the DVL-IMU translation (each axis)");
+    s.add("estimate_scale", false, "estimate the DVL scale factor");
+    s.add("sigma_scale", 0.05, "", "prior sigma of the scale factor");
+    s.add("estimate_time_offset", false, "estimate the DVL-IMU time offset t_d");
+    s.add("sigma_time_offset", 0.1, "s", "prior sigma of the time offset");
+    s.add("angular_accel_window", 0.1, "s",
+          "span of the gyro difference giving the angular acceleration in the time-offset Jacobian; 0 neglects it");
+    s.add("chi2_multiplier", -1.0, "", "chi-square gate multiplier; negative: filter.chi2_multiplier");
+    s.add("silence_timeout", 1.0, "s", "no usable sample for this long: the DVL is reported silent");
+  }
+
+  void configure(const dvio::Params& p, dvio::Kernel& k) override {
+    const std::string key = "plugins." + instanceName() + ".";
+    const auto sig = p.get<std::vector<double>>("sigma");
+    if (sig.size() != 3)
+      throw dvio::InputError(key + "sigma: expected 3 numbers (m/s), got " + std::to_string(sig.size()) + ".");
+    for (double v : sig)
+      if (!(v > 0.0) || !std::isfinite(v))
+        throw dvio::InputError(key + "sigma: every entry must be a positive number of m/s.");
+    R_noise_ = Eigen::Vector3d(sig[0] * sig[0], sig[1] * sig[1], sig[2] * sig[2]).asDiagonal();
+    max_speed_ = positive(p, key, "max_speed");
+    alpha_window_ = p.get<double>("angular_accel_window");
+    if (!(alpha_window_ >= 0.0)) throw dvio::InputError(key + "angular_accel_window: must be >= 0 s.");
+    chi2_multiplier_ = p.get<double>("chi2_multiplier");
+    silence_timeout_ = positive(p, key, "silence_timeout");
+
+    // Extrinsics: meta.yaml unless the config overrides them.
+    const auto& meta = k.meta();
+    Quat q = meta.imu_T_dvl.q;
+    Vec3 t = meta.imu_T_dvl.p;
+    const auto qv = p.get<std::vector<double>>("R_DtoI");
+    if (!qv.empty()) {
+      if (qv.size() != 4)
+        throw dvio::InputError(key + "R_DtoI: expected 4 numbers (quaternion x, y, z, w), got " +
+                               std::to_string(qv.size()) + ".");
+      q = Quat(qv[3], qv[0], qv[1], qv[2]);
+      if (!(q.norm() > 1e-6) || !std::isfinite(q.norm()))
+        throw dvio::InputError(key + "R_DtoI: the quaternion has zero or non-finite norm.");
+    }
+    const auto pv = p.get<std::vector<double>>("p_ID");
+    if (!pv.empty()) {
+      if (pv.size() != 3)
+        throw dvio::InputError(key + "p_ID: expected 3 numbers (m), got " + std::to_string(pv.size()) + ".");
+      t = Vec3(pv[0], pv[1], pv[2]);
+    }
+    const double scale = p.get<double>("scale");
+    if (!(scale > 0.0)) throw dvio::InputError(key + "scale: must be positive.");
+    const double td = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_dvl;
+
+    const std::string n = instanceName();
+    R_DtoI_ = std::make_shared<dvio::RotationVar>(n + ".R_DtoI", q);
+    p_ID_ = std::make_shared<dvio::Vec3Var>(n + ".p_ID", t);
+    scale_ = std::make_shared<dvio::ScalarVar>(n + ".scale", dvio::ScalarVar::Vec::Constant(scale));
+    td_ = std::make_shared<dvio::ScalarVar>(n + ".t_d", dvio::ScalarVar::Vec::Constant(td));
+
+    est_rot_ = p.get<bool>("estimate_rotation");
+    est_trans_ = p.get<bool>("estimate_translation");
+    est_scale_ = p.get<bool>("estimate_scale");
+    est_td_ = p.get<bool>("estimate_time_offset");
+    if (est_rot_) register3(k, R_DtoI_, positive(p, key, "sigma_rotation"));
+    if (est_trans_) register3(k, p_ID_, positive(p, key, "sigma_translation"));
+    if (est_scale_) register1(k, scale_, positive(p, key, "sigma_scale"));
+    if (est_td_) register1(k, td_, positive(p, key, "sigma_time_offset"));
+
+    k.subscribe(*this, dvio::mtype::kDvl);
+    log(k, dvio::LogLevel::Info,
+        std::string("configured: sigma [") + fmtNum(sig[0]) + ", " + fmtNum(sig[1]) + ", " + fmtNum(sig[2]) +
+            "] m/s, t_d " + fmtNum(td) + " s, scale " + fmtNum(scale, 4) + "; estimating" +
+            (est_rot_ ? " rotation" : "") + (est_trans_ ? " translation" : "") + (est_scale_ ? " scale" : "") +
+            (est_td_ ? " time-offset" : "") + (!(est_rot_ || est_trans_ || est_scale_ || est_td_) ? " nothing" : ""));
+
+    const int cols = 9 + (est_rot_ ? 3 : 0) + (est_trans_ ? 3 : 0) + (est_scale_ ? 1 : 0) + (est_td_ ? 1 : 0);
+    H_.setZero(3, cols);
+    r_.setZero(3);
+    vars_.reserve(7);
+  }
+
+  /// t_IMU = t_DVL + t_d with the current estimate of t_d (docs/conventions.md, Time).
+  double processingTime(const dvio::Measurement& m) const override { return m.t + td_->value()(0); }
+
+  void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
+    const auto* d = dynamic_cast<const dvio::DvlVelocity*>(&m);
+    if (d == nullptr) return;
+    ++received_;
+    if (!dvio::dvl::dvlSampleUsable(d->v, d->valid, max_speed_)) {
+      ++invalid_;
+      // Flagged or sentinel samples keep arriving during a loss of lock: say when it started.
+      if (!silent_ && have_last_ && m.t - last_usable_t_ > silence_timeout_) {
+        silent_ = true;
+        log(k, dvio::LogLevel::Warn,
+            "DVL went silent at t = " + fmtNum(last_usable_t_) + " s (no usable sample since; invalid or sentinel)");
+      }
+      return;
+    }
+    if (have_last_) {
+      const double gap = m.t - last_usable_t_;
+      if (silent_ || gap > silence_timeout_) {
+        ++gaps_;
+        longest_gap_ = std::max(longest_gap_, gap);
+        log(k, dvio::LogLevel::Warn,
+            "DVL back at t = " + fmtNum(m.t) + " s after " + fmtNum(gap, 2) + " s silent (from t = " +
+                fmtNum(last_usable_t_) + " s)");
+      }
+    }
+    silent_ = false;
+    have_last_ = true;
+    last_usable_t_ = m.t;
+
+    const dvio::State& s = k.state();
+    const double t = s.time;  // = processingTime(m): the kernel propagated the state there
+    const dvio::ImuReading imu = k.imuAt(t);
+    dvio::dvl::DvlModelInput in;
+    in.R_ItoG = s.imu.q->R();
+    in.v_G = s.imu.v->value();
+    in.w_m = imu.w;
+    in.bg = s.imu.bg->value();
+    in.R_DtoI = R_DtoI_->R();
+    in.p_ID = p_ID_->value();
+    in.scale = scale_->value()(0);
+    in.a_m = imu.a;
+    in.ba = s.imu.ba->value();
+    in.gravity = k.gravity();
+    if (est_td_ && alpha_window_ > 0.0) {
+      // Angular acceleration for the lever-arm part of dh/dt: central gyro difference (the bias is
+      // constant over the span, so raw readings suffice).
+      const double h = 0.5 * alpha_window_;
+      in.alpha = (k.imuAt(t + h).w - k.imuAt(t - h).w) / alpha_window_;
+    }
+    const dvio::dvl::DvlModelOutput out = dvio::dvl::evaluateDvl(in);
+
+    // Column layout of H: the IMU blocks always, then the estimated calibration variables.  The
+    // list is rebuilt each time (no allocation: capacity is kept) so that it always names the
+    // kernel's current state variables.
+    vars_.clear();
+    vars_.push_back(s.imu.q);
+    vars_.push_back(s.imu.v);
+    vars_.push_back(s.imu.bg);
+    if (est_rot_) vars_.push_back(R_DtoI_);
+    if (est_trans_) vars_.push_back(p_ID_);
+    if (est_scale_) vars_.push_back(scale_);
+    if (est_td_) vars_.push_back(td_);
+
+    int c = 0;
+    H_.block<3, 3>(0, c) = out.H_theta;
+    c += 3;
+    H_.block<3, 3>(0, c) = out.H_v;
+    c += 3;
+    H_.block<3, 3>(0, c) = out.H_bg;
+    c += 3;
+    if (est_rot_) {
+      H_.block<3, 3>(0, c) = out.H_R_DtoI;
+      c += 3;
+    }
+    if (est_trans_) {
+      H_.block<3, 3>(0, c) = out.H_p_ID;
+      c += 3;
+    }
+    if (est_scale_) H_.col(c++) = out.H_scale;
+    if (est_td_) H_.col(c++) = out.H_td;
+    r_ = d->v - out.h;
+
+    dvio::UpdateOptions opt;
+    opt.who = instanceName();
+    opt.chi2_multiplier = chi2_multiplier_;
+    const dvio::UpdateResult res = k.update(vars_, H_, r_, R_noise_, opt);
+    if (res.accepted)
+      ++accepted_;
+    else
+      ++rejected_;
+  }
+
+  void finish(dvio::Kernel& k) override {
+    const std::string& n = instanceName();
+    k.report(n, "received", static_cast<double>(received_));
+    k.report(n, "accepted", static_cast<double>(accepted_));
+    k.report(n, "rejected", static_cast<double>(rejected_));
+    k.report(n, "invalid", static_cast<double>(invalid_));
+    k.report(n, "silent_gaps", static_cast<double>(gaps_));
+    k.report(n, "longest_gap_s", longest_gap_);
+    if (est_scale_) k.report(n, "scale", scale_->value()(0));
+    if (est_td_) k.report(n, "time_offset_s", td_->value()(0));
+    if (est_trans_) {
+      const Vec3 t = p_ID_->value();
+      k.report(n, "p_ID_x", t.x());
+      k.report(n, "p_ID_y", t.y());
+      k.report(n, "p_ID_z", t.z());
+    }
+    if (est_rot_) {
+      const Vec3 d = dvio::logSO3(k.meta().imu_T_dvl.R().transpose() * R_DtoI_->R());
+      k.report(n, "rotation_change_deg", d.norm() * 180.0 / kPi);
+    }
+    if (silent_)
+      log(k, dvio::LogLevel::Warn, "DVL still silent at the end of the run (since t = " + fmtNum(last_usable_t_) + " s)");
+  }
+
+ private:
+  static double positive(const dvio::Params& p, const std::string& key, const std::string& name) {
+    const double v = p.get<double>(name);
+    if (!(v > 0.0) || !std::isfinite(v)) throw dvio::InputError(key + name + ": must be a positive number.");
+    return v;
+  }
+  static void register3(dvio::Kernel& k, const dvio::VariablePtr& v, double sigma) {
+    k.registerVariable(v, Eigen::MatrixXd::Identity(3, 3) * sigma * sigma);
+  }
+  static void register1(dvio::Kernel& k, const dvio::VariablePtr& v, double sigma) {
+    k.registerVariable(v, Eigen::MatrixXd::Constant(1, 1, sigma * sigma));
+  }
+  void log(dvio::Kernel& k, dvio::LogLevel level, const std::string& msg) const {
+    if (k.logger().enabled(level)) k.logger().log(level, instanceName(), msg);
+  }
+
+  std::shared_ptr<dvio::RotationVar> R_DtoI_;
+  std::shared_ptr<dvio::Vec3Var> p_ID_;
+  std::shared_ptr<dvio::ScalarVar> scale_, td_;
+  bool est_rot_ = false, est_trans_ = false, est_scale_ = false, est_td_ = false;
+  Eigen::MatrixXd R_noise_ = Eigen::MatrixXd::Identity(3, 3);
+  double max_speed_ = 5.0, alpha_window_ = 0.1, chi2_multiplier_ = -1.0, silence_timeout_ = 1.0;
+
+  std::vector<dvio::VariablePtr> vars_;
+  Eigen::MatrixXd H_;
+  Eigen::VectorXd r_;
+
+  long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0, gaps_ = 0;
+  double longest_gap_ = 0.0;
+  bool silent_ = false, have_last_ = false;
+  double last_usable_t_ = 0.0;
+};
+
+}  // namespace
+
+DVIO_PLUGIN_EXPORT(DvlVelocityPlugin)

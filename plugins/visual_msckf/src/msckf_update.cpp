@@ -1,0 +1,234 @@
+#include "visual_msckf/msckf_update.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/QR>
+#include <boost/math/distributions/chi_squared.hpp>
+#include <cmath>
+
+namespace dvio::visual {
+
+double Chi2Table::quantile(int dof) {
+  if (dof < 1) return 0.0;
+  if (static_cast<int>(cache_.size()) <= dof) cache_.resize(static_cast<size_t>(dof) + 1, -1.0);
+  double& q = cache_[static_cast<size_t>(dof)];
+  if (q < 0.0) q = boost::math::quantile(boost::math::chi_squared(static_cast<double>(dof)), percentile_);
+  return q;
+}
+
+const char* toString(FeatureVerdict v) {
+  switch (v) {
+    case FeatureVerdict::Accepted: return "accepted";
+    case FeatureVerdict::RejectedChi2: return "rejected by the chi-square test";
+    case FeatureVerdict::RejectedProjection: return "behind a camera";
+    case FeatureVerdict::TooFewObservations: return "too few observations";
+  }
+  return "?";
+}
+
+MsckfUpdateBuilder::MsckfUpdateBuilder(Options o) : opt_(o), chi2_(o.chi2_percentile) {}
+
+void MsckfUpdateBuilder::reset(const std::vector<ClonePose>& clones, const CameraExtrinsic& ext,
+                               bool with_extrinsic, const Eigen::MatrixXd& P) {
+  clones_ = clones;
+  ext_ = ext;
+  with_ext_ = with_extrinsic;
+  cols_ = 6 * static_cast<int>(clones.size()) + (with_extrinsic ? 6 : 0);
+  ext_col_ = with_extrinsic ? 6 * static_cast<int>(clones.size()) : -1;
+  P_ = P;
+  rows_ = 0;
+  features_ = 0;
+  if (H_.cols() != cols_) H_.resize(H_.rows(), cols_);
+  Lambda_.setZero(cols_, cols_);
+  eta_.setZero(cols_);
+}
+
+void MsckfUpdateBuilder::ensureCapacity(int rows) {
+  if (H_.rows() >= rows) return;
+  const int n = std::max(rows, 2 * static_cast<int>(H_.rows()) + 64);
+  H_.conservativeResize(n, cols_);
+  r_.conservativeResize(n);
+}
+
+bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObservation>& obs,
+                                   Eigen::MatrixXd& Hx, Eigen::MatrixXd& Hf, Eigen::VectorXd& r) {
+  const int m = 2 * static_cast<int>(obs.size());
+  Hx.setZero(m, cols_);
+  Hf.resize(m, 3);
+  r.resize(m);
+  jac_.resize(obs.size());
+  // Whitening: dividing row u by σ_u and row v by σ_v makes the noise the identity (the defect of
+  // the published code was a pixel σ applied in normalized units).
+  const Eigen::Vector2d w(1.0 / opt_.sigma_u, 1.0 / opt_.sigma_v);
+  ProjectionJacobians pj;
+  for (size_t j = 0; j < obs.size(); ++j) {
+    const SlotObservation& o = obs[j];
+    if (!projectWithJacobians(clones_[static_cast<size_t>(o.slot)], ext_, p_G, pj)) return false;
+    ObsJacobian& J = jac_[j];
+    J.slot = o.slot;
+    J.J_clone = w.asDiagonal() * pj.H_clone;
+    J.J_ext = w.asDiagonal() * pj.H_extrinsic;
+    J.r = w.asDiagonal() * (o.uv - pj.z);
+    const int row = 2 * static_cast<int>(j);
+    Hx.block<2, 6>(row, 6 * o.slot) = J.J_clone;
+    if (with_ext_) Hx.block<2, 6>(row, ext_col_) = J.J_ext;
+    Hf.middleRows<2>(row) = w.asDiagonal() * pj.H_feature;
+    r.segment<2>(row) = J.r;
+  }
+  return true;
+}
+
+int MsckfUpdateBuilder::nullspaceProject(Eigen::Ref<Eigen::MatrixXd> Hf, Eigen::Ref<Eigen::MatrixXd> Hx,
+                                         Eigen::Ref<Eigen::VectorXd> r, Eigen::MatrixXd* M) {
+  const int m = static_cast<int>(Hf.rows());
+  const int k_max = std::min<int>(3, m);
+  Eigen::VectorXd v(m);
+  for (int k = 0; k < k_max; ++k) {
+    // Householder reflector (I - 2 v vᵀ) mapping Hf(k:m, k) onto the k-th axis.
+    const int len = m - k;
+    auto x = Hf.col(k).tail(len);
+    const double nx = x.norm();
+    if (!(nx > 0.0)) continue;  // column already zero below the diagonal
+    const double alpha = x(0) > 0.0 ? -nx : nx;
+    auto vk = v.head(len);
+    vk = x;
+    vk(0) -= alpha;
+    const double nv = vk.norm();
+    if (!(nv > 0.0)) continue;
+    vk /= nv;
+    auto apply = [&](auto&& A) {  // A(k:m, :) ← (I - 2 v vᵀ) A(k:m, :)
+      auto blk = A.bottomRows(len);
+      const Eigen::RowVectorXd t = vk.transpose() * blk;
+      blk.noalias() -= 2.0 * vk * t;
+    };
+    apply(Hf.rightCols(3 - k));
+    apply(Hx);
+    {
+      auto rb = r.tail(len);
+      const double t = vk.dot(rb);
+      rb -= 2.0 * t * vk;
+    }
+    if (M) {  // M ← Q_kᵀ M Q_k on both sides
+      auto rows = M->bottomRows(len);
+      const Eigen::RowVectorXd t = vk.transpose() * rows;
+      rows.noalias() -= 2.0 * vk * t;
+      auto cols = M->rightCols(len);
+      const Eigen::VectorXd u = cols * vk;
+      cols.noalias() -= 2.0 * u * vk.transpose();
+    }
+  }
+  return m - k_max;
+}
+
+FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
+                                              FeatureStats* stats) {
+  if (obs.size() < 2) return FeatureVerdict::TooFewObservations;
+  if (!linearize(p_G, obs, Hx_, Hf_, rf_)) return FeatureVerdict::RejectedProjection;
+  const int m = static_cast<int>(rf_.size());
+  const int nobs = static_cast<int>(obs.size());
+
+  // Innovation covariance before projection, M = H_x P H_xᵀ, using the block structure of H_x
+  // (each observation touches its clone's 6 columns and the extrinsic's 6).
+  G_.resize(m, cols_);
+  for (int j = 0; j < nobs; ++j) {
+    const ObsJacobian& J = jac_[static_cast<size_t>(j)];
+    G_.middleRows<2>(2 * j).noalias() = J.J_clone * P_.middleRows<6>(6 * J.slot);
+    if (with_ext_) G_.middleRows<2>(2 * j).noalias() += J.J_ext * P_.middleRows<6>(ext_col_);
+  }
+  M_.resize(m, m);
+  for (int j = 0; j < nobs; ++j) {
+    for (int l = j; l < nobs; ++l) {
+      const ObsJacobian& Jl = jac_[static_cast<size_t>(l)];
+      Eigen::Matrix2d b = G_.block<2, 6>(2 * j, 6 * Jl.slot) * Jl.J_clone.transpose();
+      if (with_ext_) b.noalias() += G_.block<2, 6>(2 * j, ext_col_) * Jl.J_ext.transpose();
+      M_.block<2, 2>(2 * j, 2 * l) = b;
+      M_.block<2, 2>(2 * l, 2 * j) = b.transpose();
+    }
+  }
+
+  // Keep the residual and Jacobian before the projection for the information form.
+  const int mo = nullspaceProject(Hf_, Hx_, rf_, &M_);
+  if (mo < 1) return FeatureVerdict::TooFewObservations;
+
+  // Chi-square test of Eq. 10: rₒᵀ (Hₒ P Hₒᵀ + I)⁻¹ rₒ against the dof = 2n - 3 quantile.
+  Eigen::MatrixXd S = M_.bottomRightCorner(mo, mo);
+  S.diagonal().array() += 1.0;
+  const auto ro = rf_.tail(mo);
+  const double chi2 = ro.dot(S.llt().solve(ro));
+  const double thr = opt_.chi2_multiplier * chi2_.quantile(mo);
+  if (stats) {
+    stats->chi2 = chi2;
+    stats->threshold = thr;
+    stats->dof = mo;
+  }
+  if (opt_.gate && !(chi2 <= thr)) return FeatureVerdict::RejectedChi2;
+
+  // Stack the projected rows.
+  ensureCapacity(rows_ + mo);
+  H_.middleRows(rows_, mo) = Hx_.bottomRows(mo);
+  r_.segment(rows_, mo) = ro;
+  rows_ += mo;
+  ++features_;
+
+  // Information form: Hₒᵀ Hₒ = H_xᵀ H_x - Tᵀ T with T = Q₁ᵀ H_x the first 3 projected rows (Q is
+  // orthogonal); H_xᵀ H_x is block sparse.  Likewise Hₒᵀ rₒ = H_xᵀ r - Tᵀ (Q₁ᵀ r).
+  for (int j = 0; j < nobs; ++j) {
+    const ObsJacobian& J = jac_[static_cast<size_t>(j)];
+    const int c = 6 * J.slot;
+    Lambda_.block<6, 6>(c, c).noalias() += J.J_clone.transpose() * J.J_clone;
+    eta_.segment<6>(c).noalias() += J.J_clone.transpose() * J.r;
+    if (with_ext_) {
+      const Eigen::Matrix<double, 6, 6> ce = J.J_ext.transpose() * J.J_clone;  // (ext, clone)
+      Lambda_.block<6, 6>(ext_col_, c) += ce;
+      Lambda_.block<6, 6>(c, ext_col_) += ce.transpose();
+      Lambda_.block<6, 6>(ext_col_, ext_col_).noalias() += J.J_ext.transpose() * J.J_ext;
+      eta_.segment<6>(ext_col_).noalias() += J.J_ext.transpose() * J.r;
+    }
+  }
+  const int nt = m - mo;
+  Lambda_.selfadjointView<Eigen::Lower>().rankUpdate(Hx_.topRows(nt).transpose(), -1.0);
+  eta_.noalias() -= Hx_.topRows(nt).transpose() * rf_.head(nt);
+  return FeatureVerdict::Accepted;
+}
+
+void MsckfUpdateBuilder::compress(Compression method, Eigen::MatrixXd& Hc, Eigen::VectorXd& rc) const {
+  if (rows_ == 0) {
+    Hc.resize(0, cols_);
+    rc.resize(0);
+    return;
+  }
+  if (method == Compression::Qr) {
+    if (rows_ <= cols_) {  // nothing to gain
+      Hc = H_.topRows(rows_);
+      rc = r_.head(rows_);
+      return;
+    }
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(H_.topRows(rows_));
+    Hc = qr.matrixQR().topRows(cols_).triangularView<Eigen::Upper>();
+    rc = (qr.householderQ().adjoint() * r_.head(rows_)).head(cols_);
+    return;
+  }
+  // Square-root information: Λ = Pᵀ L D Lᵀ P (pivoted), Hc = D^½ Lᵀ P, rc = D^-½ L⁻¹ P η, keeping
+  // the rows with D > 0 (Λ is rank deficient along the unobservable directions).
+  const Eigen::MatrixXd Lam = Lambda_.selfadjointView<Eigen::Lower>();
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(Lam);
+  const Eigen::VectorXd D = ldlt.vectorD();
+  const double dmax = D.cwiseAbs().maxCoeff();
+  const double tol = 1e-12 * dmax;
+  Eigen::MatrixXd X = ldlt.matrixL();  // L, then Pᵀ L D^½
+  Eigen::VectorXd z = ldlt.transpositionsP() * eta_;
+  ldlt.matrixL().solveInPlace(z);
+  int k = 0;
+  for (int i = 0; i < cols_; ++i) k += D(i) > tol ? 1 : 0;
+  Hc.resize(k, cols_);
+  rc.resize(k);
+  const Eigen::MatrixXd PtL = ldlt.transpositionsP().transpose() * X;
+  for (int i = 0, row = 0; i < cols_; ++i) {
+    if (!(D(i) > tol)) continue;
+    const double s = std::sqrt(D(i));
+    Hc.row(row) = s * PtL.col(i).transpose();
+    rc(row) = z(i) / s;
+    ++row;
+  }
+}
+
+}  // namespace dvio::visual
