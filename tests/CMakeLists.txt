@@ -14,8 +14,13 @@ function(dvio_add_test NAME)
   gtest_discover_tests(${NAME} PROPERTIES LABELS ${ARG_LABEL} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# Developer convenience: -DDVIO_TEST_ONLY="core;sim" builds only those test folders.
+set(DVIO_TEST_ONLY "" CACHE STRING "Test folders to build (empty: all)")
 file(GLOB children RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/*)
 foreach(child ${children})
+  if(DVIO_TEST_ONLY AND NOT "${child}" IN_LIST DVIO_TEST_ONLY)
+    continue()
+  endif()
   if(IS_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/${child} AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${child}/CMakeLists.txt)
     add_subdirectory(${child})
   endif()

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <optional>
+#include <set>
 
 #include "dvio/error.hpp"
 #include "dvio/runtime/dataset_io.hpp"
@@ -42,7 +44,13 @@ Estimator::Estimator(const RunConfig& cfg, Logger& log) : cfg_(cfg), log_(log), 
     p->setInstanceName(pc.instance);
     ParamSchema schema;
     p->declare(schema);
-    params_.push_back(validateParams(schema, &pc.section, "plugins." + pc.instance, pc.instance, cfg_.root));
+    ConfigNode section = pc.section;
+    for (const auto& [key, value] : cfg_.broadcast_params)
+      if (schema.find(key) && !section.find(key)) {
+        ConfigNode v = parseConfigText(value, "command line (" + key + ")");
+        section.set(key, v);
+      }
+    params_.push_back(validateParams(schema, &section, "plugins." + pc.instance, pc.instance, cfg_.root));
     plugins_.push_back(p);
     if (ClonePolicy* cp = p->asClonePolicy()) {
       if (clone_policy_)

@@ -94,6 +94,9 @@ struct RunConfig {
   std::vector<PluginInstanceConfig> plugins;
   OutputOptions output;
   ConfigNode root;  ///< merged tree, for printing
+  /// Parameters given on the command line for every plugin that declares them (e.g.
+  /// `--save-tracks DIR` -> save_tracks_dir); a plugin's own section wins.
+  std::map<std::string, std::string> broadcast_params;
 };
 
 /// Interprets the merged tree (unknown top-level keys and wrong types are InputErrors).

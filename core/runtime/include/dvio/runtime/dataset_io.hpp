@@ -21,8 +21,25 @@ void writeMeta(const std::string& path, const DatasetMeta& meta);
 Dataset readDatasetDirectory(const std::string& dir, const std::vector<MeasurementReader>& extra_readers = {});
 
 /// Writes meta.yaml and the CSV files of `ds` (camera images are the writer's business: camera.csv
-/// lists CameraFrame::path as given).
+/// lists CameraFrame::path as given).  Streams of types the format does not define are not written.
 void writeDatasetDirectory(const Dataset& ds, const std::string& dir);
+
+struct DatasetWriteOptions {
+  /// Also save every CameraFrame that has a path: CameraFrame::image() as PNG at dir/path
+  /// (what `dvio sim --camera render` uses; the frames are rendered lazily, one at a time).
+  bool write_images = false;
+  int jobs = 1;                           ///< threads rendering and saving images
+  std::function<void(double)> progress;   ///< fraction of the images written (0..1)
+};
+void writeDatasetDirectory(const Dataset& ds, const std::string& dir, const DatasetWriteOptions& options);
+
+/// `scheme:what?k=v&k2=v2` split into its parts (values percent-decoded).  InputError for a
+/// malformed query (missing '=', a key given twice).
+struct DatasetUri {
+  std::string scheme, what;
+  std::map<std::string, std::string> query;
+};
+DatasetUri parseDatasetUri(const std::string& uri);
 
 /// In-process dataset sources, keyed by URI scheme ("synthetic").  The query is the part after '?'.
 using DatasetGenerator =

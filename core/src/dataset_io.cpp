@@ -1,0 +1,694 @@
+// Dataset directory reader/writer (PRODUCT.md §5, docs/dataset.md) and the registry of in-process
+// dataset sources.  Every input error names the file, line and key or field at fault.
+#include "dvio/runtime/dataset_io.hpp"
+
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <set>
+#include <thread>
+
+#include "dvio/camera_frame.hpp"
+#include "dvio/csv.hpp"
+#include "dvio/error.hpp"
+#include "dvio/runtime/trajectory_io.hpp"
+
+namespace dvio {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// ------------------------------------------------------------------ meta.yaml: strict reading
+
+/// One map of meta.yaml: remembers the keys it was asked for; finish() rejects any other key.
+class MetaSection {
+ public:
+  MetaSection(const YAML::Node& n, std::string path, const std::string& file)
+      : n_(n), path_(std::move(path)), file_(&file) {
+    if (n_ && !n_.IsNull() && !n_.IsMap())
+      throw InputError(fmt::format("{}: '{}' should be a map of keys.", where(n_), path_));
+  }
+
+  std::string keyPath(const std::string& k) const { return path_.empty() ? k : path_ + "." + k; }
+  std::string where(const YAML::Node& n) const {
+    const YAML::Mark m = n.Mark();
+    return m.is_null() ? *file_ : fmt::format("{}:{}", *file_, m.line + 1);
+  }
+  YAML::Node raw(const std::string& k) {
+    known_.insert(k);
+    if (!n_ || !n_.IsMap()) return YAML::Node();
+    return n_[k];
+  }
+  bool present() const { return n_ && n_.IsMap(); }
+  [[noreturn]] void missing(const std::string& k) const {
+    throw InputError(fmt::format("{}: required key '{}' is missing.", present() ? where(n_) : *file_, keyPath(k)));
+  }
+
+  double num(const std::string& k, double def, bool required = false) {
+    const YAML::Node v = raw(k);
+    if (!v || v.IsNull()) {
+      if (required) missing(k);
+      return def;
+    }
+    return asNum(v, keyPath(k));
+  }
+  double positive(const std::string& k, double def, bool required = false) {
+    const YAML::Node v = raw(k);
+    const double x = num(k, def, required);
+    if (!(x > 0.0))
+      throw InputError(fmt::format("{}: key '{}' must be positive (it is {}).", v ? where(v) : *file_, keyPath(k), x));
+    return x;
+  }
+  int integer(const std::string& k, int def) {
+    const YAML::Node v = raw(k);
+    if (!v || v.IsNull()) return def;
+    try {
+      if (v.IsScalar()) return v.as<int>();
+    } catch (const YAML::Exception&) {
+    }
+    throw InputError(fmt::format("{}: key '{}' should be an integer but is '{}'.", where(v), keyPath(k),
+                                 v.IsScalar() ? v.Scalar() : std::string("not a scalar")));
+  }
+  std::string str(const std::string& k, const std::string& def) {
+    const YAML::Node v = raw(k);
+    if (!v || v.IsNull()) return def;
+    if (!v.IsScalar()) throw InputError(fmt::format("{}: key '{}' should be a string.", where(v), keyPath(k)));
+    return v.Scalar();
+  }
+  std::vector<double> nums(const std::string& k, size_t size, bool required) {
+    const YAML::Node v = raw(k);
+    if (!v || v.IsNull()) {
+      if (required) missing(k);
+      return {};
+    }
+    return asNums(v, keyPath(k), size);
+  }
+  MetaSection sub(const std::string& k, bool required = false) {
+    const YAML::Node v = raw(k);
+    if (required && (!v || v.IsNull())) missing(k);
+    return MetaSection(v, keyPath(k), *file_);
+  }
+  void finish() const {
+    if (!present()) return;
+    for (auto it = n_.begin(); it != n_.end(); ++it) {
+      const std::string k = it->first.Scalar();
+      if (!known_.count(k)) throw InputError(fmt::format("{}: unknown key '{}'.", where(it->first), keyPath(k)));
+    }
+  }
+  double asNum(const YAML::Node& v, const std::string& kp) const {
+    if (v.IsScalar()) {
+      try {
+        const double x = v.as<double>();
+        if (std::isfinite(x)) return x;
+      } catch (const YAML::Exception&) {
+      }
+    }
+    throw InputError(fmt::format("{}: key '{}' should be a finite number but is '{}'.", where(v), kp,
+                                 v.IsScalar() ? v.Scalar() : std::string("not a scalar")));
+  }
+  std::vector<double> asNums(const YAML::Node& v, const std::string& kp, size_t size) const {
+    if (!v.IsSequence() || v.size() != size)
+      throw InputError(fmt::format("{}: key '{}' should be a list of {} numbers.", where(v), kp, size));
+    std::vector<double> out;
+    for (size_t i = 0; i < v.size(); ++i) out.push_back(asNum(v[i], kp));
+    return out;
+  }
+  const YAML::Node& node() const { return n_; }
+
+ private:
+  YAML::Node n_;
+  std::string path_;
+  const std::string* file_;
+  std::set<std::string> known_;
+};
+
+Extrinsic readExtrinsic(MetaSection s) {
+  Extrinsic e;
+  const std::vector<double> p = s.nums("p", 3, true);
+  const std::vector<double> q = s.nums("q", 4, true);
+  e.p = Vec3(p[0], p[1], p[2]);
+  const Quat qq(q[3], q[0], q[1], q[2]);
+  if (std::abs(qq.norm() - 1.0) > 1e-3)
+    throw InputError(fmt::format("{}: key '{}' should be a unit quaternion [x, y, z, w] (its norm is {}).",
+                                 s.where(s.node()["q"]), s.keyPath("q"), qq.norm()));
+  e.q = qq.normalized();
+  s.finish();
+  return e;
+}
+
+// ------------------------------------------------------------------ meta.yaml: writing
+
+std::string quoted(const std::string& s) {
+  std::string out = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"': out += "\\\""; break;
+      case '\\': out += "\\\\"; break;
+      case '\n': out += "\\n"; break;
+      case '\t': out += "\\t"; break;
+      case '\r': out += "\\r"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20)
+          out += fmt::format("\\x{:02x}", static_cast<unsigned char>(c));
+        else
+          out += c;
+    }
+  }
+  return out + "\"";
+}
+
+std::string extrinsicYaml(const Extrinsic& e) {
+  return fmt::format("{{p: [{}, {}, {}], q: [{}, {}, {}, {}]}}", e.p.x(), e.p.y(), e.p.z(), e.q.x(), e.q.y(), e.q.z(),
+                     e.q.w());
+}
+
+// ------------------------------------------------------------------ CSV helpers
+
+void writeFile(const std::string& path, const fmt::memory_buffer& buf) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw InputError(path + ": cannot write the file.");
+  const size_t n = std::fwrite(buf.data(), 1, buf.size(), f);
+  const bool ok = n == buf.size() && std::fclose(f) == 0;
+  if (!ok) throw InputError(path + ": writing the file failed (disk full?).");
+}
+
+/// Checks that the row's time is finite and increases (or, when `allow_equal`, does not decrease).
+void checkTime(const CsvReader& r, double t, double& prev, bool allow_equal) {
+  if (!std::isfinite(t)) throw r.error(0, "is not a finite time.");
+  if (std::isfinite(prev) && (allow_equal ? t < prev : t <= prev))
+    throw r.error(0, fmt::format("must {} ({} after {}).", allow_equal ? "not decrease" : "increase", t, prev));
+  prev = t;
+}
+
+void checkFinite(const CsvReader& r, const std::vector<double>& v, size_t from, size_t to) {
+  for (size_t i = from; i < to; ++i)
+    if (!std::isfinite(v[i])) throw r.error(i, "is not a finite number.");
+}
+
+template <class T>
+const T& as(const MeasurementPtr& m, const std::string& file) {
+  const T* p = dynamic_cast<const T*>(m.get());
+  if (!p) throw Error(fmt::format("{}: a measurement of stream '{}' has the wrong type.", file, m->type));
+  return *p;
+}
+
+std::mutex& registryMutex() {
+  static std::mutex m;
+  return m;
+}
+std::map<std::string, DatasetGenerator>& registry() {
+  static std::map<std::string, DatasetGenerator> r;
+  return r;
+}
+
+std::string percentDecode(const std::string& s, const std::string& uri) {
+  std::string out;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '%') {
+      if (i + 2 >= s.size() || !std::isxdigit(static_cast<unsigned char>(s[i + 1])) ||
+          !std::isxdigit(static_cast<unsigned char>(s[i + 2])))
+        throw InputError(fmt::format("dataset '{}': bad percent escape in '{}'.", uri, s));
+      out += static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16));
+      i += 2;
+    } else {
+      out += s[i];
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+// ==================================================================== meta.yaml
+
+DatasetMeta readMeta(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw InputError(path + ": cannot open the dataset description.");
+  } catch (const YAML::ParserException& e) {
+    throw InputError(fmt::format("{}:{}: not valid YAML: {}.", path, e.mark.line + 1, e.msg));
+  }
+  if (!root.IsMap()) throw InputError(path + ": meta.yaml should be a map of keys.");
+  DatasetMeta m;
+  MetaSection top(root, "", path);
+  m.name = top.str("name", "");
+  {
+    MetaSection s = top.sub("rates", true);
+    m.imu_rate = s.positive("imu", m.imu_rate, true);
+    m.dvl_rate = s.positive("dvl", m.dvl_rate);
+    m.pressure_rate = s.positive("pressure", m.pressure_rate);
+    m.camera_rate = s.positive("camera", m.camera_rate);
+    s.finish();
+  }
+  {
+    MetaSection s = top.sub("extrinsics", true);
+    m.imu_T_dvl = readExtrinsic(s.sub("imu_T_dvl", true));
+    m.imu_T_cam = readExtrinsic(s.sub("imu_T_cam", true));
+    m.dvl_T_pressure = readExtrinsic(s.sub("dvl_T_pressure", true));
+    s.finish();
+  }
+  {
+    MetaSection s = top.sub("camera");
+    auto& c = m.camera;
+    c.width = s.integer("width", c.width);
+    c.height = s.integer("height", c.height);
+    if (c.width <= 0 || c.height <= 0)
+      throw InputError(fmt::format("{}: keys 'camera.width' and 'camera.height' must be positive.", s.where(s.node())));
+    c.fx = s.positive("fx", c.fx);
+    c.fy = s.positive("fy", c.fy);
+    c.cx = s.num("cx", c.cx);
+    c.cy = s.num("cy", c.cy);
+    const std::vector<double> d = s.nums("distortion", 4, false);
+    if (!d.empty())
+      for (size_t i = 0; i < 4; ++i) c.dist[i] = d[i];
+    s.finish();
+  }
+  {
+    MetaSection s = top.sub("dvl");
+    m.dvl.beam_angle_deg = s.positive("beam_angle_deg", m.dvl.beam_angle_deg);
+    const double az = s.num("beam_azimuth_deg", 45.0);
+    const YAML::Node dirs = s.raw("beam_dirs");
+    if (dirs && !dirs.IsNull()) {
+      if (!dirs.IsSequence() || dirs.size() != 4)
+        throw InputError(fmt::format("{}: key 'dvl.beam_dirs' should be a list of 4 unit vectors.", s.where(dirs)));
+      for (size_t i = 0; i < 4; ++i) {
+        const std::vector<double> b = s.asNums(dirs[i], "dvl.beam_dirs", 3);
+        const Vec3 v(b[0], b[1], b[2]);
+        if (std::abs(v.norm() - 1.0) > 1e-3)
+          throw InputError(fmt::format("{}: beam {} of 'dvl.beam_dirs' is not a unit vector (norm {}).",
+                                       s.where(dirs[i]), i + 1, v.norm()));
+        m.dvl.beam_dirs[i] = v.normalized();
+      }
+    } else {
+      // Janus geometry from the angle: beams 90° apart in azimuth, starting at beam_azimuth_deg.
+      const double a = m.dvl.beam_angle_deg * kPi / 180.0;
+      for (size_t i = 0; i < 4; ++i) {
+        const double b = (az + 90.0 * static_cast<double>(i)) * kPi / 180.0;
+        m.dvl.beam_dirs[i] = Vec3(std::sin(a) * std::cos(b), std::sin(a) * std::sin(b), std::cos(a));
+      }
+    }
+    s.finish();
+  }
+  {
+    MetaSection s = top.sub("environment");
+    m.water_density = s.positive("water_density", m.water_density);
+    m.gravity = s.positive("gravity", m.gravity);
+    m.atmosphere_pa = s.num("atmosphere_pa", m.atmosphere_pa);
+    s.finish();
+  }
+  {
+    MetaSection s = top.sub("noise");
+    auto nn = [&](const char* k, double def) {
+      const double x = s.num(k, def);
+      if (x < 0.0) throw InputError(fmt::format("{}: key 'noise.{}' must not be negative.", s.where(s.node()[k]), k));
+      return x;
+    };
+    m.imu_noise.gyro_noise = nn("gyro_noise", m.imu_noise.gyro_noise);
+    m.imu_noise.accel_noise = nn("accel_noise", m.imu_noise.accel_noise);
+    m.imu_noise.gyro_walk = nn("gyro_walk", m.imu_noise.gyro_walk);
+    m.imu_noise.accel_walk = nn("accel_walk", m.imu_noise.accel_walk);
+    m.dvl_velocity_sigma = nn("dvl_velocity_sigma", m.dvl_velocity_sigma);
+    m.dvl_range_sigma = nn("dvl_range_sigma", m.dvl_range_sigma);
+    m.pressure_sigma = nn("pressure_sigma", m.pressure_sigma);
+    m.pixel_sigma = nn("pixel_sigma", m.pixel_sigma);
+    s.finish();
+  }
+  {
+    MetaSection s = top.sub("time_offsets");
+    m.time_offset_dvl = s.num("dvl", 0.0);
+    m.time_offset_camera = s.num("camera", 0.0);
+    m.time_offset_pressure = s.num("pressure", 0.0);
+    s.finish();
+  }
+  {
+    const YAML::Node x = top.raw("extra");
+    if (x && !x.IsNull()) {
+      if (!x.IsMap()) throw InputError(fmt::format("{}: key 'extra' should be a map of strings.", top.where(x)));
+      for (auto it = x.begin(); it != x.end(); ++it) {
+        if (!it->second.IsScalar())
+          throw InputError(fmt::format("{}: key 'extra.{}' should be a single value.", top.where(it->second),
+                                       it->first.Scalar()));
+        m.extra[it->first.Scalar()] = it->second.Scalar();
+      }
+    }
+  }
+  top.finish();
+  return m;
+}
+
+void writeMeta(const std::string& path, const DatasetMeta& m) {
+  fmt::memory_buffer b;
+  auto out = std::back_inserter(b);
+  fmt::format_to(out, "# dvio dataset description (docs/dataset.md).  SI units; angles in files are radians\n");
+  fmt::format_to(out, "# except where a key ends in _deg.  A_T_B is the pose of frame B in frame A:\n");
+  fmt::format_to(out, "# q = R_BtoA as a Hamilton quaternion [x, y, z, w], p = B's origin in A (m).\n");
+  fmt::format_to(out, "name: {}\n", quoted(m.name));
+  fmt::format_to(out, "rates:  # Hz\n  imu: {}\n  dvl: {}\n  pressure: {}\n  camera: {}\n", m.imu_rate, m.dvl_rate,
+                 m.pressure_rate, m.camera_rate);
+  fmt::format_to(out, "extrinsics:\n  imu_T_dvl: {}\n  imu_T_cam: {}\n  dvl_T_pressure: {}\n", extrinsicYaml(m.imu_T_dvl),
+                 extrinsicYaml(m.imu_T_cam), extrinsicYaml(m.dvl_T_pressure));
+  const auto& c = m.camera;
+  fmt::format_to(out,
+                 "camera:  # pinhole, radial-tangential distortion [k1, k2, p1, p2]\n  width: {}\n  height: {}\n"
+                 "  fx: {}\n  fy: {}\n  cx: {}\n  cy: {}\n  distortion: [{}, {}, {}, {}]\n",
+                 c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.dist[0], c.dist[1], c.dist[2], c.dist[3]);
+  fmt::format_to(out, "dvl:\n  beam_angle_deg: {}\n  beam_dirs:  # unit vectors in the DVL frame\n", m.dvl.beam_angle_deg);
+  for (const Vec3& d : m.dvl.beam_dirs) fmt::format_to(out, "    - [{}, {}, {}]\n", d.x(), d.y(), d.z());
+  fmt::format_to(out, "environment:\n  water_density: {}  # kg/m^3\n  gravity: {}  # m/s^2\n  atmosphere_pa: {}\n",
+                 m.water_density, m.gravity, m.atmosphere_pa);
+  fmt::format_to(out,
+                 "noise:\n  gyro_noise: {}  # rad/s/sqrt(Hz)\n  accel_noise: {}  # m/s^2/sqrt(Hz)\n"
+                 "  gyro_walk: {}  # rad/s^2/sqrt(Hz)\n  accel_walk: {}  # m/s^3/sqrt(Hz)\n"
+                 "  dvl_velocity_sigma: {}  # m/s per axis\n  dvl_range_sigma: {}  # m\n"
+                 "  pressure_sigma: {}  # Pa\n  pixel_sigma: {}  # px\n",
+                 m.imu_noise.gyro_noise, m.imu_noise.accel_noise, m.imu_noise.gyro_walk, m.imu_noise.accel_walk,
+                 m.dvl_velocity_sigma, m.dvl_range_sigma, m.pressure_sigma, m.pixel_sigma);
+  fmt::format_to(out, "time_offsets:  # t_IMU = t_sensor + t_d (s)\n  dvl: {}\n  camera: {}\n  pressure: {}\n",
+                 m.time_offset_dvl, m.time_offset_camera, m.time_offset_pressure);
+  if (!m.extra.empty()) {
+    fmt::format_to(out, "extra:\n");
+    for (const auto& [k, v] : m.extra) fmt::format_to(out, "  {}: {}\n", quoted(k), quoted(v));
+  }
+  writeFile(path, b);
+}
+
+// ==================================================================== directory reader
+
+Dataset readDatasetDirectory(const std::string& dir, const std::vector<MeasurementReader>& extra_readers) {
+  if (!fs::is_directory(dir)) throw InputError(dir + ": not a dataset directory.");
+  auto file = [&](const std::string& name) { return (fs::path(dir) / name).string(); };
+  auto exists = [&](const std::string& name) { return fs::is_regular_file(fs::path(dir) / name); };
+
+  Dataset ds;
+  ds.source = dir;
+  ds.directory = dir;
+  ds.meta = readMeta(file("meta.yaml"));
+  std::vector<double> v;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+
+  {  // imu.csv (required)
+    CsvReader r(file("imu.csv"), {"t", "wx", "wy", "wz", "ax", "ay", "az"});
+    double prev = nan;
+    while (r.next(v)) {
+      checkTime(r, v[0], prev, false);
+      checkFinite(r, v, 1, 7);
+      ds.imu.push_back({v[0], Vec3(v[1], v[2], v[3]), Vec3(v[4], v[5], v[6])});
+    }
+  }
+  if (exists("dvl.csv")) {
+    CsvReader r(file("dvl.csv"), {"t", "vx", "vy", "vz", "valid"});
+    auto& out = ds.streams[mtype::kDvl];
+    double prev = nan;
+    while (r.next(v)) {
+      checkTime(r, v[0], prev, false);
+      if (!(v[4] == 0.0 || v[4] == 1.0)) throw r.error(4, fmt::format("should be 0 or 1 but is {}.", r.field(4)));
+      const bool valid = v[4] == 1.0;
+      if (valid) checkFinite(r, v, 1, 4);
+      out.push_back(std::make_shared<DvlVelocity>(v[0], Vec3(v[1], v[2], v[3]), valid));
+    }
+  }
+  if (exists("dvl_beams.csv")) {
+    CsvReader r(file("dvl_beams.csv"), {"t", "r1", "r2", "r3", "r4"});
+    auto& out = ds.streams[mtype::kDvlBeams];
+    double prev = nan;
+    while (r.next(v)) {
+      checkTime(r, v[0], prev, false);
+      std::array<double, 4> range{};
+      for (size_t i = 0; i < 4; ++i) {
+        // Empty or nan: no return.  A return must be a positive finite range.
+        if (std::isinf(v[i + 1]) || (std::isfinite(v[i + 1]) && v[i + 1] <= 0.0))
+          throw r.error(i + 1, fmt::format("should be a positive range, empty or nan but is {}.", r.field(i + 1)));
+        range[i] = v[i + 1];
+      }
+      out.push_back(std::make_shared<DvlBeamRanges>(v[0], range));
+    }
+  }
+  if (exists("pressure.csv")) {
+    CsvReader r(file("pressure.csv"), {"t", "pressure"});
+    auto& out = ds.streams[mtype::kPressure];
+    double prev = nan;
+    while (r.next(v)) {
+      checkTime(r, v[0], prev, false);
+      checkFinite(r, v, 1, 2);
+      out.push_back(std::make_shared<PressureReading>(v[0], v[1]));
+    }
+  }
+  if (exists("camera.csv")) {
+    CsvReader r(file("camera.csv"), {"t", "file"});
+    r.setStringColumn(1);
+    auto& out = ds.streams[mtype::kCamera];
+    double prev = nan;
+    while (r.next(v)) {
+      checkTime(r, v[0], prev, false);
+      const std::string rel = r.field(1);
+      if (rel.empty()) throw r.error(1, "is empty (expected an image path relative to the folder).");
+      const std::string full = file(rel);
+      out.push_back(std::make_shared<CameraFrame>(v[0], rel, [full]() { return cv::imread(full, cv::IMREAD_GRAYSCALE); }));
+    }
+  }
+  if (exists("features.csv")) {
+    CsvReader r(file("features.csv"), {"t", "id", "u", "v"});
+    auto& out = ds.streams[mtype::kFeatures];
+    double prev = nan, cur_t = nan;
+    std::vector<FeatureObservation> obs;
+    auto flush = [&]() {
+      if (!obs.empty()) out.push_back(std::make_shared<FeatureFrame>(cur_t, std::move(obs)));
+      obs.clear();
+    };
+    while (r.next(v)) {
+      checkTime(r, v[0], prev, true);
+      if (!(std::isfinite(v[1]) && v[1] == std::floor(v[1]) && std::abs(v[1]) < 9.0e15))
+        throw r.error(1, fmt::format("should be an integer feature id but is {}.", r.field(1)));
+      checkFinite(r, v, 2, 4);
+      if (v[0] != cur_t) {
+        flush();
+        cur_t = v[0];
+      }
+      obs.push_back({static_cast<long>(v[1]), v[2], v[3]});
+    }
+    flush();
+  }
+  if (exists("groundtruth.tum")) ds.groundtruth = readTum(file("groundtruth.tum"));
+
+  for (const MeasurementReader& rd : extra_readers) {
+    if (!exists(rd.file)) {
+      if (rd.required)
+        throw InputError(fmt::format("{}: the file is missing (stream '{}' needs it).", file(rd.file), rd.type));
+      ds.streams[rd.type];  // an empty stream
+      continue;
+    }
+    std::vector<MeasurementPtr> ms = rd.read(file(rd.file), ds.meta);
+    auto& out = ds.streams[rd.type];
+    out.insert(out.end(), ms.begin(), ms.end());
+    std::stable_sort(out.begin(), out.end(), [](const MeasurementPtr& a, const MeasurementPtr& b) { return a->t < b->t; });
+  }
+  return ds;
+}
+
+// ==================================================================== directory writer
+
+void writeDatasetDirectory(const Dataset& ds, const std::string& dir) { writeDatasetDirectory(ds, dir, {}); }
+
+void writeDatasetDirectory(const Dataset& ds, const std::string& dir, const DatasetWriteOptions& opt) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (!fs::is_directory(dir)) throw InputError(dir + ": cannot create the dataset directory.");
+  auto file = [&](const std::string& name) { return (fs::path(dir) / name).string(); };
+  writeMeta(file("meta.yaml"), ds.meta);
+
+  // Shortest round-trip formatting ("{}"): the files read back bit-exactly.
+  {
+    fmt::memory_buffer b;
+    auto o = std::back_inserter(b);
+    fmt::format_to(o, "t,wx,wy,wz,ax,ay,az\n");
+    for (const ImuSample& s : ds.imu)
+      fmt::format_to(o, "{},{},{},{},{},{},{}\n", s.t, s.w.x(), s.w.y(), s.w.z(), s.a.x(), s.a.y(), s.a.z());
+    writeFile(file("imu.csv"), b);
+  }
+  auto stream = [&](const std::string& type) -> const std::vector<MeasurementPtr>* {
+    auto it = ds.streams.find(type);
+    return it == ds.streams.end() ? nullptr : &it->second;
+  };
+  if (const auto* s = stream(mtype::kDvl)) {
+    fmt::memory_buffer b;
+    auto o = std::back_inserter(b);
+    fmt::format_to(o, "t,vx,vy,vz,valid\n");
+    for (const auto& m : *s) {
+      const auto& d = as<DvlVelocity>(m, "dvl.csv");
+      fmt::format_to(o, "{},{},{},{},{}\n", d.t, d.v.x(), d.v.y(), d.v.z(), d.valid ? 1 : 0);
+    }
+    writeFile(file("dvl.csv"), b);
+  }
+  if (const auto* s = stream(mtype::kDvlBeams)) {
+    fmt::memory_buffer b;
+    auto o = std::back_inserter(b);
+    fmt::format_to(o, "t,r1,r2,r3,r4\n");
+    for (const auto& m : *s) {
+      const auto& d = as<DvlBeamRanges>(m, "dvl_beams.csv");
+      fmt::format_to(o, "{},{},{},{},{}\n", d.t, d.range[0], d.range[1], d.range[2], d.range[3]);
+    }
+    writeFile(file("dvl_beams.csv"), b);
+  }
+  if (const auto* s = stream(mtype::kPressure)) {
+    fmt::memory_buffer b;
+    auto o = std::back_inserter(b);
+    fmt::format_to(o, "t,pressure\n");
+    for (const auto& m : *s) {
+      const auto& d = as<PressureReading>(m, "pressure.csv");
+      fmt::format_to(o, "{},{}\n", d.t, d.pascal);
+    }
+    writeFile(file("pressure.csv"), b);
+  }
+  std::vector<const CameraFrame*> frames;
+  if (const auto* s = stream(mtype::kCamera)) {
+    fmt::memory_buffer b;
+    auto o = std::back_inserter(b);
+    fmt::format_to(o, "t,file\n");
+    for (const auto& m : *s) {
+      const auto& d = as<CameraFrame>(m, "camera.csv");
+      if (d.path.find(',') != std::string::npos || d.path.find('\n') != std::string::npos)
+        throw InputError(fmt::format("{}: image path '{}' contains a comma or newline.", file("camera.csv"), d.path));
+      fmt::format_to(o, "{},{}\n", d.t, d.path);
+      if (!d.path.empty()) frames.push_back(&d);
+    }
+    writeFile(file("camera.csv"), b);
+  }
+  if (const auto* s = stream(mtype::kFeatures)) {
+    fmt::memory_buffer b;
+    auto o = std::back_inserter(b);
+    fmt::format_to(o, "t,id,u,v\n");
+    for (const auto& m : *s) {
+      const auto& d = as<FeatureFrame>(m, "features.csv");
+      for (const FeatureObservation& f : d.observations) fmt::format_to(o, "{},{},{},{}\n", d.t, f.id, f.u, f.v);
+    }
+    writeFile(file("features.csv"), b);
+  }
+  if (!ds.groundtruth.empty()) writeTum(file("groundtruth.tum"), ds.groundtruth);
+
+  if (opt.write_images && !frames.empty()) {
+    // Frames render independently (each has its own seed), so threads do not change the output.
+    std::set<fs::path> folders;
+    for (const CameraFrame* f : frames) folders.insert((fs::path(dir) / f->path).parent_path());
+    for (const auto& d : folders) fs::create_directories(d, ec);
+    std::atomic<size_t> next{0}, done{0};
+    std::mutex err_mutex;
+    std::string error;
+    const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 3};
+    auto worker = [&]() {
+      while (true) {
+        const size_t i = next++;
+        if (i >= frames.size()) return;
+        {
+          std::lock_guard<std::mutex> lk(err_mutex);
+          if (!error.empty()) return;
+        }
+        const std::string full = file(frames[i]->path);
+        std::string what;
+        try {
+          const cv::Mat img = frames[i]->image();
+          if (img.empty())
+            what = full + ": the frame has no image to write.";
+          else if (!cv::imwrite(full, img, png))
+            what = full + ": cannot write the image.";
+        } catch (const std::exception& e) {
+          what = full + ": " + e.what();
+        }
+        if (!what.empty()) {
+          std::lock_guard<std::mutex> lk(err_mutex);
+          if (error.empty()) error = what;
+          return;
+        }
+        const size_t n = ++done;
+        if (opt.progress && (n % 16 == 0 || n == frames.size())) {
+          std::lock_guard<std::mutex> lk(err_mutex);
+          opt.progress(static_cast<double>(n) / static_cast<double>(frames.size()));
+        }
+      }
+    };
+    const int jobs = std::max(1, opt.jobs);
+    std::vector<std::thread> pool;
+    for (int j = 1; j < jobs; ++j) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+    if (!error.empty()) throw InputError(error);
+  }
+}
+
+// ==================================================================== sources
+
+void registerDatasetScheme(const std::string& scheme, DatasetGenerator generator) {
+  std::lock_guard<std::mutex> lk(registryMutex());
+  registry()[scheme] = std::move(generator);
+}
+
+DatasetUri parseDatasetUri(const std::string& uri) {
+  DatasetUri u;
+  const size_t colon = uri.find(':');
+  if (colon == std::string::npos) throw InputError(fmt::format("dataset '{}': expected scheme:what?key=value.", uri));
+  u.scheme = uri.substr(0, colon);
+  const std::string rest = uri.substr(colon + 1);
+  const size_t q = rest.find('?');
+  u.what = percentDecode(rest.substr(0, q), uri);
+  if (q == std::string::npos) return u;
+  const std::string query = rest.substr(q + 1);
+  size_t s = 0;
+  while (s <= query.size()) {
+    const size_t amp = query.find('&', s);
+    const std::string kv = query.substr(s, amp == std::string::npos ? std::string::npos : amp - s);
+    if (!kv.empty()) {
+      const size_t eq = kv.find('=');
+      if (eq == std::string::npos || eq == 0)
+        throw InputError(fmt::format("dataset '{}': query item '{}' should be key=value.", uri, kv));
+      const std::string k = percentDecode(kv.substr(0, eq), uri), v = percentDecode(kv.substr(eq + 1), uri);
+      if (!u.query.emplace(k, v).second)
+        throw InputError(fmt::format("dataset '{}': query key '{}' is given twice.", uri, k));
+    }
+    if (amp == std::string::npos) break;
+    s = amp + 1;
+  }
+  return u;
+}
+
+Dataset openDataset(const std::string& uri_or_dir, const std::vector<MeasurementReader>& extra_readers) {
+  std::error_code ec;
+  if (fs::is_directory(uri_or_dir, ec)) return readDatasetDirectory(uri_or_dir, extra_readers);
+  const size_t colon = uri_or_dir.find(':');
+  const bool scheme_like =
+      colon != std::string::npos && colon >= 2 &&
+      std::all_of(uri_or_dir.begin(), uri_or_dir.begin() + static_cast<long>(colon), [](char c) {
+        return std::islower(static_cast<unsigned char>(c)) || std::isdigit(static_cast<unsigned char>(c)) || c == '_' ||
+               c == '-' || c == '+';
+      });
+  if (!scheme_like) throw InputError(fmt::format("dataset '{}': no such directory.", uri_or_dir));
+  const DatasetUri u = parseDatasetUri(uri_or_dir);
+  DatasetGenerator gen;
+  std::vector<std::string> known;
+  {
+    std::lock_guard<std::mutex> lk(registryMutex());
+    auto it = registry().find(u.scheme);
+    if (it != registry().end()) gen = it->second;
+    for (const auto& [k, g] : registry()) known.push_back(k);
+  }
+  if (!gen)
+    throw InputError(fmt::format("dataset '{}': neither a directory nor a known source scheme (known: {}).", uri_or_dir,
+                                 known.empty() ? std::string("none") : fmt::format("{}", fmt::join(known, ", "))));
+  Dataset ds = gen(u.what, u.query);
+  ds.source = uri_or_dir;
+  return ds;
+}
+
+}  // namespace dvio

@@ -1,0 +1,20 @@
+# Test-only plugins, kept out of the real plugin folder.
+set(DVIO_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test_plugins)
+foreach(tp sensor badabi nofactory nothing throwing)
+  set(name ${tp})
+  if(tp STREQUAL "sensor")
+    set(name testsensor)
+  endif()
+  add_library(dvio_testplugin_${tp} MODULE plugins/test_${tp}.cpp)
+  target_link_libraries(dvio_testplugin_${tp} PRIVATE dvio::sdk dvio_warnings)
+  set_target_properties(dvio_testplugin_${tp} PROPERTIES PREFIX "" OUTPUT_NAME dvio_${name}
+    CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON
+    LIBRARY_OUTPUT_DIRECTORY ${DVIO_TEST_PLUGIN_DIR})
+endforeach()
+
+dvio_add_test(test_core_propagation SOURCES test_propagation.cpp LIBRARIES dvio_core)
+dvio_add_test(test_core_filter SOURCES test_filter_core.cpp LIBRARIES dvio_core)
+dvio_add_test(test_core_config SOURCES test_config.cpp LIBRARIES dvio_core)
+dvio_add_test(test_core_loader SOURCES test_loader.cpp LIBRARIES dvio_core)
+add_dependencies(test_core_loader dvio_testplugin_sensor dvio_testplugin_badabi dvio_testplugin_nofactory
+                 dvio_testplugin_nothing dvio_testplugin_throwing)

@@ -1,0 +1,14 @@
+// Test-only plugin stamped with another SDK ABI major: the loader must refuse it.
+#define DVIO_SDK_ABI_MAJOR 99
+#include "dvio/plugin.hpp"
+
+namespace {
+class BadAbi final : public dvio::Plugin {
+ public:
+  dvio::PluginInfo info() const override { return {"badabi", "1", "wrong ABI", {dvio::Role::SensorUpdate}}; }
+  void declare(dvio::ParamSchema&) const override {}
+  void configure(const dvio::Params&, dvio::Kernel&) override {}
+};
+}  // namespace
+
+DVIO_PLUGIN_EXPORT(BadAbi)
