@@ -1,9 +1,11 @@
 # Test-only plugins, kept out of the real plugin folder.
 set(DVIO_TEST_PLUGIN_DIR ${CMAKE_BINARY_DIR}/test_plugins)
-foreach(tp sensor badabi nofactory nothing throwing)
+foreach(tp sensor badabi nofactory nothing throwing init)
   set(name ${tp})
   if(tp STREQUAL "sensor")
     set(name testsensor)
+  elseif(tp STREQUAL "init")
+    set(name testinit)
   endif()
   add_library(dvio_testplugin_${tp} MODULE plugins/test_${tp}.cpp)
   target_link_libraries(dvio_testplugin_${tp} PRIVATE dvio::sdk dvio_warnings)
@@ -18,3 +20,5 @@ dvio_add_test(test_core_config SOURCES test_config.cpp LIBRARIES dvio_core)
 dvio_add_test(test_core_loader SOURCES test_loader.cpp LIBRARIES dvio_core)
 add_dependencies(test_core_loader dvio_testplugin_sensor dvio_testplugin_badabi dvio_testplugin_nofactory
                  dvio_testplugin_nothing dvio_testplugin_throwing)
+dvio_add_test(test_core_event_loop SOURCES test_event_loop.cpp LIBRARIES dvio_core)
+add_dependencies(test_core_event_loop dvio_testplugin_sensor dvio_testplugin_init)

@@ -1,4 +1,7 @@
-// Test-only plugin: loads, declares parameters, subscribes, counts what it receives.
+// Test-only plugin: loads, declares parameters, subscribes, checks the kernel propagated to the
+// processing time, and reports what it received.
+#include <cmath>
+
 #include "dvio/plugin.hpp"
 
 namespace {
@@ -7,19 +10,33 @@ class TestSensor final : public dvio::Plugin {
   dvio::PluginInfo info() const override {
     return {"testsensor", "9.8.7", "test-only plugin for the loader tests", {dvio::Role::SensorUpdate}};
   }
-  void declare(dvio::ParamSchema& s) const override { s.add("gain", 2.0, "-", "a test parameter"); }
+  void declare(dvio::ParamSchema& s) const override {
+    s.add("gain", 2.0, "-", "a test parameter");
+    s.add("time_shift", 0.0, "s", "processing time = stamp + time_shift");
+    s.add("stream", "dvl", "measurement type to subscribe to");
+  }
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
     gain_ = p.get<double>("gain");
-    k.subscribe(*this, "dvl");
+    shift_ = p.get<double>("time_shift");
+    k.subscribe(*this, p.get<std::string>("stream"));
   }
-  void onMeasurement(const dvio::Measurement&, dvio::Kernel& k) override {
+  double processingTime(const dvio::Measurement& m) const override { return m.t + shift_; }
+  void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
     ++count_;
+    max_dt_ = std::max(max_dt_, std::abs(k.state().time - processingTime(m)));
+    if (m.t < last_) ++out_of_order_;
+    last_ = m.t;
+  }
+  void finish(dvio::Kernel& k) override {
+    k.report(instanceName(), "count", count_);
     k.report(instanceName(), "gain_times_count", gain_ * count_);
+    k.report(instanceName(), "max_time_error", max_dt_);
+    k.report(instanceName(), "out_of_order", out_of_order_);
   }
 
  private:
-  double gain_ = 0.0;
-  int count_ = 0;
+  double gain_ = 0.0, shift_ = 0.0, max_dt_ = 0.0, last_ = -1e300;
+  int count_ = 0, out_of_order_ = 0;
 };
 }  // namespace
 

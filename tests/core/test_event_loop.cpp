@@ -1,0 +1,104 @@
+// Event loop: merges streams in processing-time order, propagates to each measurement, drops
+// late measurements with one warning, reports dropouts, writes poses at the output rate.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include "dvio/runtime/estimator.hpp"
+
+using namespace dvio;
+
+namespace {
+Dataset staticDataset(double duration) {
+  Dataset ds;
+  ds.source = "test:static";
+  for (int i = 0; i <= static_cast<int>(duration * 100); ++i) {
+    ImuSample s;
+    s.t = i * 0.01;
+    s.a = Vec3(0, 0, 9.80733);
+    ds.imu.push_back(s);
+  }
+  auto& dvl = ds.streams["dvl"];
+  for (int i = 0; i <= static_cast<int>(duration * 4); ++i) {
+    const double t = i * 0.25;
+    if (t > 10.0 && t < 20.0) continue;  // a 10 s dropout
+    dvl.push_back(std::make_shared<DvlVelocity>(t, Vec3::Zero(), true));
+  }
+  auto& pr = ds.streams["pressure"];
+  for (int i = 0; i <= static_cast<int>(duration * 2); ++i)
+    pr.push_back(std::make_shared<PressureReading>(i * 0.5 + 0.01, 101325.0));
+  return ds;
+}
+
+RunConfig config(const std::vector<std::string>& sets) {
+  ConfigNode root = parseConfigText(
+      "init: { type: testinit, after: 1.0 }\n"
+      "plugins:\n"
+      "  a: { type: testsensor, stream: dvl }\n"
+      "  b: { type: testsensor, stream: pressure, time_shift: -0.3 }\n"
+      "output: { rate: 10 }\n",
+      "test.yaml");
+  for (const auto& s : sets) applyOverride(root, s);
+  return interpretRunConfig(root, "test.yaml");
+}
+
+class EventLoop : public ::testing::Test {
+ protected:
+  void SetUp() override { setenv("DVIO_PLUGIN_PATH", DVIO_TEST_BUILD_DIR "/test_plugins", 1); }
+  void TearDown() override { unsetenv("DVIO_PLUGIN_PATH"); }
+};
+}  // namespace
+
+TEST_F(EventLoop, DispatchesInOrderAtTheProcessingTime) {
+  StderrLogger log(LogLevel::Off);
+  Estimator est(config({}), log);
+  est.open(staticDataset(30.0));
+  const RunSummary s = est.run();
+  ASSERT_TRUE(s.ok) << s.failure;
+  EXPECT_EQ(s.init_method, "test");
+  EXPECT_NEAR(s.init_time, 1.0, 1e-9);
+  // DVL: 121 samples minus the 39 in (10, 20), minus those before t = 1 s (t = 0, .25, .5, .75).
+  EXPECT_EQ(s.report.at("a.count"), 121 - 39 - 4);
+  EXPECT_EQ(s.report.at("a.max_time_error"), 0.0);
+  EXPECT_EQ(s.report.at("a.out_of_order"), 0.0);
+  // Pressure processed 0.3 s early: samples with t - 0.3 >= 1 s.
+  EXPECT_EQ(s.report.at("b.count"), 61 - 3);
+  EXPECT_EQ(s.report.at("b.max_time_error"), 0.0);
+  EXPECT_EQ(s.streams.at("a/dvl").gaps, 1);
+  // Static vehicle: the estimate stays at the origin.
+  EXPECT_LT(s.trajectory.back().p.norm(), 1e-6);
+  // 10 Hz poses from t = 1 to t = 30.
+  EXPECT_NEAR(static_cast<double>(s.trajectory.size()), 291.0, 1.0);
+  bool gap_logged = false;
+  for (const auto& l : log.history())
+    gap_logged = gap_logged || l.find("'dvl' went silent at t = 10.00 s and came back at t = 20.00 s") != std::string::npos;
+  EXPECT_TRUE(gap_logged) << [&] {
+    std::string all;
+    for (const auto& l : log.history()) all += l + "\n";
+    return all;
+  }();
+}
+
+TEST_F(EventLoop, LateMeasurementsAreDroppedCountedAndWarnedOnce) {
+  StderrLogger log(LogLevel::Off);
+  Dataset ds = staticDataset(5.0);
+  // Two pressure samples stamped out of order: older than the state when they come up.
+  auto& pr = ds.streams["pressure"];
+  pr.insert(pr.begin() + 6, std::make_shared<PressureReading>(2.3, 101325.0));  // after t = 2.51
+  pr.insert(pr.begin() + 9, std::make_shared<PressureReading>(3.2, 101325.0));  // after t = 3.51
+  Estimator est(config({"plugins.b.time_shift=0.0"}), log);
+  est.open(std::move(ds));
+  const RunSummary s = est.run();
+  ASSERT_TRUE(s.ok);
+  EXPECT_EQ(s.streams.at("b/pressure").dropped_late, 2);
+  int warnings = 0;
+  for (const auto& l : log.history()) warnings += l.find("dropped a 'pressure' measurement") != std::string::npos;
+  EXPECT_EQ(warnings, 1);
+}
+
+TEST_F(EventLoop, MissingInitializerIsAnInputError) {
+  StderrLogger log(LogLevel::Off);
+  Estimator est(config({"init=~"}), log);
+  est.open(staticDataset(2.0));
+  EXPECT_THROW(est.run(), InputError);
+}
