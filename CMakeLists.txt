@@ -24,7 +24,9 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 # ---- dependencies (all Debian 12 packages; scripts/install-deps.sh)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs video features2d calib3d)
+# The same component list goes into the installed package's find_dependency (cmake/dvioConfig.cmake.in).
+set(DVIO_OPENCV_COMPONENTS core imgproc imgcodecs video features2d calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS ${DVIO_OPENCV_COMPONENTS})
 find_package(yaml-cpp 0.7 REQUIRED)
 if(NOT TARGET yaml-cpp::yaml-cpp)
   add_library(yaml-cpp::yaml-cpp INTERFACE IMPORTED)
@@ -65,6 +67,8 @@ dvio_subdir(sim)
 dvio_subdir(eval)
 dvio_subdir(plugins)
 dvio_subdir(apps)
+# `cmake --install`: configs and the CMake package (find_package(dvio) -> dvio::sdk, dvio_add_plugin).
+include(DvioPackage)
 
 if(DVIO_BUILD_TESTS)
   enable_testing()

@@ -143,7 +143,8 @@ Extrinsic readExtrinsic(MetaSection s) {
   if (std::abs(qq.norm() - 1.0) > 1e-3)
     throw InputError(fmt::format("{}: key '{}' should be a unit quaternion [x, y, z, w] (its norm is {}).",
                                  s.where(s.node()["q"]), s.keyPath("q"), qq.norm()));
-  e.q = qq.normalized();
+  // Keep the numbers as written when they are unit to rounding, so a file reads back bit-exactly.
+  e.q = std::abs(qq.norm() - 1.0) < 1e-12 ? qq : qq.normalized();
   s.finish();
   return e;
 }
@@ -291,7 +292,7 @@ DatasetMeta readMeta(const std::string& path) {
         if (std::abs(v.norm() - 1.0) > 1e-3)
           throw InputError(fmt::format("{}: beam {} of 'dvl.beam_dirs' is not a unit vector (norm {}).",
                                        s.where(dirs[i]), i + 1, v.norm()));
-        m.dvl.beam_dirs[i] = v.normalized();
+        m.dvl.beam_dirs[i] = std::abs(v.norm() - 1.0) < 1e-12 ? v : v.normalized();
       }
     } else {
       // Janus geometry from the angle: beams 90° apart in azimuth, starting at beam_azimuth_deg.

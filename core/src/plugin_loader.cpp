@@ -35,13 +35,37 @@ void splitPathList(const char* s, std::vector<std::string>& out) {
     }
   }
 }
+
+// Where this copy of libdvio_core was loaded from (empty when the system cannot tell).
+fs::path thisLibrary() {
+  std::error_code ec;
+  const fs::path self = boost::dll::this_line_location(ec);
+  return ec ? fs::path() : self.lexically_normal();
+}
+
+// True when this copy of libdvio_core is the build-tree one (DVIO_CORE_BUILD_FILE, set by
+// core/CMakeLists.txt): only then is the build tree's plugin folder searched, so an installed dvio
+// never picks up the plugins of the tree it was installed from.
+bool isBuildTreeLibrary(const fs::path& self) {
+#ifdef DVIO_CORE_BUILD_FILE
+  if (self.empty()) return true;  // cannot tell: keep the documented search order
+  std::error_code ec;
+  const bool same = fs::equivalent(self, fs::path(DVIO_CORE_BUILD_FILE), ec);
+  return ec ? false : same;
+#else
+  (void)self;
+  return true;
+#endif
+}
 }  // namespace
 
 std::vector<std::string> PluginLoader::defaultDirs() {
   std::vector<std::string> d;
   splitPathList(std::getenv("DVIO_PLUGIN_PATH"), d);
+  const fs::path self = thisLibrary();
+  const bool build_tree = isBuildTreeLibrary(self);
 #ifdef DVIO_BUILD_PLUGIN_DIR
-  d.push_back(DVIO_BUILD_PLUGIN_DIR);
+  if (build_tree) d.push_back(DVIO_BUILD_PLUGIN_DIR);
 #endif
   // Install prefix: <prefix>/bin/dvio -> <prefix>/lib/dvio/plugins (found from the binary's location,
   // so an installed dvio needs no environment variable).
@@ -53,6 +77,18 @@ std::vector<std::string> PluginLoader::defaultDirs() {
     d.push_back((prefix / DVIO_INSTALL_PLUGIN_DIR).lexically_normal().string());
 #endif
   }
+#if defined(DVIO_INSTALL_PLUGIN_DIR) && defined(DVIO_INSTALL_LIBDIR)
+  // An installed library also finds the plugins of its own prefix (<prefix>/lib/libdvio_core.so ->
+  // <prefix>/lib/dvio/plugins), so a host program living outside the prefix needs no variable either.
+  if (!build_tree && !self.empty()) {
+    fs::path prefix = self.parent_path();
+    for (const auto& part : fs::path(DVIO_INSTALL_LIBDIR)) {
+      (void)part;
+      prefix = prefix.parent_path();
+    }
+    d.push_back((prefix / DVIO_INSTALL_PLUGIN_DIR).lexically_normal().string());
+  }
+#endif
   return d;
 }
 

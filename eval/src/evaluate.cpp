@@ -124,7 +124,7 @@ EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<Stampe
     e.q_est = r.alignment.apply(p.est.q);
     e.e_p = e.p_est - e.p_gt;
     e.e_rot = Eigen::AngleAxisd(e.q_gt.conjugate() * e.q_est).angle();  // in [0, π]
-    e.in_window = i < win_est.size();
+    e.in_window = options.align != AlignMode::kNone && i < win_est.size();
     sx += e.e_p.x() * e.e_p.x();
     sy += e.e_p.y() * e.e_p.y();
     sz += e.e_p.z() * e.e_p.z();

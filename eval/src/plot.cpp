@@ -146,7 +146,7 @@ void drawLegend(cv::Mat& img, const Axes& ax, const std::vector<LegendEntry>& en
     const int cy = r.y + pad + static_cast<int>(i) * row + 7;
     const cv::Point a(r.x + pad, cy), b(r.x + pad + sample, cy);
     switch (entries[i].kind) {
-      case LegendEntry::kMarker: cv::circle(img, (a + b) / 2, 6, entries[i].color, cv::FILLED, cv::LINE_AA); break;
+      case LegendEntry::kMarker: cv::circle(img, (a + b) / 2, 7, entries[i].color, 2, cv::LINE_AA); break;
       case LegendEntry::kPatch:
         cv::rectangle(img, a - cv::Point(0, 7), b + cv::Point(0, 7), entries[i].color, cv::FILLED);
         break;
@@ -220,13 +220,12 @@ cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& tit
     all.insert(all.end(), px.begin(), px.end());
     legend.push_back({tr.label, tr.color, LegendEntry::kLine});
   }
-  for (const auto& tr : tracks)
-    if (!tr.p.empty()) {
-      const cv::Point2d s = ax.toPixel(tr.p.front().x(), tr.p.front().y());
-      cv::circle(img, {cvRound(s.x * kSub), cvRound(s.y * kSub)}, 6 * 16, tr.color, cv::FILLED, cv::LINE_AA,
-                 kShift);
-    }
-  if (!tracks.empty()) legend.push_back({"start", kGtColor, LegendEntry::kMarker});
+  // One ring where the first track (the ground truth) starts; aligned estimates start nearby.
+  if (!tracks.empty() && !tracks.front().p.empty()) {
+    const cv::Point2d s = ax.toPixel(tracks.front().p.front().x(), tracks.front().p.front().y());
+    cv::circle(img, {cvRound(s.x * kSub), cvRound(s.y * kSub)}, 7 * 16, kBlack, 2, cv::LINE_AA, kShift);
+    legend.push_back({"start", kBlack, LegendEntry::kMarker});
+  }
   drawLegend(img, ax, legend, all);
   return img;
 }
@@ -310,14 +309,30 @@ cv::Mat drawEvalFigure(const EvalResult& r) {
     how = fmt::format("aligned with {} over {}", alignModeName(o.align),
                       o.align_window > 0.0 ? fmt::format("the first {:g} s", o.align_window)
                                            : std::string("the whole run"));
+  // The top view keeps equal scales, so its height follows the data's aspect ratio (a long
+  // transect gets a short panel) within readable limits.
   const int width = 1000;
-  cv::Mat top = drawTopView({gt, est}, "Top view (x-y), estimate " + how, {width, 720});
+  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
+  for (const auto* tr : {&gt, &est})
+    for (const Vec3& p : tr->p) {
+      xmin = std::min(xmin, p.x());
+      xmax = std::max(xmax, p.x());
+      ymin = std::min(ymin, p.y());
+      ymax = std::max(ymax, p.y());
+    }
+  const cv::Rect box = plotBox({width, 0});
+  const double span = std::max({xmax - xmin, ymax - ymin, 1e-3});
+  const double aspect = (ymax - ymin + 0.12 * span) / (xmax - xmin + 0.12 * span);
+  const int chrome = 55 + 62;  // plotBox margins above and below
+  const int top_h = std::clamp(static_cast<int>(std::lround(box.width * aspect)) + chrome, kTopViewMinHeight,
+                               kTopViewMaxHeight);
+  cv::Mat top = drawTopView({gt, est}, "Top view (x-y), estimate " + how, {width, top_h});
   const bool shade = o.align != AlignMode::kNone && o.align_window > 0.0;
   cv::Mat bottom = drawTimeSeries(
       {err},
       fmt::format("XY error sqrt(dx^2 + dy^2): RMSE planar {:.3f} m, paper XY {:.3f} m, max 3D {:.3f} m",
                   r.rmse_planar, r.xy_paper, r.max_3d),
-      "XY error [m]", {width, 360}, 0.0, shade ? t_window_end - r.t_first : 0.0, "alignment window");
+      "XY error [m]", {width, kErrorPanelHeight}, 0.0, shade ? t_window_end - r.t_first : 0.0, "alignment window");
   cv::Mat fig;
   cv::vconcat(top, bottom, fig);
   return fig;

@@ -135,9 +135,14 @@ struct DvlAidedOptions {
   Mat3 R_DtoI = Mat3::Identity();
   Vec3 p_ID = Vec3::Zero();
   Vec3 dvl_sigma = Vec3::Constant(0.05);  ///< per DVL axis, m/s
-  Vec3 bg_prior = Vec3::Zero();           ///< prior mean of b_g
-  double bg_prior_sigma = 1e-2;           ///< rad/s
-  int iterations = 4;                     ///< Gauss-Newton iterations on b_g
+  Vec3 bg_prior = Vec3::Zero();           ///< prior mean of b_g (the mean rate over the window)
+  double bg_prior_sigma = 1e-2;           ///< rad/s: weak, the mean rate includes any net rotation
+  /// When the weak-prior solution agrees with the mean rate (Mahalanobis² below hold_chi2) the
+  /// vehicle held its attitude on average and the fit is redone with this tight prior, which pins
+  /// the component about the vertical that the gravity direction cannot see.  0 disables it.
+  double bg_hold_sigma = 1e-4;            ///< rad/s
+  double hold_chi2 = 11.34;               ///< chi-square 99% with 3 dof
+  int iterations = 5;                     ///< Gauss-Newton iterations on b_g
 };
 
 struct DvlAidedAlignment {
@@ -149,6 +154,8 @@ struct DvlAidedAlignment {
   Vec3 g0 = Vec3::Zero();       ///< gravity in I0 (unconstrained estimate; |g0| ≈ g is a check)
   double chi2_per_dof = 0.0;    ///< normalized residual of (A)
   int dvl_used = 0;
+  bool attitude_held = false;   ///< the tight bias prior was used (see DvlAidedOptions)
+  Mat3 bg_cov = Mat3::Zero();   ///< posterior covariance of b_g
 };
 
 /// Solves (A) over the IMU samples imu[0, n) and the DVL samples inside their time span.
@@ -157,14 +164,29 @@ class DvlAidedSolver {
  public:
   DvlAidedAlignment solve(const ImuSample* imu, std::size_t n, const DvlSampleI* dvl, std::size_t nd,
                           const DvlAidedOptions& opt) {
+    DvlAidedAlignment weak = solveWithPrior(imu, n, dvl, nd, opt, opt.bg_prior_sigma);
+    if (!weak.ok || !(opt.bg_hold_sigma > 0.0)) return weak;
+    const Vec3 d = weak.bg - opt.bg_prior;
+    const Mat3 C = weak.bg_cov + Mat3::Identity() * opt.bg_hold_sigma * opt.bg_hold_sigma;
+    if (d.dot(C.ldlt().solve(d)) > opt.hold_chi2) return weak;
+    DvlAidedAlignment held = solveWithPrior(imu, n, dvl, nd, opt, opt.bg_hold_sigma);
+    if (!held.ok) return weak;
+    held.attitude_held = true;
+    return held;
+  }
+
+ private:
+  DvlAidedAlignment solveWithPrior(const ImuSample* imu, std::size_t n, const DvlSampleI* dvl, std::size_t nd,
+                                   const DvlAidedOptions& opt, double prior_sigma) {
     DvlAidedAlignment out;
     if (n < 3) return out;
     const double t0 = imu[0].t, tN = imu[n - 1].t;
     Vec3 b = opt.bg_prior;
     Eigen::Matrix<double, 9, 1> x = Eigen::Matrix<double, 9, 1>::Zero();
+    Eigen::Matrix<double, 9, 9> AtA;
     for (int it = 0; it < std::max(1, opt.iterations); ++it) {
       preintegrate(imu, n, b);
-      Eigen::Matrix<double, 9, 9> AtA = Eigen::Matrix<double, 9, 9>::Zero();
+      AtA.setZero();
       Eigen::Matrix<double, 9, 1> Atb = Eigen::Matrix<double, 9, 1>::Zero();
       int used = 0;
       for (std::size_t j = 0; j < nd; ++j) {
@@ -184,7 +206,7 @@ class DvlAidedSolver {
       }
       if (used < 4) return out;  // 12 equations for 9 unknowns at least
       // Prior on the total bias b + δb ≈ bg_prior.
-      const double wp = 1.0 / (opt.bg_prior_sigma * opt.bg_prior_sigma);
+      const double wp = 1.0 / (prior_sigma * prior_sigma);
       AtA.block<3, 3>(6, 6) += wp * Mat3::Identity();
       Atb.segment<3>(6) += wp * (opt.bg_prior - b);
       x = AtA.ldlt().solve(Atb);
@@ -210,6 +232,7 @@ class DvlAidedSolver {
     out.dvl_used = used;
     out.g0 = g0;
     out.bg = b;
+    out.bg_cov = AtA.inverse().block<3, 3>(6, 6);
     // End of the window: up in I_end is ΔR_endᵀ (−ĝ_0) because g = −|g| e_z in G.
     const Mat3& dR = dR_[n - 1];
     out.up_end = dR.transpose() * (-g0.normalized());
@@ -219,7 +242,6 @@ class DvlAidedSolver {
     return out;
   }
 
- private:
   struct Row {
     Vec3 y;  ///< left side of (A) at the current bias
     Mat3 Y;  ///< ∂y/∂b_g
@@ -280,9 +302,10 @@ class DvlAidedSolver {
   std::vector<Vec3> S_;
 };
 
-/// Pressure at time t from the samples: a straight-line fit when they span enough time (so a
-/// vertical motion during the window does not bias the reference), else their mean.
-inline double pressureAt(const PressureSampleI* p, std::size_t n, double t) {
+/// Pressure at time t from the samples: their mean for a still vehicle, else a straight-line fit
+/// (when there are enough samples) so that a vertical motion during the window does not bias the
+/// reference.
+inline double pressureAt(const PressureSampleI* p, std::size_t n, double t, bool fit_line = true) {
   if (n == 0) return std::nan("");
   double mt = 0.0, mp = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
@@ -296,7 +319,7 @@ inline double pressureAt(const PressureSampleI* p, std::size_t n, double t) {
     stt += (p[i].t - mt) * (p[i].t - mt);
     stp += (p[i].t - mt) * (p[i].pa - mp);
   }
-  if (n < 3 || stt < 1e-6) return mp;
+  if (!fit_line || n < 3 || stt < 1e-6) return mp;
   return mp + (stp / stt) * (t - mt);
 }
 

@@ -148,9 +148,12 @@ class DvlVelocityPlugin final : public dvio::Plugin {
       if (silent_ || gap > silence_timeout_) {
         ++gaps_;
         longest_gap_ = std::max(longest_gap_, gap);
-        log(k, dvio::LogLevel::Warn,
-            "DVL back at t = " + fmtNum(m.t) + " s after " + fmtNum(gap, 2) + " s silent (from t = " +
-                fmtNum(last_usable_t_) + " s)");
+        // A gap with no samples at all is logged by the kernel's stream watch; a gap of invalid
+        // samples only this plugin can see.
+        if (silent_)
+          log(k, dvio::LogLevel::Warn,
+              "DVL back at t = " + fmtNum(m.t) + " s after " + fmtNum(gap, 2) + " s without a usable sample (from t = " +
+                  fmtNum(last_usable_t_) + " s)");
       }
     }
     silent_ = false;

@@ -1,8 +1,10 @@
 #include "visual_msckf/msckf_update.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Core>
 #include <Eigen/QR>
 #include <boost/math/distributions/chi_squared.hpp>
+#include <algorithm>
 #include <cmath>
 
 namespace dvio::visual {
@@ -207,28 +209,39 @@ void MsckfUpdateBuilder::compress(Compression method, Eigen::MatrixXd& Hc, Eigen
     rc = (qr.householderQ().adjoint() * r_.head(rows_)).head(cols_);
     return;
   }
-  // Square-root information: Λ = Pᵀ L D Lᵀ P (pivoted), Hc = D^½ Lᵀ P, rc = D^-½ L⁻¹ P η, keeping
-  // the rows with D > 0 (Λ is rank deficient along the unobservable directions).
-  const Eigen::MatrixXd Lam = Lambda_.selfadjointView<Eigen::Lower>();
-  Eigen::LDLT<Eigen::MatrixXd> ldlt(Lam);
-  const Eigen::VectorXd D = ldlt.vectorD();
-  const double dmax = D.cwiseAbs().maxCoeff();
-  const double tol = 1e-12 * dmax;
-  Eigen::MatrixXd X = ldlt.matrixL();  // L, then Pᵀ L D^½
-  Eigen::VectorXd z = ldlt.transpositionsP() * eta_;
-  ldlt.matrixL().solveInPlace(z);
-  int k = 0;
-  for (int i = 0; i < cols_; ++i) k += D(i) > tol ? 1 : 0;
-  Hc.resize(k, cols_);
-  rc.resize(k);
-  const Eigen::MatrixXd PtL = ldlt.transpositionsP().transpose() * X;
-  for (int i = 0, row = 0; i < cols_; ++i) {
-    if (!(D(i) > tol)) continue;
-    const double s = std::sqrt(D(i));
-    Hc.row(row) = s * PtL.col(i).transpose();
-    rc(row) = z(i) / s;
-    ++row;
+  // Square-root information factor: Λ = Σ Hₒᵀ Hₒ = Pᵀ L Lᵀ P by Cholesky with diagonal pivoting,
+  // which reveals the rank (Λ is singular along the unobservable directions: global position and
+  // yaw) and keeps |L_ij| <= 1.  Hc = Lᵀ P and rc = L⁻¹ P η satisfy Hcᵀ Hc = Λ, Hcᵀ rc = η.
+  const int n = cols_;
+  Eigen::MatrixXd A = Lambda_.selfadjointView<Eigen::Lower>();
+  std::vector<int> perm(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) perm[static_cast<size_t>(i)] = i;
+  const double tol = 1e-10 * std::max(A.diagonal().maxCoeff(), 0.0);
+  int rank = 0;
+  for (int k = 0; k < n; ++k) {
+    int p = k;
+    A.diagonal().tail(n - k).maxCoeff(&p);
+    p += k;
+    if (!(A(p, p) > tol)) break;
+    if (p != k) {
+      A.row(k).swap(A.row(p));
+      A.col(k).swap(A.col(p));
+      std::swap(perm[static_cast<size_t>(k)], perm[static_cast<size_t>(p)]);
+    }
+    const double d = std::sqrt(A(k, k));
+    A(k, k) = d;
+    const int t = n - k - 1;
+    A.col(k).tail(t) /= d;
+    // Full (not one-triangle) Schur update: later row/column swaps read both triangles.
+    A.bottomRightCorner(t, t).noalias() -= A.col(k).tail(t) * A.col(k).tail(t).transpose();
+    A.row(k).tail(t).setZero();
+    ++rank;
   }
+  Hc.setZero(rank, n);
+  for (int i = 0; i < n; ++i) Hc.col(perm[static_cast<size_t>(i)]) = A.row(i).head(rank).transpose();
+  Eigen::VectorXd ep(rank);
+  for (int i = 0; i < rank; ++i) ep(i) = eta_(perm[static_cast<size_t>(i)]);
+  rc = A.topLeftCorner(rank, rank).triangularView<Eigen::Lower>().solve(ep);
 }
 
 }  // namespace dvio::visual

@@ -38,8 +38,10 @@ cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& 
                        cv::Size size, double shade_t0 = 0.0, double shade_t1 = 0.0,
                        const std::string& shade_label = "");
 
-/// The `dvio eval --plot` figure: top view of ground truth and aligned estimate, XY error below.
+/// The `dvio eval --plot` figure, 1000 px wide: top view of ground truth and aligned estimate
+/// (height between the two limits below, following the data's aspect ratio), XY error below it.
 cv::Mat drawEvalFigure(const EvalResult& r);
+inline constexpr int kTopViewMinHeight = 380, kTopViewMaxHeight = 760, kErrorPanelHeight = 360;
 
 /// Writes an image; throws dvio::InputError naming the file when it cannot.
 void writeImage(const std::string& path, const cv::Mat& image);

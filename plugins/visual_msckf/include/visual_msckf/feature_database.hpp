@@ -22,8 +22,8 @@ struct FeatureTrack {
 
 class FeatureDatabase {
  public:
-  /// Records that `id` was tracked in a frame at `t`; when `clone_time` is given (the frame became a
-  /// clone) the observation is stored for the update.
+  /// Records that `id` was tracked in a frame at `t`; with `store` (the frame became a clone at
+  /// time t) the observation is kept for the update.
   void observe(long id, double t, const Eigen::Vector2d& uv, bool store);
 
   const FeatureTrack* find(long id) const;
@@ -41,7 +41,7 @@ class FeatureDatabase {
   void clearObservations(long id);
   /// Drops the observation at clone time `t` from every feature.
   void removeCloneTime(double t);
-  /// Drops stored observations older than... every time not in `valid_times`.
+  /// Drops every stored observation whose time is not in `valid_times` (clones that left the window).
   void retainCloneTimes(const std::vector<double>& valid_times);
 
  private:

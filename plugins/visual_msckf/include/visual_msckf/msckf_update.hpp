@@ -45,7 +45,7 @@ const char* toString(FeatureVerdict v);
 /// How the stacked system is reduced before the EKF update.
 enum class Compression {
   Qr,           ///< Householder QR of the stacked [H | r]; keeps R (upper triangular) and Qᵀ r
-  Information,  ///< square-root information factor of Σ Hᵀ H (pivoted LDLᵀ): the same Rᵀ R, faster
+  Information,  ///< square-root information factor of Σ Hᵀ H (pivoted Cholesky): the same Rᵀ R, faster
 };
 
 struct FeatureStats {
@@ -54,18 +54,20 @@ struct FeatureStats {
   int dof = 0;
 };
 
+struct MsckfUpdateOptions {
+  double sigma_u = 1.0 / 400.0;  ///< normalized-plane noise of u (σ_px / f_x)
+  double sigma_v = 1.0 / 400.0;  ///< normalized-plane noise of v (σ_px / f_y)
+  double chi2_percentile = 0.95;
+  double chi2_multiplier = 1.0;
+  bool gate = true;
+};
+
 /// Builds the visual update of one filter step.  Column layout: 6 per clone ([δθ, δp], in the
 /// order of the `clones` given to reset()), then, when the extrinsic is estimated, 6 for it
 /// ([δφ, δp_CinI]).
 class MsckfUpdateBuilder {
  public:
-  struct Options {
-    double sigma_u = 1.0 / 400.0;  ///< normalized-plane noise of u (σ_px / f_x)
-    double sigma_v = 1.0 / 400.0;  ///< normalized-plane noise of v (σ_px / f_y)
-    double chi2_percentile = 0.95;
-    double chi2_multiplier = 1.0;
-    bool gate = true;
-  };
+  using Options = MsckfUpdateOptions;
 
   explicit MsckfUpdateBuilder(Options o = {});
   const Options& options() const { return opt_; }

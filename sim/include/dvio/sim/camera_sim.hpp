@@ -2,6 +2,7 @@
 // textured ice; `features` mode projects fixed landmarks on the surface (PRODUCT.md §6).
 #pragma once
 
+#include <memory>
 #include <opencv2/core.hpp>
 #include <random>
 #include <vector>
@@ -21,16 +22,25 @@ struct CameraSimParams {
   double exposure = 0.02;         ///< s, for motion blur (0: none)
   int blur_samples = 0;           ///< sub-poses for motion blur (0: off)
   double landmark_density = 6.0;  ///< landmarks per m^2 of ice, features mode
-  double max_range = 8.0;         ///< m
+  double max_range = 8.0;         ///< m (beyond it neither landmarks nor ice are seen)
+  // Render mode: grey = ambient + gain * albedo * lamp(range, angle), see CameraSimulator::lamp.
+  double gain = 215.0;            ///< grey levels for albedo 1 on the optical axis at reference_range
+  double ambient = 6.0;           ///< grey levels where nothing is lit (no ice within max_range)
+  double reference_range = 1.5;   ///< m
+  // Features mode: the x/y extent of the ice covered with landmarks (the scenario's area).
+  double landmark_x_min = -10.0, landmark_x_max = 60.0;
+  double landmark_y_min = -10.0, landmark_y_max = 10.0;
 };
 
 class CameraSimulator {
  public:
+  /// Keeps a copy of `ice` (cheap: its tables are shared).  Throws dvio::InputError naming the
+  /// field when a parameter is out of range.
   CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam, const Extrinsic& imu_T_cam,
                   const CameraSimParams& p, std::uint64_t seed);
 
   /// 8-bit grey image seen from the IMU pose (q_ItoG, p_G).  `blur_to` (optional) is the pose at
-  /// the end of the exposure for motion blur.
+  /// the end of the exposure for motion blur.  Thread-safe (const, no shared mutable state).
   cv::Mat render(const Quat& q_ItoG, const Vec3& p_G, std::uint64_t frame_seed,
                  const StampedPose* blur_to = nullptr) const;
 
@@ -39,6 +49,27 @@ class CameraSimulator {
 
   /// The landmark positions (G) — for tests and depth evaluation.
   const std::vector<Vec3>& landmarks() const;
+
+  /// Lamp and lens illumination factor (1 on the axis at reference_range): range term
+  /// (1 + f) / (1 + f (r / r_ref)^2) — spreading of the vehicle's lamp — times the off-axis term
+  /// 1 - f sin^2(angle) (beam pattern and vignetting), f = falloff.
+  double lamp(double range, double cos_angle) const;
+
+  /// Camera pose in G for an IMU pose: R_CtoG = R_ItoG R_CtoI, p_C = p_G + R_ItoG ^I p_C.
+  void cameraPose(const Quat& q_ItoG, const Vec3& p_G, Mat3& R_CtoG, Vec3& p_CinG) const;
+
+  const PinholeRadtan& camera() const { return cam_; }
+  const CameraSimParams& params() const { return p_; }
+
+ private:
+  struct Tables;
+  IceSurface ice_;
+  PinholeRadtan cam_;
+  Extrinsic imu_T_cam_;
+  CameraSimParams p_;
+  std::uint64_t seed_;
+  std::vector<Vec3> landmarks_;
+  std::shared_ptr<const Tables> tables_;  ///< per-pixel rays, landmark grid, noise table
 };
 
 }  // namespace dvio::sim

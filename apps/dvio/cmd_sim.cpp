@@ -1,0 +1,141 @@
+// `dvio sim`: writes a synthetic dataset directory (PRODUCT.md §3, §5, §6), and the in-process
+// `synthetic:` dataset source that `dvio run` uses when no --data is given.
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "commands.hpp"
+#include "dvio/error.hpp"
+#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sim/scenario.hpp"
+#include "dvio/sim/simulator.hpp"
+
+namespace dvio::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Folders searched for scenario NAME.yaml, in order: $DVIO_SCENARIO_PATH (colon-separated), the
+/// installed share folder next to the executable, the build tree's source folder.
+std::vector<std::string> scenarioDirs() {
+  std::vector<std::string> dirs;
+  if (const char* env = std::getenv("DVIO_SCENARIO_PATH")) {
+    std::string s = env;
+    size_t a = 0;
+    while (a <= s.size()) {
+      const size_t b = s.find(':', a);
+      const std::string d = s.substr(a, b == std::string::npos ? std::string::npos : b - a);
+      if (!d.empty()) dirs.push_back(d);
+      if (b == std::string::npos) break;
+      a = b + 1;
+    }
+  }
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) dirs.push_back((exe.parent_path() / ".." / "share" / "dvio" / "configs" / "scenarios").lexically_normal().string());
+#ifdef DVIO_SOURCE_DIR
+  dirs.push_back((fs::path(DVIO_SOURCE_DIR) / "configs" / "scenarios").string());
+#endif
+  return dirs;
+}
+
+struct SimOptions {
+  std::string scenario = "icewater", trajectory, out, camera;
+  std::vector<std::string> sets;
+  std::uint64_t seed = 1;
+  double duration = 0.0;
+  int jobs = 1;
+};
+
+}  // namespace
+
+void registerBuiltinDatasetSchemes() {
+  registerDatasetScheme("synthetic", [](const std::string& what, const std::map<std::string, std::string>& query) {
+    return sim::syntheticDataset(what, query, scenarioDirs());
+  });
+}
+
+Command addSimCommand(CLI::App& app, GlobalOptions& g) {
+  auto o = std::make_shared<SimOptions>();
+  CLI::App* sub = app.add_subcommand("sim", "Write a synthetic under-ice dataset directory (docs/dataset.md)");
+  sub->add_option("--scenario", o->scenario,
+                  "Scenario name (configs/scenarios/NAME.yaml) or path to a scenario YAML file")
+      ->capture_default_str();
+  sub->add_option("--trajectory", o->trajectory,
+                  "Drive the sensors along this TUM pose file (t x y z qx qy qz qw) instead of the scenario's plan");
+  CLI::Option* seed = sub->add_option("--seed", o->seed, "Run seed (all sensor noise); default: the scenario's");
+  CLI::Option* dur =
+      sub->add_option("--duration", o->duration, "Cut the scenario after this many seconds (default: all of it)")
+          ->check(CLI::PositiveNumber);
+  sub->add_option("--camera", o->camera, "Camera output: render (PNG images) or features (features.csv)")
+      ->check(CLI::IsMember({"render", "features", "none"}));
+  sub->add_option("--out", o->out, "Output dataset folder (created; existing files are overwritten)")->required();
+  sub->add_option("--set", o->sets,
+                  "Override a scenario key: key.path=value (repeatable), e.g. --set dvl.time_offset=-10");
+  sub->add_option("--jobs,-j", o->jobs, "Threads rendering images (render mode)")->check(CLI::Range(1, 256));
+  sub->add_flag("--quiet,-q", g.quiet, "No progress and no summary");
+
+  Command c;
+  c.sub = sub;
+  c.run = [o, &g, seed, dur]() -> int {
+    // Explicit options win over --set, which wins over the file.
+    std::vector<std::string> overrides = o->sets;
+    if (seed->count() > 0) overrides.push_back(fmt::format("seed={}", o->seed));
+    if (dur->count() > 0) overrides.push_back(fmt::format("duration={}", o->duration));
+    if (!o->camera.empty()) overrides.push_back("camera.mode=" + o->camera);
+    if (!o->trajectory.empty()) {
+      if (!fs::is_regular_file(o->trajectory))
+        throw UsageError(fmt::format("--trajectory {}: no such file.", o->trajectory));
+      overrides.push_back("pose_file.path=" + o->trajectory);
+    }
+    const std::string path = sim::resolveScenario(o->scenario, scenarioDirs());
+    sim::Simulator s(sim::loadScenario(path, overrides));
+    const bool render = s.params().camera.mode == "render";
+
+    const bool show = !g.quiet && isatty(STDOUT_FILENO);
+    auto bar = [show](const char* what) {
+      return [show, what](double f) {
+        if (!show) return;
+        std::fprintf(stderr, "\r  %s: %3.0f%%", what, 100.0 * f);
+        if (f >= 1.0) std::fprintf(stderr, "\n");
+        std::fflush(stderr);
+      };
+    };
+    sim::GenerateOptions go;
+    go.image_paths = render;
+    go.progress = bar("simulating");
+    const Dataset ds = s.generate(go);
+
+    DatasetWriteOptions wo;
+    wo.write_images = render;
+    wo.jobs = o->jobs;
+    wo.progress = bar("rendering images");
+    writeDatasetDirectory(ds, o->out, wo);
+
+    if (!g.quiet) {
+      auto count = [&ds](const std::string& type) {
+        auto it = ds.streams.find(type);
+        return it == ds.streams.end() ? size_t{0} : it->second.size();
+      };
+      size_t valid = 0;
+      if (auto it = ds.streams.find(mtype::kDvl); it != ds.streams.end())
+        for (const auto& m : it->second) valid += static_cast<const DvlVelocity&>(*m).valid ? 1 : 0;
+      const double te = s.endTime();
+      std::cout << fmt::format(
+          "wrote {}: scenario '{}' seed {}, {:.1f} s, {:.1f} m; imu {}, dvl {} ({} valid), pressure {}, {} {}\n", o->out,
+          s.params().name, s.params().seed, te, sim::pathLength(s.trajectory(), 0.0, te), ds.imu.size(),
+          count(mtype::kDvl), valid, count(mtype::kPressure),
+          render ? count(mtype::kCamera) : count(mtype::kFeatures), render ? "images" : "feature frames");
+    }
+    return 0;
+  };
+  return c;
+}
+
+}  // namespace dvio::app

@@ -1,0 +1,143 @@
+// Cost of the simulated camera and ice (issue 3: render mode <= 10 ms per 808x620 frame on one
+// core; features mode fast enough for the 20-minute scenario in < 30 s).
+//   ninja -C BUILD bench_sim_render && BUILD/bench/bench_sim_render
+#include <benchmark/benchmark.h>
+
+#include <opencv2/core.hpp>
+
+#include "dvio/sim/camera_sim.hpp"
+
+namespace {
+
+using dvio::Quat;
+using dvio::Vec3;
+using namespace dvio::sim;
+
+const IceSurface& ice() {
+  static const IceSurface s([] {
+    IceSurfaceParams p;  // defaults: the scenario's ice, full-size texture
+    p.holes = IceSurface::transectHoles(0.0, 0.0, 40.0);
+    return p;
+  }());
+  return s;
+}
+
+dvio::PinholeRadtan camera() {
+  dvio::PinholeRadtan c;  // 808 x 620
+  c.dist = {-0.08, 0.012, 4e-4, -3e-4};
+  return c;
+}
+
+const CameraSimulator& simulator(int blur_samples = 0) {
+  static const CameraSimulator plain(ice(), camera(), dvio::Extrinsic{}, CameraSimParams{}, 1);
+  static const CameraSimulator blurred(ice(), camera(), dvio::Extrinsic{}, [] {
+    CameraSimParams p;
+    p.blur_samples = 4;
+    return p;
+  }(), 1);
+  return blur_samples > 0 ? blurred : plain;
+}
+
+/// A pose along a transect 1.5 m under the ice (mean_z 1.5, vehicle at z = 0), slightly tilted.
+void pose(int k, Quat& q, Vec3& p) {
+  q = Quat(dvio::rotationFromRpy(0.03 * std::sin(0.1 * k), 0.02 * std::cos(0.13 * k), 0.01 * k));
+  p = Vec3(5.0 + 0.027 * k, 0.3 * std::sin(0.05 * k), 0.05 * std::sin(0.07 * k));
+}
+
+void BM_Render(benchmark::State& state) {
+  const int threads = static_cast<int>(state.range(0));
+  const int saved = cv::getNumThreads();
+  cv::setNumThreads(threads);
+  const CameraSimulator& sim = simulator();
+  int k = 0;
+  for (auto _ : state) {
+    Quat q;
+    Vec3 p;
+    pose(k++ % 400, q, p);
+    cv::Mat img = sim.render(q, p, static_cast<std::uint64_t>(k));
+    benchmark::DoNotOptimize(img.data);
+  }
+  cv::setNumThreads(saved);
+  state.counters["px/s"] = benchmark::Counter(808.0 * 620.0 * state.iterations(), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Render)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_RenderMotionBlur4(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const CameraSimulator& sim = simulator(4);
+  int k = 0;
+  for (auto _ : state) {
+    Quat q, q2;
+    Vec3 p, p2;
+    pose(k % 400, q, p);
+    pose(k % 400 + 1, q2, p2);
+    const dvio::StampedPose end{0.0, p2, q2};
+    cv::Mat img = sim.render(q, p, static_cast<std::uint64_t>(k++), &end);
+    benchmark::DoNotOptimize(img.data);
+  }
+}
+BENCHMARK(BM_RenderMotionBlur4)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Observe(benchmark::State& state) {
+  const CameraSimulator& sim = simulator();
+  std::mt19937_64 rng(1);
+  int k = 0;
+  size_t seen = 0;
+  for (auto _ : state) {
+    Quat q;
+    Vec3 p;
+    pose(k++ % 1000, q, p);
+    auto obs = sim.observe(q, p, rng);
+    seen += obs.size();
+    benchmark::DoNotOptimize(obs.data());
+  }
+  state.counters["features/frame"] = static_cast<double>(seen) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_Observe)->Unit(benchmark::kMicrosecond);
+
+void BM_DvlBeamCast(benchmark::State& state) {
+  const IceSurface& s = ice();
+  const double a = 25.0 * 3.141592653589793 / 180.0;
+  int k = 0;
+  for (auto _ : state) {
+    const double h = 0.785398 * (k % 4) + 0.01 * k;
+    const Vec3 d(std::sin(a) * std::cos(h), std::sin(a) * std::sin(h), std::cos(a));
+    auto hit = s.cast(Vec3(1.0 + 0.01 * (k % 3000), 0.2, 0.0), d);
+    benchmark::DoNotOptimize(hit);
+    ++k;
+  }
+}
+BENCHMARK(BM_DvlBeamCast)->Unit(benchmark::kMicrosecond);
+
+void BM_Albedo(benchmark::State& state) {
+  const IceSurface& s = ice();
+  double x = 0.0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(s.albedo(x, 0.37 * x));
+    x += 0.0031;
+  }
+}
+BENCHMARK(BM_Albedo);
+
+void BM_IceSurfaceConstruction(benchmark::State& state) {
+  cv::setNumThreads(1);
+  IceSurfaceParams p;
+  for (auto _ : state) {
+    IceSurface s(p);
+    benchmark::DoNotOptimize(&s);
+  }
+}
+BENCHMARK(BM_IceSurfaceConstruction)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_CameraSimulatorConstruction(benchmark::State& state) {
+  cv::setNumThreads(1);
+  for (auto _ : state) {
+    CameraSimulator c(ice(), camera(), dvio::Extrinsic{}, CameraSimParams{}, 1);
+    benchmark::DoNotOptimize(&c);
+  }
+}
+BENCHMARK(BM_CameraSimulatorConstruction)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,364 @@
+// dvl_imu_init: the initializer of issue 4 (kernel role `initializer`, config
+// `init: { type: dvl_imu_init, ... }`).  Roll, pitch and gyro bias from a static window, or from a
+// moving start by the DVL-aided alignment (dvl_imu_init_core.hpp); initial velocity from the DVL
+// rotated into G, reference pressure from the first pressure samples, yaw 0, position 0 (the
+// global frame is defined by the initial pose, docs/conventions.md), covariance from parameters.
+#include <algorithm>
+#include <cmath>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dvio/error.hpp"
+#include "dvio/kernel.hpp"
+#include "dvio/plugin.hpp"
+#include "dvl_imu_init_core.hpp"
+
+namespace {
+
+using dvio::Mat3;
+using dvio::Quat;
+using dvio::Vec3;
+namespace di = dvio::init;
+
+constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+
+std::string fmtNum(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+std::string fmtVec(const Vec3& v, int prec = 4) {
+  return "[" + fmtNum(v.x(), prec) + ", " + fmtNum(v.y(), prec) + ", " + fmtNum(v.z(), prec) + "]";
+}
+
+/// A time-sorted buffer that drops its oldest entries without reallocating (amortized: the dead
+/// head is erased once it is half the storage).
+template <class T>
+class SlidingBuffer {
+ public:
+  void push(const T& x) { v_.push_back(x); }
+  /// Drops entries with time < t.
+  void dropBefore(double t) {
+    while (head_ < v_.size() && v_[head_].t < t) ++head_;
+    if (head_ > 64 && head_ * 2 > v_.size()) {
+      v_.erase(v_.begin(), v_.begin() + static_cast<std::ptrdiff_t>(head_));
+      head_ = 0;
+    }
+  }
+  std::size_t size() const { return v_.size() - head_; }
+  bool empty() const { return size() == 0; }
+  const T* data() const { return v_.data() + head_; }
+  const T& front() const { return v_[head_]; }
+  const T& back() const { return v_.back(); }
+  /// Index of the first entry with time >= t.
+  std::size_t lowerBound(double t) const {
+    const T* b = data();
+    return static_cast<std::size_t>(std::lower_bound(b, b + size(), t, [](const T& s, double x) { return s.t < x; }) - b);
+  }
+
+ private:
+  std::vector<T> v_;
+  std::size_t head_ = 0;
+};
+
+class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
+ public:
+  dvio::PluginInfo info() const override {
+    return {"dvl_imu_init", "1.0.0",
+            "initializer: static or DVL-aided (moving start) alignment of roll, pitch and gyro bias; DVL velocity, "
+            "pressure reference",
+            {dvio::Role::Initializer}};
+  }
+
+  void declare(dvio::ParamSchema& s) const override {
+    s.add("mode", "auto", "static: wait for a static window; dvl_aided: always the DVL-aided alignment; auto: by the motion test",
+          {"auto", "static", "dvl_aided"});
+    s.add("static_window", 2.0, "s", "window of the motion test and of the static alignment");
+    s.add("dvl_window", 20.0, "s", "window of the DVL-aided alignment");
+    s.add("min_dvl_samples", 12, "", "usable DVL samples the DVL-aided alignment needs in its window");
+    s.add("static_gyro_std", 0.005, "rad/s", "motion test: largest per-axis gyro standard deviation of a static window");
+    s.add("static_accel_std", 0.05, "m/s^2", "motion test: largest per-axis accelerometer standard deviation");
+    s.add("static_dvl_speed", 0.1, "m/s", "motion test: largest |mean DVL velocity| of a static window");
+    s.add("gravity_tolerance", 0.02, "", "relative tolerance on |g| found by the alignment (sanity check)");
+    s.add("dvl_sigma", std::vector<double>{}, "m/s", "DVL noise per axis for the fit; empty: meta.yaml dvl_velocity_sigma");
+    s.add("dvl_max_speed", 5.0, "m/s", "a DVL component beyond this is a sentinel: sample skipped");
+    s.add("bg_prior_sigma", 0.01, "rad/s", "DVL-aided: prior sigma of the gyro bias around the mean rate");
+    s.add("R_DtoI", std::vector<double>{}, "", "DVL-to-IMU rotation as quaternion x,y,z,w; empty: meta.yaml imu_T_dvl");
+    s.add("p_ID", std::vector<double>{}, "m", "DVL origin in the IMU frame; empty: meta.yaml imu_T_dvl");
+    s.add("dvl_time_offset", 0.0, "s", "DVL t_d (t_IMU = t_DVL + t_d); when not given, meta.yaml time_offset_dvl");
+    s.add("pressure_time_offset", 0.0, "s", "pressure t_d; when not given, meta.yaml time_offset_pressure");
+    s.add("sigma_roll_pitch", 0.005, "rad", "initial sigma of roll and pitch");
+    s.add("sigma_yaw", 0.001, "rad", "initial sigma of yaw (0 by definition of G)");
+    s.add("sigma_p", 0.001, "m", "initial sigma of the position (0 by definition of G)");
+    s.add("sigma_v", 0.05, "m/s", "initial sigma of the velocity (each axis)");
+    s.add("sigma_bg", 5e-4, "rad/s", "initial sigma of the gyro bias");
+    s.add("sigma_ba", 0.02, "m/s^2", "initial sigma of the accelerometer bias");
+    s.add("correlate_tilt_accel_bias", true,
+          "initial covariance carries the tilt error an accelerometer bias causes (d theta = [up]x b_a / g)");
+  }
+
+  void configure(const dvio::Params& p, dvio::Kernel& k) override {
+    kernel_ = &k;
+    const std::string key = "init.";
+    const auto& meta = k.meta();
+    const std::string mode = p.get<std::string>("mode");
+    mode_ = mode == "static" ? Mode::Static : mode == "dvl_aided" ? Mode::DvlAided : Mode::Auto;
+    static_window_ = positive(p, key, "static_window");
+    dvl_window_ = positive(p, key, "dvl_window");
+    min_dvl_ = p.get<int>("min_dvl_samples");
+    if (min_dvl_ < 4) throw dvio::InputError(key + "min_dvl_samples: must be at least 4 (9 unknowns).");
+    static_gyro_std_ = positive(p, key, "static_gyro_std");
+    static_accel_std_ = positive(p, key, "static_accel_std");
+    static_dvl_speed_ = positive(p, key, "static_dvl_speed");
+    gravity_tol_ = positive(p, key, "gravity_tolerance");
+    dvl_max_speed_ = positive(p, key, "dvl_max_speed");
+    gravity_ = k.gravity();
+
+    const auto ds = p.get<std::vector<double>>("dvl_sigma");
+    if (ds.empty()) {
+      opt_.dvl_sigma = Vec3::Constant(meta.dvl_velocity_sigma);
+    } else if (ds.size() == 3 && ds[0] > 0 && ds[1] > 0 && ds[2] > 0) {
+      opt_.dvl_sigma = Vec3(ds[0], ds[1], ds[2]);
+    } else {
+      throw dvio::InputError(key + "dvl_sigma: expected 3 positive numbers (m/s) or an empty list.");
+    }
+    if (!(opt_.dvl_sigma.minCoeff() > 0.0))
+      throw dvio::InputError(key + "dvl_sigma: meta.yaml dvl_velocity_sigma must be positive.");
+    opt_.bg_prior_sigma = positive(p, key, "bg_prior_sigma");
+
+    Quat q = meta.imu_T_dvl.q;
+    const auto qv = p.get<std::vector<double>>("R_DtoI");
+    if (!qv.empty()) {
+      if (qv.size() != 4) throw dvio::InputError(key + "R_DtoI: expected 4 numbers (quaternion x, y, z, w).");
+      q = Quat(qv[3], qv[0], qv[1], qv[2]);
+      if (!(q.norm() > 1e-6)) throw dvio::InputError(key + "R_DtoI: the quaternion has zero norm.");
+    }
+    opt_.R_DtoI = q.normalized().toRotationMatrix();
+    opt_.p_ID = meta.imu_T_dvl.p;
+    const auto pv = p.get<std::vector<double>>("p_ID");
+    if (!pv.empty()) {
+      if (pv.size() != 3) throw dvio::InputError(key + "p_ID: expected 3 numbers (m).");
+      opt_.p_ID = Vec3(pv[0], pv[1], pv[2]);
+    }
+    dvl_td_ = p.given("dvl_time_offset") ? p.get<double>("dvl_time_offset") : meta.time_offset_dvl;
+    pressure_td_ = p.given("pressure_time_offset") ? p.get<double>("pressure_time_offset") : meta.time_offset_pressure;
+
+    sig_rp_ = positive(p, key, "sigma_roll_pitch");
+    sig_yaw_ = positive(p, key, "sigma_yaw");
+    sig_p_ = positive(p, key, "sigma_p");
+    sig_v_ = positive(p, key, "sigma_v");
+    sig_bg_ = positive(p, key, "sigma_bg");
+    sig_ba_ = positive(p, key, "sigma_ba");
+    correlate_ = p.get<bool>("correlate_tilt_accel_bias");
+
+    k.subscribe(*this, dvio::mtype::kDvl);
+    k.subscribe(*this, dvio::mtype::kPressure);
+  }
+
+  dvio::Initializer* asInitializer() override { return this; }
+
+  void addImu(const dvio::ImuSample& s) override {
+    imu_.push(s);
+    const double keep = std::max(static_window_, dvl_window_) + 1.0;
+    imu_.dropBefore(s.t - keep);
+    dvl_.dropBefore(s.t - keep);
+    pressure_.dropBefore(s.t - keep);
+  }
+
+  void onMeasurement(const dvio::Measurement& m, dvio::Kernel&) override {
+    if (const auto* d = dynamic_cast<const dvio::DvlVelocity*>(&m)) {
+      if (dvio::init::DvlSampleI s{d->t + dvl_td_, d->v};
+          d->valid && d->v.allFinite() && d->v.cwiseAbs().maxCoeff() <= dvl_max_speed_) {
+        dvl_.push(s);
+        ++dvl_new_;
+      }
+    } else if (const auto* pr = dynamic_cast<const dvio::PressureReading*>(&m)) {
+      if (std::isfinite(pr->pascal) && pr->pascal > 0.0) pressure_.push({pr->t + pressure_td_, pr->pascal});
+    }
+  }
+
+  std::optional<dvio::InitialState> tryInitialize() override {
+    if (imu_.size() < 3) return std::nullopt;
+    const double t_end = imu_.back().t;
+    // ---- motion test over the latest static window
+    if (t_end - imu_.front().t < static_window_) return std::nullopt;
+    const std::size_t i0 = imu_.lowerBound(t_end - static_window_);
+    const std::size_t n_static = imu_.size() - i0;
+    const std::size_t j0 = dvl_.lowerBound(t_end - static_window_);
+    const di::MotionStats ms = di::motionStats(imu_.data() + i0, n_static, dvl_.data() + j0, dvl_.size() - j0);
+    const bool moving = ms.gyro_std > static_gyro_std_ || ms.accel_std > static_accel_std_ ||
+                        (ms.dvl_count > 0 && ms.dvl_speed > static_dvl_speed_);
+
+    if (!moving && mode_ != Mode::DvlAided) return initStatic(i0, ms);
+    if (mode_ == Mode::Static) {
+      if (!warned_) {
+        warned_ = true;
+        log(dvio::LogLevel::Warn, "mode static: waiting for a static window (" + motionText(ms) + ")");
+      }
+      return std::nullopt;
+    }
+    if (moving && mode_ == Mode::Auto && !warned_) {
+      warned_ = true;
+      log(dvio::LogLevel::Info, "moving start (" + motionText(ms) + "): waiting for a " + fmtNum(dvl_window_, 1) +
+                                    " s window for the DVL-aided alignment");
+    }
+    // ---- DVL-aided alignment, attempted whenever a new DVL sample arrived and the window is full
+    if (t_end - imu_.front().t < dvl_window_ || dvl_new_ == 0) return std::nullopt;
+    dvl_new_ = 0;
+    const std::size_t k0 = imu_.lowerBound(t_end - dvl_window_);
+    const std::size_t jd = dvl_.lowerBound(imu_.data()[k0].t);
+    std::size_t nd = 0;
+    while (jd + nd < dvl_.size() && dvl_.data()[jd + nd].t <= t_end) ++nd;
+    if (static_cast<int>(nd) < min_dvl_) return std::nullopt;
+    return initDvlAided(k0, jd, nd, ms);
+  }
+
+  void finish(dvio::Kernel& k) override {
+    if (!done_) log(dvio::LogLevel::Warn, "never initialized: no usable window found");
+    (void)k;
+  }
+
+ private:
+  enum class Mode { Auto, Static, DvlAided };
+
+  std::optional<dvio::InitialState> initStatic(std::size_t i0, const di::MotionStats& ms) {
+    const std::size_t n = imu_.size() - i0;
+    const di::StaticAlignment a = di::staticAlignment(imu_.data() + i0, n);
+    if (std::abs(a.specific_force_norm - gravity_) > gravity_tol_ * gravity_)
+      log(dvio::LogLevel::Warn, "static window: |mean specific force| " + fmtNum(a.specific_force_norm, 4) +
+                                    " m/s^2 differs from g = " + fmtNum(gravity_, 4) + " (accelerometer scale?)");
+    const double t0 = imu_.data()[i0].t, t = imu_.back().t;
+    // Velocity of a (nearly) still vehicle: the mean DVL velocity through Eq. 5 inverted; the
+    // lever-arm term ω × p_ID vanishes because the bias-corrected mean rate is 0 by construction.
+    Vec3 v_I = Vec3::Zero();
+    const std::size_t j0 = dvl_.lowerBound(t0);
+    if (dvl_.size() > j0) {
+      Vec3 mv = Vec3::Zero();
+      for (std::size_t j = j0; j < dvl_.size(); ++j) mv += dvl_.data()[j].v;
+      mv /= static_cast<double>(dvl_.size() - j0);
+      v_I = opt_.R_DtoI * mv;
+    }
+    dvio::InitialState s = make(t, a.R_ItoG, a.R_ItoG * v_I, a.bg, a.up_I, "static");
+    addPressureReference(s, t0, t, false);
+    log(dvio::LogLevel::Info, "initialized at t = " + fmtNum(t) + " s by the static method (window " + fmtNum(t0) +
+                                  " - " + fmtNum(t) + " s; " + motionText(ms) + "): " + attitudeText(s));
+    return s;
+  }
+
+  std::optional<dvio::InitialState> initDvlAided(std::size_t k0, std::size_t jd, std::size_t nd,
+                                                 const di::MotionStats& ms) {
+    const std::size_t n = imu_.size() - k0;
+    const dvio::ImuSample* imu = imu_.data() + k0;
+    // Prior of the gyro bias: the mean rate (right when the vehicle holds its attitude on average).
+    Vec3 mw = Vec3::Zero();
+    for (std::size_t i = 0; i < n; ++i) mw += imu[i].w;
+    opt_.bg_prior = mw / static_cast<double>(n);
+    const di::DvlAidedAlignment a = solver_.solve(imu, n, dvl_.data() + jd, nd, opt_);
+    const double gn = a.g0.norm();
+    if (!a.ok || std::abs(gn - gravity_) > gravity_tol_ * gravity_) {
+      log(dvio::LogLevel::Debug, "DVL-aided alignment rejected at t = " + fmtNum(imu_.back().t) + " s: |g| " +
+                                     fmtNum(gn, 4) + " m/s^2 (expected " + fmtNum(gravity_, 4) + "), " +
+                                     std::to_string(a.dvl_used) + " DVL samples; retrying");
+      return std::nullopt;
+    }
+    const double t0 = imu[0].t, t = imu[n - 1].t;
+    const Mat3 R = a.R_ItoG_end;
+    dvio::InitialState s = make(t, R, R * a.v_I_end, a.bg, a.up_end, "dvl-aided", a.bg_cov);
+    addPressureReference(s, t0, t, true);
+    log(dvio::LogLevel::Info, "initialized at t = " + fmtNum(t) + " s by the DVL-aided method (window " + fmtNum(t0) +
+                                  " - " + fmtNum(t) + " s, " + std::to_string(a.dvl_used) + " DVL samples, |g| " +
+                                  fmtNum(gn, 4) + " m/s^2, fit chi2/dof " + fmtNum(a.chi2_per_dof, 2) + "; " +
+                                  motionText(ms) + "): " + attitudeText(s));
+    return s;
+  }
+
+  dvio::InitialState make(double t, const Mat3& R, const Vec3& v_G, const Vec3& bg, const Vec3& up_I,
+                          const std::string& method, const Mat3& bg_fit_cov = Mat3::Zero()) {
+    dvio::InitialState s;
+    s.t = t;
+    s.q_ItoG = Quat(R).normalized();
+    s.p.setZero();
+    s.v = v_G;
+    s.bg = bg;
+    s.ba.setZero();
+    s.method = method;
+    // Orientation: roll/pitch and yaw sigmas are about G's axes; the error δθ lives in the IMU
+    // frame (R = R̂ Exp(δθ) = Exp(R̂ δθ) R̂), hence Σ_θ = R̂ᵀ Σ_G R̂.
+    Eigen::Matrix<double, 15, 15> P = Eigen::Matrix<double, 15, 15>::Zero();
+    const Eigen::Vector3d sg(sig_rp_ * sig_rp_, sig_rp_ * sig_rp_, sig_yaw_ * sig_yaw_);
+    P.block<3, 3>(0, 0) = R.transpose() * sg.asDiagonal() * R;
+    P.block<3, 3>(3, 3) = Mat3::Identity() * sig_p_ * sig_p_;
+    P.block<3, 3>(6, 6) = Mat3::Identity() * sig_v_ * sig_v_;
+    // The DVL-aided fit reports how well it saw the bias (poorly about the vertical when the
+    // vehicle turned): that uncertainty adds to the configured one.
+    P.block<3, 3>(9, 9) = Mat3::Identity() * sig_bg_ * sig_bg_ + bg_fit_cov;
+    P.block<3, 3>(12, 12) = Mat3::Identity() * sig_ba_ * sig_ba_;
+    if (correlate_) {
+      const Mat3 A = di::tiltAccelBiasJacobian(up_I, gravity_);
+      const Mat3 Pba = P.block<3, 3>(12, 12);
+      P.block<3, 3>(0, 0) += A * Pba * A.transpose();
+      P.block<3, 3>(0, 12) = A * Pba;
+      P.block<3, 3>(12, 0) = (A * Pba).transpose();
+    }
+    s.P = 0.5 * (P + P.transpose());
+    done_ = true;
+    if (kernel_ != nullptr) {
+      kernel_->report(instanceName(), "init_time_s", t);
+      kernel_->report(instanceName(), "dvl_aided", method == "dvl-aided" ? 1.0 : 0.0);
+    }
+    return s;
+  }
+
+  /// Reference pressure at the initial time from the pressure samples of the window.
+  void addPressureReference(dvio::InitialState& s, double t0, double t, bool moving) {
+    const std::size_t j0 = pressure_.lowerBound(t0);
+    std::size_t n = 0;
+    while (j0 + n < pressure_.size() && pressure_.data()[j0 + n].t <= t) ++n;
+    if (n == 0) return;
+    s.references["pressure_reference_pa"] = di::pressureAt(pressure_.data() + j0, n, t, moving);
+  }
+
+  std::string motionText(const di::MotionStats& ms) const {
+    return "gyro std " + fmtNum(ms.gyro_std, 4) + " rad/s, accel std " + fmtNum(ms.accel_std, 3) + " m/s^2, DVL " +
+           (ms.dvl_count > 0 ? fmtNum(ms.dvl_speed, 3) + " m/s" : std::string("none"));
+  }
+  static std::string attitudeText(const dvio::InitialState& s) {
+    const Eigen::Vector2d rp = di::rollPitchOf(s.q_ItoG.toRotationMatrix());
+    std::string txt = "roll " + fmtNum(rp(0) * kRadToDeg, 3) + " deg, pitch " + fmtNum(rp(1) * kRadToDeg, 3) +
+                      " deg, b_g " + fmtVec(s.bg, 5) + " rad/s, v " + fmtVec(s.v, 3) + " m/s";
+    const auto it = s.references.find("pressure_reference_pa");
+    if (it != s.references.end()) txt += ", pressure reference " + fmtNum(it->second, 1) + " Pa";
+    return txt;
+  }
+  static double positive(const dvio::Params& p, const std::string& key, const std::string& name) {
+    const double v = p.get<double>(name);
+    if (!(v > 0.0) || !std::isfinite(v)) throw dvio::InputError(key + name + ": must be a positive number.");
+    return v;
+  }
+  void log(dvio::LogLevel level, const std::string& msg) const {
+    if (kernel_ != nullptr && kernel_->logger().enabled(level)) kernel_->logger().log(level, instanceName(), msg);
+  }
+
+  dvio::Kernel* kernel_ = nullptr;
+  Mode mode_ = Mode::Auto;
+  double static_window_ = 2.0, dvl_window_ = 20.0;
+  int min_dvl_ = 12;
+  double static_gyro_std_ = 0.005, static_accel_std_ = 0.05, static_dvl_speed_ = 0.1, gravity_tol_ = 0.02;
+  double dvl_max_speed_ = 5.0, gravity_ = 9.80733, dvl_td_ = 0.0, pressure_td_ = 0.0;
+  double sig_rp_ = 0.005, sig_yaw_ = 0.001, sig_p_ = 0.001, sig_v_ = 0.05, sig_bg_ = 5e-4, sig_ba_ = 0.02;
+  bool correlate_ = true, warned_ = false, done_ = false;
+  di::DvlAidedOptions opt_;
+  di::DvlAidedSolver solver_;
+  SlidingBuffer<dvio::ImuSample> imu_;
+  SlidingBuffer<di::DvlSampleI> dvl_;
+  SlidingBuffer<di::PressureSampleI> pressure_;
+  long dvl_new_ = 0;
+};
+
+}  // namespace
+
+DVIO_PLUGIN_EXPORT(DvlImuInitPlugin)

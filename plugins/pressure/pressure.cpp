@@ -1,0 +1,223 @@
+// pressure: the depth update of paper §III.D (Eq. 6).  Absolute pressure is turned into a height
+// change of the sensor since the reference, z = −(d − d_ref) with d = P / (ρ g), and predicted
+// from the state through the sensor's lever arm (pressure_model.hpp, unit-tested against central
+// differences).  When the DVL plugin estimates the DVL-IMU extrinsics, they enter this update too
+// (looked up by name in the state's calibration variables: "<dvl instance>.R_DtoI", ".p_ID").
+#include <cmath>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dvio/error.hpp"
+#include "dvio/kernel.hpp"
+#include "dvio/plugin.hpp"
+#include "pressure_model.hpp"
+
+namespace {
+
+using dvio::Mat3;
+using dvio::Quat;
+using dvio::Vec3;
+
+std::string fmtNum(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+class PressurePlugin final : public dvio::Plugin {
+ public:
+  dvio::PluginInfo info() const override {
+    return {"pressure", "1.0.0", "pressure-sensor depth update (paper Eq. 6) with the sensor lever arm",
+            {dvio::Role::SensorUpdate}};
+  }
+
+  void declare(dvio::ParamSchema& s) const override {
+    s.add("sigma", 0.0, "m", "depth noise (1 sigma); 0: meta.yaml pressure_sigma (Pa) / (rho g)");
+    s.add("density", 0.0, "kg/m^3", "water density rho; 0: meta.yaml water_density");
+    s.add("gravity", 0.0, "m/s^2", "gravity for P = rho g d; 0: meta.yaml gravity");
+    s.add("time_offset", 0.0, "s",
+          "pressure time offset t_d (t_IMU = t_P + t_d); when not given, meta.yaml time_offset_pressure");
+    s.add("reference_samples", 4, "",
+          "samples averaged for the reference pressure when the initializer gives none");
+    s.add("dvl_instance", "dvl_velocity",
+          "DVL plugin instance whose estimated extrinsics (<instance>.R_DtoI, <instance>.p_ID) this update uses");
+    s.add("R_DtoI", std::vector<double>{}, "",
+          "DVL-to-IMU rotation as quaternion x,y,z,w when not estimated; empty: meta.yaml imu_T_dvl");
+    s.add("p_ID", std::vector<double>{}, "m", "DVL origin in the IMU frame when not estimated; empty: meta.yaml");
+    s.add("p_DP", std::vector<double>{}, "m", "pressure port in the DVL frame; empty: meta.yaml dvl_T_pressure");
+    s.add("chi2_multiplier", -1.0, "", "chi-square gate multiplier; negative: filter.chi2_multiplier");
+  }
+
+  void configure(const dvio::Params& p, dvio::Kernel& k) override {
+    const std::string key = "plugins." + instanceName() + ".";
+    const auto& meta = k.meta();
+    density_ = p.get<double>("density");
+    if (density_ == 0.0) density_ = meta.water_density;
+    gravity_ = p.get<double>("gravity");
+    if (gravity_ == 0.0) gravity_ = meta.gravity;
+    if (!(density_ > 0.0) || !(gravity_ > 0.0))
+      throw dvio::InputError(key + "density/gravity: must be positive (or 0 to take meta.yaml's values).");
+    sigma_ = p.get<double>("sigma");
+    if (sigma_ == 0.0) sigma_ = meta.pressure_sigma / (density_ * gravity_);
+    if (!(sigma_ > 0.0) || !std::isfinite(sigma_))
+      throw dvio::InputError(key + "sigma: must be a positive number of m (or 0 to take meta.yaml's pressure_sigma).");
+    time_offset_ = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_pressure;
+    reference_samples_ = p.get<int>("reference_samples");
+    if (reference_samples_ < 1) throw dvio::InputError(key + "reference_samples: must be at least 1.");
+    dvl_instance_ = p.get<std::string>("dvl_instance");
+    chi2_multiplier_ = p.get<double>("chi2_multiplier");
+
+    q_DtoI_ = meta.imu_T_dvl.q;
+    p_ID_ = meta.imu_T_dvl.p;
+    p_DP_ = meta.dvl_T_pressure.p;
+    const auto qv = p.get<std::vector<double>>("R_DtoI");
+    if (!qv.empty()) {
+      if (qv.size() != 4)
+        throw dvio::InputError(key + "R_DtoI: expected 4 numbers (quaternion x, y, z, w), got " +
+                               std::to_string(qv.size()) + ".");
+      q_DtoI_ = Quat(qv[3], qv[0], qv[1], qv[2]);
+      if (!(q_DtoI_.norm() > 1e-6) || !std::isfinite(q_DtoI_.norm()))
+        throw dvio::InputError(key + "R_DtoI: the quaternion has zero or non-finite norm.");
+      q_DtoI_.normalize();
+    }
+    p_ID_ = vec3(p, key, "p_ID", p_ID_);
+    p_DP_ = vec3(p, key, "p_DP", p_DP_);
+
+    k.subscribe(*this, dvio::mtype::kPressure);
+    H_.setZero(1, 6);
+    r_.setZero(1);
+    R_noise_ = Eigen::MatrixXd::Constant(1, 1, sigma_ * sigma_);
+    vars_.reserve(4);
+    log(k, dvio::LogLevel::Info,
+        "configured: sigma " + fmtNum(sigma_) + " m, rho " + fmtNum(density_, 1) + " kg/m^3, g " +
+            fmtNum(gravity_, 5) + " m/s^2, t_d " + fmtNum(time_offset_) + " s");
+  }
+
+  double processingTime(const dvio::Measurement& m) const override { return m.t + time_offset_; }
+
+  void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
+    const auto* pr = dynamic_cast<const dvio::PressureReading*>(&m);
+    if (pr == nullptr) return;
+    ++received_;
+    if (!std::isfinite(pr->pascal) || !(pr->pascal > 0.0)) {
+      ++invalid_;
+      return;
+    }
+    const dvio::State& s = k.state();
+    // The DVL extrinsics: the estimated calibration variables when the DVL plugin registered them
+    // (looked up each time: registration order between plugins is free), else the fixed values.
+    const auto R_var = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(dvl_instance_ + ".R_DtoI"));
+    const auto p_var = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(dvl_instance_ + ".p_ID"));
+    dvio::pressure::PressureModelInput in;
+    in.R_ItoG = s.imu.q->R();
+    in.p_I = s.imu.p->value();
+    in.R_DtoI = R_var ? R_var->R() : q_DtoI_.toRotationMatrix();
+    in.p_ID = p_var ? p_var->value() : p_ID_;
+    in.p_DP = p_DP_;
+
+    if (!have_reference_ && !takeReference(pr->pascal, in, k)) return;
+    in.z_ref = z_ref_;
+
+    const dvio::pressure::PressureModelOutput out = dvio::pressure::evaluatePressure(in);
+    const bool use_R = R_var && R_var->inState(), use_p = p_var && p_var->inState();
+    const int cols = 6 + (use_R ? 3 : 0) + (use_p ? 3 : 0);
+    if (H_.cols() != cols) H_.resize(1, cols);  // changes only when a calibration variable appears
+    vars_.clear();
+    vars_.push_back(s.imu.q);
+    vars_.push_back(s.imu.p);
+    H_.block<1, 3>(0, 0) = out.H_theta;
+    H_.block<1, 3>(0, 3) = out.H_p;
+    int c = 6;
+    if (use_R) {
+      vars_.push_back(R_var);
+      H_.block<1, 3>(0, c) = out.H_R_DtoI;
+      c += 3;
+    }
+    if (use_p) {
+      vars_.push_back(p_var);
+      H_.block<1, 3>(0, c) = out.H_p_ID;
+    }
+    const double z = dvio::pressure::heightFromPressure(pr->pascal, p_ref_, density_, gravity_);
+    r_(0) = z - out.h;
+
+    dvio::UpdateOptions opt;
+    opt.who = instanceName();
+    opt.chi2_multiplier = chi2_multiplier_;
+    const dvio::UpdateResult res = k.update(vars_, H_, r_, R_noise_, opt);
+    if (res.accepted)
+      ++accepted_;
+    else
+      ++rejected_;
+  }
+
+  void finish(dvio::Kernel& k) override {
+    const std::string& n = instanceName();
+    k.report(n, "received", static_cast<double>(received_));
+    k.report(n, "accepted", static_cast<double>(accepted_));
+    k.report(n, "rejected", static_cast<double>(rejected_));
+    k.report(n, "invalid", static_cast<double>(invalid_));
+    if (have_reference_) k.report(n, "reference_pa", p_ref_);
+  }
+
+ private:
+  /// Reference pressure and the sensor height it belongs to.  From the initializer when it gave
+  /// one (taken at InitialState::t, so the height is that of the initial state), else the mean of
+  /// the first samples paired with the mean predicted sensor height at those samples.
+  bool takeReference(double pa, const dvio::pressure::PressureModelInput& in, dvio::Kernel& k) {
+    const dvio::InitialState* init = k.initialState();
+    if (init != nullptr) {
+      const auto it = init->references.find("pressure_reference_pa");
+      if (it != init->references.end() && std::isfinite(it->second)) {
+        p_ref_ = it->second;
+        z_ref_ = dvio::pressure::sensorHeight(init->q_ItoG.toRotationMatrix(), init->p, in.R_DtoI, in.p_ID, in.p_DP);
+        have_reference_ = true;
+        log(k, dvio::LogLevel::Info,
+            "reference pressure " + fmtNum(p_ref_, 1) + " Pa from the initializer (t = " + fmtNum(init->t) + " s)");
+        return true;
+      }
+    }
+    ref_sum_pa_ += pa;
+    ref_sum_z_ += dvio::pressure::sensorHeight(in.R_ItoG, in.p_I, in.R_DtoI, in.p_ID, in.p_DP);
+    if (++ref_count_ < reference_samples_) return false;
+    p_ref_ = ref_sum_pa_ / ref_count_;
+    z_ref_ = ref_sum_z_ / ref_count_;
+    have_reference_ = true;
+    log(k, dvio::LogLevel::Info,
+        "reference pressure " + fmtNum(p_ref_, 1) + " Pa from the first " + std::to_string(ref_count_) +
+            " samples (no initializer reference)");
+    return false;  // the samples that made the reference carry no information beyond it
+  }
+
+  static Vec3 vec3(const dvio::Params& p, const std::string& key, const std::string& name, const Vec3& def) {
+    const auto v = p.get<std::vector<double>>(name);
+    if (v.empty()) return def;
+    if (v.size() != 3)
+      throw dvio::InputError(key + name + ": expected 3 numbers (m), got " + std::to_string(v.size()) + ".");
+    return {v[0], v[1], v[2]};
+  }
+  void log(dvio::Kernel& k, dvio::LogLevel level, const std::string& msg) const {
+    if (k.logger().enabled(level)) k.logger().log(level, instanceName(), msg);
+  }
+
+  double sigma_ = 0.02, density_ = 1000.0, gravity_ = 9.80733, time_offset_ = 0.0, chi2_multiplier_ = -1.0;
+  int reference_samples_ = 4;
+  std::string dvl_instance_;
+  Quat q_DtoI_ = Quat::Identity();
+  Vec3 p_ID_ = Vec3::Zero(), p_DP_ = Vec3::Zero();
+
+  bool have_reference_ = false;
+  double p_ref_ = 0.0, z_ref_ = 0.0, ref_sum_pa_ = 0.0, ref_sum_z_ = 0.0;
+  int ref_count_ = 0;
+
+  std::vector<dvio::VariablePtr> vars_;
+  Eigen::MatrixXd H_, R_noise_;
+  Eigen::VectorXd r_;
+  long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0;
+};
+
+}  // namespace
+
+DVIO_PLUGIN_EXPORT(PressurePlugin)

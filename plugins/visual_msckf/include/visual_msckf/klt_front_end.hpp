@@ -1,0 +1,96 @@
+// Image front end of the visual MSCKF (paper §V: CLAHE + KLT, chosen over descriptor matching, which
+// air bubbles in the ice confused).  Per frame:
+//   grayscale -> optional downsampling (intrinsics scaled) -> CLAHE -> pyramidal KLT from the
+//   previous frame with a forward-backward check -> fundamental-matrix RANSAC in normalized
+//   coordinates -> removal of converged duplicates -> grid detection (FAST or Shi-Tomasi) topped up
+//   to `max_features` with a minimum pixel distance -> undistortion (radial-tangential).
+#pragma once
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "dvio/camera_model.hpp"
+
+namespace dvio::visual {
+
+struct FrontEndOptions {
+  double downsample = 1.0;        ///< image scale factor before tracking (0.5 halves each side)
+  bool clahe = true;
+  double clahe_clip = 10.0;       ///< CLAHE clip limit
+  int clahe_tiles = 8;            ///< CLAHE tiles per side
+  std::string detector = "fast";  ///< "fast" or "shi_tomasi"
+  int fast_threshold = 15;
+  double shi_tomasi_quality = 0.01;
+  int grid_cols = 5, grid_rows = 3;
+  int max_features = 250;
+  double min_distance_px = 8.0;
+  int klt_window = 15;            ///< square window side, px
+  int klt_levels = 3;             ///< pyramid levels above the base (OpenCV maxLevel)
+  int klt_iterations = 10;
+  double klt_epsilon = 0.01;
+  double fb_threshold_px = 1.0;   ///< forward-backward: max distance back to the start, px
+  double ransac_threshold_px = 1.0;  ///< epipolar distance, px (converted with the focal length)
+  double ransac_confidence = 0.999;
+};
+
+/// One feature in the current frame.
+struct TrackedPoint {
+  long id = 0;
+  cv::Point2f px;       ///< pixel at the tracking resolution
+  cv::Point2f prev_px;  ///< pixel in the previous frame (== px when new)
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();  ///< normalized undistorted coordinates
+  int age = 0;          ///< frames tracked before this one (0: detected now)
+};
+
+struct FrontEndStats {
+  int previous = 0;  ///< features of the previous frame
+  int klt = 0;       ///< of those, converged in KLT
+  int fb = 0;        ///< ... and passed the forward-backward check
+  int inliers = 0;   ///< ... and were RANSAC inliers
+  int kept = 0;      ///< ... and were not duplicates
+  int detected = 0;  ///< new features this frame
+  int total = 0;     ///< features in this frame
+};
+
+class KltFrontEnd {
+ public:
+  /// `camera` describes the input images (full resolution).
+  KltFrontEnd(const PinholeRadtan& camera, FrontEndOptions opt);
+
+  const FrontEndOptions& options() const { return opt_; }
+  /// Intrinsics at the tracking resolution (camera.scaled(downsample)).
+  const PinholeRadtan& trackingCamera() const { return cam_; }
+
+  /// Tracks into `image` (8- or 16-bit, 1, 3 or 4 channels, the size of the camera).  Throws
+  /// std::invalid_argument for an image it cannot use.
+  const std::vector<TrackedPoint>& process(const cv::Mat& image);
+
+  const std::vector<TrackedPoint>& points() const { return points_; }
+  const FrontEndStats& lastStats() const { return stats_; }
+  /// The preprocessed (gray, scaled, CLAHE) image of the last frame.
+  const cv::Mat& lastImage() const { return img_; }
+
+ private:
+  void toGray(const cv::Mat& image);
+  void detect(std::vector<TrackedPoint>& out);
+
+  FrontEndOptions opt_;
+  PinholeRadtan cam_full_, cam_;
+  double focal_ = 1.0;
+  cv::Ptr<cv::CLAHE> clahe_;
+  cv::Mat gray_, scaled_, img_, mask_;
+  std::vector<cv::Mat> pyr_prev_, pyr_cur_;
+  std::vector<TrackedPoint> points_;
+  long next_id_ = 1;
+  FrontEndStats stats_;
+  // scratch reused between frames
+  std::vector<cv::Point2f> p0_, p1_, pb_;
+  std::vector<uchar> st1_, st2_;
+  std::vector<float> err_;
+  std::vector<cv::KeyPoint> kps_;
+};
+
+}  // namespace dvio::visual

@@ -1,0 +1,104 @@
+// The visual MSCKF plugin (paper §III.E; issue 5): image front end or simulated tracks -> feature
+// database -> clone policy -> triangulation -> feature refiners -> nullspace-projected, gated,
+// stacked and compressed EKF update through the kernel -> marginalization.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dvio/plugin.hpp"
+#include "visual_msckf/feature_database.hpp"
+#include "visual_msckf/klt_front_end.hpp"
+#include "visual_msckf/msckf_update.hpp"
+#include "visual_msckf/sliding_window_policy.hpp"
+#include "visual_msckf/triangulation.hpp"
+
+namespace dvio::visual {
+
+/// One feature in the frame being processed (from the front end or from features.csv).
+struct FrameObservation {
+  long id = 0;
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();  ///< normalized undistorted
+  cv::Point2f px, prev_px;                       ///< for drawing only
+  int age = 0;
+};
+
+struct VisualStatistics {
+  long frames = 0, clones = 0;
+  long features_seen = 0;           ///< Σ features per frame
+  long tracks_ended = 0, track_frames = 0;  ///< for the mean track length (frames)
+  long fe_previous = 0, fe_fb = 0, fe_inliers = 0, fe_kept = 0;  ///< front end sums
+  long candidates = 0, too_few_observations = 0;
+  long triangulation_failed = 0, ill_conditioned = 0, depth_rejected = 0;
+  long refined = 0;
+  long chi2_rejected = 0, projection_rejected = 0, accepted = 0;
+  long updates = 0, update_rows = 0;
+};
+
+class VisualMsckf final : public Plugin {
+ public:
+  PluginInfo info() const override;
+  void declare(ParamSchema& schema) const override;
+  void configure(const Params& params, Kernel& kernel) override;
+  void onMeasurement(const Measurement& m, Kernel& kernel) override;
+  double processingTime(const Measurement& m) const override { return m.t + time_offset_; }
+  void finish(Kernel& kernel) override;
+
+  /// One frame at kernel.state().time (the kernel has propagated there).  `image` is the tracked
+  /// image for --save-tracks (nullptr: none).
+  void processFrame(const std::vector<FrameObservation>& obs, Kernel& kernel, const cv::Mat* image = nullptr);
+
+  const FeatureDatabase& database() const { return db_; }
+  const VisualStatistics& statistics() const { return stats_; }
+
+ private:
+  enum class Input { Auto, Camera, Features };
+  struct Candidate {
+    long id;
+    const std::vector<double>* times;  ///< restrict to these clone times (nullptr: all)
+  };
+
+  void lockInput(Input which, Kernel& kernel);
+  CameraExtrinsic extrinsic() const;
+  void ensureVariables(Kernel& kernel);
+  void updateFeatures(const std::vector<Candidate>& cands, Kernel& kernel);
+  void guard(const State& s) const;
+  void saveTracks(const std::vector<FrameObservation>& obs, const cv::Mat* image, double t);
+  std::string key(const std::string& k) const { return "plugins." + instanceName() + "." + k; }
+
+  // parameters
+  Input input_ = Input::Auto;
+  double sigma_px_ = 1.0;
+  int min_observations_ = 3;
+  bool estimate_extrinsics_ = false;
+  double ext_sigma_rot_ = 0.01, ext_sigma_pos_ = 0.01;
+  double max_speed_ = 10.0, max_position_std_ = 100.0;
+  std::string save_tracks_dir_;
+  Compression compression_ = Compression::Information;
+  MsckfUpdateBuilder::Options update_opt_;
+  TriangulationOptions tri_opt_;
+  FrontEndOptions fe_opt_;
+
+  // run state
+  Input active_ = Input::Auto;
+  DatasetMeta meta_;
+  double time_offset_ = 0.0;
+  std::unique_ptr<KltFrontEnd> front_end_;
+  std::unique_ptr<MsckfUpdateBuilder> builder_;
+  Triangulator triangulator_;
+  SlidingWindowPolicy default_policy_;
+  FeatureDatabase db_;
+  std::vector<long> previous_ids_;
+  std::shared_ptr<RotationVar> ext_q_;
+  std::shared_ptr<Vec3Var> ext_p_;
+  bool vars_registered_ = false;
+  bool tracks_dir_ready_ = false;
+  long saved_frames_ = 0;
+  VisualStatistics stats_;
+};
+
+}  // namespace dvio::visual

@@ -1,0 +1,464 @@
+#include "visual_msckf/visual_msckf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <unordered_set>
+
+#include "dvio/camera_frame.hpp"
+#include "dvio/error.hpp"
+#include "visual_msckf/track_drawing.hpp"
+
+namespace dvio::visual {
+
+namespace {
+std::string num(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+}  // namespace
+
+PluginInfo VisualMsckf::info() const {
+  return {"visual_msckf", "0.1.0",
+          "Visual MSCKF update (paper Sec. III.E) with a CLAHE + KLT front end or simulated tracks",
+          {Role::SensorUpdate}};
+}
+
+void VisualMsckf::declare(ParamSchema& s) const {
+  s.add("input", "auto", "measurement stream: camera images, features.csv tracks, or auto (the first to arrive)",
+        {"auto", "camera", "features"});
+  s.add("sigma_px", 1.0, "px", "feature measurement noise, converted to normalized units with the focal length");
+  s.add("max_clones", 11, "", "sliding window size when no clone-policy plugin is configured");
+  s.add("min_observations", 3, "", "fewest clone observations of a feature for an update (2 when a plan uses 2 clones)");
+  s.add("max_condition", 1e4, "", "triangulation: largest condition number of the linear normal matrix");
+  s.add("min_depth", 0.3, "m", "triangulation: nearest feature depth in the anchor camera");
+  s.add("max_depth", 10.0, "m", "triangulation: farthest feature depth in the anchor camera");
+  s.add("chi2_percentile", 0.95, "", "per-feature chi-square test percentile");
+  s.add("chi2_multiplier", 1.0, "", "per-feature chi-square threshold = multiplier * quantile");
+  s.add("compression", "information", "stacked-update compression: QR of the stack, or its square-root information factor",
+        {"information", "qr"});
+  s.add("estimate_extrinsics", false, "estimate the camera-IMU extrinsic (imu_T_cam) as calibration variables");
+  s.add("extrinsic_sigma_rot", 0.01, "rad", "prior standard deviation of the extrinsic rotation");
+  s.add("extrinsic_sigma_pos", 0.01, "m", "prior standard deviation of the extrinsic translation");
+  s.add("max_speed", 10.0, "m/s", "divergence guard: the run fails when the speed estimate exceeds this");
+  s.add("max_position_std", 100.0, "m", "divergence guard: the run fails when a position standard deviation exceeds this");
+  s.add("save_tracks_dir", "", "folder for images with the tracked features drawn (empty: off; --save-tracks)");
+  // front end (paper Sec. V; values of the published implementation)
+  s.add("downsample", 1.0, "", "image scale factor before tracking (0.5 for 1616x1240 images)");
+  s.add("clahe", true, "apply CLAHE before tracking");
+  s.add("clahe_clip", 10.0, "", "CLAHE clip limit");
+  s.add("clahe_tiles", 8, "", "CLAHE tiles per image side");
+  s.add("detector", "fast", "corner detector for new features", {"fast", "shi_tomasi"});
+  s.add("fast_threshold", 15, "", "FAST intensity threshold");
+  s.add("grid_cols", 5, "", "detection grid columns");
+  s.add("grid_rows", 3, "", "detection grid rows");
+  s.add("max_features", 250, "", "features kept per frame (detection tops up to this)");
+  s.add("min_distance_px", 8.0, "px", "minimum distance between features");
+  s.add("klt_window", 15, "px", "KLT window side");
+  s.add("klt_levels", 3, "", "KLT pyramid levels above the base image");
+  s.add("klt_iterations", 10, "", "KLT iterations per level");
+  s.add("klt_epsilon", 0.01, "px", "KLT convergence threshold");
+  s.add("fb_threshold_px", 1.0, "px", "forward-backward check: largest distance back to the start");
+  s.add("ransac_threshold_px", 1.0, "px", "fundamental-matrix RANSAC threshold");
+  s.add("ransac_confidence", 0.999, "", "fundamental-matrix RANSAC confidence");
+}
+
+void VisualMsckf::configure(const Params& p, Kernel& kernel) {
+  auto positive = [&](const std::string& k) {
+    const double v = p.get<double>(k);
+    if (!(v > 0.0) || !std::isfinite(v)) throw InputError(key(k) + ": must be a positive number (got " + num(v) + ").");
+    return v;
+  };
+  auto atLeast = [&](const std::string& k, int lo) {
+    const int v = p.get<int>(k);
+    if (v < lo) throw InputError(key(k) + ": must be at least " + std::to_string(lo) + " (got " + std::to_string(v) + ").");
+    return v;
+  };
+  auto fraction = [&](const std::string& k) {
+    const double v = p.get<double>(k);
+    if (!(v > 0.0 && v < 1.0)) throw InputError(key(k) + ": must be between 0 and 1 (got " + num(v) + ").");
+    return v;
+  };
+
+  const std::string in = p.get<std::string>("input");
+  input_ = in == "camera" ? Input::Camera : in == "features" ? Input::Features : Input::Auto;
+  sigma_px_ = positive("sigma_px");
+  default_policy_.setMaxClones(atLeast("max_clones", 2));
+  min_observations_ = atLeast("min_observations", 2);
+  tri_opt_.max_condition = positive("max_condition");
+  tri_opt_.min_depth = positive("min_depth");
+  tri_opt_.max_depth = positive("max_depth");
+  if (tri_opt_.max_depth <= tri_opt_.min_depth)
+    throw InputError(key("max_depth") + ": must be larger than min_depth (" + num(tri_opt_.min_depth) + ").");
+  update_opt_.chi2_percentile = fraction("chi2_percentile");
+  update_opt_.chi2_multiplier = positive("chi2_multiplier");
+  compression_ = p.get<std::string>("compression") == "qr" ? Compression::Qr : Compression::Information;
+  estimate_extrinsics_ = p.get<bool>("estimate_extrinsics");
+  ext_sigma_rot_ = positive("extrinsic_sigma_rot");
+  ext_sigma_pos_ = positive("extrinsic_sigma_pos");
+  max_speed_ = positive("max_speed");
+  max_position_std_ = positive("max_position_std");
+  save_tracks_dir_ = p.get<std::string>("save_tracks_dir");
+
+  fe_opt_.downsample = p.get<double>("downsample");
+  if (!(fe_opt_.downsample > 0.0 && fe_opt_.downsample <= 1.0))
+    throw InputError(key("downsample") + ": must be in (0, 1] (got " + num(fe_opt_.downsample) + ").");
+  fe_opt_.clahe = p.get<bool>("clahe");
+  fe_opt_.clahe_clip = positive("clahe_clip");
+  fe_opt_.clahe_tiles = atLeast("clahe_tiles", 1);
+  fe_opt_.detector = p.get<std::string>("detector");
+  fe_opt_.fast_threshold = atLeast("fast_threshold", 1);
+  fe_opt_.grid_cols = atLeast("grid_cols", 1);
+  fe_opt_.grid_rows = atLeast("grid_rows", 1);
+  fe_opt_.max_features = atLeast("max_features", 8);
+  fe_opt_.min_distance_px = positive("min_distance_px");
+  fe_opt_.klt_window = atLeast("klt_window", 3);
+  fe_opt_.klt_levels = atLeast("klt_levels", 0);
+  fe_opt_.klt_iterations = atLeast("klt_iterations", 1);
+  fe_opt_.klt_epsilon = positive("klt_epsilon");
+  fe_opt_.fb_threshold_px = positive("fb_threshold_px");
+  fe_opt_.ransac_threshold_px = positive("ransac_threshold_px");
+  fe_opt_.ransac_confidence = fraction("ransac_confidence");
+  triangulator_ = Triangulator(tri_opt_);
+
+  meta_ = kernel.meta();
+  time_offset_ = meta_.time_offset_camera;
+  if (input_ != Input::Features) kernel.subscribe(*this, mtype::kCamera);
+  if (input_ != Input::Camera) kernel.subscribe(*this, mtype::kFeatures);
+  if (input_ != Input::Auto) lockInput(input_, kernel);
+}
+
+void VisualMsckf::lockInput(Input which, Kernel& kernel) {
+  active_ = which;
+  meta_ = kernel.meta();  // the dataset is open by the first measurement
+  time_offset_ = meta_.time_offset_camera;
+  PinholeRadtan cam = meta_.camera;
+  if (which == Input::Camera) {
+    try {
+      front_end_ = std::make_unique<KltFrontEnd>(meta_.camera, fe_opt_);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(key("detector") + ": " + e.what() + ".");
+    }
+    cam = front_end_->trackingCamera();
+  }
+  // The pixel noise is given at the tracking resolution; in normalized units it is σ_px / f.
+  update_opt_.sigma_u = sigma_px_ / cam.fx;
+  update_opt_.sigma_v = sigma_px_ / cam.fy;
+  builder_ = std::make_unique<MsckfUpdateBuilder>(update_opt_);
+}
+
+CameraExtrinsic VisualMsckf::extrinsic() const {
+  CameraExtrinsic e;
+  if (ext_q_ && ext_p_) {
+    e.R_CtoI = ext_q_->R();
+    e.p_CinI = ext_p_->value();
+  } else {
+    e.R_CtoI = meta_.imu_T_cam.R();
+    e.p_CinI = meta_.imu_T_cam.p;
+  }
+  return e;
+}
+
+void VisualMsckf::ensureVariables(Kernel& kernel) {
+  if (vars_registered_ || !estimate_extrinsics_) return;
+  ext_q_ = std::make_shared<RotationVar>(instanceName() + ".R_CtoI", meta_.imu_T_cam.q);
+  ext_p_ = std::make_shared<Vec3Var>(instanceName() + ".p_CinI", meta_.imu_T_cam.p);
+  kernel.registerVariable(ext_q_, Eigen::Matrix3d::Identity() * ext_sigma_rot_ * ext_sigma_rot_);
+  kernel.registerVariable(ext_p_, Eigen::Matrix3d::Identity() * ext_sigma_pos_ * ext_sigma_pos_);
+  vars_registered_ = true;
+}
+
+void VisualMsckf::onMeasurement(const Measurement& m, Kernel& kernel) {
+  if (m.type == mtype::kCamera) {
+    if (active_ == Input::Auto) lockInput(Input::Camera, kernel);
+    if (active_ != Input::Camera) return;
+    const auto* frame = dynamic_cast<const CameraFrame*>(&m);
+    if (!frame) return;
+    const cv::Mat image = frame->image();
+    if (image.empty()) {
+      kernel.logger().log(LogLevel::Warn, instanceName(),
+                          "cannot read image '" + frame->path + "' at t = " + num(m.t) + " s; frame skipped");
+      return;
+    }
+    try {
+      front_end_->process(image);
+    } catch (const std::invalid_argument& e) {
+      throw InputError((frame->path.empty() ? std::string("camera frame") : frame->path) + " (t = " + num(m.t) +
+                       " s): " + e.what() + ".");
+    }
+    const FrontEndStats& fs = front_end_->lastStats();
+    stats_.fe_previous += fs.previous;
+    stats_.fe_fb += fs.fb;
+    stats_.fe_inliers += fs.inliers;
+    stats_.fe_kept += fs.kept;
+    std::vector<FrameObservation> obs;
+    obs.reserve(front_end_->points().size());
+    for (const auto& tp : front_end_->points()) obs.push_back({tp.id, tp.uv, tp.px, tp.prev_px, tp.age});
+    processFrame(obs, kernel, &front_end_->lastImage());
+  } else if (m.type == mtype::kFeatures) {
+    if (active_ == Input::Auto) lockInput(Input::Features, kernel);
+    if (active_ != Input::Features) return;
+    const auto* frame = dynamic_cast<const FeatureFrame*>(&m);
+    if (!frame) return;
+    std::vector<FrameObservation> obs;
+    obs.reserve(frame->observations.size());
+    for (const auto& o : frame->observations) {
+      if (!std::isfinite(o.u) || !std::isfinite(o.v)) continue;
+      FrameObservation f;
+      f.id = o.id;
+      f.uv = Eigen::Vector2d(o.u, o.v);
+      const Eigen::Vector2d px = meta_.camera.project(f.uv);
+      f.px = f.prev_px = cv::Point2f(static_cast<float>(px.x()), static_cast<float>(px.y()));
+      const FeatureTrack* tr = db_.find(o.id);
+      f.age = tr ? tr->frames_tracked : 0;
+      obs.push_back(f);
+    }
+    processFrame(obs, kernel, nullptr);
+  }
+}
+
+void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel& kernel, const cv::Mat* image) {
+  if (!builder_) lockInput(input_ == Input::Auto ? Input::Features : input_, kernel);
+  ensureVariables(kernel);
+  const State& s = kernel.state();
+  const double t = s.time;
+  ++stats_.frames;
+  stats_.features_seen += static_cast<long>(obs.size());
+
+  // What the front end saw, for the clone policy (the keyframe criteria of §III.F).
+  FrameSummary fs;
+  fs.t = t;
+  fs.tracked = static_cast<int>(obs.size());
+  fs.previous = static_cast<int>(previous_ids_.size());
+  {
+    std::unordered_set<long> now;
+    now.reserve(obs.size() * 2);
+    for (const auto& o : obs) now.insert(o.id);
+    for (long id : previous_ids_) fs.lost += now.count(id) ? 0 : 1;
+    previous_ids_.clear();
+    for (const auto& o : obs) previous_ids_.push_back(o.id);
+  }
+
+  ClonePolicy* policy = kernel.clonePolicy();
+  if (!policy) policy = &default_policy_;
+  const bool clone = policy->acceptFrame(fs, s);
+  double frame_time = t;
+  if (clone) {
+    // Observations are keyed by the clone's own time, which is what State::clone() looks up.
+    frame_time = kernel.cloneCurrent()->time();
+    ++stats_.clones;
+  }
+  for (const auto& o : obs) db_.observe(o.id, frame_time, o.uv, clone);
+
+  // Features whose track ended in this frame: update with all their measurements, then forget.
+  std::vector<long> lost = db_.lostBefore(frame_time);
+  std::vector<Candidate> cands;
+  cands.reserve(lost.size());
+  for (long id : lost) cands.push_back({id, nullptr});
+
+  bool updated = false;
+  int guard_loops = 0;
+  while (policy->needsMarginalization(kernel.state())) {
+    if (++guard_loops > 1000) throw RunError(t, instanceName() + ": the clone policy never stops marginalizing");
+    const MarginalizationPlan plan = policy->planMarginalization(kernel.state());
+    const PoseVarPtr victim = kernel.state().clone(plan.remove_time);
+    if (!victim)
+      throw RunError(t, instanceName() + ": the clone policy asked to remove a clone at t = " + num(plan.remove_time) +
+                            " s that is not in the window");
+    // Features seen in the clone about to leave: update with the plan's measurements (all when empty).
+    std::unordered_set<long> already;
+    for (const auto& c : cands) already.insert(c.id);
+    std::vector<long> marg = db_.seenAt(plan.remove_time);
+    const std::vector<double>* times = plan.measurement_times.empty() ? nullptr : &plan.measurement_times;
+    for (long id : marg)
+      if (!already.count(id)) cands.push_back({id, times});
+    updateFeatures(cands, kernel);
+    updated = true;
+    for (const auto& c : cands) {
+      if (c.times == nullptr && db_.find(c.id) && db_.find(c.id)->last_seen < frame_time) {
+        stats_.track_frames += db_.erase(c.id);
+        ++stats_.tracks_ended;
+      } else {
+        db_.clearObservations(c.id);  // its information is used; it goes on with new measurements
+      }
+    }
+    cands.clear();
+    kernel.marginalize(victim);
+    db_.removeCloneTime(plan.remove_time);
+  }
+  if (!updated) {
+    updateFeatures(cands, kernel);
+    for (const auto& c : cands) {
+      stats_.track_frames += db_.erase(c.id);
+      ++stats_.tracks_ended;
+    }
+  }
+  guard(kernel.state());
+  if (!save_tracks_dir_.empty()) saveTracks(obs, image, t);
+}
+
+void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& kernel) {
+  if (cands.empty()) return;
+  const State& s = kernel.state();
+  const CameraExtrinsic ext = extrinsic();
+
+  // Column layout: every clone of the window (time order), then the extrinsic when estimated.
+  std::vector<VariablePtr> vars;
+  std::vector<ClonePose> poses;
+  std::map<double, int> slot;
+  for (const auto& [time, c] : s.clones()) {
+    slot[time] = static_cast<int>(poses.size());
+    poses.push_back({c->R_ItoG(), c->p()});
+    vars.push_back(c);
+  }
+  if (poses.size() < 2) return;
+  const bool with_ext = ext_q_ && ext_p_;
+  if (with_ext) {
+    vars.push_back(ext_q_);
+    vars.push_back(ext_p_);
+  }
+  builder_->reset(poses, ext, with_ext, s.marginalCovariance(vars));
+
+  std::vector<RayObservation> rays;
+  std::vector<SlotObservation> sobs;
+  for (const Candidate& c : cands) {
+    const FeatureTrack* tr = db_.find(c.id);
+    if (!tr) continue;
+    ++stats_.candidates;
+    rays.clear();
+    sobs.clear();
+    FeatureEstimate fe;
+    fe.id = c.id;
+    for (const auto& [time, uv] : tr->observations) {
+      auto it = slot.find(time);
+      if (it == slot.end()) continue;
+      if (c.times && std::find(c.times->begin(), c.times->end(), time) == c.times->end()) continue;
+      rays.push_back({cameraPose(poses[static_cast<size_t>(it->second)], ext), uv});
+      sobs.push_back({it->second, uv});
+      fe.observations[time] = uv;
+    }
+    // A plan with fewer measurement clones (the keyframe plan uses two) lowers the minimum.
+    int needed = min_observations_;
+    if (c.times) needed = std::min<int>(needed, static_cast<int>(c.times->size()));
+    if (static_cast<int>(rays.size()) < std::max(2, needed)) {
+      ++stats_.too_few_observations;
+      continue;
+    }
+    const size_t anchor = Triangulator::nearestToAxis(rays);
+    const TriangulationResult tri = triangulator_.triangulate(rays, anchor);
+    if (!tri.ok()) {
+      ++stats_.triangulation_failed;
+      if (tri.status == TriangulationStatus::IllConditioned) ++stats_.ill_conditioned;
+      if (tri.status == TriangulationStatus::DepthOutOfRange) ++stats_.depth_rejected;
+      continue;
+    }
+    fe.p_G = tri.p_G;
+    fe.anchor_time = std::next(fe.observations.begin(), static_cast<long>(anchor))->first;
+    // Registered refiners (the DVL enhancer of §IV) may move the feature before its update.
+    for (FeatureRefiner* r : kernel.featureRefiners()) {
+      if (r && r->refine(fe, s, kernel)) fe.refined = true;
+    }
+    if (fe.refined) ++stats_.refined;
+    if (!fe.p_G.allFinite()) {
+      ++stats_.triangulation_failed;
+      continue;
+    }
+    const FeatureVerdict v = builder_->addFeature(fe.p_G, sobs);
+    switch (v) {
+      case FeatureVerdict::Accepted: ++stats_.accepted; break;
+      case FeatureVerdict::RejectedChi2: ++stats_.chi2_rejected; break;
+      case FeatureVerdict::RejectedProjection: ++stats_.projection_rejected; break;
+      case FeatureVerdict::TooFewObservations: ++stats_.too_few_observations; break;
+    }
+  }
+  if (builder_->features() == 0) return;
+
+  Eigen::MatrixXd H;
+  Eigen::VectorXd r;
+  builder_->compress(compression_, H, r);
+  if (H.rows() == 0) return;
+  if (!H.allFinite() || !r.allFinite())
+    throw RunError(s.time, instanceName() + ": the visual update is not finite (divergence guard)");
+  UpdateOptions uo;
+  uo.gate = false;  // every feature passed its own chi-square test
+  uo.who = instanceName();
+  kernel.update(vars, H, r, Eigen::MatrixXd::Identity(H.rows(), H.rows()), uo);
+  ++stats_.updates;
+  stats_.update_rows += builder_->rows();
+}
+
+void VisualMsckf::guard(const State& s) const {
+  // Divergence guard (issue 5): fail loudly with the time and the reason, before a non-finite or
+  // absurd estimate reaches the trajectory file.
+  const Vec3 p = s.imu.p->value(), v = s.imu.v->value();
+  if (!p.allFinite() || !v.allFinite() || !s.imu.q->quat().coeffs().allFinite())
+    throw RunError(s.time, instanceName() + ": the IMU state is not finite (divergence guard)");
+  const Eigen::MatrixXd& P = s.covariance();
+  if (!P.diagonal().allFinite())
+    throw RunError(s.time, instanceName() + ": the covariance is not finite (divergence guard)");
+  if (v.norm() > max_speed_)
+    throw RunError(s.time, instanceName() + ": the speed estimate " + num(v.norm()) + " m/s exceeds max_speed = " +
+                               num(max_speed_) + " m/s (divergence guard)");
+  const int ip = s.imu.p->index();
+  if (ip >= 0) {
+    const double var = P.diagonal().segment<3>(ip).maxCoeff();
+    if (var > max_position_std_ * max_position_std_)
+      throw RunError(s.time, instanceName() + ": the position standard deviation " + num(std::sqrt(var)) +
+                                 " m exceeds max_position_std = " + num(max_position_std_) + " m (divergence guard)");
+  }
+}
+
+void VisualMsckf::saveTracks(const std::vector<FrameObservation>& obs, const cv::Mat* image, double t) {
+  namespace fs = std::filesystem;
+  if (!tracks_dir_ready_) {
+    std::error_code ec;
+    fs::create_directories(save_tracks_dir_, ec);
+    if (ec || !fs::is_directory(save_tracks_dir_))
+      throw InputError(key("save_tracks_dir") + ": cannot create the folder '" + save_tracks_dir_ + "'.");
+    tracks_dir_ready_ = true;
+  }
+  std::vector<DrawnPoint> pts;
+  pts.reserve(obs.size());
+  for (const auto& o : obs) pts.push_back({o.px, o.prev_px, o.age});
+  const cv::Size size = image && !image->empty() ? image->size() : cv::Size(meta_.camera.width, meta_.camera.height);
+  char caption[96];
+  std::snprintf(caption, sizeof caption, "t = %.3f s  features %zu", t, obs.size());
+  const cv::Mat img = drawTracks(image ? *image : cv::Mat(), size, pts, caption);
+  char name[64];
+  std::snprintf(name, sizeof name, "tracks_%06ld.png", saved_frames_++);
+  const std::string path = (fs::path(save_tracks_dir_) / name).string();
+  if (!cv::imwrite(path, img))
+    throw InputError(key("save_tracks_dir") + ": cannot write '" + path + "'.");
+}
+
+void VisualMsckf::finish(Kernel& kernel) {
+  // Tracks still alive count with their current length.
+  long frames = stats_.track_frames, tracks = stats_.tracks_ended;
+  for (const auto& [id, f] : db_.tracks()) {
+    frames += f.frames_tracked;
+    ++tracks;
+  }
+  const std::string& who = instanceName();
+  kernel.report(who, "frames", static_cast<double>(stats_.frames));
+  kernel.report(who, "features_per_frame",
+                stats_.frames ? static_cast<double>(stats_.features_seen) / static_cast<double>(stats_.frames) : 0.0);
+  kernel.report(who, "mean_track_length", tracks ? static_cast<double>(frames) / static_cast<double>(tracks) : 0.0);
+  if (active_ == Input::Camera) {
+    kernel.report(who, "inlier_ratio",
+                  stats_.fe_fb ? static_cast<double>(stats_.fe_inliers) / static_cast<double>(stats_.fe_fb) : 0.0);
+    kernel.report(who, "track_survival",
+                  stats_.fe_previous ? static_cast<double>(stats_.fe_kept) / static_cast<double>(stats_.fe_previous)
+                                     : 0.0);
+  }
+  kernel.report(who, "features_updated", static_cast<double>(stats_.accepted));
+  kernel.report(who, "chi2_rejected", static_cast<double>(stats_.chi2_rejected));
+  kernel.report(who, "triangulation_failed", static_cast<double>(stats_.triangulation_failed));
+  kernel.report(who, "updates", static_cast<double>(stats_.updates));
+  if (stats_.refined) kernel.report(who, "features_refined", static_cast<double>(stats_.refined));
+}
+
+}  // namespace dvio::visual

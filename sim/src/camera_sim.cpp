@@ -1,0 +1,656 @@
+// Upward camera of the icewater scenario (PRODUCT.md §6): renders the IceSurface that the DVL
+// beams hit, or projects landmarks fixed on it (the paper's Eq. 7 measurement model).
+#include "dvio/sim/camera_sim.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "dvio/error.hpp"
+#include "ice_surface_impl.hpp"
+
+namespace dvio::sim {
+
+using detail::fastFloor;
+
+struct CameraSimulator::Tables {
+  int width = 0, height = 0;
+  // Unit ray of every pixel in C (structure of arrays); rz = 0 marks a pixel outside the region
+  // where the distortion model can be inverted.  Undistortion is done once here, not per frame.
+  std::vector<float> rx, ry, rz;
+  std::vector<float> lamp_angle;  ///< off-axis part of the lamp factor per pixel
+  std::vector<int> border;        ///< pixel indices sampled along the image border (footprints)
+  double r_fold = std::numeric_limits<double>::infinity();  ///< radial distortion folds beyond |n|
+  // Landmarks binned on a grid (CSR), for observe().
+  double grid_x0 = 0.0, grid_y0 = 0.0, grid_cell = 1.0;
+  int grid_nx = 0, grid_ny = 0;
+  std::vector<int> cell_start, cell_items;
+  // Inverse normal CDF at (k + 0.5) / kNoiseLevels: image noise by table lookup from 12 hash bits.
+  static constexpr int kNoiseBits = 12, kNoiseLevels = 1 << kNoiseBits;
+  std::vector<float> normal_icdf;
+};
+
+namespace {
+
+void require(bool ok, const char* field, const std::string& rule, double value) {
+  if (!ok) throw InputError(fmt::format("camera simulator: field '{}' must be {} (got {}).", field, rule, value));
+}
+
+void validate(const PinholeRadtan& c, const CameraSimParams& p) {
+  require(c.width > 0 && c.width <= 16384, "camera.width", "in [1, 16384]", c.width);
+  require(c.height > 0 && c.height <= 16384, "camera.height", "in [1, 16384]", c.height);
+  require(std::isfinite(c.fx) && c.fx > 0.0, "camera.fx", "> 0", c.fx);
+  require(std::isfinite(c.fy) && c.fy > 0.0, "camera.fy", "> 0", c.fy);
+  require(std::isfinite(c.cx) && std::isfinite(c.cy), "camera.cx/cy", "finite", std::isfinite(c.cx) ? c.cy : c.cx);
+  for (double k : c.dist) require(std::isfinite(k), "camera.distortion", "finite", k);
+  require(std::isfinite(p.rate) && p.rate > 0.0, "rate", "> 0", p.rate);
+  require(std::isfinite(p.pixel_noise) && p.pixel_noise >= 0.0, "pixel_noise", ">= 0", p.pixel_noise);
+  require(std::isfinite(p.image_noise) && p.image_noise >= 0.0, "image_noise", ">= 0", p.image_noise);
+  require(p.falloff >= 0.0 && p.falloff < 1.0, "falloff", "in [0, 1)", p.falloff);
+  require(std::isfinite(p.exposure) && p.exposure >= 0.0, "exposure", ">= 0", p.exposure);
+  require(p.blur_samples >= 0 && p.blur_samples <= 64, "blur_samples", "in [0, 64]", p.blur_samples);
+  require(std::isfinite(p.landmark_density) && p.landmark_density >= 0.0, "landmark_density", ">= 0",
+          p.landmark_density);
+  require(std::isfinite(p.max_range) && p.max_range > 0.0, "max_range", "> 0", p.max_range);
+  require(std::isfinite(p.gain) && p.gain >= 0.0, "gain", ">= 0", p.gain);
+  require(std::isfinite(p.ambient) && p.ambient >= 0.0 && p.ambient <= 255.0, "ambient", "in [0, 255]", p.ambient);
+  require(std::isfinite(p.reference_range) && p.reference_range > 0.0, "reference_range", "> 0",
+          p.reference_range);
+  require(p.landmark_x_max > p.landmark_x_min, "landmark_x_max", "> landmark_x_min", p.landmark_x_max);
+  require(p.landmark_y_max > p.landmark_y_min, "landmark_y_max", "> landmark_y_min", p.landmark_y_max);
+  const double n = p.landmark_density * (p.landmark_x_max - p.landmark_x_min) * (p.landmark_y_max - p.landmark_y_min);
+  require(n <= 5e7, "landmark_density", "small enough for at most 5e7 landmarks over the area", p.landmark_density);
+}
+
+/// Radial-tangential distortion of normalized (x, y) and its Jacobian (for Newton undistortion).
+void distortWithJacobian(const PinholeRadtan& c, double x, double y, double& dx, double& dy, double J[4]) {
+  const double k1 = c.dist[0], k2 = c.dist[1], p1 = c.dist[2], p2 = c.dist[3];
+  const double r2 = x * x + y * y, radial = 1.0 + k1 * r2 + k2 * r2 * r2, dr = 2.0 * (k1 + 2.0 * k2 * r2);
+  dx = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+  dy = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+  J[0] = radial + x * x * dr + 2.0 * p1 * y + 6.0 * p2 * x;
+  J[1] = x * y * dr + 2.0 * p1 * x + 2.0 * p2 * y;
+  J[2] = x * y * dr + 2.0 * p1 * x + 2.0 * p2 * y;
+  J[3] = radial + y * y * dr + 6.0 * p1 * y + 2.0 * p2 * x;
+}
+
+/// Smallest normalized radius at which r (1 + k1 r^2 + k2 r^4) stops increasing: beyond it the
+/// distortion folds back, so a point there must not be reported as seen.
+double foldRadius(const PinholeRadtan& c) {
+  const double k1 = c.dist[0], k2 = c.dist[1];
+  for (double r = 0.0; r < 20.0; r += 1e-3) {
+    const double r2 = r * r;
+    if (1.0 + 3.0 * k1 * r2 + 5.0 * k2 * r2 * r2 <= 0.0) return r;
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
+double normalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+
+/// Footprint of a camera pose on the ice slab [z_min, z_max]: the bounding box of the border rays'
+/// points between the two planes (the central projection maps the image's interior inside its
+/// border), clipped to max_range.  Returns false when no pixel can see the ice.
+struct Box {
+  double x0 = std::numeric_limits<double>::infinity(), y0 = x0;
+  double x1 = -std::numeric_limits<double>::infinity(), y1 = x1;
+  void add(double x, double y) {
+    x0 = std::min(x0, x);
+    y0 = std::min(y0, y);
+    x1 = std::max(x1, x);
+    y1 = std::max(y1, y);
+  }
+  bool empty() const { return !(x1 >= x0 && y1 >= y0); }
+};
+
+}  // namespace
+
+// ---- construction -------------------------------------------------------------------------------
+
+CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam, const Extrinsic& imu_T_cam,
+                                 const CameraSimParams& p, std::uint64_t seed)
+    : ice_(ice), cam_(cam), imu_T_cam_(imu_T_cam), p_(p), seed_(seed) {
+  validate(cam_, p_);
+  imu_T_cam_.q.normalize();
+  auto T = std::make_shared<Tables>();
+  const int W = cam_.width, H = cam_.height;
+  T->width = W;
+  T->height = H;
+  const size_t N = static_cast<size_t>(W) * static_cast<size_t>(H);
+  T->rx.assign(N, 0.0f);
+  T->ry.assign(N, 0.0f);
+  T->rz.assign(N, 0.0f);
+  T->lamp_angle.assign(N, 0.0f);
+  T->r_fold = foldRadius(cam_);
+
+  // Per-pixel rays: Newton on the distortion, warm-started from the row neighbour; a pixel whose
+  // inversion does not converge or lies beyond the fold radius gets no ray.
+  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v) {
+      double nx = (0.0 - cam_.cx) / cam_.fx, ny = (v - cam_.cy) / cam_.fy;
+      for (int u = 0; u < W; ++u) {
+        const double tx = (u - cam_.cx) / cam_.fx, ty = (v - cam_.cy) / cam_.fy;  // distorted target
+        if (u == 0 || !std::isfinite(nx)) {
+          const Eigen::Vector2d n0 = cam_.undistort(Eigen::Vector2d(u, v));
+          nx = n0.x();
+          ny = n0.y();
+        }
+        bool ok = false;
+        for (int it = 0; it < 30; ++it) {
+          double dx, dy, J[4];
+          distortWithJacobian(cam_, nx, ny, dx, dy, J);
+          const double ex = dx - tx, ey = dy - ty;
+          if (ex * ex + ey * ey < 1e-26) {
+            ok = true;
+            break;
+          }
+          const double det = J[0] * J[3] - J[1] * J[2];
+          if (!(det > 1e-9)) break;
+          nx -= (J[3] * ex - J[1] * ey) / det;
+          ny -= (-J[2] * ex + J[0] * ey) / det;
+        }
+        const size_t idx = static_cast<size_t>(v) * static_cast<size_t>(W) + static_cast<size_t>(u);
+        if (!ok || std::hypot(nx, ny) >= T->r_fold) {
+          nx = ny = std::numeric_limits<double>::quiet_NaN();
+          continue;
+        }
+        const double inv = 1.0 / std::sqrt(nx * nx + ny * ny + 1.0);
+        T->rx[idx] = static_cast<float>(nx * inv);
+        T->ry[idx] = static_cast<float>(ny * inv);
+        T->rz[idx] = static_cast<float>(inv);
+        const double sin2 = 1.0 - inv * inv;
+        T->lamp_angle[idx] = static_cast<float>(1.0 - p_.falloff * sin2);
+      }
+    }
+  });
+  // Border samples every 8 px plus the corners (valid rays only; with a strong distortion the
+  // outermost valid ray of a row or column stands in for the border).
+  const auto addBorder = [&](int u, int v) {
+    T->border.push_back(v * W + u);
+  };
+  for (int u = 0; u < W; u += 8) {
+    addBorder(u, 0);
+    addBorder(u, H - 1);
+  }
+  for (int v = 0; v < H; v += 8) {
+    addBorder(0, v);
+    addBorder(W - 1, v);
+  }
+  addBorder(W - 1, 0);
+  addBorder(W - 1, H - 1);
+  addBorder(0, H - 1);
+  for (int& b : T->border) {
+    // Walk inwards (towards the principal point) to the first valid ray.
+    int u = b % W, v = b / W;
+    const int uc = std::clamp(static_cast<int>(cam_.cx), 0, W - 1), vc = std::clamp(static_cast<int>(cam_.cy), 0, H - 1);
+    for (int k = 0; k < 4096 && T->rz[static_cast<size_t>(v * W + u)] == 0.0f; ++k) {
+      if (u == uc && v == vc) break;
+      u += (uc > u) - (uc < u);
+      v += (vc > v) - (vc < v);
+    }
+    b = v * W + u;
+  }
+
+  // Image noise table (inverse normal CDF by bisection on erfc; done once).
+  T->normal_icdf.resize(Tables::kNoiseLevels);
+  for (int k = 0; k < Tables::kNoiseLevels; ++k) {
+    const double q = (k + 0.5) / Tables::kNoiseLevels;
+    double lo = -10.0, hi = 10.0;
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (normalCdf(mid) < q ? lo : hi) = mid;
+    }
+    T->normal_icdf[static_cast<size_t>(k)] = static_cast<float>(0.5 * (lo + hi));
+  }
+
+  // Landmarks: uniform on the ice over the covered area (never in a hole: nothing to track on
+  // open water), binned on a 1 m grid.
+  detail::SplitMix rng(detail::mix64(seed_ ^ 0x6c616e646d61726bULL));
+  const double area = (p_.landmark_x_max - p_.landmark_x_min) * (p_.landmark_y_max - p_.landmark_y_min);
+  const long count = std::lround(p_.landmark_density * area);
+  landmarks_.reserve(static_cast<size_t>(count));
+  for (long k = 0; k < count; ++k) {
+    const double x = rng.uniform(p_.landmark_x_min, p_.landmark_x_max);
+    const double y = rng.uniform(p_.landmark_y_min, p_.landmark_y_max);
+    if (ice_.inHole(x, y)) continue;
+    landmarks_.emplace_back(x, y, ice_.iceZ(x, y));
+  }
+  T->grid_x0 = p_.landmark_x_min;
+  T->grid_y0 = p_.landmark_y_min;
+  T->grid_nx = std::max(1, static_cast<int>(std::ceil((p_.landmark_x_max - p_.landmark_x_min) / T->grid_cell)));
+  T->grid_ny = std::max(1, static_cast<int>(std::ceil((p_.landmark_y_max - p_.landmark_y_min) / T->grid_cell)));
+  const size_t cells = static_cast<size_t>(T->grid_nx) * static_cast<size_t>(T->grid_ny);
+  const auto cellOf = [&](const Vec3& L) {
+    const int i = std::clamp(static_cast<int>((L.x() - T->grid_x0) / T->grid_cell), 0, T->grid_nx - 1);
+    const int j = std::clamp(static_cast<int>((L.y() - T->grid_y0) / T->grid_cell), 0, T->grid_ny - 1);
+    return static_cast<size_t>(j) * static_cast<size_t>(T->grid_nx) + static_cast<size_t>(i);
+  };
+  T->cell_start.assign(cells + 1, 0);
+  for (const Vec3& L : landmarks_) ++T->cell_start[cellOf(L) + 1];
+  for (size_t c = 0; c < cells; ++c) T->cell_start[c + 1] += T->cell_start[c];
+  T->cell_items.resize(landmarks_.size());
+  std::vector<int> fill(T->cell_start.begin(), T->cell_start.end() - 1);
+  for (size_t k = 0; k < landmarks_.size(); ++k)
+    T->cell_items[static_cast<size_t>(fill[cellOf(landmarks_[k])]++)] = static_cast<int>(k);
+  tables_ = std::move(T);
+}
+
+const std::vector<Vec3>& CameraSimulator::landmarks() const { return landmarks_; }
+
+double CameraSimulator::lamp(double range, double cos_angle) const {
+  const double f = p_.falloff, q = range / p_.reference_range;
+  return (1.0 + f) / (1.0 + f * q * q) * (1.0 - f * (1.0 - cos_angle * cos_angle));
+}
+
+void CameraSimulator::cameraPose(const Quat& q_ItoG, const Vec3& p_G, Mat3& R_CtoG, Vec3& p_CinG) const {
+  const Mat3 R_ItoG = q_ItoG.normalized().toRotationMatrix();
+  R_CtoG = R_ItoG * imu_T_cam_.R();
+  p_CinG = p_G + R_ItoG * imu_T_cam_.p;
+}
+
+// ---- render mode --------------------------------------------------------------------------------
+
+namespace {
+
+/// Height and brightness of the ice sampled on a regular grid over the frame's footprint.  The
+/// per-pixel ray cast then runs Newton on its bilinear interpolant (a few ns per pixel) instead of
+/// on the analytic field (~120 ns per evaluation).  With cells of ~2.5 cm (1.5 m range) the
+/// interpolant is within ~0.5 mm of iceZ: under 0.15 px of parallax even at the image border.
+struct HeightRaster {
+  double x0 = 0.0, y0 = 0.0, cell = 0.01;
+  int nx = 0, ny = 0;
+  std::vector<float> hb;  ///< per node: iceZ - mean_z, brightness factor (interleaved, row-major)
+};
+
+constexpr int kRasterBudget = 24000;  // nodes per frame
+constexpr double kRasterMinCell = 0.01;
+constexpr int kBrightnessStride = 4;  // brightness (metres-scale) is sampled 4x coarser
+constexpr int kBlockRows = 16;        // rows per block; a block's first row warm-starts along the row
+constexpr int kAnchorStep = 4;        // columns between the pixels where Newton runs
+
+/// Hit of an anchor pixel: raster coordinates, range, brightness factor.
+struct AnchorHit {
+  float X = 0.0f, Y = 0.0f, t = 0.0f, b = 0.0f;
+  bool valid = false;
+};
+
+struct SubPose {
+  Mat3 R;  // R_CtoG
+  Vec3 o;  // camera centre in G
+};
+
+/// Per sub-pose constants of the pixel loop, in the raster frame and in float.
+struct PoseConsts {
+  float R[9];
+  float ocx, ocy, oz;  // camera centre in raster cells; height above mean_z (m)
+  Vec3 o;              // camera centre in G (holes, in double)
+};
+
+void buildRaster(HeightRaster& R, const detail::IceSurfaceTables& S, const Box& box) {
+  const double ex = box.x1 - box.x0, ey = box.y1 - box.y0;
+  R.cell = std::max(kRasterMinCell, std::sqrt(std::max(ex * ey, 1e-12) / kRasterBudget));
+  R.cell = std::max(R.cell, std::max(ex, ey) / 4000.0);  // keep degenerate boxes bounded
+  R.x0 = box.x0 - 2.0 * R.cell;
+  R.y0 = box.y0 - 2.0 * R.cell;
+  R.nx = static_cast<int>(std::ceil(ex / R.cell)) + 5;
+  R.ny = static_cast<int>(std::ceil(ey / R.cell)) + 5;
+  R.hb.resize(2 * static_cast<size_t>(R.nx) * static_cast<size_t>(R.ny));
+  // Coarse brightness grid, bilinearly refined onto the nodes.
+  const int cnx = (R.nx - 1) / kBrightnessStride + 2, cny = (R.ny - 1) / kBrightnessStride + 2;
+  std::vector<float> bc(static_cast<size_t>(cnx) * static_cast<size_t>(cny));
+  const double ccell = kBrightnessStride * R.cell;
+  for (int j = 0; j < cny; ++j)
+    for (int i = 0; i < cnx; ++i)
+      bc[static_cast<size_t>(j) * static_cast<size_t>(cnx) + static_cast<size_t>(i)] =
+          static_cast<float>(S.brightnessFactor(R.x0 + i * ccell, R.y0 + j * ccell));
+  cv::parallel_for_(cv::Range(0, R.ny), [&](const cv::Range& rows) {
+    std::vector<float> h(static_cast<size_t>(R.nx));
+    for (int j = rows.start; j < rows.end; ++j) {
+      S.heightRow(R.x0, R.y0 + j * R.cell, R.cell, R.nx, h.data());
+      const int jc = j / kBrightnessStride;
+      const float b = static_cast<float>(j - jc * kBrightnessStride) / kBrightnessStride;
+      const float* c0 = &bc[static_cast<size_t>(jc) * static_cast<size_t>(cnx)];
+      const float* c1 = c0 + cnx;
+      float* node = &R.hb[2 * static_cast<size_t>(j) * static_cast<size_t>(R.nx)];
+      for (int i = 0; i < R.nx; ++i) {
+        const int ic = i / kBrightnessStride;
+        const float a = static_cast<float>(i - ic * kBrightnessStride) / kBrightnessStride;
+        const float top = c0[ic] + a * (c0[ic + 1] - c0[ic]), bot = c1[ic] + a * (c1[ic + 1] - c1[ic]);
+        node[2 * i] = h[static_cast<size_t>(i)];
+        node[2 * i + 1] = top + b * (bot - top);
+      }
+    }
+  });
+}
+
+/// Newton on f(t) = z(t) - h(x(t), y(t)) over the bilinear raster, along the ray (gx, gy) in cells
+/// per metre and dz per metre.  Returns t; writes the raster cell and weights of the last point.
+struct RasterHit {
+  size_t k00;
+  float a, b;
+};
+inline float rasterNewton(const HeightRaster& R, const PoseConsts& pc, float gx, float gy, float dz, float t,
+                          int max_iter, float tol, RasterHit& rh) {
+  const size_t nx = static_cast<size_t>(R.nx);
+  const float* hb = R.hb.data();
+  for (int it = 0; it < max_iter; ++it) {
+    const float X = pc.ocx + t * gx, Y = pc.ocy + t * gy;
+    const int i = std::clamp(fastFloor(X), 0, R.nx - 2), j = std::clamp(fastFloor(Y), 0, R.ny - 2);
+    const float a = std::clamp(X - static_cast<float>(i), 0.0f, 1.0f);
+    const float b = std::clamp(Y - static_cast<float>(j), 0.0f, 1.0f);
+    const size_t k = static_cast<size_t>(j) * nx + static_cast<size_t>(i);
+    const float h00 = hb[2 * k], h10 = hb[2 * k + 2], h01 = hb[2 * (k + nx)], h11 = hb[2 * (k + nx) + 2];
+    const float hx0 = h10 - h00, hx1 = h11 - h01;
+    const float hb0 = h00 + a * hx0, hb1 = h01 + a * hx1;
+    const float h = hb0 + b * (hb1 - hb0);
+    const float dhdX = hx0 + b * (hx1 - hx0), dhdY = hb1 - hb0;
+    const float f = pc.oz + t * dz - h;
+    // Guard against a vanishing slope (grazing ray): never divide by less than dz / 10.
+    const float fp = std::max(dz - (dhdX * gx + dhdY * gy), 0.1f * dz);
+    const float step = f / fp;
+    t -= step;
+    rh = {k, a, b};
+    if (std::abs(step) < tol) break;
+  }
+  return t;
+}
+
+}  // namespace
+
+cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64_t frame_seed,
+                                const StampedPose* blur_to) const {
+  const Tables& T = *tables_;
+  const detail::IceSurfaceTables& S = *ice_.impl_;
+  const int W = T.width, H = T.height;
+
+  // Sub-poses over the exposure (motion blur): slerp/lerp between the two poses.
+  std::vector<SubPose> poses;
+  const int n_sub = (blur_to != nullptr && p_.blur_samples > 1) ? p_.blur_samples : 1;
+  const Quat q0 = q_ItoG.normalized();
+  for (int k = 0; k < n_sub; ++k) {
+    const double s = n_sub == 1 ? 0.0 : static_cast<double>(k) / (n_sub - 1);
+    const Quat q = n_sub == 1 ? q0 : q0.slerp(s, blur_to->q.normalized());
+    const Vec3 p = n_sub == 1 ? p_G : Vec3((1.0 - s) * p_G + s * blur_to->p);
+    SubPose sp;
+    cameraPose(q, p, sp.R, sp.o);
+    poses.push_back(sp);
+  }
+
+  // Footprint of all sub-poses.
+  Box box;
+  for (const SubPose& sp : poses) {
+    bool clipped = false;
+    for (int b : T.border) {
+      const Vec3 rc(T.rx[static_cast<size_t>(b)], T.ry[static_cast<size_t>(b)], T.rz[static_cast<size_t>(b)]);
+      if (rc.z() == 0.0) continue;
+      const Vec3 d = sp.R * rc.normalized();
+      if (d.z() <= 1e-6) {
+        clipped = true;
+        continue;
+      }
+      const double t1 = std::max(0.0, (S.z_min - sp.o.z()) / d.z());
+      const double t2 = (S.z_max - sp.o.z()) / d.z();
+      if (t2 < 0.0 || t1 > p_.max_range) continue;
+      if (t2 > p_.max_range) clipped = true;
+      for (double t : {t1, std::min(t2, p_.max_range)}) box.add(sp.o.x() + t * d.x(), sp.o.y() + t * d.y());
+    }
+    if (clipped) {
+      box.add(sp.o.x() - p_.max_range, sp.o.y() - p_.max_range);
+      box.add(sp.o.x() + p_.max_range, sp.o.y() + p_.max_range);
+    }
+  }
+
+  HeightRaster R;
+  std::vector<const Hole*> holes;
+  std::vector<const SurfaceMarker*> markers;
+  if (!box.empty()) {
+    buildRaster(R, S, box);
+    // Holes and markers that can appear in this frame (usually none): tested per pixel only then.
+    for (const Hole& h : S.holes) {
+      const double hx = h.half_x, hy = h.round ? h.half_x : h.half_y;
+      if (h.x + hx >= box.x0 && h.x - hx <= box.x1 && h.y + hy >= box.y0 && h.y - hy <= box.y1) holes.push_back(&h);
+    }
+    for (const SurfaceMarker& m : S.markers) {
+      const double r = m.radius + m.edge;
+      if (m.x + r >= box.x0 && m.x - r <= box.x1 && m.y + r >= box.y0 && m.y - r <= box.y1) markers.push_back(&m);
+    }
+  }
+  std::vector<PoseConsts> pcs(poses.size());
+  for (size_t s = 0; s < poses.size(); ++s) {
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) pcs[s].R[3 * r + c] = static_cast<float>(poses[s].R(r, c));
+    pcs[s].ocx = static_cast<float>((poses[s].o.x() - R.x0) / R.cell);
+    pcs[s].ocy = static_cast<float>((poses[s].o.y() - R.y0) / R.cell);
+    pcs[s].oz = static_cast<float>(poses[s].o.z() - S.mean_z);
+    pcs[s].o = poses[s].o;
+  }
+
+  cv::Mat img(H, W, CV_8UC1);
+  const std::uint64_t frame_key = detail::mix64(detail::mix64(seed_) ^ detail::mix64(frame_seed + 0x66726d));
+  const float weight = 1.0f / static_cast<float>(n_sub);
+  const float gain = static_cast<float>(p_.gain), fall = static_cast<float>(p_.falloff);
+  const float lamp_num = gain * weight * (1.0f + fall);
+  const float fall_rref2 = static_cast<float>(p_.falloff / (p_.reference_range * p_.reference_range));
+  const float max_range = static_cast<float>(p_.max_range);
+  const float hole_albedo = static_cast<float>(S.hole_albedo);
+  const float inv_cell = static_cast<float>(1.0 / R.cell);
+  // Texture coordinates of the raster origin, reduced modulo the tile so floats keep precision.
+  double tu0 = R.x0 * S.inv_texel - 0.5, tv0 = R.y0 * S.inv_texel - 0.5;
+  tu0 -= S.tex_n * std::floor(tu0 / S.tex_n);
+  tv0 -= S.tex_n * std::floor(tv0 / S.tex_n);
+  const float fu0 = static_cast<float>(tu0), fv0 = static_cast<float>(tv0);
+  const float cell_tex = static_cast<float>(R.cell * S.inv_texel);
+  const float sigma = static_cast<float>(p_.image_noise), ambient = static_cast<float>(p_.ambient);
+  const bool special = !holes.empty() || !markers.empty();
+  const int n_blocks = (H + kBlockRows - 1) / kBlockRows;
+
+  // Blocks of rows are independent (and fixed, so the image does not depend on the thread count).
+  // The hit point varies smoothly across the image (the finest roughness wavelength spans ~40 px),
+  // so Newton runs only at anchor pixels every kAnchorStep columns, warm-started from the anchor
+  // above; pixels between anchors interpolate the hit linearly (error ~0.05 px).
+  const int n_anchor = (W - 1 + kAnchorStep - 1) / kAnchorStep + 1;  // last anchor: column W - 1
+  const auto anchorColumn = [&](int a) { return std::min(a * kAnchorStep, W - 1); };
+  cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& blocks) {
+    std::vector<float> acc(static_cast<size_t>(W));
+    std::vector<float> t_above(static_cast<size_t>(n_anchor) * poses.size());
+    std::vector<AnchorHit> anchors(static_cast<size_t>(n_anchor));
+    for (int blk = blocks.start; blk < blocks.end; ++blk) {
+      const int v0 = blk * kBlockRows, v1 = std::min(H, v0 + kBlockRows);
+      for (int v = v0; v < v1; ++v) {
+        std::fill(acc.begin(), acc.end(), 0.0f);
+        const size_t row = static_cast<size_t>(v) * static_cast<size_t>(W);
+        const float* rxs = &T.rx[row];
+        const float* rys = &T.ry[row];
+        const float* rzs = &T.rz[row];
+        const float* lamp_angle = &T.lamp_angle[row];
+        for (size_t s = 0; s < (R.hb.empty() ? 0 : poses.size()); ++s) {
+          const PoseConsts& pc = pcs[s];
+          float* tab = &t_above[s * static_cast<size_t>(n_anchor)];
+          // Hit of pixel u by Newton on the raster from t0 (t0 <= 0: start on the mean plane).
+          const auto castPixel = [&](int u, float t0, int iters, float tol, AnchorHit& h) {
+            h.valid = false;
+            const float cx = rxs[u], cy = rys[u], cz = rzs[u];
+            if (cz == 0.0f) return;
+            const float dz = pc.R[6] * cx + pc.R[7] * cy + pc.R[8] * cz;
+            if (dz <= 1e-3f) return;
+            const float gx = (pc.R[0] * cx + pc.R[1] * cy + pc.R[2] * cz) * inv_cell;
+            const float gy = (pc.R[3] * cx + pc.R[4] * cy + pc.R[5] * cz) * inv_cell;
+            if (!(t0 > 0.0f)) {
+              t0 = std::max(0.0f, -pc.oz / dz);
+              iters = 12;
+              tol = 1e-6f;
+            }
+            RasterHit rh{};
+            const float t = rasterNewton(R, pc, gx, gy, dz, t0, iters, tol, rh);
+            if (!(t > 0.0f) || t > max_range) return;
+            const float* n0 = &R.hb[2 * rh.k00];
+            const float* n1 = n0 + 2 * static_cast<size_t>(R.nx);
+            const float br0 = n0[1] + rh.a * (n0[3] - n0[1]), br1 = n1[1] + rh.a * (n1[3] - n1[1]);
+            h = {pc.ocx + t * gx, pc.ocy + t * gy, t, br0 + rh.b * (br1 - br0), true};
+          };
+          // Anchors: from the anchor above (2 Newton steps from ~mm away), or along the row at a
+          // block's first row.
+          float t_left = -1.0f;
+          for (int a = 0; a < n_anchor; ++a) {
+            AnchorHit& h = anchors[static_cast<size_t>(a)];
+            if (v > v0 && tab[a] > 0.0f) {
+              castPixel(anchorColumn(a), tab[a], 2, 0.0f, h);
+            } else {
+              castPixel(anchorColumn(a), t_left, 12, 1e-6f, h);
+            }
+            tab[a] = h.valid ? h.t : -1.0f;
+            t_left = tab[a];
+          }
+          for (int u = 0; u < W; ++u) {
+            if (rzs[u] == 0.0f) continue;
+            const int a = std::min(u / kAnchorStep, n_anchor - 2);
+            const AnchorHit& h0 = anchors[static_cast<size_t>(a)];
+            const AnchorHit& h1 = anchors[static_cast<size_t>(a) + 1];
+            AnchorHit h;
+            if (h0.valid && h1.valid) {
+              const int u0 = anchorColumn(a);
+              const float w = static_cast<float>(u - u0) / static_cast<float>(anchorColumn(a + 1) - u0);
+              h = {h0.X + w * (h1.X - h0.X), h0.Y + w * (h1.Y - h0.Y), h0.t + w * (h1.t - h0.t),
+                   h0.b + w * (h1.b - h0.b), true};
+            } else {
+              // Next to the image's dark region or the limit of the lamp: cast this pixel alone.
+              castPixel(u, h0.valid ? h0.t : (h1.valid ? h1.t : -1.0f), 12, 1e-6f, h);
+              if (!h.valid) continue;
+            }
+            float alb = std::min(1.0f, S.fineTexture(fu0 + h.X * cell_tex, fv0 + h.Y * cell_tex) * h.b);
+            float range = h.t;
+            if (special) {
+              const double wx = R.x0 + static_cast<double>(h.X) * R.cell, wy = R.y0 + static_cast<double>(h.Y) * R.cell;
+              bool in_hole = false;
+              for (const Hole* hp : holes) {
+                if (!detail::insideHole(*hp, wx, wy)) continue;
+                // Up the hole to the water surface, or to its wall (as IceSurface::cast).
+                const Vec3& o = pc.o;
+                const Vec3 d = poses[s].R * Vec3(rxs[u], rys[u], rzs[u]);
+                const double t_water = std::max((S.water_level_z - o.z()) / d.z(), static_cast<double>(h.t));
+                double t_exit = std::numeric_limits<double>::infinity();
+                if (hp->round) {
+                  const double px = o.x() - hp->x, py = o.y() - hp->y, aa = d.x() * d.x() + d.y() * d.y();
+                  const double bb = px * d.x() + py * d.y(), cc = px * px + py * py - hp->half_x * hp->half_x;
+                  const double disc = bb * bb - aa * cc;
+                  if (aa > 1e-300 && disc > 0.0) t_exit = (-bb + std::sqrt(disc)) / aa;
+                } else {
+                  if (d.x() != 0.0) t_exit = std::min(t_exit, ((d.x() > 0 ? hp->x + hp->half_x : hp->x - hp->half_x) - o.x()) / d.x());
+                  if (d.y() != 0.0) t_exit = std::min(t_exit, ((d.y() > 0 ? hp->y + hp->half_y : hp->y - hp->half_y) - o.y()) / d.y());
+                }
+                range = static_cast<float>(std::min(t_water, std::max(t_exit, static_cast<double>(h.t))));
+                alb = hole_albedo;
+                in_hole = true;
+                break;
+              }
+              if (!in_hole)
+                for (const SurfaceMarker* m : markers) {
+                  const float c = static_cast<float>(detail::markerCoverage(*m, wx, wy));
+                  alb += c * (static_cast<float>(m->albedo) - alb);
+                }
+            }
+            // Lamp: range spreading and off-axis fall-off (CameraSimulator::lamp).
+            acc[static_cast<size_t>(u)] += alb * lamp_angle[u] * lamp_num / (1.0f + fall_rref2 * range * range);
+          }
+        }
+        // Sensor noise (hash of frame and pixel: independent of the threading) and 8-bit output.
+        std::uint8_t* out = img.ptr<std::uint8_t>(v);
+        for (int u = 0; u < W; ++u) {
+          float val = ambient + acc[static_cast<size_t>(u)];
+          if (sigma > 0.0f) {
+            const std::uint64_t hsh = detail::mix64(frame_key + (row + static_cast<size_t>(u)) * 0x9e3779b97f4a7c15ULL);
+            val += sigma * T.normal_icdf[static_cast<size_t>(hsh >> (64 - Tables::kNoiseBits))];
+          }
+          out[u] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(val + 0.5f), 0, 255));
+        }
+      }
+    }
+  });
+  return img;
+}
+
+// ---- features mode ------------------------------------------------------------------------------
+
+std::vector<FeatureObservation> CameraSimulator::observe(const Quat& q_ItoG, const Vec3& p_G,
+                                                         std::mt19937_64& rng) const {
+  const Tables& T = *tables_;
+  const detail::IceSurfaceTables& S = *ice_.impl_;
+  Mat3 R_CtoG;
+  Vec3 o;
+  cameraPose(q_ItoG, p_G, R_CtoG, o);
+  const Mat3 R_GtoC = R_CtoG.transpose();
+
+  // Candidate cells: the footprint box of the frame on the ice slab (as in render()).
+  Box box;
+  bool clipped = false;
+  for (int b : T.border) {
+    const Vec3 rc(T.rx[static_cast<size_t>(b)], T.ry[static_cast<size_t>(b)], T.rz[static_cast<size_t>(b)]);
+    if (rc.z() == 0.0) continue;
+    const Vec3 d = R_CtoG * rc.normalized();
+    if (d.z() <= 1e-6) {
+      clipped = true;
+      continue;
+    }
+    const double t1 = std::max(0.0, (S.z_min - o.z()) / d.z()), t2 = (S.z_max - o.z()) / d.z();
+    if (t2 < 0.0 || t1 > p_.max_range) continue;
+    if (t2 > p_.max_range) clipped = true;
+    for (double t : {t1, std::min(t2, p_.max_range)}) box.add(o.x() + t * d.x(), o.y() + t * d.y());
+  }
+  if (clipped) {
+    box.add(o.x() - p_.max_range, o.y() - p_.max_range);
+    box.add(o.x() + p_.max_range, o.y() + p_.max_range);
+  }
+  std::vector<FeatureObservation> obs;
+  if (box.empty() || landmarks_.empty()) return obs;
+  const int i0 = std::max(0, static_cast<int>(std::floor((box.x0 - T.grid_x0) / T.grid_cell)));
+  const int i1 = std::min(T.grid_nx - 1, static_cast<int>(std::floor((box.x1 - T.grid_x0) / T.grid_cell)));
+  const int j0 = std::max(0, static_cast<int>(std::floor((box.y0 - T.grid_y0) / T.grid_cell)));
+  const int j1 = std::min(T.grid_ny - 1, static_cast<int>(std::floor((box.y1 - T.grid_y0) / T.grid_cell)));
+
+  // Pixel noise, Box-Muller on the caller's engine (its raw output is fully specified by the
+  // standard, unlike std::normal_distribution): applied in pixels, stored normalized (the paper's
+  // implementation got this wrong, NOTES.md).
+  const auto gauss = [&rng]() {
+    const double u1 = (static_cast<double>(rng() >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
+    const double u2 = static_cast<double>(rng() >> 11) * 0x1.0p-53;
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  };
+  const double max_r2 = p_.max_range * p_.max_range;
+  for (int j = j0; j <= j1; ++j) {
+    for (int i = i0; i <= i1; ++i) {
+      const size_t c = static_cast<size_t>(j) * static_cast<size_t>(T.grid_nx) + static_cast<size_t>(i);
+      for (int k = T.cell_start[c]; k < T.cell_start[c + 1]; ++k) {
+        const int id = T.cell_items[static_cast<size_t>(k)];
+        const Vec3& L = landmarks_[static_cast<size_t>(id)];
+        const Vec3 rel = L - o;
+        const double dist2 = rel.squaredNorm();
+        if (dist2 > max_r2) continue;
+        const Vec3 pc = R_GtoC * rel;
+        if (pc.z() <= 1e-6) continue;  // behind the camera
+        // Normalized coordinates (paper Eq. 7), in the image after distortion.
+        const Eigen::Vector2d n(pc.x() / pc.z(), pc.y() / pc.z());
+        if (n.norm() >= T.r_fold || !cam_.inImage(cam_.project(n))) continue;
+        // Occlusion: the line of sight must reach the landmark before any other ice.
+        const double dist = std::sqrt(dist2);
+        const Vec3 dir = rel / dist;
+        if (!(dir.z() > 0.0)) continue;
+        const std::optional<RayHit> hit = ice_.cast(o, dir, dist + 1e-3);
+        if (!hit || hit->hole || hit->range < dist - 1e-5) continue;
+        FeatureObservation f;
+        f.id = id;
+        f.u = n.x();
+        f.v = n.y();
+        if (p_.pixel_noise > 0.0) {
+          f.u += p_.pixel_noise * gauss() / cam_.fx;
+          f.v += p_.pixel_noise * gauss() / cam_.fy;
+        }
+        obs.push_back(f);
+      }
+    }
+  }
+  return obs;
+}
+
+}  // namespace dvio::sim

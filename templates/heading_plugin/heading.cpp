@@ -1,0 +1,124 @@
+// heading: a third-party sensor-update plugin, as a template for your own (docs/plugin-guide.md).
+//
+// It shows the four things every sensor plugin does:
+//   1. declare() its parameters (name, type, default, unit, one line) — `dvio plugins --describe heading`;
+//   2. define a new measurement type ("heading") and register the reader of its file (heading.csv);
+//   3. subscribe to the stream in configure();
+//   4. in onMeasurement(), hand the kernel a residual, a Jacobian and a noise (Kernel::update, the
+//      paper's generic EKF update of §III, with its chi-square gate); the model and its Jacobian are
+//      in heading_model.hpp and checked against central differences in tests/.
+// It includes SDK headers only and never touches the covariance itself.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "dvio/error.hpp"
+#include "dvio/kernel.hpp"
+#include "dvio/plugin.hpp"
+#include "heading_model.hpp"
+
+namespace {
+
+class HeadingPlugin final : public dvio::Plugin {
+ public:
+  dvio::PluginInfo info() const override {
+    return {"heading", "1.0.0", "AHRS/compass yaw update from heading.csv (t, yaw in rad); the SDK template",
+            {dvio::Role::SensorUpdate}};
+  }
+
+  void declare(dvio::ParamSchema& s) const override {
+    s.add("sigma", 0.01, "rad", "yaw noise (1 sigma)");
+    s.add("yaw_offset", 0.0, "rad", "z = yaw(R_ItoG) + yaw_offset: heading of G's x axis in the sensor's reference");
+    s.add("time_offset", 0.0, "s", "heading clock offset t_d (t_IMU = t_heading + t_d)");
+    s.add("gate", true, "apply the chi-square gate to each update");
+    s.add("chi2_percentile", -1.0, "", "gate percentile in (0, 1), e.g. 0.95; negative: filter.chi2_percentile");
+    s.add("chi2_multiplier", -1.0, "", "gate threshold = multiplier * quantile; negative: filter.chi2_multiplier");
+    s.add("required", true, "heading.csv must be in the dataset folder (false: an empty stream when it is not)");
+  }
+
+  void configure(const dvio::Params& p, dvio::Kernel& k) override {
+    const std::string key = "plugins." + instanceName() + ".";
+    sigma_ = p.get<double>("sigma");
+    if (!std::isfinite(sigma_) || !(sigma_ > 0.0))
+      throw dvio::InputError(key + "sigma: must be a positive angle in rad, got " + std::to_string(sigma_) + ".");
+    yaw_offset_ = p.get<double>("yaw_offset");
+    time_offset_ = p.get<double>("time_offset");
+    if (!std::isfinite(yaw_offset_) || !std::isfinite(time_offset_))
+      throw dvio::InputError(key + "yaw_offset/time_offset: must be finite numbers.");
+    options_.gate = p.get<bool>("gate");
+    options_.chi2_percentile = p.get<double>("chi2_percentile");
+    options_.chi2_multiplier = p.get<double>("chi2_multiplier");
+    options_.who = instanceName();
+    if (options_.chi2_percentile >= 1.0 || options_.chi2_percentile == 0.0)
+      throw dvio::InputError(key + "chi2_percentile: must be in (0, 1), or negative for filter.chi2_percentile; got " +
+                             std::to_string(options_.chi2_percentile) + ".");
+    if (options_.chi2_multiplier == 0.0)
+      throw dvio::InputError(key + "chi2_multiplier: must be positive, or negative for filter.chi2_multiplier.");
+
+    // The new measurement type: the kernel calls the reader on <dataset>/heading.csv after every
+    // plugin is configured, and dispatches the rows to the subscribers of "heading" in time order.
+    dvio::MeasurementReader reader;
+    reader.type = heading::kType;
+    reader.file = heading::kFile;
+    reader.required = p.get<bool>("required");
+    reader.read = [](const std::string& path, const dvio::DatasetMeta&) { return heading::readHeadingCsv(path); };
+    k.registerReader(reader);
+    k.subscribe(*this, heading::kType);
+
+    // Sized once: onMeasurement allocates nothing.
+    vars_.assign(1, nullptr);
+    H_.setZero(1, 3);
+    r_.setZero(1);
+    R_ = Eigen::MatrixXd::Constant(1, 1, sigma_ * sigma_);
+    if (k.logger().enabled(dvio::LogLevel::Info))
+      k.logger().log(dvio::LogLevel::Info, instanceName(),
+                     "configured: sigma " + std::to_string(sigma_) + " rad, yaw offset " + std::to_string(yaw_offset_) +
+                         " rad, time offset " + std::to_string(time_offset_) + " s");
+  }
+
+  double processingTime(const dvio::Measurement& m) const override { return m.t + time_offset_; }
+
+  void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
+    const auto* z = dynamic_cast<const heading::HeadingMeasurement*>(&m);
+    if (z == nullptr) return;
+    ++received_;
+    const dvio::State& s = k.state();
+    const heading::HeadingUpdate u = heading::headingUpdate(s.imu.R_ItoG(), z->yaw, yaw_offset_);
+    if (!u.observable) {
+      ++unobservable_;
+      return;
+    }
+    vars_[0] = s.imu.q;  // the only block with a non-zero Jacobian
+    H_.row(0) = u.H;
+    r_(0) = u.residual;
+    const dvio::UpdateResult res = k.update(vars_, H_, r_, R_, options_);
+    if (res.accepted) {
+      ++accepted_;
+      sum_r2_ += u.residual * u.residual;
+    } else {
+      ++rejected_;
+    }
+  }
+
+  void finish(dvio::Kernel& k) override {
+    const std::string& n = instanceName();
+    k.report(n, "received", static_cast<double>(received_));
+    k.report(n, "accepted", static_cast<double>(accepted_));
+    k.report(n, "rejected", static_cast<double>(rejected_));
+    k.report(n, "unobservable", static_cast<double>(unobservable_));
+    if (accepted_ > 0) k.report(n, "rms_residual_rad", std::sqrt(sum_r2_ / static_cast<double>(accepted_)));
+  }
+
+ private:
+  double sigma_ = 0.01, yaw_offset_ = 0.0, time_offset_ = 0.0;
+  dvio::UpdateOptions options_;
+  std::vector<dvio::VariablePtr> vars_;
+  Eigen::MatrixXd H_, R_;
+  Eigen::VectorXd r_;
+  long received_ = 0, accepted_ = 0, rejected_ = 0, unobservable_ = 0;
+  double sum_r2_ = 0.0;
+};
+
+}  // namespace
+
+DVIO_PLUGIN_EXPORT(HeadingPlugin)

@@ -1,0 +1,163 @@
+// `dvio eval` end to end: runs the built binary on TUM files written here and checks the exit
+// codes (0 ok, 1 rejected input, 2 usage), the one-sentence errors, --json and --plot.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include "dvio/eval/evaluate.hpp"
+#include "dvio/eval/plot.hpp"
+#include "dvio/runtime/trajectory_io.hpp"
+#include "eval_test_util.hpp"
+
+namespace dvio::eval {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class EvalCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("dvio_eval_cli_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+    gt_ = test::makeTrajectory(200.0, 20.0);
+    // Estimate: the ground truth at 10 Hz, turned 29° in yaw, shifted, drifting sideways by
+    // 2e-5 t² (0.8 m at 200 s; quadratic, so no rigid transform fitted early can absorb it).
+    std::vector<StampedPose> est;
+    for (std::size_t i = 0; i < gt_.size(); i += 2) est.push_back(gt_[i]);
+    for (auto& p : est) p.p.y() += 2e-5 * p.t * p.t;
+    est_ = test::transformed(est, Eigen::AngleAxisd(0.5, Vec3::UnitZ()).toRotationMatrix(), Vec3(3, 4, 0));
+    writeTum(path("gt.tum"), gt_);
+    writeTum(path("est.tum"), est_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  CliRun run(const std::string& args) const {
+    const std::string cmd = std::string(DVIO_TEST_BUILD_DIR) + "/bin/dvio " + args + " >" + path("stdout") + " 2>" +
+                            path("stderr");
+    const int status = std::system(cmd.c_str());
+    CliRun r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(dir_ / "stdout");
+    r.err = slurp(dir_ / "stderr");
+    return r;
+  }
+
+  fs::path dir_;
+  std::vector<StampedPose> gt_, est_;
+};
+
+double jsonNumber(const std::string& json, const std::string& key) {
+  std::smatch m;
+  if (!std::regex_search(json, m, std::regex("\"" + key + "\": (-?[0-9.eE+-]+)"))) return std::nan("");
+  return std::stod(m[1]);
+}
+
+TEST_F(EvalCli, PrintsTheTableAndMatchesTheLibrary) {
+  const CliRun r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --align posyaw");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.err.empty()) << r.err;
+  EXPECT_NE(r.out.find("RMSE X"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("XY, paper"), std::string::npos) << r.out;
+  // Same figures as the library on the files as written (6-decimal TUM).
+  EvalOptions o;
+  o.gt_name = path("gt.tum");
+  o.est_name = path("est.tum");
+  const EvalResult lib = evaluate(readTum(path("gt.tum")), readTum(path("est.tum")), o);
+  EXPECT_EQ(r.out, formatTable(lib));
+}
+
+TEST_F(EvalCli, JsonOnStdoutAndAPlot) {
+  const CliRun r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") +
+                    " --align se3 --align-window 60 --json --plot " + path("fig.png"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out.front(), '{');
+  EXPECT_NE(r.out.find("\"align\": \"se3\""), std::string::npos);
+  EXPECT_NEAR(jsonNumber(r.out, "align_window_s"), 60.0, 0.0);
+  // 2001 estimated poses at 10 Hz, all associated; 601 in the first 60 s.
+  EXPECT_NE(r.out.find("\"associated\": 2001"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"alignment\": 601"), std::string::npos) << r.out;
+  // A rigid fit over the first 60 s cannot follow the quadratic drift: by 200 s the best linear
+  // approximation of 2e-5 t² on [0, 60] s is off by 2e-5 (200² - 60·200 + 600) ≈ 0.57 m.
+  EXPECT_GT(jsonNumber(r.out, "final_error_3d_m"), 0.3);
+  const cv::Mat fig = cv::imread(path("fig.png"));
+  EXPECT_EQ(fig.cols, 1000);
+  EXPECT_GE(fig.rows, kTopViewMinHeight + kErrorPanelHeight);
+  EXPECT_LE(fig.rows, kTopViewMaxHeight + kErrorPanelHeight);
+}
+
+TEST_F(EvalCli, NeesWithACovarianceFile) {
+  std::vector<PoseCovariance> cov;
+  for (const auto& p : est_) cov.push_back({p.t, Mat3::Identity(), Mat3::Identity()});
+  writeCovarianceCsv(path("est.cov.csv"), cov);
+  const CliRun r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --cov " + path("est.cov.csv"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("NEES position (2001 poses"), std::string::npos) << r.out;
+}
+
+TEST_F(EvalCli, BadInputExitsOneWithASentenceNamingTheFile) {
+  // Missing file.
+  CliRun r = run("eval --gt " + path("nope.tum") + " --est " + path("est.tum"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find(path("nope.tum")), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_TRUE(r.out.empty());
+  // No overlapping timestamps.
+  writeTum(path("late.tum"), test::makeTrajectory(10.0, 10.0, 1000.0));
+  r = run("eval --gt " + path("gt.tum") + " --est " + path("late.tum"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find(path("late.tum") + ": no pose lies within"), std::string::npos) << r.err;
+  // Too few poses in the alignment window.
+  r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --align sim3 --align-window 0.1");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find(path("est.tum") + ": only 2 associated pose(s) lie in the alignment window"),
+            std::string::npos)
+      << r.err;
+  // A malformed TUM line: the reader's message with file and line.
+  {
+    std::ofstream f(path("bad.tum"));
+    f << "# t x y z qx qy qz qw\n0 0 0 0 0 0 0 1\n0.1 0 0\n";
+  }
+  r = run("eval --gt " + path("gt.tum") + " --est " + path("bad.tum"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find(path("bad.tum") + ":3:"), std::string::npos) << r.err;
+}
+
+TEST_F(EvalCli, UsageErrorsExitTwo) {
+  EXPECT_EQ(run("eval --est " + path("est.tum")).code, 2);  // --gt missing
+  EXPECT_EQ(run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --align affine").code, 2);
+  EXPECT_EQ(run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --align-window -5").code, 2);
+  const CliRun help = run("eval --help");
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("--align-window"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace dvio::eval

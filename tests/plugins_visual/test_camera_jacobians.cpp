@@ -1,0 +1,113 @@
+// Eq. 7-8 Jacobians against central differences, for the dvio error convention R = R̂ Exp(δθ).
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "visual_msckf/camera_measurement.hpp"
+
+using namespace dvio;
+using namespace dvio::visual;
+
+namespace {
+
+struct Geometry {
+  ClonePose clone;
+  CameraExtrinsic ext;
+  Vec3 p_G;
+};
+
+Geometry randomSetup(std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Geometry s;
+  s.clone.R_ItoG = expSO3(Vec3(n(rng), n(rng), n(rng)));
+  s.clone.p_IinG = Vec3(n(rng), n(rng), n(rng));
+  s.ext.R_CtoI = expSO3(0.3 * Vec3(n(rng), n(rng), n(rng)));
+  s.ext.p_CinI = 0.1 * Vec3(n(rng), n(rng), n(rng));
+  // A point 1-3 m in front of the camera, off axis.
+  const CameraPose c = cameraPose(s.clone, s.ext);
+  std::uniform_real_distribution<double> u(-0.5, 0.5), d(1.0, 3.0);
+  const double z = d(rng);
+  s.p_G = c.R_CtoG * Vec3(u(rng) * z, u(rng) * z, z) + c.p_CinG;
+  return s;
+}
+
+Vec2 project(const ClonePose& c, const CameraExtrinsic& e, const Vec3& p) {
+  const Vec3 pc = pointInCamera(c, e, p);
+  return pc.head<2>() / pc.z();
+}
+
+}  // namespace
+
+TEST(CameraJacobians, MatchCentralDifferences) {
+  std::mt19937 rng(7);
+  const double h = 1e-6;
+  for (int trial = 0; trial < 50; ++trial) {
+    const Geometry s = randomSetup(rng);
+    ProjectionJacobians J;
+    ASSERT_TRUE(projectWithJacobians(s.clone, s.ext, s.p_G, J));
+    EXPECT_NEAR((J.z - project(s.clone, s.ext, s.p_G)).norm(), 0.0, 1e-14);
+
+    Mat26 num_clone, num_ext;
+    Mat23 num_f;
+    for (int i = 0; i < 3; ++i) {
+      const Vec3 e = Vec3::Unit(i) * h;
+      ClonePose a = s.clone, b = s.clone;
+      a.R_ItoG = s.clone.R_ItoG * expSO3(e);
+      b.R_ItoG = s.clone.R_ItoG * expSO3(-e);
+      num_clone.col(i) = (project(a, s.ext, s.p_G) - project(b, s.ext, s.p_G)) / (2 * h);
+      a = s.clone;
+      b = s.clone;
+      a.p_IinG += e;
+      b.p_IinG -= e;
+      num_clone.col(3 + i) = (project(a, s.ext, s.p_G) - project(b, s.ext, s.p_G)) / (2 * h);
+      num_f.col(i) = (project(s.clone, s.ext, s.p_G + e) - project(s.clone, s.ext, s.p_G - e)) / (2 * h);
+      CameraExtrinsic ea = s.ext, eb = s.ext;
+      ea.R_CtoI = s.ext.R_CtoI * expSO3(e);
+      eb.R_CtoI = s.ext.R_CtoI * expSO3(-e);
+      num_ext.col(i) = (project(s.clone, ea, s.p_G) - project(s.clone, eb, s.p_G)) / (2 * h);
+      ea = s.ext;
+      eb = s.ext;
+      ea.p_CinI += e;
+      eb.p_CinI -= e;
+      num_ext.col(3 + i) = (project(s.clone, ea, s.p_G) - project(s.clone, eb, s.p_G)) / (2 * h);
+    }
+    const double scale = 1.0 + J.H_clone.cwiseAbs().maxCoeff();
+    EXPECT_LT((num_clone - J.H_clone).cwiseAbs().maxCoeff(), 1e-7 * scale) << "trial " << trial;
+    EXPECT_LT((num_f - J.H_feature).cwiseAbs().maxCoeff(), 1e-7 * scale) << "trial " << trial;
+    EXPECT_LT((num_ext - J.H_extrinsic).cwiseAbs().maxCoeff(), 1e-7 * scale) << "trial " << trial;
+  }
+}
+
+TEST(CameraJacobians, FeatureJacobianIsMinusPositionJacobian) {
+  // Moving the clone by δp is the same as moving the feature by -δp (Eq. 8 depends on p_f - p_I).
+  std::mt19937 rng(11);
+  const Geometry s = randomSetup(rng);
+  ProjectionJacobians J;
+  ASSERT_TRUE(projectWithJacobians(s.clone, s.ext, s.p_G, J));
+  EXPECT_LT((J.H_feature + J.H_clone.rightCols<3>()).norm(), 1e-12);
+}
+
+TEST(CameraJacobians, PointBehindCameraIsRejected) {
+  ClonePose c;
+  CameraExtrinsic e;
+  ProjectionJacobians J;
+  EXPECT_FALSE(projectWithJacobians(c, e, Vec3(0.1, 0.2, -1.0), J));
+  EXPECT_FALSE(projectWithJacobians(c, e, Vec3(0.1, 0.2, 0.0), J));
+  EXPECT_TRUE(projectWithJacobians(c, e, Vec3(0.1, 0.2, 1.0), J));
+  EXPECT_NEAR(J.z.x(), 0.1, 1e-15);
+  EXPECT_NEAR(J.z.y(), 0.2, 1e-15);
+}
+
+TEST(CameraJacobians, ExtrinsicConventionMatchesImuTCam) {
+  // imu_T_cam holds R_CtoI and the camera origin in I: a point at the camera origin plus 2 m along
+  // the camera's optical axis projects to the principal point.
+  ClonePose c;
+  c.R_ItoG = rotationFromRpy(0.1, -0.2, 0.7);
+  c.p_IinG = Vec3(1, 2, 3);
+  CameraExtrinsic e;
+  e.R_CtoI = rotationFromRpy(0.0, 0.0, 1.5707963267948966);
+  e.p_CinI = Vec3(0.2, -0.1, 0.05);
+  const Vec3 p_G = c.p_IinG + c.R_ItoG * (e.p_CinI + e.R_CtoI * Vec3(0, 0, 2.0));
+  const Vec3 pc = pointInCamera(c, e, p_G);
+  EXPECT_NEAR((pc - Vec3(0, 0, 2.0)).norm(), 0.0, 1e-12);
+}

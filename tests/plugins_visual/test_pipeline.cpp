@@ -1,0 +1,433 @@
+// The plugin's per-frame pipeline (feature database -> clone policy -> triangulation -> refiners ->
+// gated, compressed update -> marginalization) on a simulated upward camera under a rough ice
+// plane, against the small in-test kernel of fake_kernel.hpp.
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+#include <filesystem>
+#include <random>
+#include <set>
+
+#include "dvio/camera_frame.hpp"
+#include "fake_kernel.hpp"
+#include "visual_msckf/visual_msckf.hpp"
+
+using namespace dvio;
+using namespace dvio::visual;
+using dvio::visual::testing::defaultParams;
+using dvio::visual::testing::FakeKernel;
+
+namespace {
+
+/// Vehicle driving along x at 0.4 m/s under an ice surface about 1.6 m above, camera looking up.
+struct Scenario {
+  PinholeRadtan cam;
+  Extrinsic imu_T_cam;
+  std::vector<Vec3> points;
+
+  explicit Scenario(unsigned seed = 1) {
+    cam.width = 808;
+    cam.height = 620;
+    cam.fx = 400;
+    cam.fy = 390;
+    cam.cx = 403.5;
+    cam.cy = 309.5;
+    imu_T_cam.q = Quat(Eigen::AngleAxisd(M_PI / 2, Vec3::UnitZ()));
+    imu_T_cam.p = Vec3(0.12, -0.03, 0.06);
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> ux(-3.0, 12.0), uy(-3.0, 3.0), dz(-0.05, 0.05);
+    for (int i = 0; i < 1400; ++i) {
+      const double x = ux(rng), y = uy(rng);
+      points.emplace_back(x, y, 1.6 + 0.25 * std::sin(0.9 * x) * std::cos(0.6 * y) + dz(rng));
+    }
+  }
+  StampedPose truth(double t) const {
+    StampedPose s;
+    s.t = t;
+    s.p = Vec3(0.4 * t, 0.2 * std::sin(0.3 * t), 0.05 * std::sin(0.5 * t));
+    s.q = Quat(rotationFromRpy(0.03 * std::sin(0.7 * t), 0.02 * std::cos(0.4 * t), 0.1 * std::sin(0.2 * t)));
+    return s;
+  }
+  Vec3 velocity(double t) const { return Vec3(0.4, 0.06 * std::cos(0.3 * t), 0.025 * std::cos(0.5 * t)); }
+  CameraPose cameraAt(double t) const {
+    const StampedPose s = truth(t);
+    return cameraPose(ClonePose{s.q.toRotationMatrix(), s.p}, CameraExtrinsic{imu_T_cam.R(), imu_T_cam.p});
+  }
+  /// Visible points with pixel noise σ (px).
+  std::vector<FrameObservation> observe(double t, std::mt19937& rng, double sigma_px) const {
+    std::normal_distribution<double> g(0.0, 1.0);
+    const CameraPose c = cameraAt(t);
+    std::vector<FrameObservation> obs;
+    for (size_t i = 0; i < points.size(); ++i) {
+      const Vec3 pc = c.R_CtoG.transpose() * (points[i] - c.p_CinG);
+      if (pc.z() < 0.2) continue;
+      const Eigen::Vector2d uv = pc.head<2>() / pc.z();
+      const Eigen::Vector2d px = cam.project(uv);
+      if (!cam.inImage(px, 10.0)) continue;
+      FrameObservation o;
+      o.id = static_cast<long>(i);
+      o.uv = uv + Eigen::Vector2d(sigma_px * g(rng) / cam.fx, sigma_px * g(rng) / cam.fy);
+      obs.push_back(o);
+    }
+    return obs;
+  }
+};
+
+/// Runs the plugin frame by frame.  In place of IMU propagation the estimate moves by the true
+/// increment plus a random-walk error (σ per frame), with the matching covariance: a consistent,
+/// linear stand-in, so that the visual update alone decides what happens to the errors.
+struct Runner {
+  Scenario sc;
+  FakeKernel k;
+  VisualMsckf plugin;
+  std::mt19937 rng{42};
+  double sigma_theta0 = 0.002, sigma_p0 = 0.01;      // initial: 0.1°, 1 cm
+  double step_theta = 0.0005, step_p = 0.003;        // per frame: 0.03°, 3 mm
+  double rate = 15.0;
+  bool blind = false;                                 // no observations (propagation only)
+  // marginalized clones: error and covariance
+  std::vector<Eigen::Matrix<double, 6, 1>> errors;
+  std::vector<Eigen::Matrix<double, 6, 6>> covs;
+  size_t max_window = 0;
+  std::function<void(std::vector<FrameObservation>&, int)> corrupt;
+
+  explicit Runner(const std::map<std::string, ParamValue>& overrides = {{"input", std::string("features")}}) {
+    k.mutableMeta().camera = sc.cam;
+    k.mutableMeta().imu_T_cam = sc.imu_T_cam;
+    plugin.setInstanceName("visual_msckf");
+    k.on_marginalize = [this](const PoseVar& c, const Eigen::Matrix<double, 6, 6>& P) {
+      const StampedPose s = sc.truth(c.time());
+      Eigen::Matrix<double, 6, 1> e;
+      e.head<3>() = logSO3(c.R_ItoG().transpose() * s.q.toRotationMatrix());  // R = R̂ Exp(δθ)
+      e.tail<3>() = s.p - c.p();
+      errors.push_back(e);
+      covs.push_back(P);
+    };
+    plugin.configure(defaultParams(plugin, "visual_msckf", overrides), k);
+  }
+  void step(int frame) {
+    const double t = frame / rate;
+    std::normal_distribution<double> g(0.0, 1.0);
+    auto gauss3 = [&](double s) { return Vec3(s * g(rng), s * g(rng), s * g(rng)); };
+    const StampedPose s = sc.truth(t);
+    if (frame == 0) {
+      Eigen::Matrix<double, 15, 15> P = Eigen::Matrix<double, 15, 15>::Identity() * 1e-4;
+      P.topLeftCorner<3, 3>() = Mat3::Identity() * sigma_theta0 * sigma_theta0;
+      P.block<3, 3>(3, 3) = Mat3::Identity() * sigma_p0 * sigma_p0;
+      k.setImu(t, Quat(s.q.toRotationMatrix() * expSO3(-gauss3(sigma_theta0))), s.p - gauss3(sigma_p0),
+               sc.velocity(t), P);
+    } else {
+      const StampedPose s0 = sc.truth((frame - 1) / rate);
+      k.propagate(t, s0.q.toRotationMatrix().transpose() * s.q.toRotationMatrix(), s.p - s0.p, gauss3(step_theta),
+                  gauss3(step_p), step_theta * step_theta, step_p * step_p, sc.velocity(t));
+    }
+    auto obs = blind ? std::vector<FrameObservation>{} : sc.observe(t, rng, 1.0);
+    if (corrupt) corrupt(obs, frame);
+    plugin.processFrame(obs, k);
+    max_window = std::max(max_window, k.state().clones().size());
+  }
+  void run(int frames) {
+    for (int f = 0; f < frames; ++f) step(f);
+  }
+  double meanNees() const {
+    double s = 0.0;
+    for (size_t i = 0; i < errors.size(); ++i) s += errors[i].dot(covs[i].ldlt().solve(errors[i]));
+    return errors.empty() ? 0.0 : s / static_cast<double>(errors.size());
+  }
+  double rmsPosition() const {
+    double s = 0.0;
+    for (const auto& e : errors) s += e.tail<3>().squaredNorm();
+    return errors.empty() ? 0.0 : std::sqrt(s / static_cast<double>(errors.size()) / 3.0);
+  }
+  double rmsAngle() const {
+    double s = 0.0;
+    for (const auto& e : errors) s += e.head<3>().squaredNorm();
+    return errors.empty() ? 0.0 : std::sqrt(s / static_cast<double>(errors.size()) / 3.0);
+  }
+};
+
+}  // namespace
+
+TEST(VisualPipeline, SlidingWindowUpdatesAreConsistentAndShrinkTheError) {
+  Runner run;
+  run.run(90);
+  const auto& st = run.plugin.statistics();
+  EXPECT_EQ(run.max_window, 12u);  // 11 kept, the 12th is cloned and then the oldest leaves
+  EXPECT_LE(run.k.state().clones().size(), 11u);
+  EXPECT_GT(run.k.updates, 5);
+  EXPECT_GT(st.accepted, 300);
+  EXPECT_LT(st.chi2_rejected, 0.1 * st.accepted);
+  ASSERT_GT(run.errors.size(), 60u);
+  // Each clone started with independent errors of 3 cm and 0.3°; the visual updates tie the window
+  // together, so the marginalized clones are much better, and their errors agree with the
+  // covariance the filter claims (NEES of a 6-dof error: 6).
+  EXPECT_LT(run.rmsPosition(), 0.4 * run.sigma_p0);
+  EXPECT_LT(run.rmsAngle(), 0.4 * run.sigma_theta0);
+  const double nees = run.meanNees();
+  EXPECT_GT(nees, 3.0);
+  EXPECT_LT(nees, 10.0);
+  for (double x : run.k.state().covariance().diagonal()) EXPECT_GE(x, 0.0);
+}
+
+TEST(VisualPipeline, QrAndInformationCompressionGiveTheSameEstimate) {
+  Runner a({{"input", std::string("features")}, {"compression", std::string("qr")}});
+  Runner b({{"input", std::string("features")}, {"compression", std::string("information")}});
+  a.run(40);
+  b.run(40);
+  ASSERT_EQ(a.errors.size(), b.errors.size());
+  for (size_t i = 0; i < a.errors.size(); ++i) EXPECT_LT((a.errors[i] - b.errors[i]).norm(), 1e-8);
+}
+
+TEST(VisualPipeline, OutlierTracksAreGatedOut) {
+  Runner clean, dirty;
+  // One track in ten jumps by 12 px from frame 20 on (the tracker slid onto another spot).
+  std::set<long> bad;
+  dirty.corrupt = [&](std::vector<FrameObservation>& obs, int frame) {
+    for (auto& o : obs)
+      if (o.id % 10 == 3 && frame >= 20) {
+        o.uv.x() += 12.0 / 400.0;
+        bad.insert(o.id);
+      }
+  };
+  clean.run(75);
+  dirty.run(75);
+  EXPECT_GT(dirty.plugin.statistics().chi2_rejected, clean.plugin.statistics().chi2_rejected + 20);
+  // The estimate stays as good as without the outliers.
+  EXPECT_LT(dirty.rmsPosition(), 1.3 * clean.rmsPosition() + 0.002);
+  EXPECT_LT(dirty.meanNees(), 12.0);
+}
+
+namespace {
+/// Records what the MSCKF hands to a feature refiner, and checks it against the truth.
+struct RecordingRefiner final : FeatureRefiner {
+  const Scenario* sc = nullptr;
+  int calls = 0, near_truth = 0, anchor_ok = 0, times_ok = 0;
+  std::vector<std::set<double>> obs_times;
+  std::vector<std::vector<double>> window;
+  bool poison = false;
+  bool refine(FeatureEstimate& f, const State& s, const Kernel&) override {
+    ++calls;
+    if ((f.p_G - sc->points[static_cast<size_t>(f.id)]).norm() < 0.1) ++near_truth;
+    if (f.observations.count(f.anchor_time)) ++anchor_ok;
+    bool in_window = true;
+    std::set<double> t;
+    for (const auto& [time, uv] : f.observations) {
+      in_window = in_window && s.clone(time) != nullptr;
+      t.insert(time);
+    }
+    times_ok += in_window ? 1 : 0;
+    obs_times.push_back(t);
+    std::vector<double> w;
+    for (const auto& [time, c] : s.clones()) w.push_back(time);
+    window.push_back(w);
+    if (poison && f.id % 2 == 0) {
+      f.p_G = Vec3::Constant(std::nan(""));
+      return true;
+    }
+    return false;
+  }
+};
+}  // namespace
+
+TEST(VisualPipeline, RefinersSeeEveryTriangulatedFeature) {
+  Runner run;
+  RecordingRefiner ref;
+  ref.sc = &run.sc;
+  run.k.addRefiner(&ref);
+  run.run(60);
+  const auto& st = run.plugin.statistics();
+  EXPECT_EQ(ref.calls, st.accepted + st.chi2_rejected + st.projection_rejected);
+  EXPECT_GT(ref.calls, 100);
+  EXPECT_EQ(ref.anchor_ok, ref.calls);
+  EXPECT_EQ(ref.times_ok, ref.calls);
+  EXPECT_GT(ref.near_truth, 0.9 * ref.calls);  // triangulated within 10 cm of the true point
+}
+
+TEST(VisualPipeline, ANonFiniteRefinementIsSkippedNotUsed) {
+  Runner run;
+  RecordingRefiner ref;
+  ref.sc = &run.sc;
+  ref.poison = true;
+  run.k.addRefiner(&ref);
+  run.run(45);
+  EXPECT_GT(run.plugin.statistics().refined, 0);
+  EXPECT_TRUE(run.k.state().covariance().allFinite());
+  EXPECT_TRUE(run.k.state().imu.p->value().allFinite());
+  for (const auto& [t, c] : run.k.state().clones()) EXPECT_TRUE(c->p().allFinite());
+}
+
+namespace {
+/// A keyframe-like policy: every third frame is a clone, at most 5; when full, the oldest leaves
+/// and its features are updated with the oldest and the second-latest clones only (paper §III.F).
+struct EveryThirdPolicy final : ClonePolicy {
+  int frame = 0, accepted = 0, plans = 0;
+  bool acceptFrame(const FrameSummary& f, const State&) override {
+    EXPECT_GE(f.tracked, 0);
+    EXPECT_LE(f.lost, f.previous);
+    const bool yes = frame++ % 3 == 0;
+    accepted += yes;
+    return yes;
+  }
+  bool needsMarginalization(const State& s) const override { return s.clones().size() > 5; }
+  MarginalizationPlan planMarginalization(const State& s) override {
+    ++plans;
+    MarginalizationPlan p;
+    auto it = s.clones().begin();
+    p.remove_time = it->first;
+    auto last = s.clones().rbegin();
+    ++last;
+    p.measurement_times = {p.remove_time, last->first};
+    return p;
+  }
+};
+}  // namespace
+
+TEST(VisualPipeline, AClonePolicyReplacesTheSlidingWindow) {
+  Runner run;
+  EveryThirdPolicy policy;
+  RecordingRefiner ref;
+  ref.sc = &run.sc;
+  run.k.setClonePolicy(&policy);
+  run.k.addRefiner(&ref);
+  run.run(60);
+  EXPECT_EQ(policy.accepted, 20);
+  EXPECT_EQ(run.plugin.statistics().clones, 20);
+  EXPECT_EQ(run.max_window, 6u);
+  EXPECT_EQ(policy.plans, 20 - 5);
+  // Features of the clone that leaves are updated with exactly two measurements: the oldest and
+  // the second-latest clone of the window at that moment.
+  int two = 0;
+  for (size_t i = 0; i < ref.obs_times.size(); ++i) {
+    const auto& w = ref.window[i];
+    if (ref.obs_times[i] == std::set<double>{w.front(), w[w.size() - 2]}) ++two;
+  }
+  EXPECT_GT(two, 50);
+  EXPECT_GT(run.plugin.statistics().accepted, 50);
+}
+
+TEST(VisualPipeline, DivergenceGuardStopsWithTimeAndReason) {
+  Runner run;
+  run.run(5);
+  // A velocity far beyond max_speed (10 m/s): the next frame fails loudly with time and reason.
+  run.k.mutableState().imu.v->setValue(Vec3(40.0, 0, 0));
+  try {
+    run.plugin.processFrame({}, run.k);
+    FAIL() << "no RunError";
+  } catch (const RunError& e) {
+    EXPECT_NE(std::string(e.what()).find("max_speed"), std::string::npos) << e.what();
+    EXPECT_NEAR(e.time, run.k.state().time, 1e-12);
+  }
+  run.k.mutableState().imu.v->setValue(Vec3(0.4, 0, 0));
+  run.k.mutableState().imu.p->setValue(Vec3(std::nan(""), 0, 0));
+  EXPECT_THROW(run.plugin.processFrame({}, run.k), RunError);
+  run.k.mutableState().imu.p->setValue(Vec3(0, 0, 0));
+  run.k.mutableState().mutableCovariance()(4, 4) = 1e6;  // 1 km position standard deviation
+  EXPECT_THROW(run.plugin.processFrame({}, run.k), RunError);
+}
+
+TEST(VisualPipeline, ReportsTrackStatistics) {
+  Runner run;
+  std::map<long, int> seen;
+  long total = 0;
+  int frames = 50;
+  run.corrupt = [&](std::vector<FrameObservation>& obs, int) {
+    for (const auto& o : obs) ++seen[o.id];
+    total += static_cast<long>(obs.size());
+  };
+  run.run(frames);
+  run.plugin.finish(run.k);
+  // Every point is visible over one contiguous stretch of the straight drive, so the mean track
+  // length is the mean number of frames a point is seen.
+  const double expected_len = static_cast<double>(total) / static_cast<double>(seen.size());
+  EXPECT_NEAR(run.k.reports.at("visual_msckf.mean_track_length"), expected_len, 1e-9);
+  EXPECT_NEAR(run.k.reports.at("visual_msckf.features_per_frame"), static_cast<double>(total) / frames, 1e-9);
+  EXPECT_EQ(run.k.reports.at("visual_msckf.frames"), frames);
+  EXPECT_EQ(run.k.reports.at("visual_msckf.features_updated"), run.plugin.statistics().accepted);
+}
+
+TEST(VisualPipeline, CameraExtrinsicIsCalibratedWhenEstimated) {
+  // The dataset's imu_T_cam is off by 1° and 2 cm; the filter estimates it from the features.
+  Runner run({{"input", std::string("features")},
+              {"estimate_extrinsics", true},
+              {"extrinsic_sigma_rot", 0.03},
+              {"extrinsic_sigma_pos", 0.05}});
+  const Extrinsic truth = run.sc.imu_T_cam;
+  Extrinsic wrong = truth;
+  wrong.q = Quat(truth.R() * expSO3(Vec3(0.0, 0.0175, 0.0)));
+  wrong.p = truth.p + Vec3(0.02, 0.0, -0.01);
+  run.k.mutableMeta().imu_T_cam = wrong;
+  run.plugin.configure(defaultParams(run.plugin, "visual_msckf",
+                                     {{"input", std::string("features")},
+                                      {"estimate_extrinsics", true},
+                                      {"extrinsic_sigma_rot", 0.03},
+                                      {"extrinsic_sigma_pos", 0.05}}),
+                       run.k);
+  run.run(90);
+  const auto q = std::dynamic_pointer_cast<RotationVar>(run.k.state().calibrationVar("visual_msckf.R_CtoI"));
+  const auto p = std::dynamic_pointer_cast<Vec3Var>(run.k.state().calibrationVar("visual_msckf.p_CinI"));
+  ASSERT_TRUE(q && p);
+  const double rot_err = logSO3(q->R().transpose() * truth.R()).norm();
+  EXPECT_LT(rot_err, 0.3 * 0.0175);
+  const Mat3 Pq = run.k.state().covariance().block<3, 3>(q->index(), q->index());
+  EXPECT_LT(std::sqrt(Pq.diagonal().maxCoeff()), 0.3 * 0.03);  // the prior shrank
+}
+
+TEST(VisualPipeline, BadParametersNameTheKey) {
+  FakeKernel k;
+  VisualMsckf plugin;
+  plugin.setInstanceName("cam_front");
+  try {
+    plugin.configure(defaultParams(plugin, "cam_front", {{"sigma_px", -1.0}}), k);
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("plugins.cam_front.sigma_px"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(plugin.configure(defaultParams(plugin, "cam_front", {{"max_depth", 0.1}}), k), InputError);
+  EXPECT_THROW(plugin.configure(defaultParams(plugin, "cam_front", {{"downsample", 2.0}}), k), InputError);
+  EXPECT_THROW(plugin.configure(defaultParams(plugin, "cam_front", {{"chi2_percentile", 1.5}}), k), InputError);
+}
+
+TEST(VisualPipeline, InputSelectsTheSubscriptions) {
+  for (const auto& [mode, expected] : std::vector<std::pair<std::string, std::set<std::string>>>{
+           {"auto", {"camera", "features"}}, {"camera", {"camera"}}, {"features", {"features"}}}) {
+    FakeKernel k;
+    VisualMsckf plugin;
+    plugin.setInstanceName("visual_msckf");
+    plugin.configure(defaultParams(plugin, "visual_msckf", {{"input", mode}}), k);
+    EXPECT_EQ(std::set<std::string>(k.subscriptions.begin(), k.subscriptions.end()), expected) << mode;
+  }
+}
+
+TEST(VisualPipeline, CameraFramesThatCannotBeUsedAreReported) {
+  FakeKernel k;
+  k.mutableMeta().camera.width = 808;
+  k.mutableMeta().camera.height = 620;
+  VisualMsckf plugin;
+  plugin.setInstanceName("visual_msckf");
+  plugin.configure(defaultParams(plugin, "visual_msckf", {{"input", std::string("camera")}}), k);
+  // Unreadable file: a warning, the frame is skipped (no clone).
+  CameraFrame missing(0.1, "images/000001.png", [] { return cv::Mat(); });
+  plugin.onMeasurement(missing, k);
+  EXPECT_EQ(k.state().clones().size(), 0u);
+  // An image of the wrong size: an input error naming the file.
+  CameraFrame wrong(0.2, "images/000002.png", [] { return cv::Mat(480, 640, CV_8UC1, cv::Scalar(0)); });
+  try {
+    plugin.onMeasurement(wrong, k);
+    FAIL() << "no InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("images/000002.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("640x480"), std::string::npos) << e.what();
+  }
+}
+
+TEST(VisualPipeline, SaveTracksWritesOneImagePerFrame) {
+  const std::string dir = std::string(DVIO_TEST_BUILD_DIR) + "/visual_tracks_test";
+  std::filesystem::remove_all(dir);
+  Runner run({{"input", std::string("features")}, {"save_tracks_dir", dir}});
+  run.run(4);
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) n += e.path().extension() == ".png";
+  EXPECT_EQ(n, 4);
+  std::filesystem::remove_all(dir);
+}

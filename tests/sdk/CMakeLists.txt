@@ -1,0 +1,37 @@
+# The installed SDK end to end (label e2e): `cmake --install` into a prefix under this folder, the
+# plugin template built against it through find_package(dvio) in its own CMake project (with its
+# unit tests), a package probe project, and `dvio run` case 6 with and without the template's
+# heading update on a simulated dataset that carries heading.csv.
+#
+# test_sdk_setup (FIXTURES_SETUP dvio_sdk) installs, builds and simulates once; every test of
+# test_sdk_install requires that fixture, so `ctest -R Sdk` runs the setup first.
+set(DVIO_SDK_WORK_DIR ${CMAKE_CURRENT_BINARY_DIR}/work)
+get_property(dvio_plugin_targets GLOBAL PROPERTY DVIO_PLUGIN_TARGETS)
+
+foreach(name test_sdk_setup test_sdk_install)
+  add_executable(${name} ${name}.cpp sdk_test_util.hpp)
+  target_link_libraries(${name} PRIVATE GTest::gtest_main dvio_core dvio_warnings)
+  target_compile_definitions(${name} PRIVATE
+    DVIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    DVIO_TEST_BUILD_DIR="${CMAKE_BINARY_DIR}"
+    DVIO_SDK_WORK_DIR="${DVIO_SDK_WORK_DIR}"
+    DVIO_CMAKE_COMMAND="${CMAKE_COMMAND}"
+    DVIO_CTEST_COMMAND="${CMAKE_CTEST_COMMAND}"
+    DVIO_CMAKE_GENERATOR="${CMAKE_GENERATOR}"
+    DVIO_CXX_COMPILER="${CMAKE_CXX_COMPILER}"
+    DVIO_CXX_LAUNCHER="${CMAKE_CXX_COMPILER_LAUNCHER}"
+    DVIO_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}"
+    DVIO_PROJECT_VERSION="${PROJECT_VERSION}")
+endforeach()
+# `cmake --install` copies every installable target: they must all be built first.
+if(TARGET dvio)
+  add_dependencies(test_sdk_setup dvio)
+endif()
+if(dvio_plugin_targets)
+  add_dependencies(test_sdk_setup ${dvio_plugin_targets})
+endif()
+
+gtest_discover_tests(test_sdk_setup DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS e2e FIXTURES_SETUP dvio_sdk TIMEOUT 600)
+gtest_discover_tests(test_sdk_install DISCOVERY_TIMEOUT 60
+  PROPERTIES LABELS e2e FIXTURES_REQUIRED dvio_sdk TIMEOUT 300)
