@@ -1,0 +1,127 @@
+// `dvio run` / `dvio plugins` as a user meets them: exit codes (0 ok, 1 failed run or rejected
+// input, 2 usage) and one-sentence errors naming file, line and key.  Runs the built binary.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace fs = std::filesystem;
+
+namespace {
+const std::string kDvio = DVIO_TEST_BUILD_DIR "/bin/dvio";
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("dvio_cli_" + std::to_string(::getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    fs::create_directories(p.parent_path());
+    std::ofstream(p) << text;
+    return p.string();
+  }
+  Result run(const std::string& args) {
+    const std::string out = (dir_ / "stdout.txt").string(), err = (dir_ / "stderr.txt").string();
+    const std::string cmd = kDvio + " " + args + " >" + out + " 2>" + err + " </dev/null";
+    const int st = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    auto slurp = [](const std::string& p) {
+      std::ifstream f(p);
+      std::stringstream ss;
+      ss << f.rdbuf();
+      return ss.str();
+    };
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+  }
+  fs::path dir_;
+};
+}  // namespace
+
+TEST_F(Cli, UsageErrorsExitWith2) {
+  EXPECT_EQ(run("").code, 2);
+  EXPECT_EQ(run("run").code, 2);
+  EXPECT_EQ(run("frobnicate").code, 2);
+  const std::string c = write("ok.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {} }\n");
+  const Result r = run("run " + c + " --set nonsense");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("expected key.path=value"), std::string::npos) << r.err;
+  EXPECT_EQ(run("run --help").code, 0);
+}
+
+TEST_F(Cli, MissingConfigAndBadKeysExitWith1NamingFileAndLine) {
+  Result r = run("run " + (dir_ / "nothere.yaml").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("nothere.yaml: config file not found."), std::string::npos) << r.err;
+
+  const std::string c = write("bad.yaml", "init: { type: dvl_imu_init }\nplugins:\n  dvl_velocity:\n    sigmaa: [1, 1, 1]\n");
+  r = run("run " + c + " --data 'synthetic:icewater?seed=1&duration=20&camera=features'");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("bad.yaml:4: unknown key 'plugins.dvl_velocity.sigmaa' (did you mean 'sigma'?)"),
+            std::string::npos)
+      << r.err;
+  // One sentence on one line.
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+}
+
+TEST_F(Cli, UnknownPluginSaysWhereItLooked) {
+  const std::string c = write("c.yaml", "init: { type: dvl_imu_init }\nplugins:\n  sonar_xyz: {}\n");
+  const Result r = run("run " + c);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no plugin named 'sonar_xyz'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("found: "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("dvl_velocity"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, BrokenDatasetFileNamesFileAndLine) {
+  const std::string ds = (dir_ / "ds").string();
+  const Result sim = run("sim --duration 5 --camera none --quiet --out " + ds);
+  ASSERT_EQ(sim.code, 0) << sim.err;
+  {
+    std::ofstream f(ds + "/imu.csv", std::ios::app);
+    f << "12.0,0.1,zz,0,0,0,9.8\n";
+  }
+  const std::string c = write("c.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {} }\n");
+  const Result r = run("run " + c + " --data " + ds);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("imu.csv:"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("'wy'"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, PluginsListsAndDescribes) {
+  Result r = run("plugins");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("dvl_velocity"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("sensor-update"), std::string::npos) << r.out;
+  r = run("plugins --describe dvl_velocity");
+  EXPECT_EQ(r.code, 0);
+  EXPECT_NE(r.out.find("sigma"), std::string::npos) << r.out;
+  r = run("plugins --describe no_such_plugin");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no plugin named 'no_such_plugin'"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, ShortRunWritesTrajectoryAndPrintsAte) {
+  const std::string c = write("c.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {}, pressure: {} }\n");
+  const std::string out = (dir_ / "est.tum").string();
+  const Result r = run("run " + c + " --quiet --data 'synthetic:icewater?seed=2&duration=60&camera=features' --out " + out);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out));
+  EXPECT_NE(r.out.find("RMSE X"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("status        : ok"), std::string::npos) << r.out;
+}
