@@ -26,6 +26,8 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g);
 Command addPluginsCommand(CLI::App& app, GlobalOptions& g);
 Command addSimCommand(CLI::App& app, GlobalOptions& g);
 Command addEvalCommand(CLI::App& app, GlobalOptions& g);
+Command addMatrixCommand(CLI::App& app, GlobalOptions& g);
+Command addSweepCommand(CLI::App& app, GlobalOptions& g);
 
 /// Registers in-process dataset schemes (synthetic:...) — defined with the simulator command.
 void registerBuiltinDatasetSchemes();

@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
   commands.push_back(addPluginsCommand(app, g));
   commands.push_back(addSimCommand(app, g));
   commands.push_back(addEvalCommand(app, g));
+  commands.push_back(addMatrixCommand(app, g));
+  commands.push_back(addSweepCommand(app, g));
 
   try {
     app.parse(argc, argv);

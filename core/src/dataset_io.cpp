@@ -49,7 +49,8 @@ class MetaSection {
   YAML::Node raw(const std::string& k) {
     known_.insert(k);
     if (!n_ || !n_.IsMap()) return YAML::Node();
-    return n_[k];
+    const YAML::Node& cn = n_;  // const lookup: never inserts the key
+    return cn[k];
   }
   bool present() const { return n_ && n_.IsMap(); }
   [[noreturn]] void missing(const std::string& k) const {
@@ -579,6 +580,15 @@ void writeDatasetDirectory(const Dataset& ds, const std::string& dir, const Data
     writeFile(file("features.csv"), b);
   }
   if (!ds.groundtruth.empty()) writeTum(file("groundtruth.tum"), ds.groundtruth);
+
+  // A standard file this dataset does not have must not survive from an earlier write into the
+  // same folder (a stale camera.csv next to a new features.csv would be read as part of it).
+  const std::pair<const char*, bool> standard[] = {
+      {"dvl.csv", stream(mtype::kDvl) != nullptr},         {"dvl_beams.csv", stream(mtype::kDvlBeams) != nullptr},
+      {"pressure.csv", stream(mtype::kPressure) != nullptr}, {"camera.csv", stream(mtype::kCamera) != nullptr},
+      {"features.csv", stream(mtype::kFeatures) != nullptr}, {"groundtruth.tum", !ds.groundtruth.empty()}};
+  for (const auto& [name, written] : standard)
+    if (!written) fs::remove(fs::path(dir) / name, ec);
 
   if (opt.write_images && !frames.empty()) {
     // Frames render independently (each has its own seed), so threads do not change the output.

@@ -99,7 +99,20 @@ void Estimator::open(Dataset ds) {
   filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
   filter_->setImu(&dataset_->imu);
   if (auto* sl = dynamic_cast<StderrLogger*>(&log_)) sl->setClock(&filter_->state().time);
-  configurePlugins();
+  // Rebuilt here, while the plugin libraries are loaded: an exception thrown by a plugin's
+  // configure() or reader has its destructor in that library, which is unloaded (with this
+  // estimator) before the caller's handler ends.
+  try {
+    configurePlugins();
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()));
+  } catch (const RunError& e) {
+    throw RunError(e.time, std::string(e.reason));
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()));
+  } catch (const std::exception& e) {
+    throw Error(fmt::format("a plugin failed while being configured: {}", e.what()));
+  }
   bindSubscriptions();
 }
 
@@ -229,7 +242,9 @@ bool Estimator::initialize(RunSummary& sum) {
 
 void Estimator::record(RunSummary& sum) {
   const State& s = filter_->state();
-  if (!sum.trajectory.empty() && s.time <= sum.trajectory.back().t) return;
+  // Within 1 us of the last pose is the same pose: TUM files carry microseconds, and readers
+  // (dvio eval, evo) require increasing stamps.
+  if (!sum.trajectory.empty() && s.time <= sum.trajectory.back().t + 1e-6) return;
   StampedPose p;
   p.t = s.time;
   p.p = s.imu.p->value();

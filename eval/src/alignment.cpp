@@ -37,10 +37,14 @@ AlignMode parseAlignMode(const std::string& name) {
 
 const char* alignModeName(AlignMode mode) {
   switch (mode) {
-    case AlignMode::kSe3: return "se3";
-    case AlignMode::kSim3: return "sim3";
-    case AlignMode::kPosYaw: return "posyaw";
-    case AlignMode::kNone: return "none";
+    case AlignMode::kSe3:
+      return "se3";
+    case AlignMode::kSim3:
+      return "sim3";
+    case AlignMode::kPosYaw:
+      return "posyaw";
+    case AlignMode::kNone:
+      return "none";
   }
   return "?";
 }
@@ -48,9 +52,12 @@ const char* alignModeName(AlignMode mode) {
 int minimumAlignmentPoses(AlignMode mode) {
   switch (mode) {
     case AlignMode::kSe3:
-    case AlignMode::kSim3: return 3;
-    case AlignMode::kPosYaw: return 2;
-    case AlignMode::kNone: return 0;
+    case AlignMode::kSim3:
+      return 3;
+    case AlignMode::kPosYaw:
+      return 2;
+    case AlignMode::kNone:
+      return 0;
   }
   return 0;
 }
@@ -123,10 +130,14 @@ Similarity alignPosYaw(const std::vector<Vec3>& est, const std::vector<Vec3>& gt
 
 Similarity align(AlignMode mode, const std::vector<Vec3>& est, const std::vector<Vec3>& gt) {
   switch (mode) {
-    case AlignMode::kSe3: return alignUmeyama(est, gt, false);
-    case AlignMode::kSim3: return alignUmeyama(est, gt, true);
-    case AlignMode::kPosYaw: return alignPosYaw(est, gt);
-    case AlignMode::kNone: break;
+    case AlignMode::kSe3:
+      return alignUmeyama(est, gt, false);
+    case AlignMode::kSim3:
+      return alignUmeyama(est, gt, true);
+    case AlignMode::kPosYaw:
+      return alignPosYaw(est, gt);
+    case AlignMode::kNone:
+      break;
   }
   requireSameSize(est, gt);
   return {};

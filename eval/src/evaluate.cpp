@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -20,9 +21,10 @@ std::string spanOf(const std::vector<StampedPose>& v) {
 }
 
 // Mean NEES over the poses that have a covariance row at the estimate's time (Bar-Shalom, Li &
-// Kirubarajan 2001, the consistency test OpenVINS reports): position e_pᵀ P_pos⁻¹ e_p with the covariance carried through
-// the alignment (s² R P Rᵀ); orientation θᵀ P_rot⁻¹ θ with θ = Log(R̂ᵀ R), the IMU-frame error
-// of R = R̂ Exp(θ) (docs/conventions.md), which a global rotation of the estimate leaves unchanged.
+// Kirubarajan 2001; the consistency figure OpenVINS reports): position e_pᵀ P_pos⁻¹ e_p with the
+// covariance carried through the alignment (s² R P Rᵀ); orientation θᵀ P_rot⁻¹ θ with
+// θ = Log(R̂ᵀ R), the IMU-frame error of R = R̂ Exp(θ) (docs/conventions.md), which a global
+// rotation of the estimate leaves unchanged.
 NeesResult computeNees(const EvalResult& r, const std::vector<PoseCovariance>& cov_in, const EvalOptions& o) {
   std::vector<PoseCovariance> cov = cov_in;
   std::sort(cov.begin(), cov.end(), [](const PoseCovariance& a, const PoseCovariance& b) { return a.t < b.t; });
@@ -31,8 +33,7 @@ NeesResult computeNees(const EvalResult& r, const std::vector<PoseCovariance>& c
   double sum_p = 0.0, sum_r = 0.0;
   std::size_t n = 0;
   for (const PoseError& e : r.poses) {
-    auto it = std::lower_bound(cov.begin(), cov.end(), e.t,
-                               [](const PoseCovariance& c, double t) { return c.t < t; });
+    auto it = std::lower_bound(cov.begin(), cov.end(), e.t, [](const PoseCovariance& c, double t) { return c.t < t; });
     const PoseCovariance* c = nullptr;
     double best = o.covariance_max_dt + 1e-12;
     if (it != cov.end() && std::abs(it->t - e.t) <= best) {
@@ -44,22 +45,21 @@ NeesResult computeNees(const EvalResult& r, const std::vector<PoseCovariance>& c
 
     const Mat3 P_pos = s2 * R * c->P_pos * R.transpose();
     const Eigen::LLT<Mat3> llt_p(P_pos);
-    if (llt_p.info() != Eigen::Success || !P_pos.allFinite())
-      throw InputError(fmt::format("{}: the position covariance at t = {:.6f} s is not positive definite.",
-                                   o.cov_name, c->t));
+    if (!P_pos.allFinite() || llt_p.info() != Eigen::Success)
+      throw InputError(
+          fmt::format("{}: the position covariance at t = {:.6f} s is not positive definite.", o.cov_name, c->t));
     const Eigen::LLT<Mat3> llt_r(c->P_rot);
-    if (llt_r.info() != Eigen::Success || !c->P_rot.allFinite())
-      throw InputError(fmt::format("{}: the orientation covariance at t = {:.6f} s is not positive definite.",
-                                   o.cov_name, c->t));
+    if (!c->P_rot.allFinite() || llt_r.info() != Eigen::Success)
+      throw InputError(
+          fmt::format("{}: the orientation covariance at t = {:.6f} s is not positive definite.", o.cov_name, c->t));
     sum_p += e.e_p.dot(llt_p.solve(e.e_p));
     const Vec3 theta = logQuat(e.q_est.conjugate() * e.q_gt);
     sum_r += theta.dot(llt_r.solve(theta));
     ++n;
   }
   if (n == 0)
-    throw InputError(fmt::format(
-        "{}: no covariance row has the timestamp (within {} s) of an associated pose of {}.", o.cov_name,
-        o.covariance_max_dt, o.est_name));
+    throw InputError(fmt::format("{}: no covariance row has the timestamp (within {} s) of an associated pose of {}.",
+                                 o.cov_name, o.covariance_max_dt, o.est_name));
   NeesResult out;
   out.poses = n;
   out.position = sum_p / static_cast<double>(n);
@@ -69,11 +69,11 @@ NeesResult computeNees(const EvalResult& r, const std::vector<PoseCovariance>& c
 
 }  // namespace
 
-EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
-                    const EvalOptions& options, const std::vector<PoseCovariance>* cov) {
+EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est, const EvalOptions& options,
+                    const std::vector<PoseCovariance>* cov) {
   if (!(options.align_window >= 0.0))
-    throw UsageError(fmt::format("the alignment window must be 0 (whole run) or positive, not {} s.",
-                                 options.align_window));
+    throw UsageError(
+        fmt::format("the alignment window must be 0 (whole run) or positive, not {} s.", options.align_window));
   if (gt.empty()) throw InputError(options.gt_name + ": the ground-truth trajectory has no poses.");
   if (est.empty()) throw InputError(options.est_name + ": the estimated trajectory has no poses.");
 
@@ -83,9 +83,9 @@ EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<Stampe
   r.n_est = est.size();
   const std::vector<PosePair> pairs = associate(gt, est, options.association);
   if (pairs.empty())
-    throw InputError(fmt::format(
-        "{}: no pose lies within {} s of a ground-truth pose of {} (estimate {}, ground truth {}).",
-        options.est_name, options.association.max_dt, options.gt_name, spanOf(est), spanOf(gt)));
+    throw InputError(
+        fmt::format("{}: no pose lies within {} s of a ground-truth pose of {} (estimate {}, ground truth {}).",
+                    options.est_name, options.association.max_dt, options.gt_name, spanOf(est), spanOf(gt)));
   r.n_pairs = pairs.size();
   r.t_first = pairs.front().t;
   r.t_last = pairs.back().t;
@@ -105,6 +105,21 @@ EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<Stampe
         "{}: only {} associated pose(s) lie in the alignment window (the first {} s), but {} alignment needs at "
         "least {}.",
         options.est_name, win_est.size(), options.align_window, alignModeName(options.align), need));
+  if (options.align == AlignMode::kSe3 || options.align == AlignMode::kSim3) {
+    // The paper's window is the start of a straight transect: nearly collinear points leave the
+    // rotation about the path to the noise (Umeyama's rank condition barely holds).
+    Vec3 mu = Vec3::Zero();
+    for (const Vec3& p : win_gt) mu += p;
+    mu /= static_cast<double>(win_gt.size());
+    Mat3 scatter = Mat3::Zero();
+    for (const Vec3& p : win_gt) scatter.noalias() += (p - mu) * (p - mu).transpose();
+    const Vec3 lambda = Eigen::SelfAdjointEigenSolver<Mat3>(scatter).eigenvalues();  // ascending
+    if (lambda(1) < kStraightWindowRatio * lambda(2))
+      r.warning = fmt::format(
+          "the ground truth in the alignment window is nearly a straight line (second/first principal variance "
+          "{:.1e}), so the {} rotation about it is poorly determined; posyaw or a longer window is safer.",
+          lambda(2) > 0.0 ? lambda(1) / lambda(2) : 0.0, alignModeName(options.align));
+  }
   try {
     r.alignment = align(options.align, win_est, win_gt);
   } catch (const InputError& e) {
@@ -175,10 +190,18 @@ std::string jsonString(const std::string& s) {
   std::string out = "\"";
   for (char c : s) {
     switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\t': out += "\\t"; break;
+      case '"':
+        out += "\\\"";
+        break;
+      case '\\':
+        out += "\\\\";
+        break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20)
           out += fmt::format("\\u{:04x}", static_cast<unsigned>(c));
@@ -226,7 +249,8 @@ std::string formatTable(const EvalResult& r) {
       {fmt::format("final drift (of {:.1f} m travelled)", r.path_length), num(r.drift_percent, 3), "%"},
   };
   if (r.has_nees) {
-    rows.push_back({fmt::format("NEES position ({} poses, 3 if consistent)", r.nees.poses), num(r.nees.position, 3), ""});
+    rows.push_back(
+        {fmt::format("NEES position ({} poses, 3 if consistent)", r.nees.poses), num(r.nees.position, 3), ""});
     rows.push_back(
         {fmt::format("NEES orientation ({} poses, 3 if consistent)", r.nees.poses), num(r.nees.orientation, 3), ""});
   }
@@ -236,14 +260,15 @@ std::string formatTable(const EvalResult& r) {
     wv = std::max(wv, row.value.size());
   }
   std::string out = fmt::format("ATE of {} against {}\n", o.est_name, o.gt_name);
-  out += fmt::format("  poses:     {} associated of {} estimated and {} ground truth ({}, |dt| <= {:g} s), {:.1f} "
-                     "to {:.1f} s\n",
-                     r.n_pairs, r.n_est, r.n_gt, o.association.interpolate ? "interpolated" : "nearest",
-                     o.association.max_dt, r.t_first, r.t_last);
+  out += fmt::format(
+      "  poses:     {} associated of {} estimated and {} ground truth ({}, |dt| <= {:g} s), {:.1f} "
+      "to {:.1f} s\n",
+      r.n_pairs, r.n_est, r.n_gt, o.association.interpolate ? "interpolated" : "nearest", o.association.max_dt,
+      r.t_first, r.t_last);
   out += "  alignment: " + describeAlignment(r) + "\n";
+  if (!r.warning.empty()) out += "  warning:   " + r.warning + "\n";
   out += "  " + std::string(wl + wv + 6, '-') + "\n";
-  for (const Row& row : rows)
-    out += fmt::format("  {:<{}}  {:>{}} {}\n", row.label, wl, row.value, wv, row.unit);
+  for (const Row& row : rows) out += fmt::format("  {:<{}}  {:>{}} {}\n", row.label, wl, row.value, wv, row.unit);
   return out;
 }
 
@@ -268,9 +293,9 @@ std::string toJson(const EvalResult& r) {
   for (int i = 0; i < 3; ++i)
     rot += fmt::format("{}[{}, {}, {}]", i ? ", " : "", jsonNum(T.R(i, 0)), jsonNum(T.R(i, 1)), jsonNum(T.R(i, 2)));
   rot += "]";
-  kv("alignment", fmt::format("{{\"rotation\": {}, \"translation_m\": [{}, {}, {}], \"scale\": {}, \"yaw_deg\": {}}}",
-                              rot, jsonNum(T.t.x()), jsonNum(T.t.y()), jsonNum(T.t.z()), jsonNum(T.s),
-                              jsonNum(T.yaw() * kRadToDeg)));
+  kv("alignment",
+     fmt::format("{{\"rotation\": {}, \"translation_m\": [{}, {}, {}], \"scale\": {}, \"yaw_deg\": {}}}", rot,
+                 jsonNum(T.t.x()), jsonNum(T.t.y()), jsonNum(T.t.z()), jsonNum(T.s), jsonNum(T.yaw() * kRadToDeg)));
   kv("rmse_x_m", jsonNum(r.rmse_x));
   kv("rmse_y_m", jsonNum(r.rmse_y));
   kv("xy_paper_m", jsonNum(r.xy_paper));
@@ -286,9 +311,11 @@ std::string toJson(const EvalResult& r) {
   kv("final_error_xy_m", jsonNum(r.final_error_xy));
   kv("path_length_m", jsonNum(r.path_length));
   kv("drift_percent", jsonNum(r.drift_percent));
-  kv("nees", r.has_nees ? fmt::format("{{\"poses\": {}, \"position\": {}, \"orientation\": {}}}", r.nees.poses,
-                                      jsonNum(r.nees.position), jsonNum(r.nees.orientation))
-                        : std::string("null"),
+  kv("warning", r.warning.empty() ? std::string("null") : jsonString(r.warning));
+  kv("nees",
+     r.has_nees ? fmt::format("{{\"poses\": {}, \"position\": {}, \"orientation\": {}}}", r.nees.poses,
+                              jsonNum(r.nees.position), jsonNum(r.nees.orientation))
+                : std::string("null"),
      true);
   s += "}\n";
   return s;

@@ -22,6 +22,7 @@ constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 constexpr double kTickScale = 0.45, kLabelScale = 0.55, kTitleScale = 0.6;
 constexpr int kShift = 4;  // sub-pixel bits for anti-aliased lines
 constexpr double kSub = 16.0;
+constexpr int kLegendRow = 22, kLegendPad = 8, kLegendSample = 30, kLegendMargin = 10;
 
 // Tick spacing of 1, 2 or 5 x 10^k giving about `target` intervals over `span`.
 double niceStep(double span, int target) {
@@ -115,45 +116,67 @@ struct LegendEntry {
   Kind kind = kLine;
 };
 
-// Legend in the corner of the box that covers the fewest data points.
-void drawLegend(cv::Mat& img, const Axes& ax, const std::vector<LegendEntry>& entries,
-                const std::vector<cv::Point2d>& data) {
-  if (entries.empty()) return;
+cv::Size legendSize(const std::vector<LegendEntry>& entries) {
   int w = 0;
   for (const auto& e : entries) w = std::max(w, textSize(e.label, kLabelScale).width);
-  const int row = 22, pad = 8, sample = 30;
-  const cv::Size size(pad * 3 + sample + w, pad * 2 + row * static_cast<int>(entries.size()) - 4);
-  const int m = 10;
-  const std::array<cv::Point, 4> corners = {
-      cv::Point(ax.box.x + m, ax.box.y + m), cv::Point(ax.box.x + ax.box.width - m - size.width, ax.box.y + m),
-      cv::Point(ax.box.x + m, ax.box.y + ax.box.height - m - size.height),
-      cv::Point(ax.box.x + ax.box.width - m - size.width, ax.box.y + ax.box.height - m - size.height)};
-  std::size_t best = 0, best_count = std::numeric_limits<std::size_t>::max();
-  for (std::size_t c = 0; c < corners.size(); ++c) {
-    const cv::Rect r(corners[c], size);
-    std::size_t count = 0;
-    for (const auto& p : data)
-      if (r.contains(cv::Point(cvRound(p.x), cvRound(p.y)))) ++count;
-    if (count < best_count) {
-      best = c;
-      best_count = count;
+  return {kLegendPad * 3 + kLegendSample + w, kLegendPad * 2 + kLegendRow * static_cast<int>(entries.size()) - 4};
+}
+
+// The four candidate legend rectangles: top-left, top-right, bottom-left, bottom-right.
+std::array<cv::Rect, 4> legendSlots(const Axes& ax, cv::Size size) {
+  const int m = kLegendMargin, l = ax.box.x + m, r = ax.box.x + ax.box.width - m - size.width, t = ax.box.y + m,
+            b = ax.box.y + ax.box.height - m - size.height;
+  return {cv::Rect({l, t}, size), cv::Rect({r, t}, size), cv::Rect({l, b}, size), cv::Rect({r, b}, size)};
+}
+
+// Number of polyline segments (data coordinates) that cross `slot` once drawn on `ax`.
+std::size_t slotLoad(const Axes& ax, const cv::Rect& slot, const std::vector<std::vector<cv::Point2d>>& lines) {
+  const cv::Rect grown(slot.x - 3, slot.y - 3, slot.width + 6, slot.height + 6);  // line thickness
+  std::size_t n = 0;
+  for (const auto& line : lines)
+    for (std::size_t i = 0; i < line.size(); ++i) {
+      const cv::Point2d a = ax.toPixel(line[i].x, line[i].y);
+      const cv::Point2d b = i + 1 < line.size() ? ax.toPixel(line[i + 1].x, line[i + 1].y) : a;
+      cv::Point pa(cvRound(a.x), cvRound(a.y)), pb(cvRound(b.x), cvRound(b.y));
+      if (cv::clipLine(grown, pa, pb)) ++n;
     }
-  }
-  const cv::Rect r(corners[best], size);
+  return n;
+}
+
+// Least-covered slot and its load.
+std::pair<std::size_t, std::size_t> bestSlot(const Axes& ax, cv::Size size,
+                                             const std::vector<std::vector<cv::Point2d>>& lines) {
+  const auto slots = legendSlots(ax, size);
+  std::size_t best = 0, load = std::numeric_limits<std::size_t>::max();
+  for (std::size_t c = 0; c < slots.size(); ++c)
+    if (const std::size_t n = slotLoad(ax, slots[c], lines); n < load) {
+      best = c;
+      load = n;
+    }
+  return {best, load};
+}
+
+void drawLegendAt(cv::Mat& img, const cv::Rect& r, const std::vector<LegendEntry>& entries) {
+  if (entries.empty()) return;
   cv::rectangle(img, r, kWhite, cv::FILLED);
   cv::rectangle(img, r, cv::Scalar(150, 150, 150), 1);
   for (std::size_t i = 0; i < entries.size(); ++i) {
-    const int cy = r.y + pad + static_cast<int>(i) * row + 7;
-    const cv::Point a(r.x + pad, cy), b(r.x + pad + sample, cy);
+    const int cy = r.y + kLegendPad + static_cast<int>(i) * kLegendRow + 7;
+    const cv::Point a(r.x + kLegendPad, cy), b(r.x + kLegendPad + kLegendSample, cy);
     switch (entries[i].kind) {
-      case LegendEntry::kMarker: cv::circle(img, (a + b) / 2, 7, entries[i].color, 2, cv::LINE_AA); break;
+      case LegendEntry::kMarker:
+        cv::circle(img, (a + b) / 2, 7, entries[i].color, 2, cv::LINE_AA);
+        break;
       case LegendEntry::kPatch:
         cv::rectangle(img, a - cv::Point(0, 7), b + cv::Point(0, 7), entries[i].color, cv::FILLED);
         break;
-      case LegendEntry::kLine: cv::line(img, a, b, entries[i].color, 3, cv::LINE_AA); break;
+      case LegendEntry::kLine:
+        cv::line(img, a, b, entries[i].color, 3, cv::LINE_AA);
+        break;
     }
-    putText(img, entries[i].label, {r.x + 2 * pad + sample, cy - textSize("Ag", kLabelScale).height / 2 - 1},
-            kLabelScale, Align::kLeft);
+    putText(img, entries[i].label,
+            {r.x + 2 * kLegendPad + kLegendSample, cy - textSize("Ag", kLabelScale).height / 2 - 1}, kLabelScale,
+            Align::kLeft);
   }
 }
 
@@ -179,9 +202,9 @@ void drawPolyline(cv::Mat& img, const Axes& ax, const std::vector<cv::Point2d>& 
 cv::Scalar seriesColor(std::size_t i) {
   // Tableau-10 without grey (BGR): blue, orange, green, red, purple, brown, pink, olive, cyan.
   static const std::array<cv::Scalar, 9> palette = {
-      cv::Scalar(180, 119, 31), cv::Scalar(14, 127, 255), cv::Scalar(44, 160, 44),
-      cv::Scalar(40, 39, 214),  cv::Scalar(189, 103, 148), cv::Scalar(75, 86, 140),
-      cv::Scalar(194, 119, 227), cv::Scalar(34, 189, 188), cv::Scalar(207, 190, 23)};
+      cv::Scalar(180, 119, 31),  cv::Scalar(14, 127, 255),  cv::Scalar(44, 160, 44),
+      cv::Scalar(40, 39, 214),   cv::Scalar(189, 103, 148), cv::Scalar(75, 86, 140),
+      cv::Scalar(194, 119, 227), cv::Scalar(34, 189, 188),  cv::Scalar(207, 190, 23)};
   return palette[i % palette.size()];
 }
 
@@ -196,37 +219,55 @@ cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& tit
       ymax = std::max(ymax, p.y());
     }
   if (!std::isfinite(xmin)) xmin = ymin = 0.0, xmax = ymax = 1.0;
-  // Equal scale on both axes (a top view must not distort shapes), 6% margin around the data.
-  Axes ax;
-  ax.box = plotBox(size);
+  std::vector<LegendEntry> legend;
+  std::vector<std::vector<cv::Point2d>> lines;
+  for (const auto& tr : tracks) {
+    legend.push_back({tr.label, tr.color, LegendEntry::kLine});
+    lines.emplace_back();
+    lines.back().reserve(tr.p.size());
+    for (const Vec3& p : tr.p) lines.back().emplace_back(p.x(), p.y());
+  }
+  const bool has_start = !tracks.empty() && !tracks.front().p.empty();
+  if (has_start) legend.push_back({"start", kBlack, LegendEntry::kMarker});
+  const cv::Size lsize = legendSize(legend);
+
+  // Equal scale on both axes (a top view must not distort shapes), 6% margin around the data;
+  // `top_px` pixels at the top of the box are kept free of data (room for the legend).
+  const cv::Rect box = plotBox(size);
   const double span = std::max({xmax - xmin, ymax - ymin, 1e-3});
   const double pad = 0.06 * span;
-  const double rx = xmax - xmin + 2 * pad, ry = ymax - ymin + 2 * pad;
-  const double scale = std::min(ax.box.width / rx, ax.box.height / ry);  // px per m
-  const double cx = 0.5 * (xmin + xmax), cy = 0.5 * (ymin + ymax);
-  ax.x0 = cx - 0.5 * ax.box.width / scale;
-  ax.x1 = cx + 0.5 * ax.box.width / scale;
-  ax.y0 = cy - 0.5 * ax.box.height / scale;
-  ax.y1 = cy + 0.5 * ax.box.height / scale;
+  auto fit = [&](int top_px) {
+    Axes ax;
+    ax.box = box;
+    const double rx = xmax - xmin + 2 * pad, ry = ymax - ymin + 2 * pad;
+    const double h = std::max(1, box.height - top_px);
+    const double scale = std::min(box.width / rx, h / ry);  // px per m
+    const double cx = 0.5 * (xmin + xmax);
+    ax.x0 = cx - 0.5 * box.width / scale;
+    ax.x1 = cx + 0.5 * box.width / scale;
+    ax.y0 = (ymin - pad) - 0.5 * (h / scale - ry);
+    ax.y1 = ax.y0 + box.height / scale;
+    return ax;
+  };
+  Axes ax = fit(0);
+  auto [slot, load] = bestSlot(ax, lsize, lines);
+  if (load > 0 && !legend.empty()) {  // every corner is crossed: make room above the data
+    ax = fit(lsize.height + 2 * kLegendMargin);
+    slot = bestSlot(ax, lsize, lines).first;
+  }
   drawAxes(img, ax, title, "x [m]", "y [m]");
-
-  std::vector<LegendEntry> legend;
-  std::vector<cv::Point2d> all;
-  for (const auto& tr : tracks) {
+  for (std::size_t k = 0; k < tracks.size(); ++k) {
     std::vector<cv::Point2d> px;
-    px.reserve(tr.p.size());
-    for (const Vec3& p : tr.p) px.push_back(ax.toPixel(p.x(), p.y()));
-    drawPolyline(img, ax, px, tr.color, tr.thickness);
-    all.insert(all.end(), px.begin(), px.end());
-    legend.push_back({tr.label, tr.color, LegendEntry::kLine});
+    px.reserve(lines[k].size());
+    for (const auto& p : lines[k]) px.push_back(ax.toPixel(p.x, p.y));
+    drawPolyline(img, ax, px, tracks[k].color, tracks[k].thickness);
   }
   // One ring where the first track (the ground truth) starts; aligned estimates start nearby.
-  if (!tracks.empty() && !tracks.front().p.empty()) {
+  if (has_start) {
     const cv::Point2d s = ax.toPixel(tracks.front().p.front().x(), tracks.front().p.front().y());
     cv::circle(img, {cvRound(s.x * kSub), cvRound(s.y * kSub)}, 7 * 16, kBlack, 2, cv::LINE_AA, kShift);
-    legend.push_back({"start", kBlack, LegendEntry::kMarker});
   }
-  drawLegend(img, ax, legend, all);
+  drawLegendAt(img, legendSlots(ax, lsize)[slot], legend);
   return img;
 }
 
@@ -248,13 +289,33 @@ cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& 
   if (!std::isfinite(tmin)) tmin = 0.0, tmax = 1.0;
   if (tmax <= tmin) tmax = tmin + 1.0;
   if (ymax <= ymin) ymax = ymin + 1.0;
+  std::vector<LegendEntry> legend;
+  std::vector<std::vector<cv::Point2d>> lines;
+  for (const auto& c : curves) {
+    legend.push_back({c.label, c.color, LegendEntry::kLine});
+    lines.emplace_back();
+    const std::size_t n = std::min(c.t.size(), c.y.size());
+    lines.back().reserve(n);
+    for (std::size_t i = 0; i < n; ++i)
+      if (std::isfinite(c.y[i])) lines.back().emplace_back(c.t[i], c.y[i]);
+  }
+  const bool shaded = shade_t1 > shade_t0;
+  if (shaded && !shade_label.empty()) legend.push_back({shade_label, kShade, LegendEntry::kPatch});
+  const cv::Size lsize = legendSize(legend);
+
   Axes ax;
   ax.box = plotBox(size);
   ax.x0 = tmin;
   ax.x1 = tmax;
   ax.y0 = ymin;
   ax.y1 = ymax + 0.08 * (ymax - ymin);
-  if (shade_t1 > shade_t0) {
+  auto [slot, load] = bestSlot(ax, lsize, lines);
+  if (load > 0 && !legend.empty()) {  // every corner is crossed: raise the top so the data stay below
+    const double free_px = lsize.height + 2.0 * kLegendMargin;
+    ax.y1 = ymin + (ymax - ymin) * ax.box.height / std::max(1.0, ax.box.height - free_px);
+    slot = bestSlot(ax, lsize, lines).first;
+  }
+  if (shaded) {
     const double a = std::max(shade_t0, ax.x0), b = std::min(shade_t1, ax.x1);
     if (b > a) {
       const cv::Point2d pa = ax.toPixel(a, ax.y1), pb = ax.toPixel(b, ax.y0);
@@ -263,20 +324,13 @@ cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& 
     }
   }
   drawAxes(img, ax, title, "time since start [s]", ylabel);
-  std::vector<LegendEntry> legend;
-  std::vector<cv::Point2d> all;
-  for (const auto& c : curves) {
+  for (std::size_t k = 0; k < curves.size(); ++k) {
     std::vector<cv::Point2d> px;
-    const std::size_t n = std::min(c.t.size(), c.y.size());
-    px.reserve(n);
-    for (std::size_t i = 0; i < n; ++i)
-      if (std::isfinite(c.y[i])) px.push_back(ax.toPixel(c.t[i], c.y[i]));
-    drawPolyline(img, ax, px, c.color, 2);
-    all.insert(all.end(), px.begin(), px.end());
-    legend.push_back({c.label, c.color, LegendEntry::kLine});
+    px.reserve(lines[k].size());
+    for (const auto& p : lines[k]) px.push_back(ax.toPixel(p.x, p.y));
+    drawPolyline(img, ax, px, curves[k].color, 2);
   }
-  if (shade_t1 > shade_t0 && !shade_label.empty()) legend.push_back({shade_label, kShade, LegendEntry::kPatch});
-  drawLegend(img, ax, legend, all);
+  drawLegendAt(img, legendSlots(ax, lsize)[slot], legend);
   return img;
 }
 
@@ -306,9 +360,9 @@ cv::Mat drawEvalFigure(const EvalResult& r) {
   }
   std::string how = "not aligned";
   if (o.align != AlignMode::kNone)
-    how = fmt::format("aligned with {} over {}", alignModeName(o.align),
-                      o.align_window > 0.0 ? fmt::format("the first {:g} s", o.align_window)
-                                           : std::string("the whole run"));
+    how = fmt::format(
+        "aligned with {} over {}", alignModeName(o.align),
+        o.align_window > 0.0 ? fmt::format("the first {:g} s", o.align_window) : std::string("the whole run"));
   // The top view keeps equal scales, so its height follows the data's aspect ratio (a long
   // transect gets a short panel) within readable limits.
   const int width = 1000;
@@ -324,14 +378,14 @@ cv::Mat drawEvalFigure(const EvalResult& r) {
   const double span = std::max({xmax - xmin, ymax - ymin, 1e-3});
   const double aspect = (ymax - ymin + 0.12 * span) / (xmax - xmin + 0.12 * span);
   const int chrome = 55 + 62;  // plotBox margins above and below
-  const int top_h = std::clamp(static_cast<int>(std::lround(box.width * aspect)) + chrome, kTopViewMinHeight,
-                               kTopViewMaxHeight);
+  const int top_h =
+      std::clamp(static_cast<int>(std::lround(box.width * aspect)) + chrome, kTopViewMinHeight, kTopViewMaxHeight);
   cv::Mat top = drawTopView({gt, est}, "Top view (x-y), estimate " + how, {width, top_h});
   const bool shade = o.align != AlignMode::kNone && o.align_window > 0.0;
   cv::Mat bottom = drawTimeSeries(
       {err},
-      fmt::format("XY error sqrt(dx^2 + dy^2): RMSE planar {:.3f} m, paper XY {:.3f} m, max 3D {:.3f} m",
-                  r.rmse_planar, r.xy_paper, r.max_3d),
+      fmt::format("XY error sqrt(dx^2 + dy^2): RMSE planar {:.3f} m, paper XY {:.3f} m, max 3D {:.3f} m", r.rmse_planar,
+                  r.xy_paper, r.max_3d),
       "XY error [m]", {width, kErrorPanelHeight}, 0.0, shade ? t_window_end - r.t_first : 0.0, "alignment window");
   cv::Mat fig;
   cv::vconcat(top, bottom, fig);

@@ -83,6 +83,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.add("static_gyro_std", 0.005, "rad/s", "motion test: largest per-axis gyro standard deviation of a static window");
     s.add("static_accel_std", 0.05, "m/s^2", "motion test: largest per-axis accelerometer standard deviation");
     s.add("static_dvl_speed", 0.1, "m/s", "motion test: largest |mean DVL velocity| of a static window");
+    s.add("static_dvl_accel", 0.05, "m/s^2",
+          "motion test: largest |slope of the DVL velocity| of a static window (or its 99% noise bound if larger)");
     s.add("gravity_tolerance", 0.02, "", "relative tolerance on |g| found by the alignment (sanity check)");
     s.add("dvl_sigma", std::vector<double>{}, "m/s", "DVL noise per axis for the fit; empty: meta.yaml dvl_velocity_sigma");
     s.add("dvl_max_speed", 5.0, "m/s", "a DVL component beyond this is a sentinel: sample skipped");
@@ -114,6 +116,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     static_gyro_std_ = positive(p, key, "static_gyro_std");
     static_accel_std_ = positive(p, key, "static_accel_std");
     static_dvl_speed_ = positive(p, key, "static_dvl_speed");
+    static_dvl_accel_ = positive(p, key, "static_dvl_accel");
+    rho_g_ = meta.water_density * meta.gravity;
     gravity_tol_ = positive(p, key, "gravity_tolerance");
     dvl_max_speed_ = positive(p, key, "dvl_max_speed");
     gravity_ = k.gravity();
@@ -189,9 +193,11 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     const std::size_t i0 = imu_.lowerBound(t_end - static_window_);
     const std::size_t n_static = imu_.size() - i0;
     const std::size_t j0 = dvl_.lowerBound(t_end - static_window_);
-    const di::MotionStats ms = di::motionStats(imu_.data() + i0, n_static, dvl_.data() + j0, dvl_.size() - j0);
+    const di::MotionStats ms =
+        di::motionStats(imu_.data() + i0, n_static, dvl_.data() + j0, dvl_.size() - j0, opt_.dvl_sigma.maxCoeff());
     const bool moving = ms.gyro_std > static_gyro_std_ || ms.accel_std > static_accel_std_ ||
-                        (ms.dvl_count > 0 && ms.dvl_speed > static_dvl_speed_);
+                        (ms.dvl_count > 0 && ms.dvl_speed > static_dvl_speed_) ||
+                        ms.dvl_accel > std::max(static_dvl_accel_, ms.dvl_accel_noise);
 
     if (!moving && mode_ != Mode::DvlAided) return initStatic(i0, ms);
     if (mode_ == Mode::Static) {
@@ -313,18 +319,29 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     return s;
   }
 
-  /// Reference pressure at the initial time from the pressure samples of the window.
+  /// Reference pressure at the initial time t from the pressure samples of the window: their mean
+  /// for a still vehicle; for a moving one each sample is carried to t through the height change
+  /// the DVL-aided solution integrates (P(t) = P_j + ρ g (z_j − z(t)), z up).
   void addPressureReference(dvio::InitialState& s, double t0, double t, bool moving) {
     const std::size_t j0 = pressure_.lowerBound(t0);
     std::size_t n = 0;
     while (j0 + n < pressure_.size() && pressure_.data()[j0 + n].t <= t) ++n;
     if (n == 0) return;
-    s.references["pressure_reference_pa"] = di::pressureAt(pressure_.data() + j0, n, t, moving);
+    const di::PressureSampleI* p = pressure_.data() + j0;
+    double ref = 0.0;
+    if (!moving) {
+      ref = di::pressureAt(p, n, t, false);
+    } else {
+      for (std::size_t j = 0; j < n; ++j) ref += p[j].pa + rho_g_ * solver_.heightRelativeToEnd(p[j].t);
+      ref /= static_cast<double>(n);
+    }
+    s.references["pressure_reference_pa"] = ref;
   }
 
   std::string motionText(const di::MotionStats& ms) const {
     return "gyro std " + fmtNum(ms.gyro_std, 4) + " rad/s, accel std " + fmtNum(ms.accel_std, 3) + " m/s^2, DVL " +
-           (ms.dvl_count > 0 ? fmtNum(ms.dvl_speed, 3) + " m/s" : std::string("none"));
+           (ms.dvl_count > 0 ? fmtNum(ms.dvl_speed, 3) + " m/s, " + fmtNum(ms.dvl_accel, 3) + " m/s^2"
+                             : std::string("none"));
   }
   static std::string attitudeText(const dvio::InitialState& s) {
     const Eigen::Vector2d rp = di::rollPitchOf(s.q_ItoG.toRotationMatrix());
@@ -347,7 +364,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   Mode mode_ = Mode::Auto;
   double static_window_ = 2.0, dvl_window_ = 20.0;
   int min_dvl_ = 12;
-  double static_gyro_std_ = 0.005, static_accel_std_ = 0.05, static_dvl_speed_ = 0.1, gravity_tol_ = 0.02;
+  double static_gyro_std_ = 0.005, static_accel_std_ = 0.05, static_dvl_speed_ = 0.1, static_dvl_accel_ = 0.05;
+  double gravity_tol_ = 0.02, rho_g_ = 1000.0 * 9.80733;
   double dvl_max_speed_ = 5.0, gravity_ = 9.80733, dvl_td_ = 0.0, pressure_td_ = 0.0;
   double sig_rp_ = 0.005, sig_yaw_ = 0.001, sig_p_ = 0.001, sig_v_ = 0.05, sig_bg_ = 5e-4, sig_ba_ = 0.02;
   bool correlate_ = true, warned_ = false, done_ = false;

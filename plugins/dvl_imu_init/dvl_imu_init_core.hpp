@@ -76,10 +76,13 @@ struct MotionStats {
   double gyro_std = 0.0;   ///< largest per-axis standard deviation of ω_m (rad/s)
   double accel_std = 0.0;  ///< largest per-axis standard deviation of a_m (m/s^2)
   double dvl_speed = 0.0;  ///< |mean DVL velocity| (m/s), 0 without DVL samples
+  double dvl_accel = 0.0;  ///< |least-squares slope of the DVL velocity| (m/s^2), 0 below 3 samples
+  double dvl_accel_noise = 0.0;  ///< 99% bound of that norm from DVL noise alone (m/s^2)
   int dvl_count = 0;
 };
 
-inline MotionStats motionStats(const ImuSample* imu, std::size_t n, const DvlSampleI* dvl, std::size_t nd) {
+inline MotionStats motionStats(const ImuSample* imu, std::size_t n, const DvlSampleI* dvl, std::size_t nd,
+                               double dvl_sigma = 0.05) {
   MotionStats s;
   if (n < 2) return s;
   Vec3 mw = Vec3::Zero(), ma = Vec3::Zero();
@@ -99,8 +102,28 @@ inline MotionStats motionStats(const ImuSample* imu, std::size_t n, const DvlSam
   if (nd > 0) {
     Vec3 mv = Vec3::Zero();
     for (std::size_t j = 0; j < nd; ++j) mv += dvl[j].v;
-    s.dvl_speed = (mv / static_cast<double>(nd)).norm();
+    mv /= static_cast<double>(nd);
+    s.dvl_speed = mv.norm();
     s.dvl_count = static_cast<int>(nd);
+    // A vehicle slowing down through rest has a small mean velocity but an acceleration that would
+    // tilt a static alignment by |a|/g: the velocity's slope catches it (frame-independent norm).
+    if (nd >= 3) {
+      double mt = 0.0;
+      for (std::size_t j = 0; j < nd; ++j) mt += dvl[j].t;
+      mt /= static_cast<double>(nd);
+      double stt = 0.0;
+      Vec3 stv = Vec3::Zero();
+      for (std::size_t j = 0; j < nd; ++j) {
+        stt += (dvl[j].t - mt) * (dvl[j].t - mt);
+        stv += (dvl[j].t - mt) * (dvl[j].v - mv);
+      }
+      if (stt > 1e-9) {
+        s.dvl_accel = (stv / stt).norm();
+        // Each slope has sigma σ_v / sqrt(Σ(t − t̄)²); the norm of three stays below 3.37 sigma
+        // (chi with 3 dof, 99%).
+        s.dvl_accel_noise = 3.37 * dvl_sigma / std::sqrt(stt);
+      }
+    }
   }
   return s;
 }
@@ -159,7 +182,7 @@ struct DvlAidedAlignment {
 };
 
 /// Solves (A) over the IMU samples imu[0, n) and the DVL samples inside their time span.
-/// `scratch_*` vectors are reused between calls (no allocation once they have grown).
+/// Its work arrays are reused between calls (no allocation once they have grown).
 class DvlAidedSolver {
  public:
   DvlAidedAlignment solve(const ImuSample* imu, std::size_t n, const DvlSampleI* dvl, std::size_t nd,
@@ -170,7 +193,7 @@ class DvlAidedSolver {
     const Mat3 C = weak.bg_cov + Mat3::Identity() * opt.bg_hold_sigma * opt.bg_hold_sigma;
     if (d.dot(C.ldlt().solve(d)) > opt.hold_chi2) return weak;
     DvlAidedAlignment held = solveWithPrior(imu, n, dvl, nd, opt, opt.bg_hold_sigma);
-    if (!held.ok) return weak;
+    if (!held.ok) return solveWithPrior(imu, n, dvl, nd, opt, opt.bg_prior_sigma);  // (keeps its heights)
     held.attitude_held = true;
     return held;
   }
@@ -239,8 +262,45 @@ class DvlAidedSolver {
     out.R_ItoG_end = attitudeFromUp(out.up_end);
     out.v_I_end = dR.transpose() * (v0 + (tN - t0) * g0 + S_[n - 1]);
     out.ok = g0.allFinite() && out.v_I_end.allFinite();
+    // Height of the IMU over the window (G's vertical is −ĝ_0 in I0): the vertical component of
+    // u(t) = v_0 + (t − t_0) g_0 + S(t), integrated by the trapezoid rule.  It carries the pressure
+    // reference from the samples' times to the end of the window.
+    const Vec3 up0 = -g0.normalized();
+    ht_.resize(n);
+    hz_.resize(n);
+    ht_[0] = t0;
+    hz_[0] = 0.0;
+    double vz_prev = up0.dot(v0 + S_[0]);
+    for (std::size_t k = 1; k < n; ++k) {
+      const double vz = up0.dot(v0 + (imu[k].t - t0) * g0 + S_[k]);
+      ht_[k] = imu[k].t;
+      hz_[k] = hz_[k - 1] + 0.5 * (vz_prev + vz) * (imu[k].t - imu[k - 1].t);
+      vz_prev = vz;
+    }
     return out;
   }
+
+
+ public:
+  /// Height of the IMU at time t relative to the end of the last solved window (interpolated; held
+  /// constant outside the window).
+  double heightRelativeToEnd(double t) const {
+    if (ht_.empty()) return 0.0;
+    const auto it = std::upper_bound(ht_.begin(), ht_.end(), t);
+    double z;
+    if (it == ht_.begin()) {
+      z = hz_.front();
+    } else if (it == ht_.end()) {
+      z = hz_.back();
+    } else {
+      const std::size_t k = static_cast<std::size_t>(it - ht_.begin());
+      const double s = (t - ht_[k - 1]) / (ht_[k] - ht_[k - 1]);
+      z = (1.0 - s) * hz_[k - 1] + s * hz_[k];
+    }
+    return z - hz_.back();
+  }
+
+ private:
 
   struct Row {
     Vec3 y;  ///< left side of (A) at the current bias
@@ -300,6 +360,7 @@ class DvlAidedSolver {
 
   std::vector<Mat3> dR_, J_, dS_;
   std::vector<Vec3> S_;
+  std::vector<double> ht_, hz_;
 };
 
 /// Pressure at time t from the samples: their mean for a still vehicle, else a straight-line fit

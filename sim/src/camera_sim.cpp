@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <string>
 
 #include "dvio/error.hpp"
@@ -19,11 +20,14 @@ using detail::fastFloor;
 struct CameraSimulator::Tables {
   int width = 0, height = 0;
   // Unit ray of every pixel in C (structure of arrays); rz = 0 marks a pixel outside the region
-  // where the distortion model can be inverted.  Undistortion is done once here, not per frame.
-  std::vector<float> rx, ry, rz;
-  std::vector<float> lamp_angle;  ///< off-axis part of the lamp factor per pixel
-  std::vector<int> border;        ///< pixel indices sampled along the image border (footprints)
+  // where the distortion model can be inverted.  Undistortion is done once, at the first render()
+  // (features mode never needs it), not per frame.
+  mutable std::once_flag rays_once;
+  mutable std::vector<float> rx, ry, rz;
+  mutable std::vector<float> lamp_angle;  ///< off-axis part of the lamp factor per pixel
+  std::vector<Vec3> border_rays;          ///< unit rays sampled along the image border (footprints)
   double r_fold = std::numeric_limits<double>::infinity();  ///< radial distortion folds beyond |n|
+  void buildRays(const PinholeRadtan& cam, double falloff) const;
   // Landmarks binned on a grid (CSR), for observe().
   double grid_x0 = 0.0, grid_y0 = 0.0, grid_cell = 1.0;
   int grid_nx = 0, grid_ny = 0;
@@ -88,6 +92,29 @@ double foldRadius(const PinholeRadtan& c) {
   return std::numeric_limits<double>::infinity();
 }
 
+/// Undistorted normalized coordinates of pixel (u, v): Newton on the distortion from (nx, ny) (or
+/// from PinholeRadtan::undistort when they are not finite).  False when it does not converge or
+/// the point lies beyond the fold radius (no ray for this pixel).
+bool undistortPixel(const PinholeRadtan& c, double r_fold, double u, double v, double& nx, double& ny) {
+  const double tx = (u - c.cx) / c.fx, ty = (v - c.cy) / c.fy;  // distorted target
+  if (!std::isfinite(nx) || !std::isfinite(ny)) {
+    const Eigen::Vector2d n0 = c.undistort(Eigen::Vector2d(u, v));
+    nx = n0.x();
+    ny = n0.y();
+  }
+  for (int it = 0; it < 30; ++it) {
+    double dx, dy, J[4];
+    distortWithJacobian(c, nx, ny, dx, dy, J);
+    const double ex = dx - tx, ey = dy - ty;
+    if (ex * ex + ey * ey < 1e-26) return std::hypot(nx, ny) < r_fold;
+    const double det = J[0] * J[3] - J[1] * J[2];
+    if (!(det > 1e-9)) return false;
+    nx -= (J[3] * ex - J[1] * ey) / det;
+    ny -= (-J[2] * ex + J[0] * ey) / det;
+  }
+  return false;
+}
+
 double normalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 
 /// Footprint of a camera pose on the ice slab [z_min, z_max]: the bounding box of the border rays'
@@ -118,57 +145,21 @@ CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam
   const int W = cam_.width, H = cam_.height;
   T->width = W;
   T->height = H;
-  const size_t N = static_cast<size_t>(W) * static_cast<size_t>(H);
-  T->rx.assign(N, 0.0f);
-  T->ry.assign(N, 0.0f);
-  T->rz.assign(N, 0.0f);
-  T->lamp_angle.assign(N, 0.0f);
   T->r_fold = foldRadius(cam_);
-
-  // Per-pixel rays: Newton on the distortion, warm-started from the row neighbour; a pixel whose
-  // inversion does not converge or lies beyond the fold radius gets no ray.
-  cv::parallel_for_(cv::Range(0, H), [&](const cv::Range& rows) {
-    for (int v = rows.start; v < rows.end; ++v) {
-      double nx = (0.0 - cam_.cx) / cam_.fx, ny = (v - cam_.cy) / cam_.fy;
-      for (int u = 0; u < W; ++u) {
-        const double tx = (u - cam_.cx) / cam_.fx, ty = (v - cam_.cy) / cam_.fy;  // distorted target
-        if (u == 0 || !std::isfinite(nx)) {
-          const Eigen::Vector2d n0 = cam_.undistort(Eigen::Vector2d(u, v));
-          nx = n0.x();
-          ny = n0.y();
-        }
-        bool ok = false;
-        for (int it = 0; it < 30; ++it) {
-          double dx, dy, J[4];
-          distortWithJacobian(cam_, nx, ny, dx, dy, J);
-          const double ex = dx - tx, ey = dy - ty;
-          if (ex * ex + ey * ey < 1e-26) {
-            ok = true;
-            break;
-          }
-          const double det = J[0] * J[3] - J[1] * J[2];
-          if (!(det > 1e-9)) break;
-          nx -= (J[3] * ex - J[1] * ey) / det;
-          ny -= (-J[2] * ex + J[0] * ey) / det;
-        }
-        const size_t idx = static_cast<size_t>(v) * static_cast<size_t>(W) + static_cast<size_t>(u);
-        if (!ok || std::hypot(nx, ny) >= T->r_fold) {
-          nx = ny = std::numeric_limits<double>::quiet_NaN();
-          continue;
-        }
-        const double inv = 1.0 / std::sqrt(nx * nx + ny * ny + 1.0);
-        T->rx[idx] = static_cast<float>(nx * inv);
-        T->ry[idx] = static_cast<float>(ny * inv);
-        T->rz[idx] = static_cast<float>(inv);
-        const double sin2 = 1.0 - inv * inv;
-        T->lamp_angle[idx] = static_cast<float>(1.0 - p_.falloff * sin2);
-      }
-    }
-  });
-  // Border samples every 8 px plus the corners (valid rays only; with a strong distortion the
-  // outermost valid ray of a row or column stands in for the border).
+  // Border samples every 8 px plus the corners; where the distortion cannot be inverted the
+  // outermost valid ray, walking towards the principal point, stands in for the border.
   const auto addBorder = [&](int u, int v) {
-    T->border.push_back(v * W + u);
+    const int uc = std::clamp(static_cast<int>(cam_.cx), 0, W - 1), vc = std::clamp(static_cast<int>(cam_.cy), 0, H - 1);
+    for (int k = 0; k < 4096; ++k) {
+      double nx = std::numeric_limits<double>::quiet_NaN(), ny = nx;
+      if (undistortPixel(cam_, T->r_fold, u, v, nx, ny)) {
+        T->border_rays.push_back(Vec3(nx, ny, 1.0).normalized());
+        return;
+      }
+      if (u == uc && v == vc) return;
+      u += (uc > u) - (uc < u);
+      v += (vc > v) - (vc < v);
+    }
   };
   for (int u = 0; u < W; u += 8) {
     addBorder(u, 0);
@@ -181,17 +172,6 @@ CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam
   addBorder(W - 1, 0);
   addBorder(W - 1, H - 1);
   addBorder(0, H - 1);
-  for (int& b : T->border) {
-    // Walk inwards (towards the principal point) to the first valid ray.
-    int u = b % W, v = b / W;
-    const int uc = std::clamp(static_cast<int>(cam_.cx), 0, W - 1), vc = std::clamp(static_cast<int>(cam_.cy), 0, H - 1);
-    for (int k = 0; k < 4096 && T->rz[static_cast<size_t>(v * W + u)] == 0.0f; ++k) {
-      if (u == uc && v == vc) break;
-      u += (uc > u) - (uc < u);
-      v += (vc > v) - (vc < v);
-    }
-    b = v * W + u;
-  }
 
   // Image noise table (inverse normal CDF by bisection on erfc; done once).
   T->normal_icdf.resize(Tables::kNoiseLevels);
@@ -237,6 +217,32 @@ CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam
   tables_ = std::move(T);
 }
 
+void CameraSimulator::Tables::buildRays(const PinholeRadtan& cam, double falloff) const {
+  const size_t N = static_cast<size_t>(width) * static_cast<size_t>(height);
+  rx.assign(N, 0.0f);
+  ry.assign(N, 0.0f);
+  rz.assign(N, 0.0f);
+  lamp_angle.assign(N, 0.0f);
+  // Newton on the distortion, warm-started from the row neighbour.
+  cv::parallel_for_(cv::Range(0, height), [&](const cv::Range& rows) {
+    for (int v = rows.start; v < rows.end; ++v) {
+      double nx = std::numeric_limits<double>::quiet_NaN(), ny = nx;
+      for (int u = 0; u < width; ++u) {
+        if (!undistortPixel(cam, r_fold, u, v, nx, ny)) {
+          nx = ny = std::numeric_limits<double>::quiet_NaN();
+          continue;
+        }
+        const size_t idx = static_cast<size_t>(v) * static_cast<size_t>(width) + static_cast<size_t>(u);
+        const double inv = 1.0 / std::sqrt(nx * nx + ny * ny + 1.0);
+        rx[idx] = static_cast<float>(nx * inv);
+        ry[idx] = static_cast<float>(ny * inv);
+        rz[idx] = static_cast<float>(inv);
+        lamp_angle[idx] = static_cast<float>(1.0 - falloff * (1.0 - inv * inv));  // 1 - f sin^2
+      }
+    }
+  });
+}
+
 const std::vector<Vec3>& CameraSimulator::landmarks() const { return landmarks_; }
 
 double CameraSimulator::lamp(double range, double cos_angle) const {
@@ -268,11 +274,11 @@ constexpr int kRasterBudget = 24000;  // nodes per frame
 constexpr double kRasterMinCell = 0.01;
 constexpr int kBrightnessStride = 4;  // brightness (metres-scale) is sampled 4x coarser
 constexpr int kBlockRows = 16;        // rows per block; a block's first row warm-starts along the row
-constexpr int kAnchorStep = 4;        // columns between the pixels where Newton runs
+constexpr int kAnchorStep = 4;        // pixels between the anchors where Newton runs (both axes)
 
-/// Hit of an anchor pixel: raster coordinates, range, brightness factor.
+/// Hit of an anchor pixel: raster coordinates, range, brightness factor, lamp range factor.
 struct AnchorHit {
-  float X = 0.0f, Y = 0.0f, t = 0.0f, b = 0.0f;
+  float X = 0.0f, Y = 0.0f, t = 0.0f, b = 0.0f, L = 0.0f;
   bool valid = false;
 };
 
@@ -362,6 +368,7 @@ inline float rasterNewton(const HeightRaster& R, const PoseConsts& pc, float gx,
 cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64_t frame_seed,
                                 const StampedPose* blur_to) const {
   const Tables& T = *tables_;
+  std::call_once(T.rays_once, [&] { T.buildRays(cam_, p_.falloff); });
   const detail::IceSurfaceTables& S = *ice_.impl_;
   const int W = T.width, H = T.height;
 
@@ -382,10 +389,8 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
   Box box;
   for (const SubPose& sp : poses) {
     bool clipped = false;
-    for (int b : T.border) {
-      const Vec3 rc(T.rx[static_cast<size_t>(b)], T.ry[static_cast<size_t>(b)], T.rz[static_cast<size_t>(b)]);
-      if (rc.z() == 0.0) continue;
-      const Vec3 d = sp.R * rc.normalized();
+    for (const Vec3& rc : T.border_rays) {
+      const Vec3 d = sp.R * rc;
       if (d.z() <= 1e-6) {
         clipped = true;
         continue;
@@ -448,30 +453,33 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
 
   // Blocks of rows are independent (and fixed, so the image does not depend on the thread count).
   // The hit point varies smoothly across the image (the finest roughness wavelength spans ~40 px),
-  // so Newton runs only at anchor pixels every kAnchorStep columns, warm-started from the anchor
-  // above; pixels between anchors interpolate the hit linearly (error ~0.05 px).
-  const int n_anchor = (W - 1 + kAnchorStep - 1) / kAnchorStep + 1;  // last anchor: column W - 1
+  // so Newton runs only at anchor pixels on a kAnchorStep grid, each warm-started from the anchor
+  // above; pixels in between interpolate the hit bilinearly (error ~0.05 px).
+  const int n_cols = (W - 1 + kAnchorStep - 1) / kAnchorStep + 1;  // last anchor column: W - 1
   const auto anchorColumn = [&](int a) { return std::min(a * kAnchorStep, W - 1); };
+  const auto lampRange = [&](float range) { return lamp_num / (1.0f + fall_rref2 * range * range); };
   cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& blocks) {
+    const size_t n_sub_z = R.hb.empty() ? 0 : poses.size();
     std::vector<float> acc(static_cast<size_t>(W));
-    std::vector<float> t_above(static_cast<size_t>(n_anchor) * poses.size());
-    std::vector<AnchorHit> anchors(static_cast<size_t>(n_anchor));
+    // Anchor rows above (top) and below (bot) the current row, and the row's interpolation (mid).
+    std::vector<AnchorHit> top(static_cast<size_t>(n_cols) * n_sub_z), bot(top.size()), mid(static_cast<size_t>(n_cols));
+    std::vector<int> top_row(n_sub_z), bot_row(n_sub_z);
     for (int blk = blocks.start; blk < blocks.end; ++blk) {
       const int v0 = blk * kBlockRows, v1 = std::min(H, v0 + kBlockRows);
       for (int v = v0; v < v1; ++v) {
         std::fill(acc.begin(), acc.end(), 0.0f);
         const size_t row = static_cast<size_t>(v) * static_cast<size_t>(W);
-        const float* rxs = &T.rx[row];
-        const float* rys = &T.ry[row];
         const float* rzs = &T.rz[row];
         const float* lamp_angle = &T.lamp_angle[row];
-        for (size_t s = 0; s < (R.hb.empty() ? 0 : poses.size()); ++s) {
+        for (size_t s = 0; s < n_sub_z; ++s) {
           const PoseConsts& pc = pcs[s];
-          float* tab = &t_above[s * static_cast<size_t>(n_anchor)];
-          // Hit of pixel u by Newton on the raster from t0 (t0 <= 0: start on the mean plane).
-          const auto castPixel = [&](int u, float t0, int iters, float tol, AnchorHit& h) {
+          AnchorHit* tp = &top[s * static_cast<size_t>(n_cols)];
+          AnchorHit* bt = &bot[s * static_cast<size_t>(n_cols)];
+          // Hit of pixel (u, vv) by Newton on the raster from t0 (t0 <= 0: from the mean plane).
+          const auto castPixel = [&](int u, int vv, float t0, int iters, float tol, AnchorHit& h) {
             h.valid = false;
-            const float cx = rxs[u], cy = rys[u], cz = rzs[u];
+            const size_t idx = static_cast<size_t>(vv) * static_cast<size_t>(W) + static_cast<size_t>(u);
+            const float cx = T.rx[idx], cy = T.ry[idx], cz = T.rz[idx];
             if (cz == 0.0f) return;
             const float dz = pc.R[6] * cx + pc.R[7] * cy + pc.R[8] * cz;
             if (dz <= 1e-3f) return;
@@ -488,47 +496,50 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
             const float* n0 = &R.hb[2 * rh.k00];
             const float* n1 = n0 + 2 * static_cast<size_t>(R.nx);
             const float br0 = n0[1] + rh.a * (n0[3] - n0[1]), br1 = n1[1] + rh.a * (n1[3] - n1[1]);
-            h = {pc.ocx + t * gx, pc.ocy + t * gy, t, br0 + rh.b * (br1 - br0), true};
+            h = {pc.ocx + t * gx, pc.ocy + t * gy, t, br0 + rh.b * (br1 - br0), lampRange(t), true};
           };
-          // Anchors: from the anchor above (2 Newton steps from ~mm away), or along the row at a
-          // block's first row.
-          float t_left = -1.0f;
-          for (int a = 0; a < n_anchor; ++a) {
-            AnchorHit& h = anchors[static_cast<size_t>(a)];
-            if (v > v0 && tab[a] > 0.0f) {
-              castPixel(anchorColumn(a), tab[a], 2, 0.0f, h);
-            } else {
-              castPixel(anchorColumn(a), t_left, 12, 1e-6f, h);
+          // Anchor row at vv: from the anchor row `above` (a few mm away: 2 Newton steps), or along
+          // the row itself (a block's first anchor row).
+          const auto anchorRow = [&](int vv, const AnchorHit* above, AnchorHit* out) {
+            float t_left = -1.0f;
+            for (int a = 0; a < n_cols; ++a) {
+              if (above != nullptr && above[a].valid)
+                castPixel(anchorColumn(a), vv, above[a].t, 2, 0.0f, out[a]);
+              else
+                castPixel(anchorColumn(a), vv, t_left, 12, 1e-6f, out[a]);
+              t_left = out[a].valid ? out[a].t : -1.0f;
             }
-            tab[a] = h.valid ? h.t : -1.0f;
-            t_left = tab[a];
+          };
+          if (v == v0) {
+            top_row[s] = v0;
+            anchorRow(v0, nullptr, tp);
+            bot_row[s] = std::min(v0 + kAnchorStep, H - 1);
+            anchorRow(bot_row[s], tp, bt);
+          } else if (v > bot_row[s]) {
+            std::swap_ranges(tp, tp + n_cols, bt);
+            top_row[s] = bot_row[s];
+            bot_row[s] = std::min(top_row[s] + kAnchorStep, H - 1);
+            anchorRow(bot_row[s], tp, bt);
           }
-          for (int u = 0; u < W; ++u) {
-            if (rzs[u] == 0.0f) continue;
-            const int a = std::min(u / kAnchorStep, n_anchor - 2);
-            const AnchorHit& h0 = anchors[static_cast<size_t>(a)];
-            const AnchorHit& h1 = anchors[static_cast<size_t>(a) + 1];
-            AnchorHit h;
-            if (h0.valid && h1.valid) {
-              const int u0 = anchorColumn(a);
-              const float w = static_cast<float>(u - u0) / static_cast<float>(anchorColumn(a + 1) - u0);
-              h = {h0.X + w * (h1.X - h0.X), h0.Y + w * (h1.Y - h0.Y), h0.t + w * (h1.t - h0.t),
-                   h0.b + w * (h1.b - h0.b), true};
-            } else {
-              // Next to the image's dark region or the limit of the lamp: cast this pixel alone.
-              castPixel(u, h0.valid ? h0.t : (h1.valid ? h1.t : -1.0f), 12, 1e-6f, h);
-              if (!h.valid) continue;
-            }
+          const float wv = bot_row[s] == top_row[s] ? 0.0f
+                                                    : static_cast<float>(v - top_row[s]) / static_cast<float>(bot_row[s] - top_row[s]);
+          for (int a = 0; a < n_cols; ++a) {
+            const AnchorHit &h0 = tp[a], &h1 = bt[a];
+            mid[static_cast<size_t>(a)] = {h0.X + wv * (h1.X - h0.X), h0.Y + wv * (h1.Y - h0.Y), h0.t + wv * (h1.t - h0.t),
+                                           h0.b + wv * (h1.b - h0.b), h0.L + wv * (h1.L - h0.L), h0.valid && h1.valid};
+          }
+          // Holes and markers (rare: only frames that see one) are shaded out of line.
+          const auto shadeSpecial = [&](int u, const AnchorHit& h) __attribute__((noinline)) {
             float alb = std::min(1.0f, S.fineTexture(fu0 + h.X * cell_tex, fv0 + h.Y * cell_tex) * h.b);
-            float range = h.t;
-            if (special) {
+            float L = h.L;
+            {
               const double wx = R.x0 + static_cast<double>(h.X) * R.cell, wy = R.y0 + static_cast<double>(h.Y) * R.cell;
               bool in_hole = false;
               for (const Hole* hp : holes) {
                 if (!detail::insideHole(*hp, wx, wy)) continue;
                 // Up the hole to the water surface, or to its wall (as IceSurface::cast).
                 const Vec3& o = pc.o;
-                const Vec3 d = poses[s].R * Vec3(rxs[u], rys[u], rzs[u]);
+                const Vec3 d = poses[s].R * Vec3(T.rx[row + static_cast<size_t>(u)], T.ry[row + static_cast<size_t>(u)], rzs[u]);
                 const double t_water = std::max((S.water_level_z - o.z()) / d.z(), static_cast<double>(h.t));
                 double t_exit = std::numeric_limits<double>::infinity();
                 if (hp->round) {
@@ -540,7 +551,7 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
                   if (d.x() != 0.0) t_exit = std::min(t_exit, ((d.x() > 0 ? hp->x + hp->half_x : hp->x - hp->half_x) - o.x()) / d.x());
                   if (d.y() != 0.0) t_exit = std::min(t_exit, ((d.y() > 0 ? hp->y + hp->half_y : hp->y - hp->half_y) - o.y()) / d.y());
                 }
-                range = static_cast<float>(std::min(t_water, std::max(t_exit, static_cast<double>(h.t))));
+                L = lampRange(static_cast<float>(std::min(t_water, std::max(t_exit, static_cast<double>(h.t)))));
                 alb = hole_albedo;
                 in_hole = true;
                 break;
@@ -551,19 +562,53 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
                   alb += c * (static_cast<float>(m->albedo) - alb);
                 }
             }
-            // Lamp: range spreading and off-axis fall-off (CameraSimulator::lamp).
-            acc[static_cast<size_t>(u)] += alb * lamp_angle[u] * lamp_num / (1.0f + fall_rref2 * range * range);
+            acc[static_cast<size_t>(u)] += alb * lamp_angle[u] * L;
+          };
+          const auto shade = [&](int u, const AnchorHit& h) __attribute__((always_inline)) {
+            if (special) return shadeSpecial(u, h);
+            const float alb = std::min(1.0f, S.fineTexture(fu0 + h.X * cell_tex, fv0 + h.Y * cell_tex) * h.b);
+            // Lamp: range spreading (interpolated L) and off-axis fall-off (CameraSimulator::lamp).
+            acc[static_cast<size_t>(u)] += alb * lamp_angle[u] * h.L;
+          };
+          for (int a = 0; a + 1 < n_cols; ++a) {
+            const AnchorHit &h0 = mid[static_cast<size_t>(a)], &h1 = mid[static_cast<size_t>(a) + 1];
+            const int u0 = anchorColumn(a), u1 = anchorColumn(a + 1);
+            const int u_end = a + 2 == n_cols ? u1 + 1 : u1;  // the last segment includes its end
+            if (h0.valid && h1.valid) {
+              const float inv = 1.0f / static_cast<float>(u1 - u0);
+              const AnchorHit dh{(h1.X - h0.X) * inv, (h1.Y - h0.Y) * inv, (h1.t - h0.t) * inv,
+                                 (h1.b - h0.b) * inv, (h1.L - h0.L) * inv, true};
+              AnchorHit h = h0;
+              for (int u = u0; u < u_end; ++u) {
+                if (rzs[u] != 0.0f) shade(u, h);
+                h.X += dh.X;
+                h.Y += dh.Y;
+                h.t += dh.t;
+                h.b += dh.b;
+                h.L += dh.L;
+              }
+            } else {
+              // Next to the image's dark region or the limit of the lamp: cast these pixels alone.
+              for (int u = u0; u < u_end; ++u) {
+                AnchorHit h;
+                castPixel(u, v, h0.valid ? h0.t : (h1.valid ? h1.t : -1.0f), 12, 1e-6f, h);
+                if (h.valid) shade(u, h);
+              }
+            }
           }
         }
-        // Sensor noise (hash of frame and pixel: independent of the threading) and 8-bit output.
+        // Sensor noise (a hash of frame, row and pixel group: independent of the threading; 12 bits
+        // per sample, five samples per hash) and the 8-bit output.
         std::uint8_t* out = img.ptr<std::uint8_t>(v);
-        for (int u = 0; u < W; ++u) {
-          float val = ambient + acc[static_cast<size_t>(u)];
-          if (sigma > 0.0f) {
-            const std::uint64_t hsh = detail::mix64(frame_key + (row + static_cast<size_t>(u)) * 0x9e3779b97f4a7c15ULL);
-            val += sigma * T.normal_icdf[static_cast<size_t>(hsh >> (64 - Tables::kNoiseBits))];
+        const std::uint64_t row_key = detail::mix64(frame_key + static_cast<std::uint64_t>(v) * 0x9e3779b97f4a7c15ULL);
+        for (int u0 = 0; u0 < W; u0 += 5) {
+          std::uint64_t hsh = sigma > 0.0f ? detail::mix64(row_key + static_cast<std::uint64_t>(u0)) : 0;
+          for (int u = u0; u < std::min(W, u0 + 5); ++u) {
+            float val = ambient + acc[static_cast<size_t>(u)];
+            if (sigma > 0.0f) val += sigma * T.normal_icdf[static_cast<size_t>(hsh & (Tables::kNoiseLevels - 1))];
+            hsh >>= Tables::kNoiseBits;
+            out[u] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(val + 0.5f), 0, 255));
           }
-          out[u] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(val + 0.5f), 0, 255));
         }
       }
     }
@@ -585,10 +630,8 @@ std::vector<FeatureObservation> CameraSimulator::observe(const Quat& q_ItoG, con
   // Candidate cells: the footprint box of the frame on the ice slab (as in render()).
   Box box;
   bool clipped = false;
-  for (int b : T.border) {
-    const Vec3 rc(T.rx[static_cast<size_t>(b)], T.ry[static_cast<size_t>(b)], T.rz[static_cast<size_t>(b)]);
-    if (rc.z() == 0.0) continue;
-    const Vec3 d = R_CtoG * rc.normalized();
+  for (const Vec3& rc : T.border_rays) {
+    const Vec3 d = R_CtoG * rc;
     if (d.z() <= 1e-6) {
       clipped = true;
       continue;

@@ -123,6 +123,18 @@ inline double gradientNoise(const GradientTable& G, std::uint64_t key, double x,
   return n00 + u * kx + v * ky + u * v * kxy;
 }
 
+/// Gradient noise without derivatives from the four corner gradients g = {g00x, g00y, g10x, g10y,
+/// g01x, g01y, g11x, g11y} of the cell and the position (fx, fy) inside it (same value as
+/// gradientNoise).
+inline double gradientNoiseInCell(const double* g, double fx, double fy) {
+  const double n00 = g[0] * fx + g[1] * fy;
+  const double n10 = g[2] * (fx - 1.0) + g[3] * fy;
+  const double n01 = g[4] * fx + g[5] * (fy - 1.0);
+  const double n11 = g[6] * (fx - 1.0) + g[7] * (fy - 1.0);
+  const double u = fade(fx), v = fade(fy);
+  return n00 + u * (n10 - n00) + v * (n01 - n00) + u * v * (n00 - n10 - n01 + n11);
+}
+
 /// One noise octave placed in the world: rotated, offset and scaled lattice.
 struct NoiseOctave {
   double c = 1.0, s = 0.0;     ///< rotation of the lattice against G (avoids axis-aligned artefacts)
@@ -145,6 +157,40 @@ struct NoiseOctave {
       *gy = a * inv_wavelength * (dx * s + dy * c);
     }
     return a * n;
+  }
+
+  /// Adds eval(x0 + i step, y) to out[i], i < n, hashing the lattice gradients only when the row
+  /// enters a new lattice cell (the renderer's height raster samples ~7-30 points per cell).
+  void addRow(const GradientTable& G, double x0, double y, double step, int n, float* out) const {
+    const double lx0 = (c * x0 + s * y) * inv_wavelength + ox, ly0 = (-s * x0 + c * y) * inv_wavelength + oy;
+    const double dlx = c * step * inv_wavelength, dly = -s * step * inv_wavelength;
+    const double a = amplitude * kGradientNoiseNorm;
+    int cx = 0, cy = 0;
+    bool have = false;
+    double g[8];
+    for (int i = 0; i < n; ++i) {
+      const double lx = lx0 + i * dlx, ly = ly0 + i * dly;
+      const int xi = fastFloor(lx), yi = fastFloor(ly);
+      if (!have || xi != cx || yi != cy) {
+        int x0i = xi, y0i = yi, x1i = xi + 1, y1i = yi + 1;
+        if (period > 0) {
+          x0i = ((x0i % period) + period) % period;
+          y0i = ((y0i % period) + period) % period;
+          x1i = (x0i + 1) % period;
+          y1i = (y0i + 1) % period;
+        }
+        const int corners[4][2] = {{x0i, y0i}, {x1i, y0i}, {x0i, y1i}, {x1i, y1i}};
+        for (int k = 0; k < 4; ++k) {
+          const size_t h = static_cast<size_t>(hashLattice(corners[k][0], corners[k][1], key) >> 56);
+          g[2 * k] = G.gx[h];
+          g[2 * k + 1] = G.gy[h];
+        }
+        cx = xi;
+        cy = yi;
+        have = true;
+      }
+      out[i] += static_cast<float>(a * gradientNoiseInCell(g, lx - xi, ly - yi));
+    }
   }
 };
 
@@ -216,12 +262,7 @@ struct IceSurfaceTables {
         }
       }
     }
-    for (int i = 0; i < n; ++i) {
-      const double x = x0 + i * step;
-      double r = 0.0;
-      for (const NoiseOctave& o : roughness) r += o.eval(grad, x, y);
-      out[i] += static_cast<float>(r);
-    }
+    for (const NoiseOctave& o : roughness) o.addRow(grad, x0, y, step, n, out);
   }
 
   /// Smooth multiplicative brightness variation of the ice (patchy snow cover above it, ice
@@ -273,8 +314,9 @@ inline bool insideHole(const Hole& h, double x, double y) {
 /// Marker coverage in [0, 1] at distance d from its centre: 1 inside, linear edge of +-edge (so the
 /// rendered disc is anti-aliased and its intensity centroid is unbiased).
 inline double markerCoverage(const SurfaceMarker& m, double x, double y) {
-  const double d = std::hypot(x - m.x, y - m.y);
-  const double e = std::max(m.edge, 1e-9);
+  const double dx = x - m.x, dy = y - m.y, e = std::max(m.edge, 1e-9), reach = m.radius + e;
+  if (dx * dx + dy * dy >= reach * reach) return 0.0;
+  const double d = std::sqrt(dx * dx + dy * dy);
   if (d <= m.radius - e) return 1.0;
   if (d >= m.radius + e) return 0.0;
   return 0.5 * (m.radius + e - d) / e;

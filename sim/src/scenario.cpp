@@ -43,7 +43,8 @@ class Section {
   YAML::Node raw(const std::string& k) {
     known_.insert(k);
     if (!n_ || !n_.IsMap()) return YAML::Node();
-    return n_[k];
+    const YAML::Node& cn = n_;  // const lookup: never inserts the key
+    return cn[k];
   }
   bool has(const std::string& k) {
     const YAML::Node v = raw(k);

@@ -51,8 +51,8 @@ HornResult horn(const std::vector<Vec3>& est, const std::vector<Vec3>& gt, bool 
     M += (est[i] - ma) * (gt[i] - mb).transpose();
     saa += (est[i] - ma).squaredNorm();
   }
-  const double Sxx = M(0, 0), Sxy = M(0, 1), Sxz = M(0, 2), Syx = M(1, 0), Syy = M(1, 1), Syz = M(1, 2),
-               Szx = M(2, 0), Szy = M(2, 1), Szz = M(2, 2);
+  const double Sxx = M(0, 0), Sxy = M(0, 1), Sxz = M(0, 2), Syx = M(1, 0), Syy = M(1, 1), Syz = M(1, 2), Szx = M(2, 0),
+               Szy = M(2, 1), Szz = M(2, 2);
   Eigen::Matrix4d N;
   N << Sxx + Syy + Szz, Syz - Szy, Szx - Sxz, Sxy - Syx,  //
       Syz - Szy, Sxx - Syy - Szz, Sxy + Syx, Szx + Sxz,   //
@@ -203,8 +203,8 @@ TEST(Alignment, PosYawMatchesABruteForceYawSearch) {
   std::mt19937 rng(7);
   for (int trial = 0; trial < 5; ++trial) {
     // A tilted estimate: the yaw-only fit cannot remove the tilt, the optimum is still well defined.
-    const Mat3 R = (Eigen::AngleAxisd(-2.0 + trial, Vec3::UnitZ()) * Eigen::AngleAxisd(0.05, Vec3::UnitX()))
-                       .toRotationMatrix();
+    const Mat3 R =
+        (Eigen::AngleAxisd(-2.0 + trial, Vec3::UnitZ()) * Eigen::AngleAxisd(0.05, Vec3::UnitX())).toRotationMatrix();
     const Points p = makePoints(rng, 150, R, randomVector(rng, 10.0), 1.0, 0.2);
     const Similarity T = alignPosYaw(p.est, p.gt);
     const double psi = bruteForceYaw(p.est, p.gt);

@@ -1,7 +1,6 @@
 // `dvio eval` end to end: runs the built binary on TUM files written here and checks the exit
 // codes (0 ok, 1 rejected input, 2 usage), the one-sentence errors, --json and --plot.
 #include <gtest/gtest.h>
-
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -41,9 +40,8 @@ std::string slurp(const fs::path& p) {
 class EvalCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("dvio_eval_cli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("dvio_eval_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(dir_);
     gt_ = test::makeTrajectory(200.0, 20.0);
     // Estimate: the ground truth at 10 Hz, turned 29° in yaw, shifted, drifting sideways by
@@ -60,8 +58,8 @@ class EvalCli : public ::testing::Test {
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
 
   CliRun run(const std::string& args) const {
-    const std::string cmd = std::string(DVIO_TEST_BUILD_DIR) + "/bin/dvio " + args + " >" + path("stdout") + " 2>" +
-                            path("stderr");
+    const std::string cmd =
+        std::string(DVIO_TEST_BUILD_DIR) + "/bin/dvio " + args + " >" + path("stdout") + " 2>" + path("stderr");
     const int status = std::system(cmd.c_str());
     CliRun r;
     r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -96,7 +94,7 @@ TEST_F(EvalCli, PrintsTheTableAndMatchesTheLibrary) {
 
 TEST_F(EvalCli, JsonOnStdoutAndAPlot) {
   const CliRun r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") +
-                    " --align se3 --align-window 60 --json --plot " + path("fig.png"));
+                       " --align se3 --align-window 60 --json --plot " + path("fig.png"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.front(), '{');
   EXPECT_NE(r.out.find("\"align\": \"se3\""), std::string::npos);
@@ -122,6 +120,28 @@ TEST_F(EvalCli, NeesWithACovarianceFile) {
   EXPECT_NE(r.out.find("NEES position (2001 poses"), std::string::npos) << r.out;
 }
 
+TEST_F(EvalCli, AssociationOptions) {
+  // The true poses at stamps 25 ms after the 20 Hz ground-truth samples (midway between them):
+  // beyond the default 20 ms tolerance.
+  std::vector<StampedPose> shifted;
+  for (const auto& p : gt_) shifted.push_back(test::truePose(p.t + 0.025));
+  writeTum(path("shifted.tum"), shifted);
+  const std::string files = "eval --align none --gt " + path("gt.tum") + " --est " + path("shifted.tum");
+  CliRun r = run(files);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("no pose lies within 0.02 s"), std::string::npos) << r.err;
+  r = run(files + " --t-max-diff 0.03 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NEAR(jsonNumber(r.out, "max_dt_s"), 0.03, 1e-12);
+  // The nearest sample is 25 ms (1 cm at 0.4 m/s) away; interpolated at the estimate's stamps the
+  // ground truth matches it up to the path's gentle bending between 50 ms samples.
+  EXPECT_GT(jsonNumber(r.out, "rmse_3d_m"), 5e-3);
+  r = run(files + " --interpolate --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_LT(jsonNumber(r.out, "rmse_3d_m"), 1e-4);
+  EXPECT_NE(r.out.find("\"interpolate\": true"), std::string::npos);
+}
+
 TEST_F(EvalCli, BadInputExitsOneWithASentenceNamingTheFile) {
   // Missing file.
   CliRun r = run("eval --gt " + path("nope.tum") + " --est " + path("est.tum"));
@@ -137,8 +157,7 @@ TEST_F(EvalCli, BadInputExitsOneWithASentenceNamingTheFile) {
   // Too few poses in the alignment window.
   r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --align sim3 --align-window 0.1");
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find(path("est.tum") + ": only 2 associated pose(s) lie in the alignment window"),
-            std::string::npos)
+  EXPECT_NE(r.err.find(path("est.tum") + ": only 2 associated pose(s) lie in the alignment window"), std::string::npos)
       << r.err;
   // A malformed TUM line: the reader's message with file and line.
   {

@@ -51,8 +51,8 @@ TEST(Evaluate, IdenticalTrajectoriesGiveZeroForEveryAlignment) {
 
 TEST(Evaluate, KnownRigidTransformIsRemovedBySe3AndMeasuredWithNone) {
   const auto gt = makeTrajectory(300.0, 10.0);
-  const Mat3 R = (Eigen::AngleAxisd(0.7, Vec3::UnitZ()) * Eigen::AngleAxisd(0.2, Vec3(1, 1, 0).normalized()))
-                     .toRotationMatrix();
+  const Mat3 R =
+      (Eigen::AngleAxisd(0.7, Vec3::UnitZ()) * Eigen::AngleAxisd(0.2, Vec3(1, 1, 0).normalized())).toRotationMatrix();
   const Vec3 t(5.0, -3.0, 1.0);
   const auto est = transformed(gt, R, t);
 
@@ -230,6 +230,29 @@ TEST(Evaluate, ErrorsNameTheFileAtFault) {
   EXPECT_THROW(evaluate(gt, gt, opts(AlignMode::kNone, -1.0)), UsageError);
 }
 
+TEST(Evaluate, WarnsWhenSe3IsFittedOnANearlyStraightWindow) {
+  // 36 m straight ahead with a 1 cm wiggle: the rotation about the path is set by noise.
+  std::vector<StampedPose> gt;
+  for (int i = 0; i <= 900; ++i) {
+    StampedPose p;
+    p.t = 0.1 * i;
+    p.p = Vec3(0.04 * i, 0.01 * std::sin(0.01 * i), 0.0);
+    gt.push_back(p);
+  }
+  for (AlignMode m : {AlignMode::kSe3, AlignMode::kSim3}) {
+    const EvalResult r = evaluate(gt, gt, opts(m));
+    EXPECT_NE(r.warning.find("nearly a straight line"), std::string::npos) << r.warning;
+    EXPECT_NE(formatTable(r).find("warning:"), std::string::npos);
+    EXPECT_NE(toJson(r).find("\"warning\": \"the ground truth"), std::string::npos);
+  }
+  EXPECT_TRUE(evaluate(gt, gt, opts(AlignMode::kPosYaw)).warning.empty());
+  // The weaving test path (±3 m over 36 m) is well conditioned.
+  const auto weave = makeTrajectory(200.0, 10.0);
+  const EvalResult ok = evaluate(weave, weave, opts(AlignMode::kSe3));
+  EXPECT_TRUE(ok.warning.empty()) << ok.warning;
+  EXPECT_NE(toJson(ok).find("\"warning\": null"), std::string::npos);
+}
+
 double jsonNumber(const std::string& json, const std::string& key) {
   const std::regex re("\"" + key + "\": (-?[0-9.eE+-]+)");
   std::smatch m;
@@ -262,7 +285,8 @@ TEST(Evaluate, TableAndJsonCarryTheLabelledFigures) {
   std::istringstream lines(table);
   bool body = false;  // metric rows follow the dashed rule
   for (std::string line; std::getline(lines, line);) {
-    if (line.find("----") != std::string::npos) body = true;
+    if (line.find("----") != std::string::npos)
+      body = true;
     else if (body && (line.back() == 'm' || line.back() == 'g' || line.back() == '%'))
       cols.push_back(line.rfind(' '));
   }

@@ -102,8 +102,7 @@ TEST(Nees, OrientationErrorIsExpressedInTheImuFrame) {
   StampedPose e = g;
   e.q = Quat(g.q.toRotationMatrix() * expSO3(Vec3(-0.01, 0, 0)));
   e.p = Vec3(0.1, 0.0, 0.0);
-  const std::vector<PoseCovariance> cov = {
-      {0.0, Vec3(0.01, 1.0, 1.0).asDiagonal(), Vec3(1e-4, 1.0, 1.0).asDiagonal()}};
+  const std::vector<PoseCovariance> cov = {{0.0, Vec3(0.01, 1.0, 1.0).asDiagonal(), Vec3(1e-4, 1.0, 1.0).asDiagonal()}};
   const EvalResult r = evaluate({g}, {e}, noAlign(), &cov);
   EXPECT_NEAR(r.nees.orientation, 1.0, 1e-9);
   EXPECT_NEAR(r.nees.position, 1.0, 1e-12);  // (0.1)² / 0.01

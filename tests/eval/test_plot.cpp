@@ -50,8 +50,10 @@ TEST(Plot, TopViewUsesEqualScaleOnBothAxes) {
   for (int i = 0; i <= 400; ++i) {
     const double s = 40.0 * i / 400.0;  // perimeter position
     const double side = std::floor(s / 10.0), f = s - 10.0 * side;
-    const Vec3 p = side == 0 ? Vec3(f, 0, 0) : side == 1 ? Vec3(10, f, 0) : side == 2 ? Vec3(10 - f, 10, 0)
-                                                                                       : Vec3(0, 10 - f, 0);
+    const Vec3 p = side == 0   ? Vec3(f, 0, 0)
+                   : side == 1 ? Vec3(10, f, 0)
+                   : side == 2 ? Vec3(10 - f, 10, 0)
+                               : Vec3(0, 10 - f, 0);
     sq.p.push_back(p);
   }
   const cv::Mat img = drawTopView({sq}, "square", {1200, 600});
@@ -85,7 +87,8 @@ TEST(Plot, TimeSeriesMapsValuesLinearly) {
   // sample has the curve's colour) in a corner.
   std::vector<cv::Point2f> line_pts;
   for (const auto& p : pts)
-    if (p.x > 0.3 * img.cols && p.x < 0.7 * img.cols) line_pts.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+    if (p.x > 0.3 * img.cols && p.x < 0.7 * img.cols)
+      line_pts.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
   cv::Vec4f L;
   cv::fitLine(line_pts, L, cv::DIST_L2, 0, 0.01, 0.01);
   double max_dev = 0.0;

@@ -133,7 +133,12 @@ TEST(DvlVelocityPlugin, UpdateAtTheTruthHasZeroResidualAndTheModelJacobian) {
   auto lp = dvio::test::loadPlugin("dvl_velocity");
   TestKernel k;
   configureMeta(k);
-  const AnalyticMotion m = richMotion();
+  // Velocity along every body axis and brisk rotations, so that the rotation about each axis and
+  // the lever arm (through ω × p_ID) are all seen.
+  AnalyticMotion m = richMotion();
+  m.py = {1.5, 0.35, 1.0};
+  m.pz = {0.8, 0.3, 0.2};
+  m.roll = {0.4, 1.1, 0.7};
   k.imu_fn = [&](double t) {
     const auto s = m.imu(t);
     return dvio::ImuReading{t, s.w, s.a};
@@ -261,7 +266,12 @@ TEST(DvlVelocityPlugin, EstimatesTheExtrinsicRotationAndLeverArmOnAKnownTrajecto
   // The filter starts from a 2-degree, 5-cm-wrong extrinsic.
   k.mutableMeta().imu_T_dvl.q = Quat(R_true * dvio::expSO3(Vec3(1.0, -1.0, 1.0).normalized() * 2.0 * kDeg));
   k.mutableMeta().imu_T_dvl.p = p_true + Vec3(0.03, -0.03, 0.03);
-  const AnalyticMotion m = richMotion();
+  // Velocity along every body axis and brisk rotations, so that the rotation about each axis and
+  // the lever arm (through ω × p_ID) are all seen.
+  AnalyticMotion m = richMotion();
+  m.py = {1.5, 0.35, 1.0};
+  m.pz = {0.8, 0.3, 0.2};
+  m.roll = {0.4, 1.1, 0.7};
   k.imu_fn = [&](double t) {
     const auto s = m.imu(t);
     return dvio::ImuReading{t, s.w, s.a};
@@ -282,8 +292,12 @@ TEST(DvlVelocityPlugin, EstimatesTheExtrinsicRotationAndLeverArmOnAKnownTrajecto
   }
   const auto rot = std::dynamic_pointer_cast<dvio::RotationVar>(k.state().calibrationVar("dvl_velocity.R_DtoI"));
   const auto tr = std::dynamic_pointer_cast<dvio::Vec3Var>(k.state().calibrationVar("dvl_velocity.p_ID"));
-  EXPECT_LT(dvio::logSO3(rot->R().transpose() * R_true).norm(), 0.2 * kDeg);
-  EXPECT_LT((tr->value() - p_true).norm(), 0.01);
+  const auto& P = k.state().covariance();
+  EXPECT_LT(dvio::logSO3(rot->R().transpose() * R_true).norm(), 0.2 * kDeg)
+      << dvio::logSO3(rot->R().transpose() * R_true).transpose() << " sigma "
+      << P.diagonal().segment<3>(rot->index()).cwiseSqrt().transpose();
+  EXPECT_LT((tr->value() - p_true).norm(), 0.01) << (tr->value() - p_true).transpose() << " sigma "
+      << P.diagonal().segment<3>(tr->index()).cwiseSqrt().transpose();
 }
 
 }  // namespace

@@ -85,7 +85,7 @@ AnalyticMotion hoveringVehicle() {
   AnalyticMotion m;
   m.R0 = dvio::rotationFromRpy(4.0 * kDeg, -3.0 * kDeg, 0.8);
   m.p0 = Vec3(0.0, 0.0, 0.0);
-  m.bg = Vec3(0.0006, -0.0004, 0.0003);
+  m.bg = Vec3(0.002, -0.0015, 0.001);
   m.ba = Vec3(0.002, -0.003, 0.001);
   return m;
 }
@@ -94,11 +94,11 @@ AnalyticMotion drivingVehicle() {
   // Strongly tilted so that an IMU-frame velocity would differ from the global one by ~0.2 m/s.
   AnalyticMotion m;
   m.R0 = dvio::rotationFromRpy(10.0 * kDeg, -15.0 * kDeg, 0.6);
-  m.vel = Vec3(0.4, 0.05, 0.0);
-  m.px = {4.0, 0.15, -0.38};
+  m.vel = Vec3(0.6, 0.05, 0.0);
+  m.px = {3.0, 0.15, -0.38};  // surge 0.15-1.05 m/s: never slow enough to pass for static
   m.py = {0.3, 0.5, 1.0};
   m.pz = {0.5, 0.3, 0.0};
-  m.bg = Vec3(0.0006, -0.0004, 0.0003);
+  m.bg = Vec3(0.002, -0.0015, 0.001);
   m.ba = Vec3(0.002, -0.003, 0.001);
   return m;
 }
@@ -109,7 +109,7 @@ TEST(DvlImuInitPlugin, IsAnInitializerSubscribedToDvlAndPressure) {
   auto lp = configured(k, {});
   EXPECT_EQ(lp.plugin->info().name, "dvl_imu_init");
   ASSERT_NE(lp.plugin->asInitializer(), nullptr);
-  EXPECT_EQ(lp.plugin->info().roles, (std::vector<dvio::Role>{dvio::Role::Initializer}));
+  EXPECT_EQ(lp.plugin->info().roles, std::vector<dvio::Role>({dvio::Role::Initializer}));
   EXPECT_EQ(k.subscriptions, (std::vector<std::string>{"dvl", "pressure"}));
 }
 
@@ -127,17 +127,18 @@ TEST(DvlImuInitPlugin, AutoModeUsesTheStaticMethodOnAHoveringStart) {
   EXPECT_NEAR(dvio::yawOf(s.q_ItoG.toRotationMatrix()), 0.0, 1e-9);
   EXPECT_LT((s.bg - m.bg).norm(), 0.1 * m.bg.norm());
   EXPECT_LT(s.v.norm(), 0.06);
-  EXPECT_EQ(s.p, Vec3::Zero());
+  EXPECT_EQ(s.p.norm(), 0.0);
   ASSERT_EQ(s.references.count("pressure_reference_pa"), 1u);
   EXPECT_NEAR(s.references.at("pressure_reference_pa"), 101325.0 + kRhoG * 4.0, 100.0);
   EXPECT_TRUE(k.logger_.contains("initialized at t = 2.000 s by the static method"));
   // Covariance: symmetric positive definite with the configured sigmas.
   const Eigen::Matrix<double, 15, 15> P = s.P;
   EXPECT_LT((P - P.transpose()).norm(), 1e-15);
-  EXPECT_EQ(Eigen::LLT<Eigen::Matrix<double, 15, 15>>(P).info(), Eigen::Success);
+  const Eigen::LLT<Eigen::Matrix<double, 15, 15>> llt(P);
+  EXPECT_EQ(llt.info(), Eigen::Success);
   EXPECT_NEAR(P(6, 6), 0.05 * 0.05, 1e-15);
   EXPECT_NEAR(P(12, 12), 0.02 * 0.02, 1e-15);
-  EXPECT_GT(P.block<3, 3>(0, 12).norm(), 0.0);  // tilt / accelerometer-bias correlation
+  EXPECT_GT((P.block<3, 3>(0, 12).norm()), 0.0);  // tilt / accelerometer-bias correlation
   // Roll/pitch sigma about the global horizontal axes, yaw sigma about the vertical.
   const Mat3 R = s.q_ItoG.toRotationMatrix();
   const Mat3 PG = R * P.block<3, 3>(0, 0) * R.transpose();

@@ -86,7 +86,8 @@ TEST(PressurePlugin, IncludesTheEstimatedDvlExtrinsicsWhenTheyExist) {
   // What the dvl_velocity plugin registers when it estimates its extrinsics (a 2-degree error).
   const Mat3 R_est = k.meta().imu_T_dvl.R() * dvio::expSO3(Vec3(0.0, 2.0 * kDeg, 0.0));
   auto rot = std::make_shared<dvio::RotationVar>("dvl_velocity.R_DtoI", Quat(R_est));
-  auto tr = std::make_shared<dvio::Vec3Var>("dvl_velocity.p_ID", Vec3(0.1, 0.02, 0.25));
+  const Vec3 p_est(0.1, 0.02, 0.25);
+  auto tr = std::make_shared<dvio::Vec3Var>("dvl_velocity.p_ID", p_est);
   k.registerVariable(rot, Eigen::MatrixXd::Identity(3, 3) * 1e-4);
   k.registerVariable(tr, Eigen::MatrixXd::Identity(3, 3) * 1e-4);
   lp.plugin->setInstanceName("pressure");
@@ -104,9 +105,9 @@ TEST(PressurePlugin, IncludesTheEstimatedDvlExtrinsicsWhenTheyExist) {
   in.R_ItoG = R1;
   in.p_I = Vec3(1, 2, 0.5);
   in.R_DtoI = R_est;
-  in.p_ID = tr->value();
+  in.p_ID = p_est;  // (the variables themselves have moved with the update since)
   in.p_DP = k.meta().dvl_T_pressure.p;
-  in.z_ref = dvio::pressure::sensorHeight(Mat3::Identity(), Vec3::Zero(), R_est, tr->value(), in.p_DP);
+  in.z_ref = dvio::pressure::sensorHeight(Mat3::Identity(), Vec3::Zero(), R_est, p_est, in.p_DP);
   const auto out = dvio::pressure::evaluatePressure(in);
   ASSERT_EQ(k.last_H.cols(), 12);
   EXPECT_LT((k.last_H.block<1, 3>(0, 6) - out.H_R_DtoI).norm(), 1e-12);

@@ -10,4 +10,3 @@ dvio_add_test(test_visual_front_end
 dvio_add_test(test_visual_msckf_pipeline
   SOURCES test_pipeline.cpp
   LIBRARIES dvio_visual_msckf_core)
-dvio_add_test(zz_debug SOURCES zz_debug_nees.cpp LIBRARIES dvio_visual_msckf_core)

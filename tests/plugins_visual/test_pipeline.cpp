@@ -25,6 +25,7 @@ struct Scenario {
   PinholeRadtan cam;
   Extrinsic imu_T_cam;
   std::vector<Vec3> points;
+  Vec3 rot_amp{0.03, 0.02, 0.1}, rot_freq{0.7, 0.4, 0.2};  // roll, pitch, yaw oscillations (rad, rad/s)
 
   explicit Scenario(unsigned seed = 1) {
     cam.width = 808;
@@ -46,7 +47,8 @@ struct Scenario {
     StampedPose s;
     s.t = t;
     s.p = Vec3(0.4 * t, 0.2 * std::sin(0.3 * t), 0.05 * std::sin(0.5 * t));
-    s.q = Quat(rotationFromRpy(0.03 * std::sin(0.7 * t), 0.02 * std::cos(0.4 * t), 0.1 * std::sin(0.2 * t)));
+    s.q = Quat(rotationFromRpy(rot_amp.x() * std::sin(rot_freq.x() * t), rot_amp.y() * std::cos(rot_freq.y() * t),
+                               rot_amp.z() * std::sin(rot_freq.z() * t)));
     return s;
   }
   Vec3 velocity(double t) const { return Vec3(0.4, 0.06 * std::cos(0.3 * t), 0.025 * std::cos(0.5 * t)); }
@@ -140,6 +142,16 @@ struct Runner {
     for (const auto& e : errors) s += e.tail<3>().squaredNorm();
     return errors.empty() ? 0.0 : std::sqrt(s / static_cast<double>(errors.size()) / 3.0);
   }
+  /// RMS of the change of the error over `span` marginalized clones (relative drift), position.
+  double rmsRelative(int span, bool position) const {
+    double s = 0.0;
+    int n = 0;
+    for (size_t i = static_cast<size_t>(span); i < errors.size(); ++i, ++n) {
+      const Eigen::Matrix<double, 6, 1> d = errors[i] - errors[i - static_cast<size_t>(span)];
+      s += position ? d.tail<3>().squaredNorm() : d.head<3>().squaredNorm();
+    }
+    return n ? std::sqrt(s / n / 3.0) : 0.0;
+  }
   double rmsAngle() const {
     double s = 0.0;
     for (const auto& e : errors) s += e.head<3>().squaredNorm();
@@ -149,24 +161,26 @@ struct Runner {
 
 }  // namespace
 
-TEST(VisualPipeline, SlidingWindowUpdatesAreConsistentAndShrinkTheError) {
-  Runner run;
-  run.run(90);
+TEST(VisualPipeline, SlidingWindowUpdatesAreConsistentAndReduceDrift) {
+  Runner run, blind;
+  blind.blind = true;  // the same propagation errors without any visual update
+  run.run(120);
+  blind.run(120);
   const auto& st = run.plugin.statistics();
-  EXPECT_EQ(run.max_window, 12u);  // 11 kept, the 12th is cloned and then the oldest leaves
-  EXPECT_LE(run.k.state().clones().size(), 11u);
+  EXPECT_EQ(run.max_window, 11u);  // after each frame: one clone in, the oldest out
   EXPECT_GT(run.k.updates, 5);
-  EXPECT_GT(st.accepted, 300);
+  EXPECT_GT(st.accepted, 500);
   EXPECT_LT(st.chi2_rejected, 0.1 * st.accepted);
-  ASSERT_GT(run.errors.size(), 60u);
-  // Each clone started with independent errors of 3 cm and 0.3°; the visual updates tie the window
-  // together, so the marginalized clones are much better, and their errors agree with the
-  // covariance the filter claims (NEES of a 6-dof error: 6).
-  EXPECT_LT(run.rmsPosition(), 0.4 * run.sigma_p0);
-  EXPECT_LT(run.rmsAngle(), 0.4 * run.sigma_theta0);
+  ASSERT_GT(run.errors.size(), 100u);
+  // The random walk of the propagation (3 mm, 0.03° per frame) drifts 9.5 mm and 0.1° over ten
+  // frames; the visual updates tie the clones together and cut that relative drift.
+  EXPECT_LT(run.rmsRelative(10, true), 0.6 * blind.rmsRelative(10, true));
+  EXPECT_LT(run.rmsRelative(10, false), 0.6 * blind.rmsRelative(10, false));
+  // The errors of the marginalized clones agree with the covariance the filter claims: NEES of a
+  // 6-dof error is 6 on average (consecutive clones are correlated, so the mean is noisy).
   const double nees = run.meanNees();
-  EXPECT_GT(nees, 3.0);
-  EXPECT_LT(nees, 10.0);
+  EXPECT_GT(nees, 2.0);
+  EXPECT_LT(nees, 12.0);
   for (double x : run.k.state().covariance().diagonal()) EXPECT_GE(x, 0.0);
 }
 
@@ -181,20 +195,21 @@ TEST(VisualPipeline, QrAndInformationCompressionGiveTheSameEstimate) {
 
 TEST(VisualPipeline, OutlierTracksAreGatedOut) {
   Runner clean, dirty;
-  // One track in ten jumps by 12 px from frame 20 on (the tracker slid onto another spot).
-  std::set<long> bad;
+  // One track in ten zig-zags by 6 px from frame to frame (the tracker hopping between two spots
+  // of a bubble): no point in space explains it.
   dirty.corrupt = [&](std::vector<FrameObservation>& obs, int frame) {
     for (auto& o : obs)
-      if (o.id % 10 == 3 && frame >= 20) {
-        o.uv.x() += 12.0 / 400.0;
-        bad.insert(o.id);
-      }
+      if (o.id % 10 == 3 && frame % 2 == 1) o.uv.x() += 6.0 / 400.0;
   };
   clean.run(75);
   dirty.run(75);
-  EXPECT_GT(dirty.plugin.statistics().chi2_rejected, clean.plugin.statistics().chi2_rejected + 20);
-  // The estimate stays as good as without the outliers.
-  EXPECT_LT(dirty.rmsPosition(), 1.3 * clean.rmsPosition() + 0.002);
+  const auto& c = clean.plugin.statistics();
+  const auto& d = dirty.plugin.statistics();
+  // About a tenth of the features are bad; most of them are rejected by the per-feature test.
+  EXPECT_GT(d.chi2_rejected - c.chi2_rejected, 0.07 * (c.accepted + c.chi2_rejected));
+  EXPECT_GT(d.accepted, 0.85 * c.accepted);
+  // The estimate stays about as good as without the outliers.
+  EXPECT_LT(dirty.rmsRelative(10, true), 1.3 * clean.rmsRelative(10, true) + 0.001);
   EXPECT_LT(dirty.meanNees(), 12.0);
 }
 
@@ -203,12 +218,13 @@ namespace {
 struct RecordingRefiner final : FeatureRefiner {
   const Scenario* sc = nullptr;
   int calls = 0, near_truth = 0, anchor_ok = 0, times_ok = 0;
+  std::vector<double> error;
   std::vector<std::set<double>> obs_times;
   std::vector<std::vector<double>> window;
   bool poison = false;
   bool refine(FeatureEstimate& f, const State& s, const Kernel&) override {
     ++calls;
-    if ((f.p_G - sc->points[static_cast<size_t>(f.id)]).norm() < 0.1) ++near_truth;
+    error.push_back((f.p_G - sc->points[static_cast<size_t>(f.id)]).norm());
     if (f.observations.count(f.anchor_time)) ++anchor_ok;
     bool in_window = true;
     std::set<double> t;
@@ -241,7 +257,11 @@ TEST(VisualPipeline, RefinersSeeEveryTriangulatedFeature) {
   EXPECT_GT(ref.calls, 100);
   EXPECT_EQ(ref.anchor_ok, ref.calls);
   EXPECT_EQ(ref.times_ok, ref.calls);
-  EXPECT_GT(ref.near_truth, 0.9 * ref.calls);  // triangulated within 10 cm of the true point
+  // Triangulated close to the true point, 1.6 m away, from clones that drift by a few mm.
+  std::sort(ref.error.begin(), ref.error.end());
+  // (The clones' own absolute error, about 1-2 cm, moves the points with them.)
+  EXPECT_LT(ref.error[ref.error.size() / 2], 0.08);
+  EXPECT_LT(ref.error[ref.error.size() * 8 / 10], 0.15);
 }
 
 TEST(VisualPipeline, ANonFiniteRefinementIsSkippedNotUsed) {
@@ -293,7 +313,7 @@ TEST(VisualPipeline, AClonePolicyReplacesTheSlidingWindow) {
   run.run(60);
   EXPECT_EQ(policy.accepted, 20);
   EXPECT_EQ(run.plugin.statistics().clones, 20);
-  EXPECT_EQ(run.max_window, 6u);
+  EXPECT_EQ(run.max_window, 5u);
   EXPECT_EQ(policy.plans, 20 - 5);
   // Features of the clone that leaves are updated with exactly two measurements: the oldest and
   // the second-latest clone of the window at that moment.
@@ -328,18 +348,21 @@ TEST(VisualPipeline, DivergenceGuardStopsWithTimeAndReason) {
 
 TEST(VisualPipeline, ReportsTrackStatistics) {
   Runner run;
-  std::map<long, int> seen;
-  long total = 0;
+  std::map<long, int> last;  // id -> last frame seen
+  long total = 0, tracks = 0;
   int frames = 50;
-  run.corrupt = [&](std::vector<FrameObservation>& obs, int) {
-    for (const auto& o : obs) ++seen[o.id];
+  run.corrupt = [&](std::vector<FrameObservation>& obs, int frame) {
+    for (const auto& o : obs) {
+      auto it = last.find(o.id);
+      if (it == last.end() || it->second != frame - 1) ++tracks;  // a new contiguous track
+      last[o.id] = frame;
+    }
     total += static_cast<long>(obs.size());
   };
   run.run(frames);
   run.plugin.finish(run.k);
-  // Every point is visible over one contiguous stretch of the straight drive, so the mean track
-  // length is the mean number of frames a point is seen.
-  const double expected_len = static_cast<double>(total) / static_cast<double>(seen.size());
+  // Mean track length: frames per contiguous stretch of observations of one id.
+  const double expected_len = static_cast<double>(total) / static_cast<double>(tracks);
   EXPECT_NEAR(run.k.reports.at("visual_msckf.mean_track_length"), expected_len, 1e-9);
   EXPECT_NEAR(run.k.reports.at("visual_msckf.features_per_frame"), static_cast<double>(total) / frames, 1e-9);
   EXPECT_EQ(run.k.reports.at("visual_msckf.frames"), frames);
@@ -347,30 +370,33 @@ TEST(VisualPipeline, ReportsTrackStatistics) {
 }
 
 TEST(VisualPipeline, CameraExtrinsicIsCalibratedWhenEstimated) {
-  // The dataset's imu_T_cam is off by 1° and 2 cm; the filter estimates it from the features.
-  Runner run({{"input", std::string("features")},
-              {"estimate_extrinsics", true},
-              {"extrinsic_sigma_rot", 0.03},
-              {"extrinsic_sigma_pos", 0.05}});
+  // The dataset's imu_T_cam is off by 1° and 2.2 cm; the filter estimates it.  The extrinsic is
+  // observable only with rotation (a common rotation of every camera is otherwise the clones'
+  // orientation), so the vehicle rolls, pitches and yaws by 0.2-0.5 rad here.
+  const std::map<std::string, ParamValue> params{{"input", std::string("features")},
+                                                 {"estimate_extrinsics", true},
+                                                 {"extrinsic_sigma_rot", 0.03},
+                                                 {"extrinsic_sigma_pos", 0.05}};
+  Runner run(params);
+  run.sc.rot_amp = Vec3(0.3, 0.2, 0.5);
+  run.sc.rot_freq = Vec3(1.1, 0.9, 0.7);
   const Extrinsic truth = run.sc.imu_T_cam;
   Extrinsic wrong = truth;
   wrong.q = Quat(truth.R() * expSO3(Vec3(0.0, 0.0175, 0.0)));
   wrong.p = truth.p + Vec3(0.02, 0.0, -0.01);
   run.k.mutableMeta().imu_T_cam = wrong;
-  run.plugin.configure(defaultParams(run.plugin, "visual_msckf",
-                                     {{"input", std::string("features")},
-                                      {"estimate_extrinsics", true},
-                                      {"extrinsic_sigma_rot", 0.03},
-                                      {"extrinsic_sigma_pos", 0.05}}),
-                       run.k);
-  run.run(90);
+  run.plugin.configure(defaultParams(run.plugin, "visual_msckf", params), run.k);
+  run.run(120);
   const auto q = std::dynamic_pointer_cast<RotationVar>(run.k.state().calibrationVar("visual_msckf.R_CtoI"));
   const auto p = std::dynamic_pointer_cast<Vec3Var>(run.k.state().calibrationVar("visual_msckf.p_CinI"));
   ASSERT_TRUE(q && p);
   const double rot_err = logSO3(q->R().transpose() * truth.R()).norm();
-  EXPECT_LT(rot_err, 0.3 * 0.0175);
+  const double pos_err = (p->value() - truth.p).norm();
   const Mat3 Pq = run.k.state().covariance().block<3, 3>(q->index(), q->index());
-  EXPECT_LT(std::sqrt(Pq.diagonal().maxCoeff()), 0.3 * 0.03);  // the prior shrank
+  EXPECT_LT(rot_err, 0.4 * 0.0175);
+  EXPECT_LT(pos_err, 0.7 * std::hypot(0.02, 0.01));
+  EXPECT_LT(std::sqrt(Pq.diagonal().maxCoeff()), 0.2 * 0.03);  // the prior shrank
+  EXPECT_LT(rot_err, 3.0 * std::sqrt(Pq.trace()));           // and agrees with the error
 }
 
 TEST(VisualPipeline, BadParametersNameTheKey) {

@@ -269,7 +269,7 @@ TEST(SdkHeading, TemplatePluginLowersTheYawErrorOfCase6) {
   // The heading stream was read and used: 10 Hz over the run after initialization, nearly all accepted.
   const double received = reported(b.out, "heading.received"), accepted = reported(b.out, "heading.accepted");
   EXPECT_GT(received, 1000.0) << b.out;
-  EXPECT_GT(accepted, 0.95 * received) << b.out;
+  EXPECT_GT(accepted, 0.9 * received) << b.out;  // a 95 % gate rejects about 5 %
   EXPECT_LT(reported(b.out, "heading.rms_residual_rad"), 3.0 * 0.01) << b.out;
   EXPECT_TRUE(std::isnan(reported(a.out, "heading.received"))) << a.out;
 }

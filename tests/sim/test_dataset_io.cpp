@@ -209,6 +209,24 @@ TEST(DatasetIo, DirectoryRoundTripKeepsEveryField) {
     EXPECT_EQ(simtest::readBytes(dir + "/" + f), simtest::readBytes(dir2 + "/" + f)) << f;
 }
 
+TEST(DatasetIo, RewritingAFolderRemovesStaleStandardFiles) {
+  const std::string dir = simtest::freshDir("stale");
+  writeDatasetDirectory(sampleDataset(), dir);
+  ASSERT_TRUE(fs::exists(dir + "/camera.csv"));
+  Dataset b = sampleDataset();
+  b.streams.erase(mtype::kCamera);
+  b.streams.erase(mtype::kDvlBeams);
+  b.groundtruth.clear();
+  writeDatasetDirectory(b, dir);
+  EXPECT_FALSE(fs::exists(dir + "/camera.csv"));
+  EXPECT_FALSE(fs::exists(dir + "/dvl_beams.csv"));
+  EXPECT_FALSE(fs::exists(dir + "/groundtruth.tum"));
+  EXPECT_TRUE(fs::exists(dir + "/features.csv"));
+  const Dataset r = readDatasetDirectory(dir);
+  EXPECT_EQ(r.streams.count(mtype::kCamera), 0u);
+  EXPECT_TRUE(r.groundtruth.empty());
+}
+
 TEST(DatasetIo, PluginReadersAddStreams) {
   const std::string dir = simtest::freshDir("plugin_reader");
   writeDatasetDirectory(sampleDataset(), dir);

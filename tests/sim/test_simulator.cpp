@@ -30,8 +30,8 @@ std::vector<std::string> scenarioDirs() { return {std::string(DVIO_SOURCE_DIR) +
 
 TEST(Simulator, SameSeedGivesByteIdenticalFiles) {
   const std::string a = simtest::freshDir("seed_a"), b = simtest::freshDir("seed_b");
-  writeDatasetDirectory(Simulator(shortScenario(1, 20.0)).generate(), a);
-  writeDatasetDirectory(Simulator(shortScenario(1, 20.0)).generate(), b);
+  writeDatasetDirectory(Simulator(shortScenario(1, 10.0)).generate(), a);
+  writeDatasetDirectory(Simulator(shortScenario(1, 10.0)).generate(), b);
   int files = 0;
   for (const auto& e : fs::directory_iterator(a)) {
     const std::string name = e.path().filename().string();

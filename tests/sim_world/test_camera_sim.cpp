@@ -118,16 +118,19 @@ TEST(CameraSimulator, ProjectedSurfacePointLandsWhereRendered) {
   const CameraSimulator sim_on(on, cam, ext, cp, 1), sim_off(off, cam, ext, cp, 1);
   const cv::Mat img_on = sim_on.render(q, p, 5), img_off = sim_off.render(q, p, 5);
 
+  double worst = 0.0;
   for (size_t k = 0; k < markers.size(); ++k) {
     const Vec3 pG(markers[k].x, markers[k].y, base.iceZ(markers[k].x, markers[k].y));
     const Vec3 pc = pointInCamera(pG, q, p, ext);
     const Eigen::Vector2d expected = cam.project(Eigen::Vector2d(pc.x() / pc.z(), pc.y() / pc.z()));
     const Centroid c = centroid(img_on, img_off, expected.x(), expected.y(), 12);
     ASSERT_GT(c.mass, 100.0) << "marker " << k << " not drawn";
+    worst = std::max(worst, std::hypot(c.u - expected.x(), c.v - expected.y()));
     EXPECT_LT(std::hypot(c.u - expected.x(), c.v - expected.y()), 0.5)
         << "marker " << k << " at (" << c.u << ", " << c.v << ") expected (" << expected.x() << ", "
         << expected.y() << ")";
   }
+  RecordProperty("worst_marker_error_px", std::to_string(worst));
 }
 
 TEST(CameraSimulator, LampModelOnKnownGeometry) {

@@ -6,6 +6,7 @@
 #include <boost/math/distributions/chi_squared.hpp>
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace dvio::visual {
 
@@ -127,8 +128,10 @@ FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector
   if (!linearize(p_G, obs, Hx_, Hf_, rf_)) return FeatureVerdict::RejectedProjection;
   const int m = static_cast<int>(rf_.size());
   const int nobs = static_cast<int>(obs.size());
+  const int mo = m - 3;
+  if (mo < 1) return FeatureVerdict::TooFewObservations;
 
-  // Innovation covariance before projection, M = H_x P H_xᵀ, using the block structure of H_x
+  // Innovation covariance before projection, A = H_x P H_xᵀ + I, using the block structure of H_x
   // (each observation touches its clone's 6 columns and the extrinsic's 6).
   G_.resize(m, cols_);
   for (int j = 0; j < nobs; ++j) {
@@ -146,16 +149,21 @@ FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector
       M_.block<2, 2>(2 * l, 2 * j) = b.transpose();
     }
   }
+  M_.diagonal().array() += 1.0;
 
-  // Keep the residual and Jacobian before the projection for the information form.
-  const int mo = nullspaceProject(Hf_, Hx_, rf_, &M_);
-  if (mo < 1) return FeatureVerdict::TooFewObservations;
-
-  // Chi-square test of Eq. 10: rₒᵀ (Hₒ P Hₒᵀ + I)⁻¹ rₒ against the dof = 2n - 3 quantile.
-  Eigen::MatrixXd S = M_.bottomRightCorner(mo, mo);
-  S.diagonal().array() += 1.0;
-  const auto ro = rf_.tail(mo);
-  const double chi2 = ro.dot(S.llt().solve(ro));
+  // Chi-square test of Eq. 10 without forming N: with A = H_x P H_xᵀ + I and Π = N Nᵀ the
+  // projector onto the left nullspace of H_f,
+  //   rₒᵀ (Nᵀ A N)⁻¹ rₒ = rᵀ A⁻¹ r - bᵀ C⁻¹ b,  b = H_fᵀ A⁻¹ r,  C = H_fᵀ A⁻¹ H_f,
+  // which equals rₒᵀ (Hₒ P Hₒᵀ + I)⁻¹ rₒ for rₒ = Nᵀ r, Hₒ = Nᵀ H_x (dof = 2n - 3).
+  llt_.compute(M_);
+  if (llt_.info() != Eigen::Success) return FeatureVerdict::RejectedProjection;
+  Y_.resize(m, 4);
+  Y_.col(0) = rf_;
+  Y_.rightCols<3>() = Hf_;
+  llt_.solveInPlace(Y_);
+  const Eigen::Vector3d bvec = Hf_.transpose() * Y_.col(0);
+  const Mat3 C = Hf_.transpose() * Y_.rightCols<3>();
+  const double chi2 = rf_.dot(Y_.col(0)) - bvec.dot(C.ldlt().solve(bvec));
   const double thr = opt_.chi2_multiplier * chi2_.quantile(mo);
   if (stats) {
     stats->chi2 = chi2;
@@ -163,22 +171,26 @@ FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector
     stats->dof = mo;
   }
   if (opt_.gate && !(chi2 <= thr)) return FeatureVerdict::RejectedChi2;
-
-  // Stack the projected rows.
-  ensureCapacity(rows_ + mo);
-  H_.middleRows(rows_, mo) = Hx_.bottomRows(mo);
-  r_.segment(rows_, mo) = ro;
-  rows_ += mo;
   ++features_;
 
-  // Information form: Hₒᵀ Hₒ = H_xᵀ H_x - Tᵀ T with T = Q₁ᵀ H_x the first 3 projected rows (Q is
-  // orthogonal); H_xᵀ H_x is block sparse.  Likewise Hₒᵀ rₒ = H_xᵀ r - Tᵀ (Q₁ᵀ r).
+  // Information form of the projected rows: Hₒᵀ Hₒ = H_xᵀ Π H_x = H_xᵀ H_x - Tᵀ T with
+  // T = L⁻¹ H_fᵀ H_x and L Lᵀ = H_fᵀ H_f; likewise Hₒᵀ rₒ = H_xᵀ r - Tᵀ L⁻¹ H_fᵀ r.  H_xᵀ H_x is
+  // block diagonal per clone (plus the extrinsic), and the Tᵀ T of all features is one product
+  // at compression time.
+  const Eigen::LLT<Mat3> F(Hf_.transpose() * Hf_);
+  Eigen::Matrix<double, 3, Eigen::Dynamic>& T = Tbuf_;
+  T.setZero(3, cols_);
+  Eigen::Vector3d tr = Eigen::Vector3d::Zero();
   for (int j = 0; j < nobs; ++j) {
     const ObsJacobian& J = jac_[static_cast<size_t>(j)];
     const int c = 6 * J.slot;
+    const Eigen::Matrix<double, 2, 3> hf = Hf_.middleRows<2>(2 * j);
+    T.middleCols<6>(c).noalias() += hf.transpose() * J.J_clone;
+    tr.noalias() += hf.transpose() * J.r;
     Lambda_.block<6, 6>(c, c).noalias() += J.J_clone.transpose() * J.J_clone;
     eta_.segment<6>(c).noalias() += J.J_clone.transpose() * J.r;
     if (with_ext_) {
+      T.middleCols<6>(ext_col_).noalias() += hf.transpose() * J.J_ext;
       const Eigen::Matrix<double, 6, 6> ce = J.J_ext.transpose() * J.J_clone;  // (ext, clone)
       Lambda_.block<6, 6>(ext_col_, c) += ce;
       Lambda_.block<6, 6>(c, ext_col_) += ce.transpose();
@@ -186,9 +198,21 @@ FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector
       eta_.segment<6>(ext_col_).noalias() += J.J_ext.transpose() * J.r;
     }
   }
-  const int nt = m - mo;
-  Lambda_.selfadjointView<Eigen::Lower>().rankUpdate(Hx_.topRows(nt).transpose(), -1.0);
-  eta_.noalias() -= Hx_.topRows(nt).transpose() * rf_.head(nt);
+  F.matrixL().solveInPlace(T);
+  F.matrixL().solveInPlace(tr);
+  eta_.noalias() -= T.transpose() * tr;
+  if (Tall_.cols() != cols_) Tall_.resize(Tall_.rows(), cols_);
+  if (Tall_.rows() < 3 * features_) Tall_.conservativeResize(std::max(3 * features_, 2 * static_cast<int>(Tall_.rows()) + 48), cols_);
+  Tall_.middleRows<3>(3 * (features_ - 1)) = T;
+
+  // The projected rows themselves (Eq. 10) for the QR compression and for inspection.
+  if (opt_.stack) {
+    nullspaceProject(Hf_, Hx_, rf_);
+    ensureCapacity(rows_ + mo);
+    H_.middleRows(rows_, mo) = Hx_.bottomRows(mo);
+    r_.segment(rows_, mo) = rf_.tail(mo);
+  }
+  rows_ += mo;
   return FeatureVerdict::Accepted;
 }
 
@@ -199,6 +223,7 @@ void MsckfUpdateBuilder::compress(Compression method, Eigen::MatrixXd& Hc, Eigen
     return;
   }
   if (method == Compression::Qr) {
+    if (!opt_.stack) throw std::logic_error("QR compression needs MsckfUpdateOptions::stack");
     if (rows_ <= cols_) {  // nothing to gain
       Hc = H_.topRows(rows_);
       rc = r_.head(rows_);
@@ -214,6 +239,7 @@ void MsckfUpdateBuilder::compress(Compression method, Eigen::MatrixXd& Hc, Eigen
   // yaw) and keeps |L_ij| <= 1.  Hc = Lᵀ P and rc = L⁻¹ P η satisfy Hcᵀ Hc = Λ, Hcᵀ rc = η.
   const int n = cols_;
   Eigen::MatrixXd A = Lambda_.selfadjointView<Eigen::Lower>();
+  if (features_ > 0) A.noalias() -= Tall_.topRows(3 * features_).transpose() * Tall_.topRows(3 * features_);
   std::vector<int> perm(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) perm[static_cast<size_t>(i)] = i;
   const double tol = 1e-10 * std::max(A.diagonal().maxCoeff(), 0.0);

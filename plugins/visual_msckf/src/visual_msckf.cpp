@@ -97,6 +97,7 @@ void VisualMsckf::configure(const Params& p, Kernel& kernel) {
   update_opt_.chi2_percentile = fraction("chi2_percentile");
   update_opt_.chi2_multiplier = positive("chi2_multiplier");
   compression_ = p.get<std::string>("compression") == "qr" ? Compression::Qr : Compression::Information;
+  update_opt_.stack = compression_ == Compression::Qr;  // the information form needs no rows
   estimate_extrinsics_ = p.get<bool>("estimate_extrinsics");
   ext_sigma_rot_ = positive("extrinsic_sigma_rot");
   ext_sigma_pos_ = positive("extrinsic_sigma_pos");

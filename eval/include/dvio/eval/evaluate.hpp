@@ -72,7 +72,15 @@ struct EvalResult {
 
   bool has_nees = false;
   NeesResult nees;
+
+  /// Non-fatal caveat about the figures (e.g. an se3/sim3 fit on a nearly straight window), empty
+  /// if none; the table and the JSON carry it.
+  std::string warning;
 };
+
+/// Below this ratio of the second to the largest principal variance of the window's ground-truth
+/// positions, an se3/sim3 fit is flagged: the rotation about the path is then set by noise.
+inline constexpr double kStraightWindowRatio = 1e-3;
 
 /// Associates, aligns and measures.  `cov` (optional) holds the estimate's marginal pose
 /// covariances for NEES.  Throws dvio::InputError naming the trajectory at fault when nothing

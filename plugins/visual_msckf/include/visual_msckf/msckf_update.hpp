@@ -12,6 +12,7 @@
 // information factor) into at most as many rows as state columns, handed to Kernel::update with R=I.
 #pragma once
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <utility>
 #include <vector>
@@ -60,6 +61,9 @@ struct MsckfUpdateOptions {
   double chi2_percentile = 0.95;
   double chi2_multiplier = 1.0;
   bool gate = true;
+  /// Keep the projected rows Nᵀ H_x, Nᵀ r (needed by Compression::Qr and stackedH()); the
+  /// information form needs only their products.
+  bool stack = true;
 };
 
 /// Builds the visual update of one filter step.  Column layout: 6 per clone ([δθ, δp], in the
@@ -85,9 +89,9 @@ class MsckfUpdateBuilder {
   FeatureVerdict addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
                             FeatureStats* stats = nullptr);
 
-  /// The stacked (uncompressed) system.
-  Eigen::Ref<const Eigen::MatrixXd> stackedH() const { return H_.topRows(rows_); }
-  Eigen::Ref<const Eigen::VectorXd> stackedR() const { return r_.head(rows_); }
+  /// The stacked (uncompressed) system (with Options::stack).
+  Eigen::Ref<const Eigen::MatrixXd> stackedH() const { return H_.topRows(opt_.stack ? rows_ : 0); }
+  Eigen::Ref<const Eigen::VectorXd> stackedR() const { return r_.head(opt_.stack ? rows_ : 0); }
 
   /// Compressed system with noise covariance I: Hcᵀ Hc = Hᵀ H and Hcᵀ rc = Hᵀ r.
   void compress(Compression method, Eigen::MatrixXd& Hc, Eigen::VectorXd& rc) const;
@@ -125,8 +129,11 @@ class MsckfUpdateBuilder {
   Eigen::VectorXd eta_;
   // per-feature scratch, reused
   std::vector<ObsJacobian> jac_;
-  Eigen::MatrixXd Hx_, Hf_, M_, G_;
+  Eigen::MatrixXd Hx_, Hf_, M_, G_, Y_;
   Eigen::VectorXd rf_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> Tbuf_;
+  Eigen::MatrixXd Tall_;  ///< the T = L⁻¹ H_fᵀ H_x rows of every accepted feature
 };
 
 }  // namespace dvio::visual

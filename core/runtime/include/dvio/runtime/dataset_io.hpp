@@ -21,7 +21,9 @@ void writeMeta(const std::string& path, const DatasetMeta& meta);
 Dataset readDatasetDirectory(const std::string& dir, const std::vector<MeasurementReader>& extra_readers = {});
 
 /// Writes meta.yaml and the CSV files of `ds` (camera images are the writer's business: camera.csv
-/// lists CameraFrame::path as given).  Streams of types the format does not define are not written.
+/// lists CameraFrame::path as given).  Streams of types the format does not define are not written;
+/// standard files (dvl.csv, camera.csv, ...) left in `dir` by an earlier write and absent from
+/// `ds` are removed, so the folder holds exactly `ds`.
 void writeDatasetDirectory(const Dataset& ds, const std::string& dir);
 
 struct DatasetWriteOptions {

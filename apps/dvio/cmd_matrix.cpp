@@ -1,0 +1,358 @@
+// `dvio matrix CONFIG...`: every case on every dataset (or seed), each run a separate `dvio run`
+// child of this same binary, at most --jobs at a time; then the paper's Table II (Sec. V-B: ATE
+// RMSE in X, Y and X-Y after aligning over the first 90 s), a CSV row per run and the two figures
+// of Fig. 6.  A run that diverges, is rejected, crashes or times out is a row saying why; the matrix
+// itself goes on.  With --baseline it is also the regression check of tests/regression.
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <set>
+#include <thread>
+
+#include "commands.hpp"
+#include "dvio/error.hpp"
+#include "dvio/eval/evaluate.hpp"
+#include "dvio/eval/plot.hpp"
+#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/runtime/trajectory_io.hpp"
+#include "matrix_baseline.hpp"
+#include "matrix_common.hpp"
+#include "matrix_report.hpp"
+
+namespace dvio::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct MatrixOptions {
+  std::vector<std::string> configs, data, sets;
+  std::string seeds, camera, scenario = "icewater", out;
+  double duration = 0.0, timeout = 0.0;
+  int jobs = 0;
+  std::string align = "se3";
+  double align_window = 90.0;
+  std::string baseline, baseline_scenario, write_baseline;
+};
+
+struct DatasetSpec {
+  std::string label;  ///< "seed 3", a folder's name, or the URI
+  std::string spec;   ///< what `dvio run --data` gets (an absolute folder or a URI)
+  std::string file;   ///< file-safe label
+};
+
+std::vector<DatasetSpec> datasetsOf(const MatrixOptions& o) {
+  std::vector<DatasetSpec> out;
+  if (!o.data.empty()) {
+    std::set<std::string> files;
+    for (const auto& d : o.data) {
+      DatasetSpec s;
+      if (fs::is_directory(d)) {
+        s.spec = fs::absolute(d).lexically_normal().string();
+        std::string name = fs::path(s.spec).filename().string();
+        s.label = name.empty() ? s.spec : name;
+      } else if (d.find(':') != std::string::npos) {
+        s.spec = d;
+        s.label = d;
+      } else {
+        throw InputError(fmt::format("--data {}: no such dataset folder (nor a scheme:... URI).", d));
+      }
+      s.file = fileSafe(s.label);
+      for (int k = 2; files.count(s.file); ++k) s.file = fileSafe(s.label) + "_" + std::to_string(k);
+      files.insert(s.file);
+      out.push_back(s);
+    }
+    return out;
+  }
+  for (long seed : parseSeeds(o.seeds.empty() ? "1" : o.seeds)) {
+    DatasetSpec s;
+    s.spec = syntheticUri(o.scenario, seed, o.duration, o.camera);
+    s.label = fmt::format("seed {}", seed);
+    s.file = fmt::format("seed{}", seed);
+    out.push_back(s);
+  }
+  return out;
+}
+
+/// The ground truth of each dataset as a TUM file: a folder's groundtruth.tum, or the in-process
+/// simulation of a URI written to OUT/groundtruth/ (so `dvio eval` can be pointed at it).
+struct GroundTruth {
+  std::string path;   ///< "" when the dataset has none
+  std::string error;  ///< why, when it could not be had
+};
+
+GroundTruth groundTruthOf(const DatasetSpec& d, const fs::path& out) {
+  GroundTruth g;
+  try {
+    if (fs::is_directory(d.spec)) {
+      const fs::path p = fs::path(d.spec) / "groundtruth.tum";
+      if (fs::is_regular_file(p)) g.path = p.string();
+      else g.error = p.string() + " does not exist";
+      return g;
+    }
+    const Dataset ds = openDataset(d.spec);
+    if (ds.groundtruth.empty()) {
+      g.error = "the dataset has no ground truth";
+      return g;
+    }
+    const fs::path p = out / "groundtruth" / (d.file + ".tum");
+    writeTum(p.string(), ds.groundtruth);
+    g.path = p.string();
+  } catch (const std::exception& e) {
+    g.error = e.what();
+  }
+  return g;
+}
+
+std::string describeDatasets(const MatrixOptions& o, const std::vector<DatasetSpec>& ds) {
+  if (!o.data.empty()) {
+    std::string s = "Datasets: ";
+    for (std::size_t i = 0; i < ds.size(); ++i) s += (i ? ", " : "") + ds[i].spec;
+    return s + ".";
+  }
+  return fmt::format("Datasets: seeds {} of the synthetic '{}' scenario ({}, camera {}).",
+                     o.seeds.empty() ? "1" : o.seeds, o.scenario,
+                     o.duration > 0.0 ? fmt::format("first {:g} s", o.duration) : std::string("full length"),
+                     o.camera.empty() ? std::string("as the scenario sets it") : o.camera);
+}
+
+void checkScenarioMatches(const BaselineScenario& sc, const MatrixOptions& o, const std::string& file) {
+  std::vector<std::string> diffs;
+  if (!o.data.empty()) diffs.push_back("this matrix ran on --data, the baseline on seeds");
+  if (parseSeeds(o.seeds.empty() ? "1" : o.seeds) != parseSeeds(sc.seeds, file + " seeds"))
+    diffs.push_back(fmt::format("seeds {} here, {} there", o.seeds.empty() ? "1" : o.seeds, sc.seeds));
+  if (std::abs(o.duration - sc.duration) > 1e-9)
+    diffs.push_back(fmt::format("duration {:g} s here, {:g} s there", o.duration, sc.duration));
+  if (o.camera != sc.camera)
+    diffs.push_back(fmt::format("camera '{}' here, '{}' there", o.camera, sc.camera));
+  if (!diffs.empty()) {
+    std::string s;
+    for (std::size_t i = 0; i < diffs.size(); ++i) s += (i ? "; " : "") + diffs[i];
+    throw UsageError(fmt::format("--baseline {}: scenario '{}' was recorded on other data ({}).", file, sc.name, s));
+  }
+}
+
+std::string pickScenario(const Baseline& b, const std::string& wanted, const std::string& file) {
+  if (!wanted.empty()) {
+    if (!b.find(wanted)) {
+      std::string names;
+      for (const auto& s : b.scenarios) names += (names.empty() ? "" : ", ") + s.name;
+      throw UsageError(fmt::format("--baseline-scenario {}: {} has no such scenario (it has: {}).", wanted, file,
+                                   names.empty() ? "none" : names));
+    }
+    return wanted;
+  }
+  if (b.scenarios.size() != 1)
+    throw UsageError(fmt::format("--baseline {}: the file has {} scenarios; name one with --baseline-scenario.", file,
+                                 b.scenarios.size()));
+  return b.scenarios.front().name;
+}
+
+}  // namespace
+
+Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
+  auto o = std::make_shared<MatrixOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "matrix",
+      "Run several case configs on one or more datasets (or seeds of the synthetic scenario), each run a separate "
+      "process, and write the paper's Table II (table.md), table.csv, trajectories.png and errors.png");
+  sub->add_option("configs", o->configs, "Case configs (YAML), e.g. configs/case*.yaml")->required();
+  CLI::Option* data = sub->add_option("--data", o->data, "Dataset folder or URI (repeatable)");
+  sub->add_option("--seeds", o->seeds,
+                  "Seeds of the synthetic scenario, e.g. 1-5 or 1,3,7 (default 1; runs synthetic:SCENARIO?seed=N)")
+      ->excludes(data);
+  sub->add_option("--duration", o->duration, "With --seeds: seconds of the scenario (default: all of it)")
+      ->check(CLI::PositiveNumber)
+      ->excludes(data);
+  sub->add_option("--camera", o->camera, "With --seeds: camera mode of the synthetic data")
+      ->check(CLI::IsMember({"features", "render", "none"}))
+      ->excludes(data);
+  sub->add_option("--scenario", o->scenario, "With --seeds: the synthetic scenario")->capture_default_str()->excludes(data);
+  sub->add_option("--jobs,-j", o->jobs, "Runs at a time (default: the number of cores)")->check(CLI::Range(1, 1024));
+  sub->add_option("--timeout", o->timeout, "Wall-clock limit of one run in seconds (0 = none); a run over it fails")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--set", o->sets, "Override a key in every case: key.path=value (repeatable; '~' removes it)");
+  sub->add_option("--align", o->align, "Alignment for the ATE (as `dvio run`)")
+      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
+      ->capture_default_str();
+  sub->add_option("--align-window", o->align_window, "Alignment window from the start (s; the paper: 90)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--out", o->out, "Output folder (table.md, table.csv, trajectories.png, errors.png, runs/)")
+      ->required();
+  sub->add_option("--baseline", o->baseline,
+                  "Compare with a regression baseline (tests/regression/baseline.yaml); exit 1 on a regression");
+  sub->add_option("--baseline-scenario", o->baseline_scenario, "Scenario of the baseline file to compare with or write");
+  sub->add_option("--write-baseline", o->write_baseline,
+                  "Record these results as the baseline scenario in this file (scripts/regenerate-baseline.sh)");
+  sub->add_flag("--quiet,-q", g.quiet, "No progress and no table on stdout");
+
+  Command c;
+  c.sub = sub;
+  c.run = [o, &g]() -> int {
+    const std::vector<DatasetSpec> datasets = datasetsOf(*o);
+    // Cases are named after their file (case06.yaml -> case06), the columns of Table II.
+    std::vector<std::string> names;
+    for (const auto& cfg : o->configs) {
+      const std::string name = fs::path(cfg).stem().string();
+      for (const auto& n : names)
+        if (n == name) throw UsageError(fmt::format("two configs are named '{}': case names must be unique.", name));
+      names.push_back(name);
+    }
+    std::optional<Baseline> baseline;
+    std::string scenario;
+    if (!o->baseline.empty()) {
+      baseline = readBaseline(o->baseline);
+      scenario = pickScenario(*baseline, o->baseline_scenario, o->baseline);
+      checkScenarioMatches(*baseline->find(scenario), *o, o->baseline);
+    }
+
+    const fs::path out = fs::absolute(o->out);
+    fs::create_directories(out / "groundtruth");
+    const std::string exe = selfExecutable();
+    std::vector<MatrixCell> cells;
+    std::vector<ChildSpec> specs;
+    std::vector<std::size_t> cell_dataset;
+    for (std::size_t ci = 0; ci < o->configs.size(); ++ci)
+      for (std::size_t di = 0; di < datasets.size(); ++di) {
+        const fs::path dir = out / "runs" / fileSafe(names[ci]) / datasets[di].file;
+        fs::create_directories(dir);
+        for (const char* f : {"traj.tum", "run.json"}) fs::remove(dir / f);
+        MatrixCell cell;
+        cell.case_name = names[ci];
+        cell.config = fs::absolute(o->configs[ci]).lexically_normal().string();
+        cell.dataset_label = datasets[di].label;
+        cell.dataset = datasets[di].spec;
+        cell.trajectory = (dir / "traj.tum").string();
+        ChildSpec s;
+        s.argv = {exe,     "run",         cell.config, "--data",       cell.dataset,
+                  "--out", "traj.tum",    "--json",    "run.json",     "--quiet",
+                  "--align", o->align,    "--align-window", fmt::format("{}", o->align_window)};
+        for (const auto& set : o->sets) {
+          s.argv.push_back("--set");
+          s.argv.push_back(set);
+        }
+        s.cwd = dir.string();
+        s.stdout_path = (dir / "stdout.log").string();
+        s.stderr_path = (dir / "stderr.log").string();
+        s.timeout_s = o->timeout;
+        cells.push_back(cell);
+        specs.push_back(s);
+        cell_dataset.push_back(di);
+      }
+
+    // The ground truth is simulated here while the children run (it is the same deterministic
+    // simulation the children make in process).
+    std::vector<GroundTruth> gts(datasets.size());
+    std::thread gt_thread([&] {
+      for (std::size_t di = 0; di < datasets.size(); ++di) gts[di] = groundTruthOf(datasets[di], out);
+    });
+
+    const int jobs = o->jobs > 0 ? o->jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    ProgressLine progress(showProgress(g.quiet), "matrix", specs.size());
+    std::vector<ChildOutcome> outcomes(specs.size());
+    std::size_t failed = 0;
+    runChildren(
+        specs, jobs,
+        [&](std::size_t i, const ChildOutcome& oc) {
+          outcomes[i] = oc;
+          failed += oc.ok() ? 0 : 1;
+        },
+        [&](std::size_t done, std::size_t running) { progress.update(done, failed, running); });
+    progress.finish();
+    gt_thread.join();
+
+    eval::EvalOptions eo;
+    eo.align = eval::parseAlignMode(o->align);
+    eo.align_window = o->align_window;
+    std::map<std::string, std::vector<StampedPose>> gt_cache;
+    const std::string plot_dataset = datasets.front().label;
+    for (std::size_t i = 0; i < cells.size(); ++i) {
+      MatrixCell& cell = cells[i];
+      const fs::path dir = fs::path(specs[i].cwd);
+      const RunRecord rec = readRunJson((dir / "run.json").string());
+      cell.verdict = judgeRun(outcomes[i], o->timeout, rec, readTextFile(specs[i].stderr_path));
+      cell.run_seconds = rec.wall_seconds;
+      const GroundTruth& gt = gts[cell_dataset[i]];
+      cell.groundtruth = gt.path;
+      if (!cell.verdict.ok) continue;
+      if (gt.path.empty()) {
+        cell.eval_note = gt.error;
+        continue;
+      }
+      try {
+        auto it = gt_cache.find(gt.path);
+        if (it == gt_cache.end()) it = gt_cache.emplace(gt.path, readTum(gt.path)).first;
+        eval::EvalOptions e = eo;
+        e.gt_name = gt.path;
+        e.est_name = cell.trajectory;
+        cell.ate = eval::evaluate(it->second, readTum(cell.trajectory), e);
+        // Per-pose errors are kept only where they are drawn (they are large on long runs).
+        if (cell.dataset_label != plot_dataset) cell.ate->poses.clear();
+      } catch (const Error& e) {
+        cell.eval_note = e.what();
+      }
+    }
+
+    MatrixInfo info;
+    info.cases = names;
+    for (const auto& d : datasets) info.datasets.push_back(d.label);
+    info.datasets_line = describeDatasets(*o, datasets);
+    info.alignment_line =
+        o->align == "none"
+            ? std::string("Estimates are not aligned.")
+            : fmt::format("Each estimate is aligned to the ground truth with {} over the first {:g} s (paper Sec. V-B).",
+                          o->align, o->align_window);
+    writeTextFile((out / "table.md").string(), formatMatrixMarkdown(info, cells));
+    writeTextFile((out / "table.csv").string(), formatMatrixCsv(cells));
+    eval::writeImage((out / "trajectories.png").string(), drawMatrixTrajectories(info, cells, plot_dataset));
+    eval::writeImage((out / "errors.png").string(), drawMatrixErrors(info, cells, plot_dataset));
+
+    std::size_t n_failed = 0;
+    for (const auto& cell : cells) n_failed += cell.verdict.ok ? 0 : 1;
+    if (!g.quiet) {
+      std::cout << formatTableII(info, cells) << "\n";
+      for (const auto& cell : cells)
+        if (!cell.verdict.ok) std::cout << fmt::format("{} on {}: {}\n", cell.case_name, cell.dataset_label, cell.verdict.message);
+      std::cout << fmt::format("{} runs ({} failed); wrote {}/table.md, table.csv, trajectories.png, errors.png\n",
+                               cells.size(), n_failed, out.string());
+    }
+
+    const std::vector<CaseResult> results = caseResults(info, cells);
+    if (!o->write_baseline.empty()) {
+      Baseline b;
+      if (fs::exists(o->write_baseline)) b = readBaseline(o->write_baseline);
+      const std::string name = o->baseline_scenario.empty() ? std::string("default") : o->baseline_scenario;
+      BaselineScenario* sc = b.find(name);
+      if (!sc) {
+        BaselineScenario fresh;
+        fresh.name = name;
+        fresh.all_cases = false;
+        fresh.cases = names;
+        fresh.timeout = o->timeout;
+        b.scenarios.push_back(fresh);
+        sc = &b.scenarios.back();
+      }
+      sc->seeds = o->seeds.empty() ? "1" : o->seeds;
+      sc->duration = o->duration;
+      sc->camera = o->camera;
+      sc->expect = baselineEntries(results);
+      writeTextFile(o->write_baseline, formatBaseline(b));
+      if (!g.quiet) std::cout << fmt::format("wrote the baseline scenario '{}' to {}\n", name, o->write_baseline);
+    }
+    if (baseline) {
+      const BaselineCheck check = compareWithBaseline(results, *baseline->find(scenario), baseline->tolerance);
+      // The verdict goes to stdout even with --quiet: it is what the caller asked for.
+      std::cout << check.report(scenario);
+      if (!check.passed()) return 1;
+    }
+    return 0;
+  };
+  return c;
+}
+
+}  // namespace dvio::app

@@ -1,0 +1,214 @@
+// `dvio sweep`: a parameter sweep over the cartesian product of --grid axes times seeds (PRODUCT.md
+// §3).  Each run is a `dvio run` child in its own folder keyed by a hash of its configuration and
+// dataset, so a rerun skips the finished runs; `--emit slurm` writes the same runs as an sbatch job
+// array instead, and `--collect DIR` merges whatever has finished into results.csv.
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "commands.hpp"
+#include "dvio/error.hpp"
+#include "dvio/runtime/estimator.hpp"
+#include "matrix_common.hpp"
+#include "sweep_plan.hpp"
+
+namespace dvio::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct SweepOptions {
+  std::string base, out, collect, emit, seeds, camera, scenario = "icewater";
+  std::vector<std::string> grid, sets, data, sbatch;
+  double duration = 0.0, timeout = 0.0;
+  int jobs = 0;
+  std::string align = "se3";
+  double align_window = 90.0;
+  bool retry_failed = false;
+};
+
+/// results.csv and summary.md from whatever has finished; returns the number of missing runs.
+std::size_t collect(const std::string& dir, const SweepPlan& plan, bool print, bool quiet) {
+  std::vector<SweepResult> results;
+  results.reserve(plan.runs.size());
+  for (const auto& r : plan.runs) results.push_back(collectRun(dir, r));
+  writeTextFile((fs::path(dir) / "results.csv").string(), formatResultsCsv(plan, results));
+  const std::string summary = formatSweepSummary(plan, results);
+  writeTextFile((fs::path(dir) / "summary.md").string(), summary);
+  std::size_t missing = 0, failed = 0;
+  for (const auto& r : results) {
+    missing += r.finished ? 0 : 1;
+    failed += r.finished && !r.verdict.ok ? 1 : 0;
+  }
+  if (print && !quiet) {
+    std::cout << summary << "\n";
+    for (const auto& r : results)
+      if (r.finished && !r.verdict.ok) {
+        std::string what;
+        for (const auto& [k, v] : r.run->params) what += fmt::format("{}={} ", k, v);
+        std::cout << fmt::format("task {} ({}seed {}): {}\n", r.run->task, what, r.run->seed.empty() ? "-" : r.run->seed,
+                                 r.verdict.message);
+      }
+    std::cout << fmt::format("{} runs: {} ok, {} failed, {} not finished; wrote {}/results.csv and summary.md\n",
+                             results.size(), results.size() - failed - missing, failed, missing, dir);
+  }
+  return missing;
+}
+
+}  // namespace
+
+Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
+  auto o = std::make_shared<SweepOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "sweep",
+      "Parameter sweep: the cartesian product of --grid axes times the seeds, one `dvio run` process per run, "
+      "resumable; results.csv has one row per run.  --emit slurm writes an sbatch job array instead.");
+  sub->add_option("--base", o->base, "Base case config (YAML)");
+  sub->add_option("--grid", o->grid,
+                  "key.path=v1,v2,... (repeatable); values are YAML, '~' removes the key: plugins.keyframe=~,{}");
+  sub->add_option("--set", o->sets, "Fixed override for every run: key.path=value (repeatable)");
+  CLI::Option* data = sub->add_option("--data", o->data, "Dataset folder or URI (repeatable) instead of --seeds");
+  sub->add_option("--seeds", o->seeds, "Seeds of the synthetic scenario, e.g. 1-5 (default 1)")->excludes(data);
+  sub->add_option("--duration", o->duration, "With --seeds: seconds of the scenario (default: all of it)")
+      ->check(CLI::PositiveNumber)
+      ->excludes(data);
+  sub->add_option("--camera", o->camera, "With --seeds: camera mode of the synthetic data")
+      ->check(CLI::IsMember({"features", "render", "none"}))
+      ->excludes(data);
+  sub->add_option("--scenario", o->scenario, "With --seeds: the synthetic scenario")->capture_default_str()->excludes(data);
+  sub->add_option("--jobs,-j", o->jobs, "Runs at a time (default: the number of cores)")->check(CLI::Range(1, 1024));
+  sub->add_option("--timeout", o->timeout, "Wall-clock limit of one run in seconds (0 = none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--align", o->align, "Alignment for the ATE (as `dvio run`)")
+      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
+      ->capture_default_str();
+  sub->add_option("--align-window", o->align_window, "Alignment window from the start (s)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--out", o->out, "Sweep folder (manifest.tsv, runs/, results.csv, summary.md)");
+  sub->add_option("--emit", o->emit, "Write a job script instead of running: slurm (sbatch array + manifest)")
+      ->check(CLI::IsMember({"slurm"}));
+  sub->add_option("--sbatch", o->sbatch, "With --emit slurm: an extra #SBATCH option, e.g. --partition=short (repeatable)");
+  sub->add_flag("--retry-failed", o->retry_failed, "Run again the runs that finished with a failure");
+  sub->add_option("--collect", o->collect, "Merge the finished runs of this sweep folder into results.csv and stop")
+      ->excludes("--base")
+      ->excludes("--grid")
+      ->excludes("--emit");
+  sub->add_flag("--quiet,-q", g.quiet, "No progress and no summary on stdout");
+
+  Command c;
+  c.sub = sub;
+  c.run = [o, &g]() -> int {
+    if (!o->collect.empty()) {
+      const std::string dir = fs::absolute(o->collect).lexically_normal().string();
+      const SweepPlan plan = readManifest((fs::path(dir) / "manifest.tsv").string());
+      collect(dir, plan, true, g.quiet);
+      return 0;
+    }
+    if (o->base.empty()) throw UsageError("dvio sweep: --base CONFIG is required (or --collect DIR).");
+    if (o->out.empty()) throw UsageError("dvio sweep: --out DIR is required.");
+    if (!fs::is_regular_file(o->base)) throw InputError(o->base + ": config file not found.");
+
+    SweepDefinition def;
+    def.base = fs::absolute(o->base).lexically_normal().string();
+    for (const auto& gr : o->grid) def.grid.push_back(parseGridAxis(gr));
+    def.sets = o->sets;
+    def.align = o->align;
+    def.align_window = o->align_window;
+    def.timeout = o->timeout;
+    if (!o->data.empty()) {
+      for (const auto& d : o->data) {
+        if (fs::is_directory(d)) def.datasets.emplace_back("", fs::absolute(d).lexically_normal().string());
+        else if (d.find(':') != std::string::npos) def.datasets.emplace_back("", d);
+        else throw InputError(fmt::format("--data {}: no such dataset folder (nor a scheme:... URI).", d));
+      }
+    } else {
+      for (long seed : parseSeeds(o->seeds.empty() ? "1" : o->seeds))
+        def.datasets.emplace_back(std::to_string(seed), syntheticUri(o->scenario, seed, o->duration, o->camera));
+    }
+    const SweepPlan plan = planSweep(def);
+    {
+      // Every parameter set is checked by the plugins themselves before a single run starts, so a
+      // misspelt grid key is one error now rather than a failed row per run.
+      StderrLogger quiet_log(LogLevel::Error);
+      for (const RunConfig& cfg : plan.points) Estimator check(cfg, quiet_log);
+    }
+
+    const std::string dir = fs::absolute(o->out).lexically_normal().string();
+    fs::create_directories(fs::path(dir) / "runs");
+    std::vector<std::size_t> pending;
+    std::size_t finished_ok = 0, finished_failed = 0;
+    for (const auto& r : plan.runs) {
+      const fs::path rd = fs::path(dir) / "runs" / r.key;
+      fs::create_directories(rd);
+      if (readTextFile((rd / "config.yaml").string()) != r.config_yaml)
+        writeTextFile((rd / "config.yaml").string(), r.config_yaml);
+      const SweepResult prior = collectRun(dir, r);
+      if (prior.finished && (prior.verdict.ok || !o->retry_failed)) {
+        (prior.verdict.ok ? finished_ok : finished_failed) += 1;
+        continue;
+      }
+      if (prior.finished) fs::remove(rd / "status");
+      pending.push_back(r.task);
+    }
+    writeTextFile((fs::path(dir) / "manifest.tsv").string(), formatManifest(plan));
+
+    if (o->emit == "slurm") {
+      fs::create_directories(fs::path(dir) / "slurm");
+      SlurmOptions so;
+      so.dvio = selfExecutable();
+      so.sbatch = o->sbatch;
+      const std::string script = (fs::path(dir) / "sweep.sbatch").string();
+      writeTextFile(script, formatSlurmScript(plan, dir, def, so, pending));
+      fs::permissions(script, fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec,
+                      fs::perm_options::add);
+      if (!g.quiet)
+        std::cout << fmt::format(
+            "wrote {} ({} of {} runs to do), manifest.tsv and runs/<key>/config.yaml\n  submit:  sbatch {}\n  "
+            "collect: dvio sweep --collect {}\n",
+            script, pending.empty() ? plan.runs.size() : pending.size(), plan.runs.size(), script, dir);
+      return 0;
+    }
+
+    if (!g.quiet && (finished_ok + finished_failed) > 0)
+      std::cout << fmt::format("{} of {} runs already finished ({} failed); running the other {}\n",
+                               finished_ok + finished_failed, plan.runs.size(), finished_failed, pending.size());
+    const std::string exe = selfExecutable();
+    std::vector<ChildSpec> specs;
+    for (std::size_t t : pending) {
+      const SweepRun& r = plan.runs[t];
+      const fs::path rd = fs::path(dir) / "runs" / r.key;
+      for (const char* f : {"traj.tum", "run.json"}) fs::remove(rd / f);
+      ChildSpec s;
+      s.argv.push_back(exe);
+      for (const auto& a : runArguments(r.dataset, def.align, def.align_window)) s.argv.push_back(a);
+      s.cwd = rd.string();
+      s.stdout_path = (rd / "stdout.log").string();
+      s.stderr_path = (rd / "stderr.log").string();
+      s.timeout_s = def.timeout;
+      specs.push_back(s);
+    }
+    const int jobs = o->jobs > 0 ? o->jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    ProgressLine progress(showProgress(g.quiet), "sweep", specs.size());
+    std::size_t failed = 0;
+    runChildren(
+        specs, jobs,
+        [&](std::size_t i, const ChildOutcome& oc) {
+          failed += oc.ok() ? 0 : 1;
+          // The status file is the "finished" mark: written last, atomically.
+          writeTextFile((fs::path(specs[i].cwd) / "status").string(), formatStatus(oc, def.timeout));
+        },
+        [&](std::size_t done, std::size_t running) { progress.update(done, failed, running); });
+    progress.finish();
+    collect(dir, plan, true, g.quiet);
+    return 0;
+  };
+  return c;
+}
+
+}  // namespace dvio::app

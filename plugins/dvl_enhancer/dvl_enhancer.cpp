@@ -1,0 +1,190 @@
+// dvl_enhancer: the DVL-aided feature enhancement of paper §IV (feature-refiner role).
+//
+// It subscribes to the DVL beam ranges ("dvl_beams") and keeps the last `buffer_seconds` of 4-point
+// clouds (range_i · dir_i in the DVL frame, meta.yaml's beam geometry).  The visual MSCKF hands it
+// every triangulated feature before the feature's update (Kernel::featureRefiners()); for each it
+// picks the anchor frame, tries the `clouds` clouds nearest in time to the anchor with Algorithm 1
+// (Eq. 9 pose interpolation, σ_z hole test, point-in-polygon) and, with the first cloud that bounds
+// the feature, moves it along the anchor bearing to the depth interpolated by the inverse bilinear
+// map of Eq. 10.  Enhanced and plain features both go to the update (§IV.B).  The math lives in
+// enhancer_geometry.hpp / feature_enhancer.hpp (unit-tested in tests/plugins_enhancer).
+//
+// Note to the visual MSCKF (plugins/visual_msckf): the anchor is chosen here from
+// FeatureEstimate::observations (the measurements the update uses, keyed by clone time) with the
+// same nearest-to-the-optical-axis rule as the triangulation; FeatureEstimate::anchor_time is not
+// relied on.  No change to roles.hpp was needed.
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "dvio/error.hpp"
+#include "dvio/kernel.hpp"
+#include "dvio/plugin.hpp"
+#include "feature_enhancer.hpp"
+
+namespace {
+
+using dvio::Mat3;
+using dvio::Quat;
+using dvio::Vec3;
+namespace en = dvio::enhancer;
+
+std::string fmtNum(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner {
+ public:
+  dvio::PluginInfo info() const override {
+    return {"dvl_enhancer", "1.0.0",
+            "DVL-aided feature enhancement (paper Sec. IV, Algorithm 1, Eq. 9-10): feature depth from the DVL beam cloud",
+            {dvio::Role::FeatureRefiner}};
+  }
+
+  void declare(dvio::ParamSchema& s) const override {
+    s.add("clouds", 4, "", "m: DVL clouds nearest in time to the anchor frame that are tried (Sec. IV.A)");
+    s.add("buffer_seconds", 10.0, "s", "how long DVL clouds are kept");
+    s.add("sigma_z", 0.2, "m", "a cloud whose 4 global z values have a larger standard deviation is rejected (ice hole)");
+    s.add("interpolation", "inverse_depth",
+          "quantity interpolated over the cloud quadrilateral: inverse_depth (exact on planar patches) or depth (the paper's wording)",
+          {"inverse_depth", "depth"});
+    s.add("time_offset", 0.0, "s",
+          "DVL time offset t_d (t_IMU = t_DVL + t_d) when not estimated; when not given, meta.yaml time_offset_dvl");
+    s.add("dvl_instance", "dvl_velocity",
+          "DVL plugin instance whose estimated extrinsics and time offset (<instance>.R_DtoI, .p_ID, .t_d) are used when present");
+    s.add("camera_instance", "visual_msckf",
+          "visual plugin instance whose estimated camera extrinsics (<instance>.R_CtoI, .p_CinI) are used when present");
+    s.add("depth_log", "",
+          "CSV file of every feature considered: id, anchor time, u, v, z_b, z_a, verdict (empty: off)");
+  }
+
+  void configure(const dvio::Params& p, dvio::Kernel& k) override {
+    const std::string key = "plugins." + instanceName() + ".";
+    en::EnhancerOptions o;
+    o.clouds = p.get<int>("clouds");
+    if (o.clouds < 1) throw dvio::InputError(key + "clouds: must be at least 1 (got " + std::to_string(o.clouds) + ").");
+    o.buffer_seconds = p.get<double>("buffer_seconds");
+    if (!(o.buffer_seconds > 0.0) || !std::isfinite(o.buffer_seconds))
+      throw dvio::InputError(key + "buffer_seconds: must be a positive number of seconds (got " +
+                             fmtNum(o.buffer_seconds) + ").");
+    o.match.sigma_z = p.get<double>("sigma_z");
+    if (!(o.match.sigma_z > 0.0) || !std::isfinite(o.match.sigma_z))
+      throw dvio::InputError(key + "sigma_z: must be a positive number of metres (got " + fmtNum(o.match.sigma_z) + ").");
+    o.match.interpolation = p.get<std::string>("interpolation") == "depth" ? en::DepthInterpolation::Depth
+                                                                           : en::DepthInterpolation::InverseDepth;
+    enhancer_.setOptions(o);
+
+    const auto& meta = k.meta();
+    time_offset_ = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_dvl;
+    if (!std::isfinite(time_offset_)) throw dvio::InputError(key + "time_offset: must be a finite number of seconds.");
+    dvl_instance_ = p.get<std::string>("dvl_instance");
+    camera_instance_ = p.get<std::string>("camera_instance");
+    for (size_t i = 0; i < 4; ++i) {
+      beam_dirs_[i] = meta.dvl.beam_dirs[i];
+      if (!(beam_dirs_[i].norm() > 1e-9) || !beam_dirs_[i].allFinite())
+        throw dvio::InputError("meta.yaml: dvl beam direction " + std::to_string(i + 1) +
+                               " is zero or not finite (needed by " + instanceName() + ").");
+    }
+    fixed_.imu_T_dvl = {meta.imu_T_dvl.R(), meta.imu_T_dvl.p};
+    fixed_.imu_T_cam = {meta.imu_T_cam.R(), meta.imu_T_cam.p};
+
+    const std::string log_path = p.get<std::string>("depth_log");
+    if (!log_path.empty()) {
+      depth_log_ = std::make_unique<std::ofstream>(log_path, std::ios::trunc);
+      if (!*depth_log_)
+        throw dvio::InputError(key + "depth_log: cannot open '" + log_path + "' for writing.");
+      *depth_log_ << "id,anchor_time,u,v,z_b,z_a,verdict\n" << std::setprecision(10);
+    }
+    k.subscribe(*this, dvio::mtype::kDvlBeams);
+    if (k.logger().enabled(dvio::LogLevel::Info))
+      k.logger().log(dvio::LogLevel::Info, instanceName(),
+                     "configured: m = " + std::to_string(o.clouds) + " clouds, buffer " + fmtNum(o.buffer_seconds, 1) +
+                         " s, sigma_z " + fmtNum(o.match.sigma_z) + " m, " + p.get<std::string>("interpolation") +
+                         " interpolation, t_d " + fmtNum(time_offset_) + " s");
+  }
+
+  double processingTime(const dvio::Measurement& m) const override { return m.t + timeOffset(); }
+
+  void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
+    const auto* b = dynamic_cast<const dvio::DvlBeamRanges*>(&m);
+    if (b == nullptr) return;
+    lookUpCalibration(k.state());
+    const auto cloud = en::cloudFromRanges(m.t + timeOffset(), b->range, beam_dirs_);
+    if (cloud)
+      enhancer_.addCloud(*cloud);
+    else
+      enhancer_.countIncompleteCloud();
+  }
+
+  bool refine(dvio::FeatureEstimate& f, const dvio::State& s, const dvio::Kernel&) override {
+    lookUpCalibration(s);
+    en::EnhancerExtrinsics ext = fixed_;
+    if (dvl_R_) ext.imu_T_dvl.R = dvl_R_->R();
+    if (dvl_p_) ext.imu_T_dvl.p = dvl_p_->value();
+    if (cam_R_) ext.imu_T_cam.R = cam_R_->R();
+    if (cam_p_) ext.imu_T_cam.p = cam_p_->value();
+    const en::FeatureResult r = enhancer_.refine(f, s, ext, instanceName());
+    if (depth_log_)
+      *depth_log_ << f.id << ',' << r.anchor_time << ',' << r.uv.x() << ',' << r.uv.y() << ',' << r.z_b << ','
+                  << r.z_a << ',' << en::toString(r.verdict) << '\n';
+    return r.verdict == en::FeatureVerdict::Enhanced;
+  }
+
+  void finish(dvio::Kernel& k) override {
+    const en::EnhancerStatistics& st = enhancer_.statistics();
+    const std::string& n = instanceName();
+    const double frac = st.features ? static_cast<double>(st.enhanced) / static_cast<double>(st.features) : 0.0;
+    const double mean_dz = st.enhanced ? st.sum_abs_depth_change / static_cast<double>(st.enhanced) : 0.0;
+    k.report(n, "clouds", static_cast<double>(st.clouds_received));
+    k.report(n, "clouds_incomplete", static_cast<double>(st.clouds_incomplete));
+    k.report(n, "features", static_cast<double>(st.features));
+    k.report(n, "enhanced", static_cast<double>(st.enhanced));
+    k.report(n, "fraction_enhanced", frac);
+    k.report(n, "mean_abs_depth_change_m", mean_dz);
+    k.report(n, "not_bounded", static_cast<double>(st.not_bounded));
+    k.report(n, "outside_clone_span", static_cast<double>(st.outside_span));
+    k.report(n, "hole_rejected", static_cast<double>(st.hole));
+    k.report(n, "cloud_trials_hole", static_cast<double>(st.cloud_holes));
+    if (depth_log_) depth_log_->flush();
+    if (k.logger().enabled(dvio::LogLevel::Info))
+      k.logger().log(dvio::LogLevel::Info, n,
+                     "enhanced " + std::to_string(st.enhanced) + " of " + std::to_string(st.features) + " features (" +
+                         fmtNum(100.0 * frac, 1) + " %), mean |depth change| " + fmtNum(mean_dz) + " m");
+  }
+
+  dvio::FeatureRefiner* asFeatureRefiner() override { return this; }
+
+ private:
+  double timeOffset() const { return dvl_td_ ? dvl_td_->value()(0) : time_offset_; }
+
+  /// The DVL and camera calibration variables other plugins estimate, looked up by name (their
+  /// registration order relative to this plugin is free, so the lookup repeats until found).
+  void lookUpCalibration(const dvio::State& s) {
+    if (!dvl_R_) dvl_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(dvl_instance_ + ".R_DtoI"));
+    if (!dvl_p_) dvl_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(dvl_instance_ + ".p_ID"));
+    if (!dvl_td_) dvl_td_ = std::dynamic_pointer_cast<dvio::ScalarVar>(s.calibrationVar(dvl_instance_ + ".t_d"));
+    if (!cam_R_) cam_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(camera_instance_ + ".R_CtoI"));
+    if (!cam_p_) cam_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(camera_instance_ + ".p_CinI"));
+  }
+
+  en::FeatureEnhancer enhancer_;
+  std::array<Vec3, 4> beam_dirs_{};
+  en::EnhancerExtrinsics fixed_;
+  double time_offset_ = 0.0;
+  std::string dvl_instance_, camera_instance_;
+  std::shared_ptr<dvio::RotationVar> dvl_R_, cam_R_;
+  std::shared_ptr<dvio::Vec3Var> dvl_p_, cam_p_;
+  std::shared_ptr<dvio::ScalarVar> dvl_td_;
+  std::unique_ptr<std::ofstream> depth_log_;
+};
+
+}  // namespace
+
+DVIO_PLUGIN_EXPORT(DvlEnhancerPlugin)

@@ -1,0 +1,95 @@
+// keyframe: the keyframe selection and marginalization of paper §III.F as the kernel's clone policy
+// (Kernel::clonePolicy()).  The visual MSCKF asks it for every frame whether to clone, and while the
+// window is over capacity which clone to remove and with which clones' measurements the leaving
+// features are updated.  The logic is in keyframe_policy.hpp (unit-tested in tests/plugins_keyframe).
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include "dvio/error.hpp"
+#include "dvio/kernel.hpp"
+#include "dvio/plugin.hpp"
+#include "keyframe_policy.hpp"
+
+namespace {
+
+namespace kf = dvio::keyframe;
+
+std::string fmtNum(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
+
+class KeyframePlugin final : public dvio::Plugin {
+ public:
+  dvio::PluginInfo info() const override {
+    return {"keyframe", "1.0.0",
+            "keyframe selection and two-pose marginalization (paper Sec. III.F, Fig. 3) as the clone policy",
+            {dvio::Role::ClonePolicy}};
+  }
+
+  void declare(dvio::ParamSchema& s) const override {
+    s.add("min_features", 50, "", "a keyframe needs at least this many tracked features");
+    s.add("min_translation", 0.1, "m", "a keyframe needs at least this translation since the last keyframe (filter estimate)");
+    s.add("translation_mode", "horizontal", "how the translation is measured: horizontal (x, y in G) or 3d",
+          {"horizontal", "3d"});
+    s.add("min_lost_ratio", 0.1, "",
+          "a keyframe needs at least this fraction of the previous frame's features gone (floating point)");
+    s.add("max_keyframes", 15, "", "clone window size; beyond it the oldest keyframe is marginalized");
+  }
+
+  void configure(const dvio::Params& p, dvio::Kernel& k) override {
+    const std::string key = "plugins." + instanceName() + ".";
+    kf::KeyframeOptions o;
+    o.min_features = p.get<int>("min_features");
+    if (o.min_features < 0)
+      throw dvio::InputError(key + "min_features: must not be negative (got " + std::to_string(o.min_features) + ").");
+    o.min_translation = p.get<double>("min_translation");
+    if (!(o.min_translation >= 0.0) || !std::isfinite(o.min_translation))
+      throw dvio::InputError(key + "min_translation: must be a non-negative number of metres (got " +
+                             fmtNum(o.min_translation) + ").");
+    o.translation_mode =
+        p.get<std::string>("translation_mode") == "3d" ? kf::TranslationMode::ThreeD : kf::TranslationMode::Horizontal;
+    o.min_lost_ratio = p.get<double>("min_lost_ratio");
+    if (!(o.min_lost_ratio >= 0.0 && o.min_lost_ratio <= 1.0))
+      throw dvio::InputError(key + "min_lost_ratio: must be between 0 and 1 (got " + fmtNum(o.min_lost_ratio) + ").");
+    o.max_keyframes = p.get<int>("max_keyframes");
+    // Fig. 3 needs an oldest and a second-latest keyframe distinct from each other.
+    if (o.max_keyframes < 2)
+      throw dvio::InputError(key + "max_keyframes: must be at least 2 (got " + std::to_string(o.max_keyframes) + ").");
+    policy_.setOptions(o);
+    if (k.logger().enabled(dvio::LogLevel::Info))
+      k.logger().log(dvio::LogLevel::Info, instanceName(),
+                     "configured: >= " + std::to_string(o.min_features) + " features, >= " +
+                         fmtNum(o.min_translation) + " m (" + p.get<std::string>("translation_mode") + "), >= " +
+                         fmtNum(o.min_lost_ratio) + " lost, window " + std::to_string(o.max_keyframes));
+  }
+
+  void finish(dvio::Kernel& k) override {
+    const kf::KeyframeStatistics& st = policy_.statistics();
+    const std::string& n = instanceName();
+    k.report(n, "frames", static_cast<double>(st.frames));
+    k.report(n, "keyframes", static_cast<double>(st.keyframes));
+    k.report(n, "keyframe_fraction",
+             st.frames ? static_cast<double>(st.keyframes) / static_cast<double>(st.frames) : 0.0);
+    k.report(n, "marginalizations", static_cast<double>(st.marginalizations));
+    k.report(n, "rejected_features", static_cast<double>(st.too_few_features));
+    k.report(n, "rejected_translation", static_cast<double>(st.too_little_translation));
+    k.report(n, "rejected_scene_change", static_cast<double>(st.too_little_scene_change));
+    if (k.logger().enabled(dvio::LogLevel::Info))
+      k.logger().log(dvio::LogLevel::Info, n,
+                     std::to_string(st.keyframes) + " keyframes of " + std::to_string(st.frames) + " frames");
+  }
+
+  dvio::ClonePolicy* asClonePolicy() override { return &policy_; }
+
+ private:
+  kf::KeyframePolicy policy_;
+};
+
+}  // namespace
+
+DVIO_PLUGIN_EXPORT(KeyframePlugin)
