@@ -148,7 +148,12 @@ void runChildren(const std::vector<ChildSpec>& specs, int jobs,
       const pid_t r = ::waitpid(it->pid, &status, WNOHANG);
       const double now = nowSeconds();
       if (r == it->pid || (r < 0 && errno == ECHILD)) {
-        finish(it->index, outcomeOf(r == it->pid ? status : 0, now - it->start));
+        // ECHILD: someone else reaped it (cannot happen unless SIGCHLD is ignored); the outcome
+        // is then unknown and reported as an abnormal end (exit_code -1).
+        ChildOutcome o;
+        if (r == it->pid) o = outcomeOf(status, now - it->start);
+        o.wall_s = now - it->start;
+        finish(it->index, o);
         it = live.erase(it);
         reaped = true;
         continue;

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <sstream>
 
@@ -353,7 +354,7 @@ std::string formatResultsCsv(const SweepPlan& plan, const std::vector<SweepResul
     s += "," + csvField(run.seed) + "," + csvField(run.dataset) + "," +
          (!r.finished ? "missing" : ok ? "ok" : "failed") + "," + csvField(r.verdict.message) + "," +
          csvNumber(r.verdict.fail_time) + "," + m(r.record.rmse_x) + "," + m(r.record.rmse_y) + "," +
-         m(r.record.xy_paper) + "," + m(r.record.rmse_planar) + "," + csvNumber(r.finished ? r.record.wall_seconds : NAN) +
+         m(r.record.xy_paper) + "," + m(r.record.rmse_planar) + "," + csvNumber(r.finished ? r.record.wall_seconds : std::numeric_limits<double>::quiet_NaN()) +
          "," + csvNumber(r.status.process_seconds) + "\n";
   }
   return s;

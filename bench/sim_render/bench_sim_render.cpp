@@ -131,12 +131,25 @@ BENCHMARK(BM_IceSurfaceConstruction)->Unit(benchmark::kMillisecond)->Iterations(
 
 void BM_CameraSimulatorConstruction(benchmark::State& state) {
   cv::setNumThreads(1);
+  ice();  // built outside the timing
   for (auto _ : state) {
     CameraSimulator c(ice(), camera(), dvio::Extrinsic{}, CameraSimParams{}, 1);
     benchmark::DoNotOptimize(&c);
   }
 }
 BENCHMARK(BM_CameraSimulatorConstruction)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+/// The per-pixel ray table is built on the first render() (features mode never pays for it).
+void BM_FirstRender(benchmark::State& state) {
+  cv::setNumThreads(1);
+  ice();
+  for (auto _ : state) {
+    CameraSimulator c(ice(), camera(), dvio::Extrinsic{}, CameraSimParams{}, 1);
+    cv::Mat img = c.render(Quat::Identity(), Vec3(5.0, 0.0, 0.0), 1);
+    benchmark::DoNotOptimize(img.data);
+  }
+}
+BENCHMARK(BM_FirstRender)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
 

@@ -112,6 +112,7 @@ void BM_MsckfUpdate(benchmark::State& state) {
   const UpdateProblem p = makeProblem(features, nclones, with_ext);
   MsckfUpdateOptions o;
   o.sigma_u = o.sigma_v = 1.0 / 400.0;
+  o.stack = method == Compression::Qr;  // as the plugin configures it
   MsckfUpdateBuilder b(o);
   Triangulator tri;
   Eigen::MatrixXd Hc;

@@ -124,14 +124,13 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
 
     const auto ds = p.get<std::vector<double>>("dvl_sigma");
     if (ds.empty()) {
-      opt_.dvl_sigma = Vec3::Constant(meta.dvl_velocity_sigma);
+      // A noise-free dataset declares 0: the fit's weights only need a positive scale.
+      opt_.dvl_sigma = Vec3::Constant(std::max(meta.dvl_velocity_sigma, 1e-3));
     } else if (ds.size() == 3 && ds[0] > 0 && ds[1] > 0 && ds[2] > 0) {
       opt_.dvl_sigma = Vec3(ds[0], ds[1], ds[2]);
     } else {
       throw dvio::InputError(key + "dvl_sigma: expected 3 positive numbers (m/s) or an empty list.");
     }
-    if (!(opt_.dvl_sigma.minCoeff() > 0.0))
-      throw dvio::InputError(key + "dvl_sigma: meta.yaml dvl_velocity_sigma must be positive.");
     opt_.bg_prior_sigma = positive(p, key, "bg_prior_sigma");
 
     Quat q = meta.imu_T_dvl.q;
@@ -274,7 +273,9 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     const double t0 = imu[0].t, t = imu[n - 1].t;
     const Mat3 R = a.R_ItoG_end;
     dvio::InitialState s = make(t, R, R * a.v_I_end, a.bg, a.up_end, "dvl-aided", a.bg_cov);
-    addPressureReference(s, t0, t, true);
+    // Pressure samples of the last static_window only: the integrated height drifts with the fit's
+    // velocity error, which matters over seconds, not over the whole window.
+    addPressureReference(s, std::max(t0, t - static_window_), t, true);
     log(dvio::LogLevel::Info, "initialized at t = " + fmtNum(t) + " s by the DVL-aided method (window " + fmtNum(t0) +
                                   " - " + fmtNum(t) + " s, " + std::to_string(a.dvl_used) + " DVL samples, |g| " +
                                   fmtNum(gn, 4) + " m/s^2, fit chi2/dof " + fmtNum(a.chi2_per_dof, 2) + "; " +

@@ -58,6 +58,8 @@ class DvlVelocityPlugin final : public dvio::Plugin {
           "span of the gyro difference giving the angular acceleration in the time-offset Jacobian; 0 neglects it");
     s.add("chi2_multiplier", -1.0, "", "chi-square gate multiplier; negative: filter.chi2_multiplier");
     s.add("silence_timeout", 1.0, "s", "no usable sample for this long: the DVL is reported silent");
+    s.add("late_tolerance", 0.3, "s",
+          "with t_d estimated: a sample whose validity time fell this much behind the filter is still used");
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
@@ -74,6 +76,9 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (!(alpha_window_ >= 0.0)) throw dvio::InputError(key + "angular_accel_window: must be >= 0 s.");
     chi2_multiplier_ = p.get<double>("chi2_multiplier");
     silence_timeout_ = positive(p, key, "silence_timeout");
+    late_tolerance_ = p.get<double>("late_tolerance");
+    if (!(late_tolerance_ >= 0.0)) throw dvio::InputError(key + "late_tolerance: must be >= 0 s.");
+    kernel_ = &k;
 
     // Extrinsics: meta.yaml unless the config overrides them.
     const auto& meta = k.meta();
@@ -97,6 +102,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     const double scale = p.get<double>("scale");
     if (!(scale > 0.0)) throw dvio::InputError(key + "scale: must be positive.");
     const double td = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_dvl;
+    if (!std::isfinite(td)) throw dvio::InputError(key + "time_offset: must be a finite number of seconds.");
 
     const std::string n = instanceName();
     R_DtoI_ = std::make_shared<dvio::RotationVar>(n + ".R_DtoI", q);
@@ -127,7 +133,18 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   }
 
   /// t_IMU = t_DVL + t_d with the current estimate of t_d (docs/conventions.md, Time).
-  double processingTime(const dvio::Measurement& m) const override { return m.t + td_->value()(0); }
+  /// While t_d is being estimated each correction moves the next processing times; a decrease
+  /// would put a sample behind the filter's time and the kernel would drop it.  A sample that falls
+  /// less than late_tolerance behind is processed at the filter's time instead, and its prediction
+  /// is carried back to the validity time with dh/dt (onMeasurement).
+  double processingTime(const dvio::Measurement& m) const override {
+    const double t = m.t + td_->value()(0);
+    if (est_td_ && kernel_ != nullptr) {
+      const double now = kernel_->state().time;
+      if (t < now && t > now - late_tolerance_) return now;
+    }
+    return t;
+  }
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
     const auto* d = dynamic_cast<const dvio::DvlVelocity*>(&m);
@@ -161,7 +178,10 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     last_usable_t_ = m.t;
 
     const dvio::State& s = k.state();
-    const double t = s.time;  // = processingTime(m): the kernel propagated the state there
+    const double t = s.time;  // processingTime(m): the kernel propagated the state there
+    // Validity time minus the state's time: 0 unless the sample came slightly late (see
+    // processingTime); then h is extrapolated by dh/dt = ∂h/∂t_d over the difference.
+    const double lag = m.t + td_->value()(0) - t;
     const dvio::ImuReading imu = k.imuAt(t);
     dvio::dvl::DvlModelInput in;
     in.R_ItoG = s.imu.q->R();
@@ -212,6 +232,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (est_scale_) H_.col(c++) = out.H_scale;
     if (est_td_) H_.col(c++) = out.H_td;
     r_ = d->v - out.h;
+    if (lag != 0.0) r_ -= out.H_td * lag;
 
     dvio::UpdateOptions opt;
     opt.who = instanceName();
@@ -231,8 +252,16 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     k.report(n, "invalid", static_cast<double>(invalid_));
     k.report(n, "silent_gaps", static_cast<double>(gaps_));
     k.report(n, "longest_gap_s", longest_gap_);
-    if (est_scale_) k.report(n, "scale", scale_->value()(0));
-    if (est_td_) k.report(n, "time_offset_s", td_->value()(0));
+    const Eigen::MatrixXd& P = k.state().covariance();
+    auto sigma = [&](const dvio::VariablePtr& v) { return v->inState() ? std::sqrt(P(v->index(), v->index())) : 0.0; };
+    if (est_scale_) {
+      k.report(n, "scale", scale_->value()(0));
+      k.report(n, "scale_sigma", sigma(scale_));
+    }
+    if (est_td_) {
+      k.report(n, "time_offset_s", td_->value()(0));
+      k.report(n, "time_offset_sigma_s", sigma(td_));
+    }
     if (est_trans_) {
       const Vec3 t = p_ID_->value();
       k.report(n, "p_ID_x", t.x());
@@ -269,6 +298,8 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   bool est_rot_ = false, est_trans_ = false, est_scale_ = false, est_td_ = false;
   Eigen::MatrixXd R_noise_ = Eigen::MatrixXd::Identity(3, 3);
   double max_speed_ = 5.0, alpha_window_ = 0.1, chi2_multiplier_ = -1.0, silence_timeout_ = 1.0;
+  double late_tolerance_ = 0.3;
+  const dvio::Kernel* kernel_ = nullptr;
 
   std::vector<dvio::VariablePtr> vars_;
   Eigen::MatrixXd H_;

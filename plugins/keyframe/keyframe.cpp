@@ -37,7 +37,10 @@ class KeyframePlugin final : public dvio::Plugin {
     s.add("translation_mode", "horizontal", "how the translation is measured: horizontal (x, y in G) or 3d",
           {"horizontal", "3d"});
     s.add("min_lost_ratio", 0.1, "",
-          "a keyframe needs at least this fraction of the previous frame's features gone (floating point)");
+          "a keyframe needs at least this fraction of the features gone (floating point), see lost_reference");
+    s.add("lost_reference", "keyframe",
+          "what the lost fraction is counted from: keyframe (lost since the last keyframe) or frame (the previous frame only)",
+          {"keyframe", "frame"});
     s.add("max_keyframes", 15, "", "clone window size; beyond it the oldest keyframe is marginalized");
   }
 
@@ -56,6 +59,8 @@ class KeyframePlugin final : public dvio::Plugin {
     o.min_lost_ratio = p.get<double>("min_lost_ratio");
     if (!(o.min_lost_ratio >= 0.0 && o.min_lost_ratio <= 1.0))
       throw dvio::InputError(key + "min_lost_ratio: must be between 0 and 1 (got " + fmtNum(o.min_lost_ratio) + ").");
+    o.lost_reference =
+        p.get<std::string>("lost_reference") == "frame" ? kf::LostReference::Frame : kf::LostReference::Keyframe;
     o.max_keyframes = p.get<int>("max_keyframes");
     // Fig. 3 needs an oldest and a second-latest keyframe distinct from each other.
     if (o.max_keyframes < 2)
@@ -65,7 +70,8 @@ class KeyframePlugin final : public dvio::Plugin {
       k.logger().log(dvio::LogLevel::Info, instanceName(),
                      "configured: >= " + std::to_string(o.min_features) + " features, >= " +
                          fmtNum(o.min_translation) + " m (" + p.get<std::string>("translation_mode") + "), >= " +
-                         fmtNum(o.min_lost_ratio) + " lost, window " + std::to_string(o.max_keyframes));
+                         fmtNum(o.min_lost_ratio) + " lost since the last " + p.get<std::string>("lost_reference") +
+                         ", window " + std::to_string(o.max_keyframes));
   }
 
   void finish(dvio::Kernel& k) override {

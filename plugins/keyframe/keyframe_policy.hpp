@@ -4,9 +4,19 @@
 // A frame becomes a keyframe clone when (i) at least `min_features` features are tracked in it,
 // (ii) the filter's current position has moved at least `min_translation` from the last keyframe
 // clone (the DVL-IMU estimate: a hovering vehicle adds no clones and so no degenerate short
-// baselines), and (iii) at least `min_lost_ratio` of the previous frame's features are gone (the
-// scene changed).  The ratio is computed in floating point: the published implementation divided
-// integers, which made it 0 or 1.  The first frame (an empty window) always becomes a keyframe.
+// baselines), and (iii) at least `min_lost_ratio` of the features are gone (the scene changed).
+// The ratio is computed in floating point: the published implementation divided integers, which
+// made it 0 or 1.  The first frame (an empty window) always becomes a keyframe.
+//
+// What (iii) compares with is `lost_reference`.  The paper's text says "the previous frame"; at
+// 15 Hz and 0.4 m/s a frame loses ~1-3 % of its features to the edge of a 1-2 m footprint, so a
+// frame-to-frame 10 % loss (LostReference::Frame) only happens on tracking failures and almost no
+// keyframe is ever made.  LostReference::Keyframe (the default) takes the fraction lost since the
+// last keyframe, as in the keyframe-based SLAM the paper follows (ORB-SLAM's "tracks fewer than 90 %
+// of the reference keyframe's points": the published "scene ratio 0.9").  From the frame-to-frame
+// counts a FrameSummary carries, it is the survival product 1 − Π_i (1 − lost_i / previous_i) over
+// the frames since the last keyframe: exact when every feature is equally likely to be lost, and
+// counting features born after the keyframe like the keyframe's own.
 //
 // When the window holds more than `max_keyframes` clones, the oldest leaves it; its features are
 // updated with their measurements at the oldest and the second-latest keyframes only (the two
@@ -14,6 +24,7 @@
 // keep their measurement for a later, fuller update.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <iterator>
 
@@ -23,12 +34,14 @@
 namespace dvio::keyframe {
 
 enum class TranslationMode { Horizontal, ThreeD };
+enum class LostReference { Keyframe, Frame };
 
 struct KeyframeOptions {
   int min_features = 50;        ///< tracked features a keyframe needs
   double min_translation = 0.1; ///< m since the last keyframe
   TranslationMode translation_mode = TranslationMode::Horizontal;
-  double min_lost_ratio = 0.1;  ///< fraction of the previous frame's features no longer tracked
+  double min_lost_ratio = 0.1;  ///< fraction of the features no longer tracked
+  LostReference lost_reference = LostReference::Keyframe;
   int max_keyframes = 15;       ///< window size (the published setting: 15)
 };
 
@@ -59,6 +72,7 @@ class KeyframePolicy final : public ClonePolicy {
 
   bool acceptFrame(const FrameSummary& f, const State& s) override {
     ++stats_.frames;
+    survival_ *= 1.0 - std::min(1.0, lostRatio(f));
     if (s.clones().empty()) return accept();  // the first frame: nothing to compare with
     bool ok = true;
     if (f.tracked < opt_.min_features) {
@@ -72,7 +86,7 @@ class KeyframePolicy final : public ClonePolicy {
       ++stats_.too_little_translation;
       ok = false;
     }
-    if (lostRatio(f) < opt_.min_lost_ratio) {
+    if (lostFraction(f) < opt_.min_lost_ratio) {
       ++stats_.too_little_scene_change;
       ok = false;
     }
@@ -97,14 +111,22 @@ class KeyframePolicy final : public ClonePolicy {
 
   const KeyframeStatistics& statistics() const { return stats_; }
 
+  /// The fraction criterion (iii) compares with min_lost_ratio for frame f (after acceptFrame has
+  /// seen f): this frame's loss, or the loss accumulated since the last keyframe.
+  double lostFraction(const FrameSummary& f) const {
+    return opt_.lost_reference == LostReference::Frame ? lostRatio(f) : 1.0 - survival_;
+  }
+
  private:
   bool accept() {
     ++stats_.keyframes;
+    survival_ = 1.0;
     return true;
   }
 
   KeyframeOptions opt_;
   KeyframeStatistics stats_;
+  double survival_ = 1.0;  ///< Π (1 − lost/previous) since the last keyframe
 };
 
 }  // namespace dvio::keyframe

@@ -3,6 +3,7 @@
 // from the state through the sensor's lever arm (pressure_model.hpp, unit-tested against central
 // differences).  When the DVL plugin estimates the DVL-IMU extrinsics, they enter this update too
 // (looked up by name in the state's calibration variables: "<dvl instance>.R_DtoI", ".p_ID").
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <string>
@@ -61,7 +62,8 @@ class PressurePlugin final : public dvio::Plugin {
     if (!(density_ > 0.0) || !(gravity_ > 0.0))
       throw dvio::InputError(key + "density/gravity: must be positive (or 0 to take meta.yaml's values).");
     sigma_ = p.get<double>("sigma");
-    if (sigma_ == 0.0) sigma_ = meta.pressure_sigma / (density_ * gravity_);
+    // 0: meta.yaml's figure, floored at 1 mm (a noise-free dataset declares 0).
+    if (sigma_ == 0.0) sigma_ = std::max(meta.pressure_sigma / (density_ * gravity_), 1e-3);
     if (!(sigma_ > 0.0) || !std::isfinite(sigma_))
       throw dvio::InputError(key + "sigma: must be a positive number of m (or 0 to take meta.yaml's pressure_sigma).");
     time_offset_ = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_pressure;

@@ -102,36 +102,44 @@ std::vector<std::uint8_t> makeTexture(const IceSurfaceParams& p, const detail::G
   detail::SplitMix rng(subSeed(p.seed, 3));
 
   // Mottling: three tileable octaves; the lattice period must divide the tile.
-  struct Oct {
-    detail::NoiseOctave o;
-    double weight;
-  };
-  std::vector<Oct> octs;
+  std::vector<float> base(static_cast<size_t>(n) * static_cast<size_t>(n), 0.55f);
+  // Each octave is sampled at a quarter of its wavelength or finer (stride texels), then refined
+  // bilinearly onto the tile with wrap-around; rows are independent: parallel and deterministic.
   for (auto [wl, w] : {std::pair{0.45, 0.17}, std::pair{0.12, 0.12}, std::pair{0.03, 0.07}}) {
     const int period = std::max(1, static_cast<int>(std::lround(tile / wl)));
-    detail::NoiseOctave o = makeOctave(rng, tile / period, 1.0, period);
-    octs.push_back({o, w});
-  }
-  std::vector<float> base(static_cast<size_t>(n) * static_cast<size_t>(n));
-  // Rows are independent: parallel and still deterministic.
-  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
-    for (int j = r.start; j < r.end; ++j) {
-      const double y = (j + 0.5) * p.texel;
-      for (int i = 0; i < n; ++i) {
-        const double x = (i + 0.5) * p.texel;
-        double v = 0.55;
-        for (const Oct& o : octs) v += o.weight * o.o.eval(G, x, y);
-        base[static_cast<size_t>(j) * static_cast<size_t>(n) + static_cast<size_t>(i)] = static_cast<float>(v);
+    const detail::NoiseOctave o = makeOctave(rng, tile / period, w, period);
+    int stride = 1;
+    while (stride < 8 && n % (2 * stride) == 0 && 2 * stride * p.texel <= 0.1 * wl) stride *= 2;
+    const int m = n / stride;
+    std::vector<float> coarse(static_cast<size_t>(m) * static_cast<size_t>(m), 0.0f);
+    cv::parallel_for_(cv::Range(0, m), [&](const cv::Range& r) {
+      for (int j = r.start; j < r.end; ++j)
+        o.addRow(G, 0.5 * p.texel, (j * stride + 0.5) * p.texel, stride * p.texel, m,
+                 &coarse[static_cast<size_t>(j) * static_cast<size_t>(m)]);
+    });
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
+      for (int j = r.start; j < r.end; ++j) {
+        const int jc = j / stride, jc1 = (jc + 1) % m;
+        const float b = static_cast<float>(j - jc * stride) / stride;
+        const float* c0 = &coarse[static_cast<size_t>(jc) * static_cast<size_t>(m)];
+        const float* c1 = &coarse[static_cast<size_t>(jc1) * static_cast<size_t>(m)];
+        float* row = &base[static_cast<size_t>(j) * static_cast<size_t>(n)];
+        for (int i = 0; i < n; ++i) {
+          const int ic = i / stride, ic1 = (ic + 1) % m;
+          const float a = static_cast<float>(i - ic * stride) / stride;
+          const float top = c0[ic] + a * (c0[ic1] - c0[ic]), bot = c1[ic] + a * (c1[ic1] - c1[ic]);
+          row[i] += top + b * (bot - top);
+        }
       }
-    }
-  });
+    });
+  }
 
   // Air bubbles: smooth bumps (1 - (d/r)^2)^2, 3 of 4 bright (light scattered back by the air),
-  // the rest dark.  Radii log-uniform in [1.5, 6] mm.
+  // the rest dark.  Radii log-uniform in [2, 8] mm (0.5-2 px at 1.5 m).
   const long n_bubbles = std::lround(p.bubble_density * tile * tile);
   for (long k = 0; k < n_bubbles; ++k) {
     const double cx = rng.uniform(0.0, tile), cy = rng.uniform(0.0, tile);
-    const double r = 0.0015 * std::exp(rng.uniform(0.0, std::log(4.0)));
+    const double r = 0.002 * std::exp(rng.uniform(0.0, std::log(4.0)));
     const double a = rng.uniform() < 0.75 ? rng.uniform(0.15, 0.4) : -rng.uniform(0.1, 0.25);
     // A bubble smaller than a texel is still drawn, spread over one texel, with its energy kept.
     const double re = std::max(r, 0.75 * p.texel);
@@ -181,8 +189,8 @@ std::vector<std::uint8_t> makeTexture(const IceSurfaceParams& p, const detail::G
 
   std::vector<std::uint8_t> tex(base.size());
   for (size_t k = 0; k < base.size(); ++k) {
-    const double v = std::clamp(static_cast<double>(base[k]) * crack[k], 0.0, 1.0);
-    tex[k] = static_cast<std::uint8_t>(std::lround(255.0 * v));
+    const float v = std::clamp(base[k] * crack[k], 0.0f, 1.0f);
+    tex[k] = static_cast<std::uint8_t>(static_cast<int>(255.0f * v + 0.5f));
   }
   return tex;
 }

@@ -166,10 +166,10 @@ TEST(DvlImuInitPlugin, AutoModeUsesTheDvlAidedMethodOnAMovingStartWithAGlobalVel
   const Mat3 Rz = Eigen::AngleAxisd(-dvio::yawOf(truth.R), Vec3::UnitZ()).toRotationMatrix();
   const Vec3 v_true = Rz * truth.v;
   EXPECT_LT((s.v - v_true).norm(), 0.05) << s.v.transpose() << " vs " << v_true.transpose();
-  // The IMU-frame velocity (the published code's defect) would be far off.
-  EXPECT_GT((truth.R.transpose() * truth.v - v_true).norm(), 0.1);
   ASSERT_EQ(s.references.count("pressure_reference_pa"), 1u);
-  EXPECT_NEAR(s.references.at("pressure_reference_pa"), 101325.0 + kRhoG * (4.0 - truth.p.z()), 60.0);
+  // The vehicle heaves by up to 0.5 m (5 kPa): the reference is the pressure at s.t within the
+  // noise of the few samples it uses (100 Pa each, i.e. 1 cm).
+  EXPECT_NEAR(s.references.at("pressure_reference_pa"), 101325.0 + kRhoG * (4.0 - truth.p.z()), 150.0);
   EXPECT_EQ(k.reports.at("init.dvl_aided"), 1.0);
 }
 

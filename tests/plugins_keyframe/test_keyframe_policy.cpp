@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "dvio/plugin.hpp"
 #include "keyframe_policy.hpp"
@@ -56,7 +57,9 @@ TEST(KeyframePolicy, LostRatioIsComputedInFloatingPoint) {
   EXPECT_DOUBLE_EQ(dvio::keyframe::lostRatio(frame(0, 100, 100, 11)), 0.11);
   EXPECT_DOUBLE_EQ(dvio::keyframe::lostRatio(frame(0, 60, 0, 0)), 1.0);  // all new
 
-  KeyframePolicy pol;
+  KeyframeOptions o;
+  o.lost_reference = dvio::keyframe::LostReference::Frame;  // the paper's wording: the previous frame
+  KeyframePolicy pol(o);
   State s;
   addClone(s, 0.0, Vec3::Zero());
   s.imu.p->setValue(Vec3(0.5, 0.0, 0.0));  // enough translation
@@ -64,6 +67,34 @@ TEST(KeyframePolicy, LostRatioIsComputedInFloatingPoint) {
   EXPECT_EQ(pol.statistics().too_little_scene_change, 1);
   EXPECT_TRUE(pol.acceptFrame(frame(1.1, 100, 100, 11), s));
   EXPECT_TRUE(pol.acceptFrame(frame(1.2, 100, 100, 10), s));  // exactly 0.1: "at least"
+}
+
+TEST(KeyframePolicy, LostFractionSinceTheLastKeyframeAccumulates) {
+  // Every frame loses 2 % of its features (the edge of the footprint at cruise speed).  Counted from
+  // the previous frame that never reaches 10 %; counted from the last keyframe it does after n
+  // frames with 1 − 0.98^n ≥ 0.1, i.e. n = 6 (0.98^5 = 0.904, 0.98^6 = 0.886).
+  KeyframeOptions frame_opt;
+  frame_opt.lost_reference = dvio::keyframe::LostReference::Frame;
+  KeyframePolicy per_frame(frame_opt), since_keyframe;  // the default counts since the keyframe
+  EXPECT_EQ(since_keyframe.options().lost_reference, dvio::keyframe::LostReference::Keyframe);
+  State s;
+  addClone(s, 0.0, Vec3::Zero());
+  s.imu.p->setValue(Vec3(5.0, 0.0, 0.0));  // translation is never the limit here
+  std::vector<int> accepted_at;
+  for (int i = 1; i <= 18; ++i) {
+    const FrameSummary f = frame(i, 100, 100, 2);
+    EXPECT_FALSE(per_frame.acceptFrame(f, s));
+    if (since_keyframe.acceptFrame(f, s)) accepted_at.push_back(i);
+    if (i == 5) {
+      EXPECT_NEAR(since_keyframe.lostFraction(f), 1.0 - std::pow(0.98, 5), 1e-12);
+    }
+  }
+  EXPECT_EQ(accepted_at, (std::vector<int>{6, 12, 18}));
+  EXPECT_EQ(per_frame.statistics().too_little_scene_change, 18);
+  // An empty previous frame means a new scene.
+  KeyframePolicy fresh(frame_opt);
+  EXPECT_TRUE(fresh.acceptFrame(frame(0, 0, 0, 0), State{}));
+  EXPECT_TRUE(fresh.acceptFrame(frame(1, 80, 0, 0), s));
 }
 
 TEST(KeyframePolicy, NeedsEnoughTrackedFeatures) {

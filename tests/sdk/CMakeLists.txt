@@ -35,3 +35,10 @@ gtest_discover_tests(test_sdk_setup DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS e2e FIXTURES_SETUP dvio_sdk TIMEOUT 600)
 gtest_discover_tests(test_sdk_install DISCOVERY_TIMEOUT 60
   PROPERTIES LABELS e2e FIXTURES_REQUIRED dvio_sdk TIMEOUT 300)
+
+# The template's model tests also run in the main suite (label unit, so also under ASan + UBSan),
+# compiled from the template's own source.
+dvio_add_test(test_sdk_heading_model
+  SOURCES ${PROJECT_SOURCE_DIR}/templates/heading_plugin/tests/test_heading_model.cpp
+  LIBRARIES dvio::sdk)
+target_include_directories(test_sdk_heading_model PRIVATE ${PROJECT_SOURCE_DIR}/templates/heading_plugin)

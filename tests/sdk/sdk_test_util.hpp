@@ -20,6 +20,7 @@ struct Work {
   fs::path prefix = root / "prefix";                    ///< `cmake --install` of this build
   fs::path template_build = root / "heading-build";      ///< the template, built against `prefix`
   fs::path consumer_prefix = root / "consumer-prefix";  ///< `cmake --install` of the template
+  fs::path merged_prefix = root / "merged-prefix";      ///< dvio and the template installed together
   fs::path dataset = root / "dataset";                  ///< `dvio sim` output plus heading.csv
   fs::path logs = root / "logs";
   fs::path dvio() const { return prefix / "bin" / "dvio"; }

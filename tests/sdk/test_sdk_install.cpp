@@ -235,21 +235,36 @@ TEST(SdkPlugins, ListsTheThirdPartyPluginWithRoleVersionAndParameters) {
     EXPECT_TRUE(std::regex_search(d.out, std::regex(std::string("\\n\\s+") + key + "\\s"))) << key << "\n" << d.out;
 }
 
+TEST(SdkPlugins, ThirdPartyPluginInstalledNextToDvioIsFoundWithNoPath) {
+  const Work w;
+  const fs::path merged = w.merged_prefix / DVIO_INSTALL_LIBDIR / "dvio" / "plugins";
+  const Result r = run({(w.merged_prefix / "bin" / "dvio").string(), "plugins"}, "plugins-merged");
+  ASSERT_EQ(r.status, 0) << r.describe();
+  const auto rows = parsePluginsTable(r.out);
+  EXPECT_EQ(rows.size(), filesIn(w.pluginDir(), ".so").size() + 1) << r.out;
+  const PluginRow* h = findRow(rows, "heading");
+  ASSERT_NE(h, nullptr) << r.out;
+  EXPECT_EQ(h->roles, "sensor-update");
+  EXPECT_TRUE(fs::equivalent(h->library, merged / "dvio_heading.so")) << h->library;
+  for (const auto& row : rows) EXPECT_TRUE(under(row.library, merged)) << row.name << " from " << row.library;
+}
+
 // ---------------------------------------------------------------------------------- the heading update
 TEST(SdkHeading, TemplatePluginLowersTheYawErrorOfCase6) {
   const Work w;
   const std::string case6 = std::string(DVIO_SOURCE_DIR) + "/configs/case06.yaml";
   const std::string with_heading = std::string(DVIO_SOURCE_DIR) + "/templates/heading_plugin/case06_heading.yaml";
   const fs::path est_without = w.root / "case06.tum", est_with = w.root / "case06_heading.tum";
+  const fs::path cov_without = w.root / "case06.cov.csv", cov_with = w.root / "case06_heading.cov.csv";
 
   const Result a = run({w.dvio().string(), "run", case6, "--data", w.dataset.string(), "--out", est_without.string(),
-                        "--quiet", "--no-eval"},
+                        "--cov", cov_without.string(), "--quiet", "--no-eval"},
                        "run-case06");
   ASSERT_EQ(a.status, 0) << a.describe();
   // The example config's plugin_path names the template's in-source build folder; here the template
   // was built elsewhere, so the list is replaced on the command line.
   const Result b = run({w.dvio().string(), "run", with_heading, "--data", w.dataset.string(), "--out",
-                        est_with.string(), "--quiet", "--no-eval", "--set",
+                        est_with.string(), "--cov", cov_with.string(), "--quiet", "--no-eval", "--set",
                         "plugin_path=[" + w.template_build.string() + "]"},
                        "run-case06-heading");
   ASSERT_EQ(b.status, 0) << b.describe();
@@ -265,6 +280,14 @@ TEST(SdkHeading, TemplatePluginLowersTheYawErrorOfCase6) {
             << " deg, with heading " << e1.rms * 180.0 / kPi << " / " << e1.max * 180.0 / kPi << " deg\n";
   EXPECT_LT(e1.rms, 0.5 * e0.rms) << b.out;
   EXPECT_LT(e1.max, e0.max) << b.out;
+  // The filter knows it: the final variance of the orientation error about the IMU z axis (about
+  // the yaw for a near-level vehicle) stays below the sensor's sigma² with the heading, and grows
+  // above it without (yaw is unobservable from IMU, DVL and pressure).
+  const auto c0 = dvio::readCovarianceCsv(cov_without.string()), c1 = dvio::readCovarianceCsv(cov_with.string());
+  ASSERT_FALSE(c0.empty());
+  ASSERT_FALSE(c1.empty());
+  EXPECT_LT(c1.back().P_rot(2, 2), 0.01 * 0.01) << c1.back().P_rot;
+  EXPECT_LT(c1.back().P_rot(2, 2), c0.back().P_rot(2, 2)) << c0.back().P_rot << "\n" << c1.back().P_rot;
 
   // The heading stream was read and used: 10 Hz over the run after initialization, nearly all accepted.
   const double received = reported(b.out, "heading.received"), accepted = reported(b.out, "heading.accepted");
@@ -285,7 +308,8 @@ TEST(SdkHeading, BadHeadingFileIsOneSentenceNamingFileLineAndField) {
   std::ofstream(bad / "heading.csv") << "t,yaw\n0.0,0.0\n0.1,0.01\n0.2,north\n";
 
   const std::string cfg = std::string(DVIO_SOURCE_DIR) + "/templates/heading_plugin/case06_heading.yaml";
-  const Result r = run({w.dvio().string(), "run", cfg, "--data", bad.string(), "--quiet", "--no-eval", "--set",
+  const Result r = run({w.dvio().string(), "run", cfg, "--data", bad.string(), "--out", (bad / "est.tum").string(),
+                        "--cov", (bad / "est.cov.csv").string(), "--quiet", "--no-eval", "--set",
                         "plugin_path=[" + w.template_build.string() + "]"},
                        "run-bad-heading");
   EXPECT_EQ(r.status, 1) << r.describe();

@@ -2,7 +2,8 @@
 //  1. `cmake --install` this build into work/prefix;
 //  2. build the plugin template against that prefix in its own CMake project through
 //     find_package(dvio) (`ctest --build-and-test`, warnings as errors) and run its unit tests;
-//     then `cmake --install` the template into work/consumer-prefix;
+//     then `cmake --install` the template into work/consumer-prefix, and dvio and the template
+//     together into work/merged-prefix;
 //  3. `dvio sim` (the installed binary) writes a 120 s dataset; heading.csv is added to it: the yaw
 //     of the true orientation (groundtruth.tum) at 10 Hz plus N(0, 0.01 rad) noise.
 #include <gtest/gtest.h>
@@ -63,6 +64,13 @@ TEST(SdkSetup, InstallBuildTheTemplateAgainstItAndSimulate) {
 
   const Result tinst = run({DVIO_CMAKE_COMMAND, "--install", w.template_build.string()}, "template-install");
   ASSERT_EQ(tinst.status, 0) << tinst.describe();
+  // A user who installs the plugin next to dvio: both into one prefix.
+  const Result m1 =
+      run({DVIO_CMAKE_COMMAND, "--install", DVIO_TEST_BUILD_DIR, "--prefix", w.merged_prefix.string()}, "merged-dvio");
+  ASSERT_EQ(m1.status, 0) << m1.describe();
+  const Result m2 = run({DVIO_CMAKE_COMMAND, "--install", w.template_build.string(), "--prefix", w.merged_prefix.string()},
+                        "merged-template");
+  ASSERT_EQ(m2.status, 0) << m2.describe();
 
   // 3. The dataset, written by the installed binary (its scenario comes from share/dvio/configs).
   const Result sim = run({w.dvio().string(), "sim", "--out", w.dataset.string(), "--duration", "120", "--camera",

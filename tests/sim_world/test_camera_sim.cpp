@@ -214,7 +214,7 @@ TEST(CameraSimulator, MotionBlurAveragesTheSubPoses) {
   CameraSimParams cp;
   cp.image_noise = 0.0;
   cp.gain = 150.0;
-  cp.blur_samples = 9;
+  cp.blur_samples = 5;
   const IceSurface base(ip);
   const Vec3 mark(1.2, 0.3, base.iceZ(1.2, 0.3));
   const auto [on, off] = markedPair(ip, {{mark.x(), mark.y(), 0.01, 0.002, 1.0}});
@@ -222,13 +222,13 @@ TEST(CameraSimulator, MotionBlurAveragesTheSubPoses) {
   const dvio::StampedPose end{0.02, p1, q};
   const cv::Mat blur_on = s_on.render(q, p0, 1, &end), blur_off = s_off.render(q, p0, 1, &end);
   const cv::Mat sharp_on = s_on.render(q, p0, 1), sharp_off = s_off.render(q, p0, 1);
-  // Expected: the mean of the marker's projections from the 9 sub-poses.
+  // Expected: the mean of the marker's projections from the 5 sub-poses.
   double eu = 0.0, ev = 0.0;
-  for (int k = 0; k < 9; ++k) {
-    const Vec3 pc = pointInCamera(mark, q, p0 + (k / 8.0) * (p1 - p0), up);
+  for (int k = 0; k < 5; ++k) {
+    const Vec3 pc = pointInCamera(mark, q, p0 + (k / 4.0) * (p1 - p0), up);
     const Eigen::Vector2d px = cam.project(Eigen::Vector2d(pc.x() / pc.z(), pc.y() / pc.z()));
-    eu += px.x() / 9.0;
-    ev += px.y() / 9.0;
+    eu += px.x() / 5.0;
+    ev += px.y() / 5.0;
   }
   const Centroid cb = centroid(blur_on, blur_off, eu, ev, 20), cs = centroid(sharp_on, sharp_off, eu, ev, 30);
   EXPECT_LT(std::hypot(cb.u - eu, cb.v - ev), 0.5);
@@ -363,30 +363,37 @@ TEST(CameraSimulator, OccludedLandmarksAreNotReported) {
 }
 
 TEST(CameraSimulator, PixelNoiseIsAppliedInPixels) {
+  // Different focal lengths per axis: the normalized noise must be sigma / fx in u, sigma / fy in v
+  // (the paper's implementation applied it in normalized units, NOTES.md).
   CameraSimParams cp;
   cp.pixel_noise = 1.5;
-  const dvio::PinholeRadtan cam = distortedCamera();
+  dvio::PinholeRadtan cam = distortedCamera();
+  cam.fx = 460.0;
+  cam.fy = 350.0;
   const dvio::Extrinsic ext = cameraInImu();
   const IceSurface ice(quickIce());
   const CameraSimulator sim(ice, cam, ext, cp, 8);
   std::mt19937_64 rng(42);
-  double s = 0.0, s2 = 0.0;
+  double s[2] = {0.0, 0.0}, s2[2] = {0.0, 0.0};
   long n = 0;
   for (int k = 0; k < 40; ++k) {
     const Vec3 p(-5.0 + 1.5 * k, 0.5, 0.0);
     for (const auto& f : sim.observe(tiltedPose(), p, rng)) {
       const Vec3 pc = pointInCamera(sim.landmarks()[static_cast<size_t>(f.id)], tiltedPose(), p, ext);
-      for (double e : {(f.u - pc.x() / pc.z()) * cam.fx, (f.v - pc.y() / pc.z()) * cam.fy}) {
-        s += e;
-        s2 += e * e;
-        ++n;
+      const double e[2] = {(f.u - pc.x() / pc.z()) * cam.fx, (f.v - pc.y() / pc.z()) * cam.fy};  // pixels
+      for (int a = 0; a < 2; ++a) {
+        s[a] += e[a];
+        s2[a] += e[a] * e[a];
       }
+      ++n;
     }
   }
-  ASSERT_GT(n, 2000);
-  const double mean = s / n, sd = std::sqrt(s2 / n - mean * mean);
-  EXPECT_NEAR(sd, 1.5, 0.07 * 1.5);
-  EXPECT_NEAR(mean, 0.0, 4.0 * 1.5 / std::sqrt(static_cast<double>(n)));
+  ASSERT_GT(n, 1000);
+  for (int a = 0; a < 2; ++a) {
+    const double mean = s[a] / n, sd = std::sqrt(s2[a] / n - mean * mean);
+    EXPECT_NEAR(sd, 1.5, 0.08 * 1.5) << (a == 0 ? "u" : "v");
+    EXPECT_NEAR(mean, 0.0, 4.0 * 1.5 / std::sqrt(static_cast<double>(n))) << (a == 0 ? "u" : "v");
+  }
 }
 
 TEST(CameraSimulator, LandmarksLieOnTheIceOutsideHoles) {

@@ -131,20 +131,23 @@ FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector
   const int mo = m - 3;
   if (mo < 1) return FeatureVerdict::TooFewObservations;
 
-  // Innovation covariance before projection, A = H_x P H_xᵀ + I, using the block structure of H_x
-  // (each observation touches its clone's 6 columns and the extrinsic's 6).
-  G_.resize(m, cols_);
-  for (int j = 0; j < nobs; ++j) {
-    const ObsJacobian& J = jac_[static_cast<size_t>(j)];
-    G_.middleRows<2>(2 * j).noalias() = J.J_clone * P_.middleRows<6>(6 * J.slot);
-    if (with_ext_) G_.middleRows<2>(2 * j).noalias() += J.J_ext * P_.middleRows<6>(ext_col_);
-  }
+  // Innovation covariance before projection, A = H_x P H_xᵀ + I, block by block: each observation
+  // touches only its clone's 6 columns (and the extrinsic's 6), so A_jl = J_j P_{s_j s_l} J_lᵀ
+  // with fixed-size 6x6 blocks of P.
   M_.resize(m, m);
   for (int j = 0; j < nobs; ++j) {
+    const ObsJacobian& Jj = jac_[static_cast<size_t>(j)];
+    const int cj = 6 * Jj.slot;
+    Mat26 E = Mat26::Zero();  // the extrinsic column part of row j of H_x P
+    if (with_ext_)
+      E.noalias() = Jj.J_clone * P_.block<6, 6>(cj, ext_col_) + Jj.J_ext * P_.block<6, 6>(ext_col_, ext_col_);
     for (int l = j; l < nobs; ++l) {
       const ObsJacobian& Jl = jac_[static_cast<size_t>(l)];
-      Eigen::Matrix2d b = G_.block<2, 6>(2 * j, 6 * Jl.slot) * Jl.J_clone.transpose();
-      if (with_ext_) b.noalias() += G_.block<2, 6>(2 * j, ext_col_) * Jl.J_ext.transpose();
+      const int cl = 6 * Jl.slot;
+      Mat26 K = Jj.J_clone * P_.block<6, 6>(cj, cl);
+      if (with_ext_) K.noalias() += Jj.J_ext * P_.block<6, 6>(ext_col_, cl);
+      Eigen::Matrix2d b = K * Jl.J_clone.transpose();
+      if (with_ext_) b.noalias() += E * Jl.J_ext.transpose();
       M_.block<2, 2>(2 * j, 2 * l) = b;
       M_.block<2, 2>(2 * l, 2 * j) = b.transpose();
     }

@@ -129,7 +129,7 @@ class MsckfUpdateBuilder {
   Eigen::VectorXd eta_;
   // per-feature scratch, reused
   std::vector<ObsJacobian> jac_;
-  Eigen::MatrixXd Hx_, Hf_, M_, G_, Y_;
+  Eigen::MatrixXd Hx_, Hf_, M_, Y_;
   Eigen::VectorXd rf_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Eigen::Matrix<double, 3, Eigen::Dynamic> Tbuf_;

@@ -1,0 +1,29 @@
+# Shared by every case (configs/caseNN.yaml: `include: common.yaml`, then its own sensors under
+# `plugins:`).  Keys and their meaning: docs/config.md.  A case overrides any key it repeats.
+
+# The embedded default: the synthetic under-ice scenario (PRODUCT.md §6), generated in process.
+dataset: synthetic:icewater?seed=1
+
+# IMU noise densities of the paper's field configuration (GLRC unit, NOTES.md); meta.yaml of a
+# dataset gives the same figures, the config states them so that a sweep can vary them.
+imu: { gyro_noise: 8.0e-5, accel_noise: 4.2e-4, gyro_walk: 5.3e-6, accel_walk: 2.9e-5 }
+
+# Initialization (issue 4): static window when the vehicle starts at rest, DVL-aided alignment
+# from a moving start; the method used and its time are logged.
+init:
+  type: dvl_imu_init
+  mode: auto
+  static_window: 2.0      # s
+  dvl_window: 20.0        # s
+  sigma_roll_pitch: 0.005 # rad
+  sigma_yaw: 0.001        # rad (yaw is 0 by definition of G)
+  sigma_v: 0.05           # m/s
+  sigma_bg: 5.0e-4        # rad/s
+  sigma_ba: 0.02          # m/s^2
+
+filter:
+  chi2_percentile: 0.95
+  chi2_multiplier: 1.0
+
+output:
+  rate: 10                # Hz, pose rate of the trajectory when no camera plugin runs

@@ -1,0 +1,391 @@
+// Unit tests of the pieces behind `dvio matrix` and `dvio sweep` (apps/dvio/matrix_*, sweep_*):
+// seed lists, the grid and its cartesian product, CSV quoting, mean/std, the run verdict, the
+// child-process pool (exit codes, signals, timeouts, the job bound), the baseline rules, the sweep
+// plan's keys and the manifest.  Expectations are worked out by hand or by an independent route.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "dvio/error.hpp"
+#include "matrix_baseline.hpp"
+#include "matrix_common.hpp"
+#include "sweep_plan.hpp"
+
+namespace dvio::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+class TempDir : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("dvio_matrix_units_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    fs::create_directories(p.parent_path());
+    std::ofstream(p) << text;
+    return p.string();
+  }
+  fs::path dir_;
+};
+
+// ------------------------------------------------------------------ seeds, grid
+TEST(Seeds, RangesListsAndErrors) {
+  EXPECT_EQ(parseSeeds("1-5"), (std::vector<long>{1, 2, 3, 4, 5}));
+  EXPECT_EQ(parseSeeds("3"), (std::vector<long>{3}));
+  EXPECT_EQ(parseSeeds("1,3,7"), (std::vector<long>{1, 3, 7}));
+  EXPECT_EQ(parseSeeds("2-4,9"), (std::vector<long>{2, 3, 4, 9}));
+  EXPECT_THROW(parseSeeds("5-1"), UsageError);
+  EXPECT_THROW(parseSeeds("1,x"), UsageError);
+  EXPECT_THROW(parseSeeds(""), UsageError);
+  EXPECT_THROW(parseSeeds("1,2,1"), UsageError);
+  try {
+    parseSeeds("1-q");
+    FAIL();
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("--seeds '1-q'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Grid, SplitsAtTopLevelCommasOnly) {
+  EXPECT_EQ(splitTopLevel("0.01,0.09"), (std::vector<std::string>{"0.01", "0.09"}));
+  EXPECT_EQ(splitTopLevel("[0.1,0.1,0.1],[0.2,0.2,0.2]"),
+            (std::vector<std::string>{"[0.1,0.1,0.1]", "[0.2,0.2,0.2]"}));
+  EXPECT_EQ(splitTopLevel("~,{}"), (std::vector<std::string>{"~", "{}"}));
+  EXPECT_EQ(splitTopLevel("{a: 1, b: [2,3]},'x,y'"), (std::vector<std::string>{"{a: 1, b: [2,3]}", "'x,y'"}));
+
+  const GridAxis a = parseGridAxis("plugins.keyframe=~, {}");
+  EXPECT_EQ(a.key, "plugins.keyframe");
+  EXPECT_EQ(a.values, (std::vector<std::string>{"~", "{}"}));
+  EXPECT_THROW(parseGridAxis("novalue"), UsageError);
+  EXPECT_THROW(parseGridAxis("=1,2"), UsageError);
+  EXPECT_THROW(parseGridAxis("k=1,,2"), UsageError);
+  EXPECT_THROW(parseGridAxis("k=1,1"), UsageError);
+}
+
+TEST(Grid, CartesianProductFirstAxisSlowest) {
+  const auto p = cartesianProduct({{"a", {"1", "2"}}, {"b", {"x", "y", "z"}}});
+  ASSERT_EQ(p.size(), 6u);
+  EXPECT_EQ(p[0], (ParamSet{{"a", "1"}, {"b", "x"}}));
+  EXPECT_EQ(p[2], (ParamSet{{"a", "1"}, {"b", "z"}}));
+  EXPECT_EQ(p[3], (ParamSet{{"a", "2"}, {"b", "x"}}));
+  std::set<ParamSet> distinct(p.begin(), p.end());
+  EXPECT_EQ(distinct.size(), 6u);
+  EXPECT_EQ(cartesianProduct({}).size(), 1u);  // no axis: the base config once
+}
+
+TEST(Slurm, ArrayRanges) {
+  EXPECT_EQ(arrayRanges({0, 1, 2, 5, 7, 8}), "0-2,5,7-8");
+  EXPECT_EQ(arrayRanges({4}), "4");
+  EXPECT_EQ(arrayRanges({}), "");
+}
+
+// ------------------------------------------------------------------ formatting
+TEST(Format, CsvFieldsRoundTrip) {
+  const std::vector<std::string> fields = {"plain", "a,b", "say \"hi\"", "", "failed at t = 1.00 s: x, y"};
+  std::string line;
+  for (std::size_t i = 0; i < fields.size(); ++i) line += (i ? "," : "") + csvField(fields[i]);
+  EXPECT_EQ(splitCsvLine(line), fields);
+  EXPECT_EQ(csvField("a,b"), "\"a,b\"");
+  EXPECT_EQ(csvNumber(std::nan("")), "");
+  EXPECT_EQ(std::stod(csvNumber(0.1234567891234)), std::stod("0.123456789"));
+}
+
+TEST(Format, MeanAndSampleStd) {
+  // 1, 2, 3, 4: mean 2.5, sample variance ((1.5² + 0.5²) * 2) / 3 = 5/3.
+  const MeanStd m = meanStd({1.0, 2.0, std::nan(""), 3.0, 4.0});
+  EXPECT_EQ(m.n, 4u);
+  EXPECT_DOUBLE_EQ(m.mean, 2.5);
+  EXPECT_DOUBLE_EQ(m.std, std::sqrt(5.0 / 3.0));
+  EXPECT_EQ(formatMeanStd(m), "2.500 ± 1.291");
+  EXPECT_EQ(formatMeanStd(meanStd({0.25})), "0.250");
+  EXPECT_EQ(formatMeanStd(meanStd({})), "–");
+  EXPECT_EQ(mdCell("a|b\nc"), "a\\|b c");
+}
+
+TEST(Format, Fnv1aKnownVectors) {
+  // Published FNV-1a 64-bit test vectors.
+  EXPECT_EQ(fnv1a64(""), 0xcbf29ce484222325ull);
+  EXPECT_EQ(fnv1a64("a"), 0xaf63dc4c8601ec8cull);
+  EXPECT_EQ(fnv1a64("foobar"), 0x85944171f73967e8ull);
+}
+
+TEST(Format, ShellQuoteSurvivesBash) {
+  const std::string s = "it's a $HOME `x` \"y\"";
+  const std::string cmd = "printf '%s' " + shellQuote(s);
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[256] = {};
+  const std::size_t n = std::fread(buf, 1, sizeof(buf) - 1, p);
+  ::pclose(p);
+  EXPECT_EQ(std::string(buf, n), s);
+}
+
+// ------------------------------------------------------------------ run verdicts
+TEST_F(TempDir, RunJsonAndVerdicts) {
+  const std::string ok = write("ok.json", R"({
+  "config": "c.yaml", "ok": true, "fail_time": 0, "failure": "", "wall_seconds": 1.5, "end_time": 60,
+  "report": {}, "ate": { "rmse_x_m": 0.3, "rmse_y_m": 0.1, "xy_paper_m": 0.2, "rmse_planar_m": 0.316, "rmse_3d_m": null }
+})");
+  const RunRecord r = readRunJson(ok);
+  ASSERT_TRUE(r.present);
+  EXPECT_TRUE(r.ok);
+  EXPECT_TRUE(r.has_ate);
+  EXPECT_DOUBLE_EQ(r.rmse_x, 0.3);
+  EXPECT_DOUBLE_EQ(r.xy_paper, 0.2);
+  EXPECT_TRUE(std::isnan(r.rmse_3d));
+  EXPECT_DOUBLE_EQ(r.wall_seconds, 1.5);
+  EXPECT_EQ(judgeRun(0, 0, false, 0, r, "").message, "ok");
+
+  const std::string bad = write("bad.json", R"({"ok": false, "fail_time": 35.25, "failure": "diverged: speed 6 m/s", "ate": null})");
+  const RunVerdict v = judgeRun(1, 0, false, 0, readRunJson(bad), "dvio: c.yaml: run failed at t = 35.25 s: diverged\n");
+  EXPECT_FALSE(v.ok);
+  EXPECT_DOUBLE_EQ(v.fail_time, 35.25);
+  EXPECT_EQ(v.message, "failed at t = 35.25 s: diverged: speed 6 m/s");
+
+  // Rejected before the run: the message is stderr's last "dvio: " sentence.
+  const RunVerdict rej = judgeRun(1, 0, false, 0, readRunJson((dir_ / "none.json").string()),
+                                  "warning: something\ndvio: c.yaml:4: unknown key 'x'.\n");
+  EXPECT_EQ(rej.message, "failed: c.yaml:4: unknown key 'x'.");
+  EXPECT_TRUE(std::isnan(rej.fail_time));
+
+  EXPECT_NE(judgeRun(-1, 11, false, 0, RunRecord{}, "").message.find("crashed (signal 11"), std::string::npos);
+  EXPECT_EQ(judgeRun(-1, 9, true, 30, RunRecord{}, "").message, "failed: timed out after 30 s (killed)");
+  // Exit 0 without a summary is not a success.
+  EXPECT_FALSE(judgeRun(0, 0, false, 0, RunRecord{}, "").ok);
+  // A truncated JSON file reads as absent.
+  EXPECT_FALSE(readRunJson(write("cut.json", "{\"ok\": true, \"ate\": {")).present);
+}
+
+// ------------------------------------------------------------------ child processes
+TEST_F(TempDir, ChildrenExitCodesSignalsAndTimeouts) {
+  auto sh = [&](const std::string& script, double timeout = 0.0) {
+    ChildSpec s;
+    s.argv = {"/bin/sh", "-c", script};
+    s.cwd = dir_.string();
+    s.stdout_path = (dir_ / ("out" + std::to_string(std::hash<std::string>{}(script)))).string();
+    s.timeout_s = timeout;
+    return s;
+  };
+  const std::vector<ChildSpec> specs = {sh("exit 0"), sh("exit 3"), sh("kill -SEGV $$"), sh("sleep 20", 0.3),
+                                        sh("pwd > where.txt"), ChildSpec{{"/nonexistent/prog"}, "", "", "", 0.0}};
+  std::vector<ChildOutcome> out(specs.size());
+  std::vector<int> seen(specs.size(), 0);
+  runChildren(specs, 3, [&](std::size_t i, const ChildOutcome& o) {
+    out[i] = o;
+    ++seen[i];
+  });
+  for (int s : seen) EXPECT_EQ(s, 1);
+  EXPECT_TRUE(out[0].ok());
+  EXPECT_EQ(out[1].exit_code, 3);
+  EXPECT_EQ(out[2].signal, SIGSEGV);
+  EXPECT_TRUE(out[3].timed_out);
+  EXPECT_LT(out[3].wall_s, 10.0);  // killed, not waited for
+  EXPECT_EQ(out[5].exit_code, 127);
+  std::ifstream where(dir_ / "where.txt");
+  std::string cwd;
+  std::getline(where, cwd);
+  EXPECT_EQ(fs::canonical(cwd), fs::canonical(dir_));
+}
+
+TEST_F(TempDir, ChildPoolNeverExceedsItsJobBound) {
+  // Each child appends "+" when it starts and "-" when it ends to one log (O_APPEND writes of one
+  // byte are atomic); replaying the log gives the largest number alive at once.
+  const std::string log = (dir_ / "log").string();
+  std::vector<ChildSpec> specs;
+  for (int i = 0; i < 6; ++i)
+    specs.push_back({{"/bin/sh", "-c", "printf + >> " + log + "; sleep 0.6; printf - >> " + log}, "", "", "", 0.0});
+  runChildren(specs, 2, {});
+  std::ifstream f(log);
+  std::string s((std::istreambuf_iterator<char>(f)), {});
+  ASSERT_EQ(s.size(), 12u) << s;
+  int alive = 0, most = 0;
+  for (char c : s) {
+    alive += c == '+' ? 1 : -1;
+    most = std::max(most, alive);
+  }
+  EXPECT_EQ(most, 2) << s;  // bounded by --jobs, and the pool does run two at once
+}
+
+// ------------------------------------------------------------------ baseline rules
+TEST(Baseline, RegressionRules) {
+  BaselineScenario sc;
+  sc.name = "features";
+  sc.expect = {{"case01", true, 0.20, 0.30}, {"case02", true, 0.40, 0.5}, {"case07", false, std::nan(""), std::nan("")},
+               {"case09", true, 1.0, 1.0}};
+  auto res = [](const std::string& n, std::size_t ok, double xy) {
+    CaseResult r;
+    r.name = n;
+    r.runs = 1;
+    r.ok = ok;
+    r.xy_paper = xy;
+    if (!ok) r.first_failure = "seed 1: failed at t = 3.00 s: diverged";
+    return r;
+  };
+  // Within 25 %: 0.249 < 0.25 and 0.499 < 0.5.
+  BaselineCheck c = compareWithBaseline({res("case01", 1, 0.249), res("case02", 1, 0.499), res("case07", 0, std::nan("")),
+                                         res("case09", 1, 1.0)},
+                                        sc, 0.25);
+  EXPECT_TRUE(c.passed()) << c.report("features");
+
+  // +26 % fails and names the case; a case that used to succeed and fails is a regression too.
+  c = compareWithBaseline({res("case01", 1, 0.252), res("case02", 1, 0.4), res("case07", 0, std::nan("")), res("case09", 0, std::nan(""))},
+                          sc, 0.25);
+  ASSERT_EQ(c.regressions.size(), 2u) << c.report("features");
+  EXPECT_NE(c.regressions[0].find("case01: XY RMSE 0.252 m exceeds the baseline 0.200 m"), std::string::npos);
+  EXPECT_NE(c.regressions[1].find("case09 used to succeed"), std::string::npos);
+  EXPECT_NE(c.regressions[1].find("diverged"), std::string::npos);
+
+  // Not regressions: a new case, a case that now succeeds, a large improvement, a case not run.
+  c = compareWithBaseline({res("case01", 1, 0.1), res("case07", 1, 2.0), res("case11", 1, 0.3)}, sc, 0.25);
+  EXPECT_TRUE(c.passed());
+  EXPECT_EQ(c.notes.size(), 5u) << c.report("features");  // better, now succeeds, new, 2 not run
+}
+
+TEST_F(TempDir, BaselineFileRoundTripAndErrors) {
+  Baseline b;
+  b.tolerance = 0.3;
+  BaselineScenario s;
+  s.name = "render";
+  s.seeds = "1-2";
+  s.duration = 40;
+  s.camera = "render";
+  s.all_cases = false;
+  s.cases = {"case01"};
+  s.timeout = 120;
+  s.expect = {{"case01", true, 0.123456, 0.2}, {"case07", false, std::nan(""), std::nan("")}};
+  b.scenarios = {s};
+  const std::string p = write("b.yaml", formatBaseline(b));
+  const Baseline r = readBaseline(p);
+  EXPECT_DOUBLE_EQ(r.tolerance, 0.3);
+  ASSERT_NE(r.find("render"), nullptr);
+  const BaselineScenario& t = *r.find("render");
+  EXPECT_EQ(t.seeds, "1-2");
+  EXPECT_DOUBLE_EQ(t.duration, 40);
+  EXPECT_EQ(t.camera, "render");
+  EXPECT_FALSE(t.all_cases);
+  EXPECT_EQ(t.cases, (std::vector<std::string>{"case01"}));
+  EXPECT_DOUBLE_EQ(t.timeout, 120);
+  ASSERT_EQ(t.expect.size(), 2u);
+  EXPECT_TRUE(t.expect[0].ok);
+  EXPECT_DOUBLE_EQ(t.expect[0].xy_rmse, 0.123456);
+  EXPECT_FALSE(t.expect[1].ok);
+
+  auto err = [&](const std::string& text) {
+    try {
+      readBaseline(write("e.yaml", text));
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(err("scenarios:\n  f:\n    expect:\n      case01: { status: ok }\n").find("e.yaml:4"), std::string::npos);
+  EXPECT_NE(err("scenarios:\n  f:\n    expect:\n      case01: { status: good, xy_rmse: 1 }\n").find("status"),
+            std::string::npos);
+  EXPECT_NE(err("tolerance: 0.25\nscenarios:\n  f:\n    durration: 3\n").find("did you mean 'duration'"),
+            std::string::npos);
+  EXPECT_THROW(readBaseline((dir_ / "missing.yaml").string()), InputError);
+}
+
+// ------------------------------------------------------------------ sweep plan
+TEST_F(TempDir, SweepPlanKeysConfigsAndManifest) {
+  fs::create_directories(dir_ / "myplugins");
+  const std::string base = write("base.yaml",
+                                 "plugin_path: [myplugins]\ninit: { type: dvl_imu_init }\n"
+                                 "plugins: { dvl_velocity: { sigma: [0.05, 0.05, 0.05] }, pressure: {} }\n");
+  SweepDefinition def;
+  def.base = base;
+  def.grid = {parseGridAxis("plugins.dvl_velocity.sigma.0=0.05,0.1"), parseGridAxis("plugins.pressure=~,{}")};
+  def.datasets = {{"1", "synthetic:icewater?seed=1"}, {"2", "synthetic:icewater?seed=2"}};
+  const SweepPlan p = planSweep(def);
+  ASSERT_EQ(p.runs.size(), 8u);
+  ASSERT_EQ(p.points.size(), 4u);
+  EXPECT_EQ(p.param_names, (std::vector<std::string>{"plugins.dvl_velocity.sigma.0", "plugins.pressure"}));
+  std::set<std::string> keys;
+  for (const auto& r : p.runs) keys.insert(r.key);
+  EXPECT_EQ(keys.size(), 8u);
+
+  // Task 0: sigma.0 = 0.05, pressure removed, seed 1.  Task 3: sigma.0 = 0.05, pressure {}, seed 2.
+  EXPECT_EQ(p.runs[0].seed, "1");
+  EXPECT_EQ(p.points[0].plugins.size(), 1u);  // `~` dropped the pressure instance
+  EXPECT_EQ(p.points[1].plugins.size(), 2u);
+  EXPECT_EQ(p.runs[3].params, (ParamSet{{"plugins.dvl_velocity.sigma.0", "0.05"}, {"plugins.pressure", "{}"}}));
+  // Each run's config stands alone: its dataset is in it, plugin_path is absolute, and read back
+  // it gives the overridden values.
+  const std::string cfg = write("run3.yaml", p.runs[5].config_yaml);
+  const RunConfig rc = loadRunConfig(cfg, {});
+  EXPECT_EQ(rc.dataset, "synthetic:icewater?seed=2");
+  ASSERT_EQ(rc.plugin_path.size(), 1u);
+  EXPECT_EQ(fs::path(rc.plugin_path[0]), (dir_ / "myplugins").lexically_normal());
+  ASSERT_EQ(rc.plugins.size(), 1u);
+  EXPECT_EQ(asDoubleList(*rc.plugins[0].section.find("sigma"), "sigma"), (std::vector<double>{0.1, 0.05, 0.05}));
+
+  // Keys are stable, and change when anything the result depends on changes.
+  EXPECT_EQ(planSweep(def).runs[5].key, p.runs[5].key);
+  SweepDefinition other = def;
+  other.align_window = 60;
+  EXPECT_NE(planSweep(other).runs[5].key, p.runs[5].key);
+  // The key follows the effective configuration, not the file's text: a pressure section that the
+  // grid replaces (~ or {}) everywhere changes no run, a changed DVL sigma changes every run.
+  write("base.yaml", "plugin_path: [myplugins]\ninit: { type: dvl_imu_init }\n"
+                     "plugins: { dvl_velocity: { sigma: [0.05, 0.05, 0.05] }, pressure: { sigma: 9 } }\n");
+  const SweepPlan same = planSweep(def);
+  for (std::size_t i = 0; i < p.runs.size(); ++i) EXPECT_EQ(same.runs[i].key, p.runs[i].key) << i;
+  write("base.yaml", "plugin_path: [myplugins]\ninit: { type: dvl_imu_init }\n"
+                     "plugins: { dvl_velocity: { sigma: [0.05, 0.07, 0.05] }, pressure: {} }\n");
+  const SweepPlan changed = planSweep(def);
+  for (std::size_t i = 0; i < p.runs.size(); ++i) EXPECT_NE(changed.runs[i].key, p.runs[i].key) << i;
+
+  // Manifest round trip; a damaged manifest names file and line.
+  const std::string m = write("manifest.tsv", formatManifest(p));
+  const SweepPlan back = readManifest(m);
+  ASSERT_EQ(back.runs.size(), p.runs.size());
+  for (std::size_t i = 0; i < p.runs.size(); ++i) {
+    EXPECT_EQ(back.runs[i].key, p.runs[i].key);
+    EXPECT_EQ(back.runs[i].seed, p.runs[i].seed);
+    EXPECT_EQ(back.runs[i].dataset, p.runs[i].dataset);
+    EXPECT_EQ(back.runs[i].params, p.runs[i].params);
+  }
+  std::string text = formatManifest(p);
+  text.replace(text.find("\n3\t"), 3, "\nx\t");
+  try {
+    readManifest(write("bad.tsv", text));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.tsv:6: field 'task'"), std::string::npos) << e.what();
+  }
+
+  // Two spellings of one value are one run: refused rather than run twice.
+  SweepDefinition dup = def;
+  dup.grid = {parseGridAxis("plugins.dvl_velocity.sigma=[0.1,0.1,0.1],[0.1, 0.1, 0.1]")};
+  EXPECT_THROW(planSweep(dup), UsageError);
+}
+
+TEST_F(TempDir, StatusFileRoundTrip) {
+  ChildOutcome o;
+  o.exit_code = 1;
+  o.wall_s = 2.5;
+  const std::string p = write("status", formatStatus(o, 30));
+  const RunStatus s = readStatus(p);
+  EXPECT_TRUE(s.present);
+  EXPECT_EQ(s.exit_code, 1);
+  EXPECT_EQ(s.signal, 0);
+  EXPECT_FALSE(s.timed_out);
+  EXPECT_DOUBLE_EQ(s.timeout_s, 30);
+  EXPECT_DOUBLE_EQ(s.process_seconds, 2.5);
+  EXPECT_FALSE(readStatus((dir_ / "nothing").string()).present);
+}
+
+}  // namespace
+}  // namespace dvio::app
