@@ -13,6 +13,7 @@
 // FeatureEstimate::observations (the measurements the update uses, keyed by clone time) with the
 // same nearest-to-the-optical-axis rule as the triangulation; FeatureEstimate::anchor_time is not
 // relied on.  No change to roles.hpp was needed.
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -84,8 +85,8 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
     const auto& meta = k.meta();
     time_offset_ = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_dvl;
     if (!std::isfinite(time_offset_)) throw dvio::InputError(key + "time_offset: must be a finite number of seconds.");
-    dvl_instance_ = p.get<std::string>("dvl_instance");
-    camera_instance_ = p.get<std::string>("camera_instance");
+    const std::string dvl = p.get<std::string>("dvl_instance"), cam = p.get<std::string>("camera_instance");
+    names_ = {dvl + ".R_DtoI", dvl + ".p_ID", dvl + ".t_d", cam + ".R_CtoI", cam + ".p_CinI"};
     for (size_t i = 0; i < 4; ++i) {
       beam_dirs_[i] = meta.dvl.beam_dirs[i];
       if (!(beam_dirs_[i].norm() > 1e-9) || !beam_dirs_[i].allFinite())
@@ -167,18 +168,19 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
   /// The DVL and camera calibration variables other plugins estimate, looked up by name (their
   /// registration order relative to this plugin is free, so the lookup repeats until found).
   void lookUpCalibration(const dvio::State& s) {
-    if (!dvl_R_) dvl_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(dvl_instance_ + ".R_DtoI"));
-    if (!dvl_p_) dvl_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(dvl_instance_ + ".p_ID"));
-    if (!dvl_td_) dvl_td_ = std::dynamic_pointer_cast<dvio::ScalarVar>(s.calibrationVar(dvl_instance_ + ".t_d"));
-    if (!cam_R_) cam_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(camera_instance_ + ".R_CtoI"));
-    if (!cam_p_) cam_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(camera_instance_ + ".p_CinI"));
+    if (!dvl_R_) dvl_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(names_[0]));
+    if (!dvl_p_) dvl_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(names_[1]));
+    if (!dvl_td_) dvl_td_ = std::dynamic_pointer_cast<dvio::ScalarVar>(s.calibrationVar(names_[2]));
+    if (!cam_R_) cam_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(names_[3]));
+    if (!cam_p_) cam_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(names_[4]));
   }
 
   en::FeatureEnhancer enhancer_;
   std::array<Vec3, 4> beam_dirs_{};
   en::EnhancerExtrinsics fixed_;
   double time_offset_ = 0.0;
-  std::string dvl_instance_, camera_instance_;
+  /// Names of the calibration variables looked up: <dvl>.R_DtoI, .p_ID, .t_d, <camera>.R_CtoI, .p_CinI.
+  std::array<std::string, 5> names_;
   std::shared_ptr<dvio::RotationVar> dvl_R_, cam_R_;
   std::shared_ptr<dvio::Vec3Var> dvl_p_, cam_p_;
   std::shared_ptr<dvio::ScalarVar> dvl_td_;

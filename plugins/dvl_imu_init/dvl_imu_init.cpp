@@ -3,6 +3,7 @@
 // moving start by the DVL-aided alignment (dvl_imu_init_core.hpp); initial velocity from the DVL
 // rotated into G, reference pressure from the first pressure samples, yaw 0, position 0 (the
 // global frame is defined by the initial pose, docs/conventions.md), covariance from parameters.
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -85,6 +86,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.add("static_dvl_speed", 0.1, "m/s", "motion test: largest |mean DVL velocity| of a static window");
     s.add("static_dvl_accel", 0.05, "m/s^2",
           "motion test: largest |slope of the DVL velocity| of a static window (or its 99% noise bound if larger)");
+    s.add("static_velocity_sigma", 0.003, "m/s",
+          "static alignment: how far the velocity may wander from constant (zero-velocity pseudo-observations)");
     s.add("gravity_tolerance", 0.02, "", "relative tolerance on |g| found by the alignment (sanity check)");
     s.add("dvl_sigma", std::vector<double>{}, "m/s", "DVL noise per axis for the fit; empty: meta.yaml dvl_velocity_sigma");
     s.add("dvl_max_speed", 5.0, "m/s", "a DVL component beyond this is a sentinel: sample skipped");
@@ -119,6 +122,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     static_dvl_accel_ = positive(p, key, "static_dvl_accel");
     rho_g_ = meta.water_density * meta.gravity;
     gravity_tol_ = positive(p, key, "gravity_tolerance");
+    static_velocity_sigma_ = positive(p, key, "static_velocity_sigma");
     dvl_max_speed_ = positive(p, key, "dvl_max_speed");
     gravity_ = k.gravity();
 
@@ -232,25 +236,36 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
 
   std::optional<dvio::InitialState> initStatic(std::size_t i0, const di::MotionStats& ms) {
     const std::size_t n = imu_.size() - i0;
-    const di::StaticAlignment a = di::staticAlignment(imu_.data() + i0, n);
-    if (std::abs(a.specific_force_norm - gravity_) > gravity_tol_ * gravity_)
-      log(dvio::LogLevel::Warn, "static window: |mean specific force| " + fmtNum(a.specific_force_norm, 4) +
+    const dvio::ImuSample* imu = imu_.data() + i0;
+    const di::StaticAlignment mean = di::staticAlignment(imu, n);
+    if (std::abs(mean.specific_force_norm - gravity_) > gravity_tol_ * gravity_)
+      log(dvio::LogLevel::Warn, "static window: |mean specific force| " + fmtNum(mean.specific_force_norm, 4) +
                                     " m/s^2 differs from g = " + fmtNum(gravity_, 4) + " (accelerometer scale?)");
-    const double t0 = imu_.data()[i0].t, t = imu_.back().t;
-    // Velocity of a (nearly) still vehicle: the mean DVL velocity through Eq. 5 inverted; the
-    // lever-arm term ω × p_ID vanishes because the bias-corrected mean rate is 0 by construction.
+    // Gyro-compensated: a hovering vehicle still rolls and pitches a little (dvl_imu_init_core.hpp).
+    di::DvlAidedOptions o = opt_;
+    o.bg_prior = mean.mean_w;
+    const di::DvlAidedAlignment a =
+        di::gyroCompensatedStaticAlignment(solver_, imu, n, static_velocity_sigma_, o, zv_scratch_);
+    const bool ok = a.ok && std::abs(a.g0.norm() - gravity_) <= gravity_tol_ * gravity_;
+    const Mat3 R = ok ? a.R_ItoG_end : mean.R_ItoG;
+    const Vec3 bg = ok ? a.bg : mean.bg;
+    const Vec3 up = ok ? a.up_end : mean.up_I;
+    const double t0 = imu[0].t, t = imu[n - 1].t;
+    // Velocity of a (nearly) still vehicle: the mean DVL velocity through Eq. 5 inverted,
+    // v_I = R_DtoI v_D − ω × p_ID with the mean bias-corrected rate.
     Vec3 v_I = Vec3::Zero();
     const std::size_t j0 = dvl_.lowerBound(t0);
     if (dvl_.size() > j0) {
       Vec3 mv = Vec3::Zero();
       for (std::size_t j = j0; j < dvl_.size(); ++j) mv += dvl_.data()[j].v;
       mv /= static_cast<double>(dvl_.size() - j0);
-      v_I = opt_.R_DtoI * mv;
+      v_I = opt_.R_DtoI * mv - (mean.mean_w - bg).cross(opt_.p_ID);
     }
-    dvio::InitialState s = make(t, a.R_ItoG, a.R_ItoG * v_I, a.bg, a.up_I, "static");
+    dvio::InitialState s = make(t, R, R * v_I, bg, up, "static");
     addPressureReference(s, t0, t, false);
     log(dvio::LogLevel::Info, "initialized at t = " + fmtNum(t) + " s by the static method (window " + fmtNum(t0) +
-                                  " - " + fmtNum(t) + " s; " + motionText(ms) + "): " + attitudeText(s));
+                                  " - " + fmtNum(t) + " s" + (ok ? ", gyro-compensated" : ", mean") + "; " +
+                                  motionText(ms) + "): " + attitudeText(s));
     return s;
   }
 
@@ -272,7 +287,12 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     }
     const double t0 = imu[0].t, t = imu[n - 1].t;
     const Mat3 R = a.R_ItoG_end;
-    dvio::InitialState s = make(t, R, R * a.v_I_end, a.bg, a.up_end, "dvl-aided", a.bg_cov);
+    // The fit's bias covariance, its unobserved directions (about the vertical, when the vehicle
+    // turned) capped at twice sigma_bg: there the mean rate is still a fair guess.
+    const Eigen::SelfAdjointEigenSolver<Mat3> es(a.bg_cov);
+    const Vec3 lam = es.eigenvalues().cwiseMin(4.0 * sig_bg_ * sig_bg_).cwiseMax(0.0);
+    const Mat3 bg_cov = es.eigenvectors() * lam.asDiagonal() * es.eigenvectors().transpose();
+    dvio::InitialState s = make(t, R, R * a.v_I_end, a.bg, a.up_end, "dvl-aided", bg_cov);
     // Pressure samples of the last static_window only: the integrated height drifts with the fit's
     // velocity error, which matters over seconds, not over the whole window.
     addPressureReference(s, std::max(t0, t - static_window_), t, true);
@@ -366,12 +386,13 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   double static_window_ = 2.0, dvl_window_ = 20.0;
   int min_dvl_ = 12;
   double static_gyro_std_ = 0.005, static_accel_std_ = 0.05, static_dvl_speed_ = 0.1, static_dvl_accel_ = 0.05;
-  double gravity_tol_ = 0.02, rho_g_ = 1000.0 * 9.80733;
+  double gravity_tol_ = 0.02, rho_g_ = 1000.0 * 9.80733, static_velocity_sigma_ = 0.003;
   double dvl_max_speed_ = 5.0, gravity_ = 9.80733, dvl_td_ = 0.0, pressure_td_ = 0.0;
   double sig_rp_ = 0.005, sig_yaw_ = 0.001, sig_p_ = 0.001, sig_v_ = 0.05, sig_bg_ = 5e-4, sig_ba_ = 0.02;
   bool correlate_ = true, warned_ = false, done_ = false;
   di::DvlAidedOptions opt_;
   di::DvlAidedSolver solver_;
+  std::vector<di::DvlSampleI> zv_scratch_;
   SlidingBuffer<dvio::ImuSample> imu_;
   SlidingBuffer<di::DvlSampleI> dvl_;
   SlidingBuffer<di::PressureSampleI> pressure_;

@@ -363,6 +363,24 @@ class DvlAidedSolver {
   std::vector<double> ht_, hz_;
 };
 
+/// Static alignment that tolerates the small rotations of a hovering vehicle.  The plain mean
+/// rate (staticAlignment) takes any net rotation during the window for gyro bias, and the mean
+/// specific force averages the tilt over the window.  Here the equations (A) are solved with the
+/// velocity known to be constant (zero-velocity pseudo-observations v_I = 0 every `stride` IMU
+/// samples; v_0 absorbs a steady drift, see (A) with u constant): the gyro carries the tilt through
+/// the window and the horizontal bias components follow from the tilt change the accelerometer
+/// sees.  The component about the vertical keeps the mean rate (bg_prior).
+inline DvlAidedAlignment gyroCompensatedStaticAlignment(DvlAidedSolver& solver, const ImuSample* imu, std::size_t n,
+                                                        double sigma_v, DvlAidedOptions opt,
+                                                        std::vector<DvlSampleI>& scratch, std::size_t stride = 5) {
+  scratch.clear();
+  for (std::size_t i = 0; i < n; i += std::max<std::size_t>(stride, 1)) scratch.push_back({imu[i].t, Vec3::Zero()});
+  opt.R_DtoI.setIdentity();
+  opt.p_ID.setZero();
+  opt.dvl_sigma = Vec3::Constant(sigma_v);
+  return solver.solve(imu, n, scratch.data(), scratch.size(), opt);
+}
+
 /// Pressure at time t from the samples: their mean for a still vehicle, else a straight-line fit
 /// (when there are enough samples) so that a vertical motion during the window does not bias the
 /// reference.

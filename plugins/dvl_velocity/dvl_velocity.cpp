@@ -238,10 +238,15 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     opt.who = instanceName();
     opt.chi2_multiplier = chi2_multiplier_;
     const dvio::UpdateResult res = k.update(vars_, H_, r_, R_noise_, opt);
-    if (res.accepted)
+    if (res.accepted) {
       ++accepted_;
-    else
+    } else {
       ++rejected_;
+      if (k.logger().enabled(dvio::LogLevel::Debug))
+        log(k, dvio::LogLevel::Debug,
+            "update at t = " + fmtNum(t) + " s rejected: chi2 " + fmtNum(res.chi2, 1) + " > " + fmtNum(res.threshold, 1) +
+                ", residual [" + fmtNum(r_(0)) + ", " + fmtNum(r_(1)) + ", " + fmtNum(r_(2)) + "] m/s");
+    }
   }
 
   void finish(dvio::Kernel& k) override {

@@ -119,7 +119,7 @@ double normalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 
 /// Footprint of a camera pose on the ice slab [z_min, z_max]: the bounding box of the border rays'
 /// points between the two planes (the central projection maps the image's interior inside its
-/// border), clipped to max_range.  Returns false when no pixel can see the ice.
+/// border).  Empty when no pixel can see the ice.
 struct Box {
   double x0 = std::numeric_limits<double>::infinity(), y0 = x0;
   double x1 = -std::numeric_limits<double>::infinity(), y1 = x1;
@@ -131,6 +131,29 @@ struct Box {
   }
   bool empty() const { return !(x1 >= x0 && y1 >= y0); }
 };
+
+/// Adds to `box` where a camera at o with rotation R_CtoG can see the ice slab [z_min, z_max]
+/// within max_range.  When a border ray misses the slab or is cut by max_range the box becomes
+/// the whole max_range square around the camera (conservative).
+void addFootprint(Box& box, const std::vector<Vec3>& border_rays, const Mat3& R_CtoG, const Vec3& o, double z_min,
+                  double z_max, double max_range) {
+  bool clipped = false;
+  for (const Vec3& rc : border_rays) {
+    const Vec3 d = R_CtoG * rc;
+    if (d.z() <= 1e-6) {
+      clipped = true;
+      continue;
+    }
+    const double t1 = std::max(0.0, (z_min - o.z()) / d.z()), t2 = (z_max - o.z()) / d.z();
+    if (t2 < 0.0 || t1 > max_range) continue;
+    if (t2 > max_range) clipped = true;
+    for (double t : {t1, std::min(t2, max_range)}) box.add(o.x() + t * d.x(), o.y() + t * d.y());
+  }
+  if (clipped) {
+    box.add(o.x() - max_range, o.y() - max_range);
+    box.add(o.x() + max_range, o.y() + max_range);
+  }
+}
 
 }  // namespace
 
@@ -186,7 +209,7 @@ CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam
   }
 
   // Landmarks: uniform on the ice over the covered area (never in a hole: nothing to track on
-  // open water), binned on a 1 m grid.
+  // open water), binned on a grid of >= 1 m cells.
   detail::SplitMix rng(detail::mix64(seed_ ^ 0x6c616e646d61726bULL));
   const double area = (p_.landmark_x_max - p_.landmark_x_min) * (p_.landmark_y_max - p_.landmark_y_min);
   const long count = std::lround(p_.landmark_density * area);
@@ -199,6 +222,7 @@ CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam
   }
   T->grid_x0 = p_.landmark_x_min;
   T->grid_y0 = p_.landmark_y_min;
+  T->grid_cell = std::max(1.0, std::sqrt(area / 1e6));  // <= ~1e6 cells even over kilometres
   T->grid_nx = std::max(1, static_cast<int>(std::ceil((p_.landmark_x_max - p_.landmark_x_min) / T->grid_cell)));
   T->grid_ny = std::max(1, static_cast<int>(std::ceil((p_.landmark_y_max - p_.landmark_y_min) / T->grid_cell)));
   const size_t cells = static_cast<size_t>(T->grid_nx) * static_cast<size_t>(T->grid_ny);
@@ -387,25 +411,7 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
 
   // Footprint of all sub-poses.
   Box box;
-  for (const SubPose& sp : poses) {
-    bool clipped = false;
-    for (const Vec3& rc : T.border_rays) {
-      const Vec3 d = sp.R * rc;
-      if (d.z() <= 1e-6) {
-        clipped = true;
-        continue;
-      }
-      const double t1 = std::max(0.0, (S.z_min - sp.o.z()) / d.z());
-      const double t2 = (S.z_max - sp.o.z()) / d.z();
-      if (t2 < 0.0 || t1 > p_.max_range) continue;
-      if (t2 > p_.max_range) clipped = true;
-      for (double t : {t1, std::min(t2, p_.max_range)}) box.add(sp.o.x() + t * d.x(), sp.o.y() + t * d.y());
-    }
-    if (clipped) {
-      box.add(sp.o.x() - p_.max_range, sp.o.y() - p_.max_range);
-      box.add(sp.o.x() + p_.max_range, sp.o.y() + p_.max_range);
-    }
-  }
+  for (const SubPose& sp : poses) addFootprint(box, T.border_rays, sp.R, sp.o, S.z_min, S.z_max, p_.max_range);
 
   HeightRaster R;
   std::vector<const Hole*> holes;
@@ -627,24 +633,9 @@ std::vector<FeatureObservation> CameraSimulator::observe(const Quat& q_ItoG, con
   cameraPose(q_ItoG, p_G, R_CtoG, o);
   const Mat3 R_GtoC = R_CtoG.transpose();
 
-  // Candidate cells: the footprint box of the frame on the ice slab (as in render()).
+  // Candidate cells: the frame's footprint on the ice slab.
   Box box;
-  bool clipped = false;
-  for (const Vec3& rc : T.border_rays) {
-    const Vec3 d = R_CtoG * rc;
-    if (d.z() <= 1e-6) {
-      clipped = true;
-      continue;
-    }
-    const double t1 = std::max(0.0, (S.z_min - o.z()) / d.z()), t2 = (S.z_max - o.z()) / d.z();
-    if (t2 < 0.0 || t1 > p_.max_range) continue;
-    if (t2 > p_.max_range) clipped = true;
-    for (double t : {t1, std::min(t2, p_.max_range)}) box.add(o.x() + t * d.x(), o.y() + t * d.y());
-  }
-  if (clipped) {
-    box.add(o.x() - p_.max_range, o.y() - p_.max_range);
-    box.add(o.x() + p_.max_range, o.y() + p_.max_range);
-  }
+  addFootprint(box, T.border_rays, R_CtoG, o, S.z_min, S.z_max, p_.max_range);
   std::vector<FeatureObservation> obs;
   if (box.empty() || landmarks_.empty()) return obs;
   const int i0 = std::max(0, static_cast<int>(std::floor((box.x0 - T.grid_x0) / T.grid_cell)));

@@ -339,15 +339,10 @@ std::optional<double> firstCrossing(const detail::IceSurfaceTables& T, const Vec
     t_prev = t;
     t += std::max(-f / L, kMinStep);
     if (t >= t_end) {
-      if (t_end == t_top) {
-        double fpe = 0.0;
-        const double fe = eval(t_top, fpe);
-        if (fe >= 0.0) return refine(t_prev, t_top, fe, fpe);
-      } else {
-        double fpe = 0.0;
-        const double fe = eval(t_end, fpe);
-        if (fe >= 0.0) return refine(t_prev, t_end, fe, fpe);
-      }
+      // Last chance at the end of the range (at t_top the ray is above the ice: f >= 0 there).
+      double fpe = 0.0;
+      const double fe = eval(t_end, fpe);
+      if (fe >= 0.0) return refine(t_prev, t_end, fe, fpe);
       return std::nullopt;
     }
   }

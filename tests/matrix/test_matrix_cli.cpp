@@ -132,7 +132,8 @@ class MatrixCli : public ::testing::Test {
 
 /// The sweep every sweep test uses: 2 x 2 grid (one axis toggles a plugin) on one seed = 4 runs.
 const std::string kGrid =
-    "--grid plugins.dvl_velocity.sigma.0=0.05,0.2 --grid 'plugins.pressure=~,{}' --seeds 1 --duration 25 "
+    "--grid 'plugins.dvl_velocity.sigma=[0.05,0.05,0.05],[0.2,0.2,0.2]' --grid 'plugins.pressure=~,{}' --seeds 1 "
+    "--duration 25 "
     "--camera features";
 
 /// The columns of results.csv that must agree between two executions of the same runs.
@@ -354,7 +355,7 @@ TEST_F(MatrixCli, EmittedSlurmArrayReproducesTheLocalResults) {
   const std::string base = write("dr.yaml", kDeadReckoning);
   ASSERT_EQ(run("sweep --base " + base + " " + kGrid + " --jobs 2 --out " + path("local")).code, 0);
 
-  const Result e = run("sweep --base " + base + " " + kGrid + " --emit slurm --sbatch --time=00:10:00 --out " +
+  const Result e = run("sweep --base " + base + " " + kGrid + " --emit slurm --sbatch=--time=00:10:00 --out " +
                        path("slurm"));
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const std::string script = path("slurm/sweep.sbatch");

@@ -94,6 +94,37 @@ TEST(DvlImuInitCore, StaticWindowRecoversRollPitchAndGyroBias) {
   }
 }
 
+/// A hovering vehicle rolls and pitches a little (here 0.5 and 0.4 degrees at 3-5 s periods): the
+/// mean rate then misreads the bias by the net rotation of the window (here by several times the
+/// bias), the gyro-compensated alignment does not (its horizontal components; the vertical one
+/// keeps the mean rate).  Over 2 s its own noise floor is about 1e-4 rad/s.
+TEST(DvlImuInitCore, GyroCompensatedStaticAlignmentToleratesSmallRotations) {
+  for (unsigned seed = 1; seed <= 5; ++seed) {
+    AnalyticMotion m;
+    m.R0 = dvio::rotationFromRpy(4.0 * kDeg, -3.0 * kDeg, 0.8);
+    m.roll = {0.5 * kDeg, 2.0, 0.3};
+    m.pitch = {0.4 * kDeg, 1.3, 1.1};
+    m.bg = Vec3(0.002, -0.0015, 0.001);
+    m.ba = Vec3(0.003, -0.002, 0.004);
+    const Sim s = simulate(m, 0.0, 2.0, 300 + seed);
+    const di::StaticAlignment mean = di::staticAlignment(s.imu.data(), s.imu.size());
+    di::DvlAidedOptions o;
+    o.bg_prior = mean.mean_w;
+    di::DvlAidedSolver solver;
+    std::vector<di::DvlSampleI> scratch;
+    const di::DvlAidedAlignment a =
+        di::gyroCompensatedStaticAlignment(solver, s.imu.data(), s.imu.size(), 0.003, o, scratch);
+    ASSERT_TRUE(a.ok);
+    const auto truth = m.at(s.imu.back().t);
+    EXPECT_LT(tiltErrorDeg(a.R_ItoG_end, truth.R), 0.1) << "seed " << seed;
+    const Vec3 up = truth.R.transpose() * Vec3::UnitZ();
+    auto horizontal = [&](const Vec3& e) { return Vec3(e - up * up.dot(e)); };
+    EXPECT_LT(horizontal(a.bg - m.bg).norm(), 0.1 * m.bg.norm()) << "seed " << seed;
+    // The mean rate is off by far more (the test is not blind).
+    EXPECT_GT(horizontal(mean.bg - m.bg).norm(), 0.5 * m.bg.norm()) << "seed " << seed;
+  }
+}
+
 /// The initial covariance's tilt/accelerometer-bias correlation: the error an uncorrected b_a
 /// causes is δθ = ⌊û⌋ b_a / g (first order), checked on noise-free data.
 TEST(DvlImuInitCore, TiltErrorFromAccelBiasMatchesItsJacobian) {

@@ -11,11 +11,22 @@ scenarios:
     camera: features
     cases: all
     timeout: 150
-    expect: {}
+    expect:
+      case01: { status: ok, xy_rmse: 0.069722, planar_rmse: 0.099060 }
+      case02: { status: ok, xy_rmse: 0.069956, planar_rmse: 0.099421 }
+      case03: { status: ok, xy_rmse: 0.247144, planar_rmse: 0.359760 }
+      case04: { status: ok, xy_rmse: 0.247827, planar_rmse: 0.360531 }
+      case05: { status: ok, xy_rmse: 0.108319, planar_rmse: 0.167190 }
+      case06: { status: ok, xy_rmse: 0.223266, planar_rmse: 0.316626 }
+      case07: { status: failed }
+      case08: { status: failed }
+      case09: { status: failed }
+      case10: { status: failed }
   render:
     seeds: "1"
     duration: 40
     camera: render
     cases: [case01]
     timeout: 170
-    expect: {}
+    expect:
+      case01: { status: ok, xy_rmse: 0.039866, planar_rmse: 0.057302 }
