@@ -45,7 +45,9 @@ if(DVIO_WERROR)
   target_compile_options(dvio_warnings INTERFACE -Werror)
 endif()
 if(DVIO_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # GCC 12's -Wmaybe-uninitialized gives false positives on std::variant under the sanitizers.
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+                      -Wno-maybe-uninitialized)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -212,7 +212,9 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
     }
 
     const fs::path out = fs::absolute(o->out);
-    fs::create_directories(out / "groundtruth");
+    std::error_code ec;
+    fs::create_directories(out / "groundtruth", ec);
+    if (ec) throw InputError(fmt::format("--out {}: cannot create the folder ({}).", o->out, ec.message()));
     const std::string exe = selfExecutable();
     std::vector<MatrixCell> cells;
     std::vector<ChildSpec> specs;
@@ -248,9 +250,14 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
     // The ground truth is simulated here while the children run (it is the same deterministic
     // simulation the children make in process).
     std::vector<GroundTruth> gts(datasets.size());
-    std::thread gt_thread([&] {
+    struct Joiner {  // joins on every way out of this scope, exceptions included
+      std::thread t;
+      ~Joiner() {
+        if (t.joinable()) t.join();
+      }
+    } gt_thread{std::thread([&] {
       for (std::size_t di = 0; di < datasets.size(); ++di) gts[di] = groundTruthOf(datasets[di], out);
-    });
+    })};
 
     const int jobs = o->jobs > 0 ? o->jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     ProgressLine progress(showProgress(g.quiet), "matrix", specs.size());
@@ -264,7 +271,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
         },
         [&](std::size_t done, std::size_t running) { progress.update(done, failed, running); });
     progress.finish();
-    gt_thread.join();
+    gt_thread.t.join();
 
     eval::EvalOptions eo;
     eo.align = eval::parseAlignMode(o->align);

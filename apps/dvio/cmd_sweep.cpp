@@ -72,7 +72,10 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
                   "key.path=v1,v2,... (repeatable); values are YAML, '~' removes the key: plugins.keyframe=~,{}");
   sub->add_option("--set", o->sets, "Fixed override for every run: key.path=value (repeatable)");
   CLI::Option* data = sub->add_option("--data", o->data, "Dataset folder or URI (repeatable) instead of --seeds");
-  sub->add_option("--seeds", o->seeds, "Seeds of the synthetic scenario, e.g. 1-5 (default 1)")->excludes(data);
+  sub->add_option("--seeds", o->seeds,
+                  "Seeds of the synthetic scenario, e.g. 1-5 (runs synthetic:SCENARIO?seed=N; default: the base "
+                  "config's dataset)")
+      ->excludes(data);
   sub->add_option("--duration", o->duration, "With --seeds: seconds of the scenario (default: all of it)")
       ->check(CLI::PositiveNumber)
       ->excludes(data);
@@ -127,8 +130,14 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
         else if (d.find(':') != std::string::npos) def.datasets.emplace_back("", d);
         else throw InputError(fmt::format("--data {}: no such dataset folder (nor a scheme:... URI).", d));
       }
+    } else if (o->seeds.empty()) {
+      // Neither --seeds nor --data: the base config's own dataset (synthetic:icewater?seed=1 unless
+      // it names another).  Runs execute in their own folders, so a relative folder is made absolute.
+      std::string d = loadRunConfig(o->base, o->sets).dataset;
+      if (fs::is_directory(d)) d = fs::absolute(d).lexically_normal().string();
+      def.datasets.emplace_back("", d);
     } else {
-      for (long seed : parseSeeds(o->seeds.empty() ? "1" : o->seeds))
+      for (long seed : parseSeeds(o->seeds))
         def.datasets.emplace_back(std::to_string(seed), syntheticUri(o->scenario, seed, o->duration, o->camera));
     }
     const SweepPlan plan = planSweep(def);

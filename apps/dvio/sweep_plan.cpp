@@ -98,6 +98,34 @@ void absolutizePluginPath(ConfigNode& root) {
 
 std::string hex16(std::uint64_t h) { return fmt::format("{:016x}", h); }
 
+void retag(ConfigNode& n, const std::string& origin) {
+  n.file = origin;
+  n.line = 0;
+  for (auto& kv : n.map) retag(kv.second, origin);
+  for (auto& e : n.seq) retag(e, origin);
+}
+
+/// Applies `key=value` like --set, then marks the value as coming from `--grid key`, so that a
+/// plugin rejecting it names the option the user wrote.
+void applyGridValue(ConfigNode& root, const std::string& key, const std::string& value) {
+  applyOverride(root, key + "=" + value);
+  ConfigNode* n = &root;
+  std::size_t start = 0;
+  while (n) {
+    const std::size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (n->kind == ConfigNode::Kind::Seq && !part.empty() && part.find_first_not_of("0123456789") == std::string::npos) {
+      const std::size_t i = std::stoul(part);
+      n = i < n->seq.size() ? &n->seq[i] : nullptr;
+    } else {
+      n = n->find(part);
+    }
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  if (n) retag(*n, "--grid " + key);
+}
+
 }  // namespace
 
 SweepPlan planSweep(const SweepDefinition& def) {
@@ -112,7 +140,7 @@ SweepPlan planSweep(const SweepDefinition& def) {
   for (const ParamSet& ps : cartesianProduct(def.grid)) {
     ConfigNode root = loadConfigFile(def.base);
     for (const auto& s : def.sets) applyOverride(root, s);
-    for (const auto& [k, v] : ps) applyOverride(root, k + "=" + v);
+    for (const auto& [k, v] : ps) applyGridValue(root, k, v);
     absolutizePluginPath(root);
     plan.points.push_back(interpretRunConfig(root, def.base));
     for (const auto& [seed, dataset] : def.datasets) {

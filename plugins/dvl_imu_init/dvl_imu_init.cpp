@@ -82,11 +82,11 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.add("dvl_window", 20.0, "s", "window of the DVL-aided alignment");
     s.add("min_dvl_samples", 12, "", "usable DVL samples the DVL-aided alignment needs in its window");
     s.add("static_gyro_std", 0.005, "rad/s", "motion test: largest per-axis gyro standard deviation of a static window");
-    s.add("static_accel_std", 0.05, "m/s^2", "motion test: largest per-axis accelerometer standard deviation");
+    s.add("static_accel_std", 0.02, "m/s^2", "motion test: largest per-axis accelerometer standard deviation");
     s.add("static_dvl_speed", 0.1, "m/s", "motion test: largest |mean DVL velocity| of a static window");
     s.add("static_dvl_accel", 0.05, "m/s^2",
           "motion test: largest |slope of the DVL velocity| of a static window (or its 99% noise bound if larger)");
-    s.add("static_velocity_sigma", 0.003, "m/s",
+    s.add("static_velocity_sigma", 0.001, "m/s",
           "static alignment: how far the velocity may wander from constant (zero-velocity pseudo-observations)");
     s.add("gravity_tolerance", 0.02, "", "relative tolerance on |g| found by the alignment (sanity check)");
     s.add("dvl_sigma", std::vector<double>{}, "m/s", "DVL noise per axis for the fit; empty: meta.yaml dvl_velocity_sigma");
@@ -125,6 +125,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     static_velocity_sigma_ = positive(p, key, "static_velocity_sigma");
     dvl_max_speed_ = positive(p, key, "dvl_max_speed");
     gravity_ = k.gravity();
+    gyro_noise_ = meta.imu_noise.gyro_noise;
 
     const auto ds = p.get<std::vector<double>>("dvl_sigma");
     if (ds.empty()) {
@@ -244,6 +245,10 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     // Gyro-compensated: a hovering vehicle still rolls and pitches a little (dvl_imu_init_core.hpp).
     di::DvlAidedOptions o = opt_;
     o.bg_prior = mean.mean_w;
+    o.bg_hold_sigma = meanRateSigma(imu[n - 1].t - imu[0].t);
+    // In a static window nothing sees the heading: the bias about the vertical is the mean rate.
+    o.up_hint = mean.up_I;
+    o.bg_prior_sigma_vertical = o.bg_hold_sigma;
     const di::DvlAidedAlignment a =
         di::gyroCompensatedStaticAlignment(solver_, imu, n, static_velocity_sigma_, o, zv_scratch_);
     const bool ok = a.ok && std::abs(a.g0.norm() - gravity_) <= gravity_tol_ * gravity_;
@@ -277,6 +282,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     Vec3 mw = Vec3::Zero();
     for (std::size_t i = 0; i < n; ++i) mw += imu[i].w;
     opt_.bg_prior = mw / static_cast<double>(n);
+    opt_.bg_hold_sigma = meanRateSigma(imu[n - 1].t - imu[0].t);
     const di::DvlAidedAlignment a = solver_.solve(imu, n, dvl_.data() + jd, nd, opt_);
     const double gn = a.g0.norm();
     if (!a.ok || std::abs(gn - gravity_) > gravity_tol_ * gravity_) {
@@ -302,6 +308,10 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
                                   motionText(ms) + "): " + attitudeText(s));
     return s;
   }
+
+  /// Noise of the mean gyro rate over `span` seconds: the rate noise density over sqrt(span); the
+  /// tight bias prior of a vehicle that held its attitude (DvlAidedOptions::bg_hold_sigma).
+  double meanRateSigma(double span) const { return std::max(gyro_noise_ / std::sqrt(std::max(span, 1e-3)), 1e-7); }
 
   dvio::InitialState make(double t, const Mat3& R, const Vec3& v_G, const Vec3& bg, const Vec3& up_I,
                           const std::string& method, const Mat3& bg_fit_cov = Mat3::Zero()) {
@@ -385,8 +395,9 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   Mode mode_ = Mode::Auto;
   double static_window_ = 2.0, dvl_window_ = 20.0;
   int min_dvl_ = 12;
-  double static_gyro_std_ = 0.005, static_accel_std_ = 0.05, static_dvl_speed_ = 0.1, static_dvl_accel_ = 0.05;
-  double gravity_tol_ = 0.02, rho_g_ = 1000.0 * 9.80733, static_velocity_sigma_ = 0.003;
+  double static_gyro_std_ = 0.005, static_accel_std_ = 0.02, static_dvl_speed_ = 0.1, static_dvl_accel_ = 0.05;
+  double gravity_tol_ = 0.02, rho_g_ = 1000.0 * 9.80733, static_velocity_sigma_ = 0.001;
+  double gyro_noise_ = 8.0e-5;
   double dvl_max_speed_ = 5.0, gravity_ = 9.80733, dvl_td_ = 0.0, pressure_td_ = 0.0;
   double sig_rp_ = 0.005, sig_yaw_ = 0.001, sig_p_ = 0.001, sig_v_ = 0.05, sig_bg_ = 5e-4, sig_ba_ = 0.02;
   bool correlate_ = true, warned_ = false, done_ = false;

@@ -165,6 +165,10 @@ struct DvlAidedOptions {
   /// the component about the vertical that the gravity direction cannot see.  0 disables it.
   double bg_hold_sigma = 1e-4;            ///< rad/s
   double hold_chi2 = 11.34;               ///< chi-square 99% with 3 dof
+  /// For a window in which the heading cannot be seen (a static window): the bias component along
+  /// up_hint (the vertical in the IMU frame) keeps the mean rate with this sigma.  0: not used.
+  double bg_prior_sigma_vertical = 0.0;   ///< rad/s
+  Vec3 up_hint = Vec3::Zero();
   int iterations = 5;                     ///< Gauss-Newton iterations on b_g
 };
 
@@ -228,10 +232,10 @@ class DvlAidedSolver {
         ++used;
       }
       if (used < 4) return out;  // 12 equations for 9 unknowns at least
-      // Prior on the total bias b + δb ≈ bg_prior.
-      const double wp = 1.0 / (prior_sigma * prior_sigma);
-      AtA.block<3, 3>(6, 6) += wp * Mat3::Identity();
-      Atb.segment<3>(6) += wp * (opt.bg_prior - b);
+      // Prior on the total bias b + δb ≈ bg_prior; optionally tighter about the vertical.
+      const Mat3 Wp = priorInformation(opt, prior_sigma);
+      AtA.block<3, 3>(6, 6) += Wp;
+      Atb.segment<3>(6) += Wp * (opt.bg_prior - b);
       x = AtA.ldlt().solve(Atb);
       if (!x.allFinite()) return out;
       b += x.segment<3>(6);
@@ -301,6 +305,17 @@ class DvlAidedSolver {
   }
 
  private:
+
+  /// Information matrix of the bias prior: 1/σ² isotropically, or with the component along
+  /// opt.up_hint held by bg_prior_sigma_vertical (when positive and smaller).
+  static Mat3 priorInformation(const DvlAidedOptions& opt, double sigma) {
+    Mat3 W = Mat3::Identity() / (sigma * sigma);
+    if (opt.bg_prior_sigma_vertical > 0.0 && opt.bg_prior_sigma_vertical < sigma && opt.up_hint.norm() > 0.5) {
+      const Vec3 u = opt.up_hint.normalized();
+      W += (1.0 / (opt.bg_prior_sigma_vertical * opt.bg_prior_sigma_vertical) - 1.0 / (sigma * sigma)) * u * u.transpose();
+    }
+    return W;
+  }
 
   struct Row {
     Vec3 y;  ///< left side of (A) at the current bias

@@ -2,6 +2,12 @@
 // (Kernel::clonePolicy()).  The visual MSCKF asks it for every frame whether to clone, and while the
 // window is over capacity which clone to remove and with which clones' measurements the leaving
 // features are updated.  The logic is in keyframe_policy.hpp (unit-tested in tests/plugins_keyframe).
+//
+// Note to the visual MSCKF (plugins/visual_msckf): the roles.hpp contract is used unchanged.
+// acceptFrame() must see every frame, in order (FrameSummary::lost / previous are frame-to-frame
+// counts; the policy accumulates them since the last keyframe), and the newest clone of the window
+// must be the last accepted keyframe.  The plan's measurement_times always hold two clones (oldest,
+// second-latest), so a feature needs both to be updated when the oldest leaves.
 #include <cmath>
 #include <sstream>
 #include <string>

@@ -164,7 +164,8 @@ TEST(Alignment, UmeyamaHandlesPlanarPoints) {
   EXPECT_LT((T.R - R).norm(), 1e-9);
 }
 
-// Brute force: the yaw minimizing Σ |b - Rz(ψ) a|² (centred points) on a 0.01° grid, then
+// Brute force: the yaw minimizing Σ |b - Rz(ψ) a|² (centred points) on a 0.1° grid (the cost is a
+// sinusoid in ψ, so the grid minimum brackets the true one), then
 // golden-section refinement.
 double bruteForceYaw(const std::vector<Vec3>& est, const std::vector<Vec3>& gt) {
   Vec3 ma = Vec3::Zero(), mb = Vec3::Zero();
@@ -181,7 +182,7 @@ double bruteForceYaw(const std::vector<Vec3>& est, const std::vector<Vec3>& gt) 
     return c;
   };
   double best = 0.0, fbest = f(0.0);
-  const double step = 0.01 * M_PI / 180.0;
+  const double step = 0.1 * M_PI / 180.0;
   for (double psi = -M_PI; psi < M_PI; psi += step)
     if (const double v = f(psi); v < fbest) {
       fbest = v;

@@ -7,7 +7,8 @@ if(TARGET dvio_eval)
             ${DVIO_MATRIX_APP_DIR}/matrix_common.cpp
             ${DVIO_MATRIX_APP_DIR}/matrix_baseline.cpp
             ${DVIO_MATRIX_APP_DIR}/sweep_plan.cpp
-    LIBRARIES dvio_core)
+            ${DVIO_MATRIX_APP_DIR}/matrix_report.cpp
+    LIBRARIES dvio_core dvio_eval)
   target_include_directories(test_matrix_units PRIVATE ${DVIO_MATRIX_APP_DIR})
 endif()
 

@@ -392,7 +392,9 @@ TEST_F(MatrixCli, SweepRejectsBadGridsBeforeRunning) {
   const std::string base = write("dr.yaml", kDeadReckoning);
   Result r = run("sweep --base " + base + " --grid plugins.dvl_velocity.sigmaa=1,2 --seeds 1 --out " + path("s"));
   EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.err.find("unknown key 'plugins.dvl_velocity.sigmaa' (did you mean 'sigma'?)"), std::string::npos)
+  EXPECT_NE(r.err.find("--grid plugins.dvl_velocity.sigmaa: unknown key 'plugins.dvl_velocity.sigmaa' (did you mean "
+                       "'sigma'?)"),
+            std::string::npos)
       << r.err;
   EXPECT_EQ(countStatusFiles(dir_ / "s"), 0u);
   r = run("sweep --base " + base + " --grid nonsense --out " + path("s"));

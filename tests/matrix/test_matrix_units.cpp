@@ -15,6 +15,7 @@
 #include "dvio/error.hpp"
 #include "matrix_baseline.hpp"
 #include "matrix_common.hpp"
+#include "matrix_report.hpp"
 #include "sweep_plan.hpp"
 
 namespace dvio::app {
@@ -385,6 +386,72 @@ TEST_F(TempDir, StatusFileRoundTrip) {
   EXPECT_DOUBLE_EQ(s.timeout_s, 30);
   EXPECT_DOUBLE_EQ(s.process_seconds, 2.5);
   EXPECT_FALSE(readStatus((dir_ / "nothing").string()).present);
+}
+
+// ------------------------------------------------------------------ the report
+namespace {
+MatrixCell cell(const std::string& c, const std::string& d, double x, double y) {
+  MatrixCell m;
+  m.case_name = c;
+  m.dataset_label = d;
+  m.verdict.ok = true;
+  m.verdict.message = "ok";
+  eval::EvalResult r;
+  r.rmse_x = x;
+  r.rmse_y = y;
+  r.xy_paper = 0.5 * (x + y);
+  r.rmse_planar = std::sqrt(x * x + y * y);
+  r.n_pairs = 100;
+  m.ate = r;
+  return m;
+}
+}  // namespace
+
+TEST(Report, TableTwoIsMeanAndSpreadPerCaseAndFailuresAreRows) {
+  MatrixInfo info;
+  info.cases = {"case01", "case07"};
+  info.datasets = {"seed 1", "seed 2"};
+  info.datasets_line = "Datasets: two seeds.";
+  info.alignment_line = "Aligned.";
+  std::vector<MatrixCell> cells = {cell("case01", "seed 1", 0.3, 0.1), cell("case01", "seed 2", 0.5, 0.3)};
+  MatrixCell f;
+  f.case_name = "case07";
+  f.dataset_label = "seed 1";
+  f.verdict = judgeRun(1, 0, false, 0, RunRecord{}, "dvio: c.yaml: diverged, badly | really\n");
+  cells.push_back(f);
+  MatrixCell f2 = f;
+  f2.dataset_label = "seed 2";
+  cells.push_back(f2);
+
+  // case01: X 0.3, 0.5 -> 0.400 ± 0.141 (sample std |a-b|/sqrt 2); Y 0.1, 0.3 -> 0.200 ± 0.141;
+  // X-Y 0.2, 0.4 -> 0.300 ± 0.141.
+  const std::string t = formatTableII(info, cells);
+  EXPECT_NE(t.find("| RMSE(X) | 0.400 ± 0.141 | failed |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| RMSE(Y) | 0.200 ± 0.141 | failed |"), std::string::npos) << t;
+  EXPECT_NE(t.find("the paper's | 0.300 ± 0.141 | failed |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| runs ok | 2/2 | 0/2 |"), std::string::npos) << t;
+  const std::string md = formatMatrixMarkdown(info, cells);
+  EXPECT_NE(md.find("| case07 | seed 2 | failed: c.yaml: diverged, badly \\| really |"), std::string::npos) << md;
+
+  const auto results = caseResults(info, cells);
+  ASSERT_EQ(results.size(), 2u);
+  EXPECT_TRUE(results[0].succeeded());
+  EXPECT_DOUBLE_EQ(results[0].xy_paper, 0.3);
+  EXPECT_FALSE(results[1].succeeded());
+  EXPECT_EQ(results[1].first_failure, "seed 1: failed: c.yaml: diverged, badly | really");
+
+  // CSV: header + one row per cell; the message with a comma stays one field.
+  std::stringstream csv(formatMatrixCsv(cells));
+  std::string line;
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(csv, line)) rows.push_back(splitCsvLine(line));
+  ASSERT_EQ(rows.size(), 5u);
+  EXPECT_EQ(rows[0], matrixCsvColumns());
+  for (const auto& r : rows) EXPECT_EQ(r.size(), matrixCsvColumns().size());
+  EXPECT_EQ(rows[3][4], "failed");
+  EXPECT_EQ(rows[3][5], "failed: c.yaml: diverged, badly | really");
+  EXPECT_DOUBLE_EQ(std::stod(rows[2][9]), 0.4);  // xy_paper_m of case01 seed 2
+  EXPECT_EQ(rows[3][9], "");
 }
 
 }  // namespace

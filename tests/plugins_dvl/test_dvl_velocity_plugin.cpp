@@ -187,6 +187,37 @@ TEST(DvlVelocityPlugin, UpdateAtTheTruthHasZeroResidualAndTheModelJacobian) {
   EXPECT_NEAR(k.last_R(0, 0), 0.05 * 0.05, 1e-15);
 }
 
+/// While t_d is estimated, a sample whose validity time fell a little behind the filter (t_d was
+/// just corrected downwards) is processed at the filter's time with its prediction carried back by
+/// dh/dt, instead of being dropped.
+TEST(DvlVelocityPlugin, SlightlyLateSampleIsCarriedBackToItsValidityTime) {
+  auto lp = dvio::test::loadPlugin("dvl_velocity");
+  TestKernel k;
+  configureMeta(k);
+  k.mutableMeta().time_offset_dvl = 0.0;
+  const AnalyticMotion m = richMotion();
+  k.imu_fn = [&](double t) {
+    const auto s = m.imu(t);
+    return dvio::ImuReading{t, s.w, s.a};
+  };
+  lp.plugin->setInstanceName("dvl_velocity");
+  lp.plugin->configure(
+      dvio::test::makeParams(*lp.plugin, "dvl_velocity", {{"estimate_time_offset", true}, {"late_tolerance", 0.3}}), k);
+  holdTruth(k, m, 20.1);
+  const Mat3 R_DtoI = k.meta().imu_T_dvl.R();
+  const Vec3 p_ID = k.meta().imu_T_dvl.p;
+  const dvio::DvlVelocity late = sampleAt(m, R_DtoI, p_ID, 20.0, 20.0);
+  EXPECT_DOUBLE_EQ(lp.plugin->processingTime(late), 20.1);                                       // 0.1 s late: now
+  EXPECT_DOUBLE_EQ(lp.plugin->processingTime(sampleAt(m, R_DtoI, p_ID, 19.7, 19.7)), 19.7);     // too late: dropped
+  EXPECT_DOUBLE_EQ(lp.plugin->processingTime(sampleAt(m, R_DtoI, p_ID, 20.5, 20.5)), 20.5);     // future: as is
+  lp.plugin->onMeasurement(late, k);
+  ASSERT_EQ(k.updates, 1);
+  // Without the correction the residual would be h(20.0) - h(20.1).
+  const Vec3 uncorrected = late.v - sampleAt(m, R_DtoI, p_ID, 20.1, 20.1).v;
+  EXPECT_GT(uncorrected.norm(), 5e-3);
+  EXPECT_LT(k.last_r.norm(), 0.05 * uncorrected.norm());
+}
+
 TEST(DvlVelocityPlugin, InvalidSamplesAreSkippedCountedAndTheSilenceIsLogged) {
   auto lp = dvio::test::loadPlugin("dvl_velocity");
   TestKernel k;

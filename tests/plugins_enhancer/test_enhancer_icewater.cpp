@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -61,7 +62,11 @@ double median(std::vector<double> v) {
 
 TEST(EnhancerIcewater, EnhancedDepthIsCloserToTheIceThanTriangulatedDepth) {
   const std::string scenario_dir = std::string(DVIO_SOURCE_DIR) + "/configs/scenarios";
-  const std::string duration = "180";
+  // 3 minutes keep the test in seconds; DVIO_ENHANCER_E2E_DURATION=0 runs the whole scenario and
+  // DVIO_ENHANCER_E2E_SEED another seed (for docs and reports, not CI).
+  const char* env_d = std::getenv("DVIO_ENHANCER_E2E_DURATION");
+  const char* env_s = std::getenv("DVIO_ENHANCER_E2E_SEED");
+  const std::string duration = env_d ? env_d : "180", seed = env_s ? env_s : "1";
   const fs::path dir = fs::temp_directory_path() / ("dvio_enhancer_icewater_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string log = (dir / "depths.csv").string(), cfg_path = (dir / "case01.yaml").string();
@@ -76,7 +81,7 @@ TEST(EnhancerIcewater, EnhancedDepthIsCloserToTheIceThanTriangulatedDepth) {
 
   // The run: in-process synthetic data with simulated feature tracks.
   dvio::Dataset ds = dvio::sim::syntheticDataset(
-      "icewater", {{"seed", "1"}, {"duration", duration}, {"camera", "features"}}, {scenario_dir});
+      "icewater", {{"seed", seed}, {"duration", duration}, {"camera", "features"}}, {scenario_dir});
   const dvio::DatasetMeta meta = ds.meta;
   dvio::StderrLogger logger(dvio::LogLevel::Warn);
   dvio::RunSummary sum;
@@ -89,7 +94,7 @@ TEST(EnhancerIcewater, EnhancedDepthIsCloserToTheIceThanTriangulatedDepth) {
 
   // The truth: the same world and trajectory (deterministic given the scenario and seed).
   const dvio::sim::Simulator sim(
-      dvio::sim::loadScenario(scenario_dir + "/icewater.yaml", {"seed=1", "duration=" + duration}));
+      dvio::sim::loadScenario(scenario_dir + "/icewater.yaml", {"seed=" + seed, "duration=" + duration}));
   const dvio::Mat3 R_CtoI = meta.imu_T_cam.R();
   const dvio::Vec3 p_CinI = meta.imu_T_cam.p;
 
@@ -113,9 +118,9 @@ TEST(EnhancerIcewater, EnhancedDepthIsCloserToTheIceThanTriangulatedDepth) {
     }
   }
   const double med_b = median(err_b_enh), med_a = median(err_a_enh), med_all = median(err_b_all);
-  std::printf("icewater seed 1, %s s: %ld features, %ld enhanced; median |depth error| triangulated %.4f m "
+  std::printf("icewater seed %s, duration %s s: %ld features, %ld enhanced; median |depth error| triangulated %.4f m "
               "(all features %.4f m), enhanced %.4f m\n",
-              duration.c_str(), considered, enhanced, med_b, med_all, med_a);
+              seed.c_str(), duration.c_str(), considered, enhanced, med_b, med_all, med_a);
   RecordProperty("features", static_cast<int>(considered));
   RecordProperty("enhanced", static_cast<int>(enhanced));
   RecordProperty("median_error_triangulated_mm", static_cast<int>(std::lround(1000 * med_b)));

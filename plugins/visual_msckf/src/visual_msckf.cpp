@@ -300,6 +300,14 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
   }
   guard(kernel.state());
   if (!save_tracks_dir_.empty()) saveTracks(obs, image, t);
+  if (stats_.frames % 150 == 0 && kernel.logger().enabled(LogLevel::Debug)) {
+    std::ostringstream m;
+    m << "frames " << stats_.frames << ", clones " << s.clones().size() << ", features " << obs.size()
+      << "; candidates " << stats_.candidates << ": too few obs " << stats_.too_few_observations << ", ill-conditioned "
+      << stats_.ill_conditioned << ", depth " << stats_.depth_rejected << ", chi2 rejected " << stats_.chi2_rejected
+      << ", accepted " << stats_.accepted << " in " << stats_.updates << " updates";
+    kernel.logger().log(LogLevel::Debug, instanceName(), m.str());
+  }
 }
 
 void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& kernel) {
