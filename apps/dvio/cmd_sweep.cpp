@@ -96,7 +96,7 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--out", o->out, "Sweep folder (manifest.tsv, runs/, results.csv, summary.md)");
   sub->add_option("--emit", o->emit, "Write a job script instead of running: slurm (sbatch array + manifest)")
       ->check(CLI::IsMember({"slurm"}));
-  sub->add_option("--sbatch", o->sbatch, "With --emit slurm: an extra #SBATCH option, e.g. --partition=short (repeatable)");
+  sub->add_option("--sbatch", o->sbatch, "With --emit slurm: an extra #SBATCH option, written --sbatch=--partition=short (repeatable)");
   sub->add_flag("--retry-failed", o->retry_failed, "Run again the runs that finished with a failure");
   sub->add_option("--collect", o->collect, "Merge the finished runs of this sweep folder into results.csv and stop")
       ->excludes("--base")
@@ -113,8 +113,8 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
       collect(dir, plan, true, g.quiet);
       return 0;
     }
-    if (o->base.empty()) throw UsageError("dvio sweep: --base CONFIG is required (or --collect DIR).");
-    if (o->out.empty()) throw UsageError("dvio sweep: --out DIR is required.");
+    if (o->base.empty()) throw UsageError("sweep: --base CONFIG is required (or --collect DIR).");
+    if (o->out.empty()) throw UsageError("sweep: --out DIR is required.");
     if (!fs::is_regular_file(o->base)) throw InputError(o->base + ": config file not found.");
 
     SweepDefinition def;
@@ -131,6 +131,8 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
         else throw InputError(fmt::format("--data {}: no such dataset folder (nor a scheme:... URI).", d));
       }
     } else if (o->seeds.empty()) {
+      if (o->duration > 0.0 || !o->camera.empty())
+        throw UsageError("sweep: --duration and --camera shape the synthetic data of --seeds; add --seeds (e.g. --seeds 1).");
       // Neither --seeds nor --data: the base config's own dataset (synthetic:icewater?seed=1 unless
       // it names another).  Runs execute in their own folders, so a relative folder is made absolute.
       std::string d = loadRunConfig(o->base, o->sets).dataset;

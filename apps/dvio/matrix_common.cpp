@@ -182,7 +182,13 @@ ProgressLine::ProgressLine(bool enabled, std::string what, std::size_t total)
 
 void ProgressLine::update(std::size_t done, std::size_t failed, std::size_t running) {
   if (!enabled_) return;
-  const int s = static_cast<int>(nowSeconds() - start_);
+  // Redrawn when something changed, else once a second (the clock).
+  const double now = nowSeconds();
+  const bool changed = done != last_[0] || failed != last_[1] || running != last_[2];
+  if (!changed && now - last_draw_ < 1.0) return;
+  last_ = {done, failed, running};
+  last_draw_ = now;
+  const int s = static_cast<int>(now - start_);
   std::fprintf(stderr, "\r  %s: %zu/%zu runs done%s, %zu running, %d:%02d   ", what_.c_str(), done, total_,
                failed ? fmt::format(" ({} failed)", failed).c_str() : "", running, s / 60, s % 60);
   std::fflush(stderr);

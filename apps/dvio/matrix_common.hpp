@@ -4,6 +4,7 @@
 // "failed at t = ... s: reason"), seed lists, and small formatting helpers.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -56,6 +57,8 @@ class ProgressLine {
   std::size_t total_;
   double start_;
   bool drawn_ = false;
+  std::array<std::size_t, 3> last_{~std::size_t{0}, 0, 0};
+  double last_draw_ = 0.0;
 };
 
 /// True when progress should be drawn: stdout is a terminal and the user did not ask for quiet.

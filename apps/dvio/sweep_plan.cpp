@@ -135,7 +135,7 @@ SweepPlan planSweep(const SweepDefinition& def) {
       if (n == a.key) throw UsageError(fmt::format("--grid {}: the key is swept twice.", a.key));
     plan.param_names.push_back(a.key);
   }
-  if (def.datasets.empty()) throw UsageError("dvio sweep: no dataset to run on.");
+  if (def.datasets.empty()) throw UsageError("sweep: no dataset to run on.");
   std::map<std::string, std::size_t> keys;
   for (const ParamSet& ps : cartesianProduct(def.grid)) {
     ConfigNode root = loadConfigFile(def.base);

@@ -89,3 +89,4 @@ static void BM_Case06WholeRun20min(benchmark::State& st) {
   st.counters["realtime_factor"] = data_seconds * static_cast<double>(st.iterations()) / wall;
 }
 BENCHMARK(BM_Case06WholeRun20min)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_MAIN();
