@@ -89,8 +89,10 @@ GroundTruth groundTruthOf(const DatasetSpec& d, const fs::path& out) {
   try {
     if (fs::is_directory(d.spec)) {
       const fs::path p = fs::path(d.spec) / "groundtruth.tum";
-      if (fs::is_regular_file(p)) g.path = p.string();
-      else g.error = p.string() + " does not exist";
+      if (fs::is_regular_file(p))
+        g.path = p.string();
+      else
+        g.error = p.string() + " does not exist";
       return g;
     }
     const Dataset ds = openDataset(d.spec);
@@ -126,8 +128,7 @@ void checkScenarioMatches(const BaselineScenario& sc, const MatrixOptions& o, co
     diffs.push_back(fmt::format("seeds {} here, {} there", o.seeds.empty() ? "1" : o.seeds, sc.seeds));
   if (std::abs(o.duration - sc.duration) > 1e-9)
     diffs.push_back(fmt::format("duration {:g} s here, {:g} s there", o.duration, sc.duration));
-  if (o.camera != sc.camera)
-    diffs.push_back(fmt::format("camera '{}' here, '{}' there", o.camera, sc.camera));
+  if (o.camera != sc.camera) diffs.push_back(fmt::format("camera '{}' here, '{}' there", o.camera, sc.camera));
   if (!diffs.empty()) {
     std::string s;
     for (std::size_t i = 0; i < diffs.size(); ++i) s += (i ? "; " : "") + diffs[i];
@@ -170,7 +171,9 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--camera", o->camera, "With --seeds: camera mode of the synthetic data")
       ->check(CLI::IsMember({"features", "render", "none"}))
       ->excludes(data);
-  sub->add_option("--scenario", o->scenario, "With --seeds: the synthetic scenario")->capture_default_str()->excludes(data);
+  sub->add_option("--scenario", o->scenario, "With --seeds: the synthetic scenario")
+      ->capture_default_str()
+      ->excludes(data);
   sub->add_option("--jobs,-j", o->jobs, "Runs at a time (default: the number of cores)")->check(CLI::Range(1, 1024));
   sub->add_option("--timeout", o->timeout, "Wall-clock limit of one run in seconds (0 = none); a run over it fails")
       ->check(CLI::NonNegativeNumber)
@@ -186,7 +189,8 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
       ->required();
   sub->add_option("--baseline", o->baseline,
                   "Compare with a regression baseline (tests/regression/baseline.yaml); exit 1 on a regression");
-  sub->add_option("--baseline-scenario", o->baseline_scenario, "Scenario of the baseline file to compare with or write");
+  sub->add_option("--baseline-scenario", o->baseline_scenario,
+                  "Scenario of the baseline file to compare with or write");
   sub->add_option("--write-baseline", o->write_baseline,
                   "Record these results as the baseline scenario in this file (scripts/regenerate-baseline.sh)");
   sub->add_flag("--quiet,-q", g.quiet, "No progress and no table on stdout");
@@ -231,9 +235,20 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
         cell.dataset = datasets[di].spec;
         cell.trajectory = (dir / "traj.tum").string();
         ChildSpec s;
-        s.argv = {exe,     "run",         cell.config, "--data",       cell.dataset,
-                  "--out", "traj.tum",    "--json",    "run.json",     "--quiet",
-                  "--align", o->align,    "--align-window", fmt::format("{}", o->align_window)};
+        s.argv = {exe,
+                  "run",
+                  cell.config,
+                  "--data",
+                  cell.dataset,
+                  "--out",
+                  "traj.tum",
+                  "--json",
+                  "run.json",
+                  "--quiet",
+                  "--align",
+                  o->align,
+                  "--align-window",
+                  fmt::format("{}", o->align_window)};
         for (const auto& set : o->sets) {
           s.argv.push_back("--set");
           s.argv.push_back(set);
@@ -312,8 +327,9 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
     info.alignment_line =
         o->align == "none"
             ? std::string("Estimates are not aligned.")
-            : fmt::format("Each estimate is aligned to the ground truth with {} over the first {:g} s (paper Sec. V-B).",
-                          o->align, o->align_window);
+            : fmt::format(
+                  "Each estimate is aligned to the ground truth with {} over the first {:g} s (paper Sec. V-B).",
+                  o->align, o->align_window);
     writeTextFile((out / "table.md").string(), formatMatrixMarkdown(info, cells));
     writeTextFile((out / "table.csv").string(), formatMatrixCsv(cells));
     eval::writeImage((out / "trajectories.png").string(), drawMatrixTrajectories(info, cells, plot_dataset));
@@ -324,7 +340,8 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
     if (!g.quiet) {
       std::cout << formatTableII(info, cells) << "\n";
       for (const auto& cell : cells)
-        if (!cell.verdict.ok) std::cout << fmt::format("{} on {}: {}\n", cell.case_name, cell.dataset_label, cell.verdict.message);
+        if (!cell.verdict.ok)
+          std::cout << fmt::format("{} on {}: {}\n", cell.case_name, cell.dataset_label, cell.verdict.message);
       std::cout << fmt::format("{} runs ({} failed); wrote {}/table.md, table.csv, trajectories.png, errors.png\n",
                                cells.size(), n_failed, out.string());
     }

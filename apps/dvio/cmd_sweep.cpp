@@ -50,8 +50,8 @@ std::size_t collect(const std::string& dir, const SweepPlan& plan, bool print, b
       if (r.finished && !r.verdict.ok) {
         std::string what;
         for (const auto& [k, v] : r.run->params) what += fmt::format("{}={} ", k, v);
-        std::cout << fmt::format("task {} ({}seed {}): {}\n", r.run->task, what, r.run->seed.empty() ? "-" : r.run->seed,
-                                 r.verdict.message);
+        std::cout << fmt::format("task {} ({}seed {}): {}\n", r.run->task, what,
+                                 r.run->seed.empty() ? "-" : r.run->seed, r.verdict.message);
       }
     std::cout << fmt::format("{} runs: {} ok, {} failed, {} not finished; wrote {}/results.csv and summary.md\n",
                              results.size(), results.size() - failed - missing, failed, missing, dir);
@@ -82,7 +82,9 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--camera", o->camera, "With --seeds: camera mode of the synthetic data")
       ->check(CLI::IsMember({"features", "render", "none"}))
       ->excludes(data);
-  sub->add_option("--scenario", o->scenario, "With --seeds: the synthetic scenario")->capture_default_str()->excludes(data);
+  sub->add_option("--scenario", o->scenario, "With --seeds: the synthetic scenario")
+      ->capture_default_str()
+      ->excludes(data);
   sub->add_option("--jobs,-j", o->jobs, "Runs at a time (default: the number of cores)")->check(CLI::Range(1, 1024));
   sub->add_option("--timeout", o->timeout, "Wall-clock limit of one run in seconds (0 = none)")
       ->check(CLI::NonNegativeNumber)
@@ -96,7 +98,8 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--out", o->out, "Sweep folder (manifest.tsv, runs/, results.csv, summary.md)");
   sub->add_option("--emit", o->emit, "Write a job script instead of running: slurm (sbatch array + manifest)")
       ->check(CLI::IsMember({"slurm"}));
-  sub->add_option("--sbatch", o->sbatch, "With --emit slurm: an extra #SBATCH option, written --sbatch=--partition=short (repeatable)");
+  sub->add_option("--sbatch", o->sbatch,
+                  "With --emit slurm: an extra #SBATCH option, written --sbatch=--partition=short (repeatable)");
   sub->add_flag("--retry-failed", o->retry_failed, "Run again the runs that finished with a failure");
   sub->add_option("--collect", o->collect, "Merge the finished runs of this sweep folder into results.csv and stop")
       ->excludes("--base")
@@ -126,13 +129,17 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
     def.timeout = o->timeout;
     if (!o->data.empty()) {
       for (const auto& d : o->data) {
-        if (fs::is_directory(d)) def.datasets.emplace_back("", fs::absolute(d).lexically_normal().string());
-        else if (d.find(':') != std::string::npos) def.datasets.emplace_back("", d);
-        else throw InputError(fmt::format("--data {}: no such dataset folder (nor a scheme:... URI).", d));
+        if (fs::is_directory(d))
+          def.datasets.emplace_back("", fs::absolute(d).lexically_normal().string());
+        else if (d.find(':') != std::string::npos)
+          def.datasets.emplace_back("", d);
+        else
+          throw InputError(fmt::format("--data {}: no such dataset folder (nor a scheme:... URI).", d));
       }
     } else if (o->seeds.empty()) {
       if (o->duration > 0.0 || !o->camera.empty())
-        throw UsageError("sweep: --duration and --camera shape the synthetic data of --seeds; add --seeds (e.g. --seeds 1).");
+        throw UsageError(
+            "sweep: --duration and --camera shape the synthetic data of --seeds; add --seeds (e.g. --seeds 1).");
       // Neither --seeds nor --data: the base config's own dataset (synthetic:icewater?seed=1 unless
       // it names another).  Runs execute in their own folders, so a relative folder is made absolute.
       std::string d = loadRunConfig(o->base, o->sets).dataset;

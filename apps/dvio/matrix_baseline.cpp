@@ -32,7 +32,8 @@ Baseline readBaseline(const std::string& path) {
   const ConfigNode root = loadConfigFile(path);
   Baseline b;
   if (root.isNull()) return b;
-  if (!root.isMap()) throw InputError(fmt::format("{}: a baseline file is a map with 'tolerance' and 'scenarios'.", root.where()));
+  if (!root.isMap())
+    throw InputError(fmt::format("{}: a baseline file is a map with 'tolerance' and 'scenarios'.", root.where()));
   checkKeys(root, "", {"tolerance", "scenarios"});
   if (const ConfigNode* t = root.find("tolerance")) {
     b.tolerance = asDouble(*t, "tolerance");
@@ -40,7 +41,8 @@ Baseline readBaseline(const std::string& path) {
   }
   const ConfigNode* sc = root.find("scenarios");
   if (!sc || sc->isNull()) return b;
-  if (!sc->isMap()) throw InputError(fmt::format("{}: key 'scenarios' should be a map: name -> scenario.", sc->where()));
+  if (!sc->isMap())
+    throw InputError(fmt::format("{}: key 'scenarios' should be a map: name -> scenario.", sc->where()));
   for (const auto& [name, n] : sc->map) {
     const std::string p = "scenarios." + name;
     if (!n.isMap()) throw InputError(fmt::format("{}: key '{}' should be a map.", n.where(), p));
@@ -61,7 +63,8 @@ Baseline readBaseline(const std::string& path) {
       }
     }
     if (const ConfigNode* ex = n.find("expect"); ex && !ex->isNull()) {
-      if (!ex->isMap()) throw InputError(fmt::format("{}: key '{}.expect' should be a map: case -> result.", ex->where(), p));
+      if (!ex->isMap())
+        throw InputError(fmt::format("{}: key '{}.expect' should be a map: case -> result.", ex->where(), p));
       for (const auto& [cname, e] : ex->map) {
         const std::string q = p + ".expect." + cname;
         if (!e.isMap()) throw InputError(fmt::format("{}: key '{}' should be a map with 'status'.", e.where(), q));
@@ -72,13 +75,14 @@ Baseline readBaseline(const std::string& path) {
         if (!st) throw InputError(fmt::format("{}: key '{}' needs a 'status' (ok or failed).", e.where(), q));
         const std::string status = asString(*st, q + ".status");
         if (status != "ok" && status != "failed")
-          throw InputError(fmt::format("{}: key '{}.status' should be ok or failed but is '{}'.", st->where(), q, status));
+          throw InputError(
+              fmt::format("{}: key '{}.status' should be ok or failed but is '{}'.", st->where(), q, status));
         be.ok = status == "ok";
         if (const ConfigNode* v = e.find("xy_rmse")) be.xy_rmse = asDouble(*v, q + ".xy_rmse");
         if (const ConfigNode* v = e.find("planar_rmse")) be.planar_rmse = asDouble(*v, q + ".planar_rmse");
         if (be.ok && !(std::isfinite(be.xy_rmse) && be.xy_rmse >= 0.0))
-          throw InputError(fmt::format("{}: key '{}.xy_rmse' is required (a number >= 0) for a case with status ok.",
-                                       e.where(), q));
+          throw InputError(
+              fmt::format("{}: key '{}.xy_rmse' is required (a number >= 0) for a case with status ok.", e.where(), q));
         s.expect.push_back(be);
       }
     }
@@ -141,14 +145,14 @@ BaselineCheck compareWithBaseline(const std::vector<CaseResult>& results, const 
   for (const auto& r : results) {
     const BaselineEntry* e = scenario.find(r.name);
     if (!e) {
-      c.notes.push_back(r.succeeded()
-                            ? fmt::format("{} has no baseline yet (XY RMSE {:.3f} m); {}.", r.name, r.xy_paper, regen)
-                            : fmt::format("{} has no baseline yet and failed ({}); {}.", r.name, r.first_failure, regen));
+      c.notes.push_back(
+          r.succeeded() ? fmt::format("{} has no baseline yet (XY RMSE {:.3f} m); {}.", r.name, r.xy_paper, regen)
+                        : fmt::format("{} has no baseline yet and failed ({}); {}.", r.name, r.first_failure, regen));
       continue;
     }
     if (e->ok && !r.succeeded()) {
-      c.regressions.push_back(fmt::format("{} used to succeed (XY RMSE {:.3f} m) and now fails: {}.", r.name,
-                                          e->xy_rmse, r.first_failure));
+      c.regressions.push_back(
+          fmt::format("{} used to succeed (XY RMSE {:.3f} m) and now fails: {}.", r.name, e->xy_rmse, r.first_failure));
       continue;
     }
     if (!e->ok) {

@@ -35,11 +35,11 @@ struct BaselineEntry {
 struct BaselineScenario {
   std::string name;
   std::string seeds = "1";
-  double duration = 0.0;    ///< s; 0 = the scenario's full length
-  std::string camera;       ///< "" = the scenario's default
-  bool all_cases = true;    ///< `cases: all`: every configs/caseNN.yaml
+  double duration = 0.0;           ///< s; 0 = the scenario's full length
+  std::string camera;              ///< "" = the scenario's default
+  bool all_cases = true;           ///< `cases: all`: every configs/caseNN.yaml
   std::vector<std::string> cases;  ///< when !all_cases
-  double timeout = 0.0;     ///< per-run limit (s) the regression test passes to the matrix; 0 = none
+  double timeout = 0.0;            ///< per-run limit (s) the regression test passes to the matrix; 0 = none
   std::vector<BaselineEntry> expect;
   const BaselineEntry* find(const std::string& case_name) const;
 };

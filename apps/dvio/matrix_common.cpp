@@ -405,9 +405,12 @@ std::string csvNumber(double v) { return std::isfinite(v) ? fmt::format("{:.9g}"
 std::string mdCell(const std::string& s) {
   std::string o;
   for (char c : s) {
-    if (c == '|') o += "\\|";
-    else if (c == '\n' || c == '\r') o += ' ';
-    else o += c;
+    if (c == '|')
+      o += "\\|";
+    else if (c == '\n' || c == '\r')
+      o += ' ';
+    else
+      o += c;
   }
   return o;
 }
@@ -415,8 +418,10 @@ std::string mdCell(const std::string& s) {
 std::string shellQuote(const std::string& s) {
   std::string o = "'";
   for (char c : s) {
-    if (c == '\'') o += "'\\''";
-    else o += c;
+    if (c == '\'')
+      o += "'\\''";
+    else
+      o += c;
   }
   return o + "'";
 }
@@ -456,8 +461,8 @@ std::uint64_t fnv1a64(const std::string& s) {
 std::string fileSafe(const std::string& s) {
   std::string o;
   for (char c : s) {
-    const bool keep = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
-                      c == '_' || c == '-';
+    const bool keep =
+        (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' || c == '_' || c == '-';
     o += keep ? c : '_';
   }
   if (o.empty() || o == "." || o == "..") o = "_" + o;

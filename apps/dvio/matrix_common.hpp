@@ -16,15 +16,15 @@ namespace dvio::app {
 
 // ------------------------------------------------------------------ child processes
 struct ChildSpec {
-  std::vector<std::string> argv;  ///< argv[0] is the program (an absolute path)
-  std::string cwd;                ///< working directory of the child ("" = the parent's)
+  std::vector<std::string> argv;         ///< argv[0] is the program (an absolute path)
+  std::string cwd;                       ///< working directory of the child ("" = the parent's)
   std::string stdout_path, stderr_path;  ///< files that receive the child's output (truncated)
-  double timeout_s = 0.0;         ///< wall-clock limit; 0 = none
+  double timeout_s = 0.0;                ///< wall-clock limit; 0 = none
 };
 
 struct ChildOutcome {
-  int exit_code = -1;   ///< exit status when the child exited normally, else -1
-  int signal = 0;       ///< signal that ended the child (0 = none)
+  int exit_code = -1;  ///< exit status when the child exited normally, else -1
+  int signal = 0;      ///< signal that ended the child (0 = none)
   bool timed_out = false;
   bool spawn_failed = false;
   std::string spawn_error;
@@ -81,8 +81,8 @@ struct RunRecord {
   double wall_seconds = std::numeric_limits<double>::quiet_NaN();
   double end_time = std::numeric_limits<double>::quiet_NaN();
   bool has_ate = false;  ///< the "ate" block is present (the dataset had ground truth)
-  double rmse_x = std::numeric_limits<double>::quiet_NaN(), rmse_y = rmse_x, xy_paper = rmse_x,
-         rmse_planar = rmse_x, rmse_3d = rmse_x;
+  double rmse_x = std::numeric_limits<double>::quiet_NaN(), rmse_y = rmse_x, xy_paper = rmse_x, rmse_planar = rmse_x,
+         rmse_3d = rmse_x;
 };
 /// Reads the JSON that `dvio run --json` writes; a missing or unreadable file gives present = false.
 RunRecord readRunJson(const std::string& path);
@@ -91,14 +91,13 @@ RunRecord readRunJson(const std::string& path);
 struct RunVerdict {
   bool ok = false;
   double fail_time = std::numeric_limits<double>::quiet_NaN();  ///< when the filter failed, if known
-  std::string reason;   ///< "" when ok
+  std::string reason;                                           ///< "" when ok
   std::string message;  ///< "ok", "failed at t = 12.30 s: reason" or "failed: reason"
 };
 /// exit_code < 0 means "did not exit normally" (then `signal` or `timed_out` say why).
 RunVerdict judgeRun(int exit_code, int signal, bool timed_out, double timeout_s, const RunRecord& json,
                     const std::string& stderr_text);
-RunVerdict judgeRun(const ChildOutcome& child, double timeout_s, const RunRecord& json,
-                    const std::string& stderr_text);
+RunVerdict judgeRun(const ChildOutcome& child, double timeout_s, const RunRecord& json, const std::string& stderr_text);
 
 /// The last sentence a failed `dvio run` wrote to stderr ("dvio: " removed), or "".
 std::string lastErrorLine(const std::string& stderr_text);

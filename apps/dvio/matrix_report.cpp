@@ -51,8 +51,10 @@ std::vector<CaseResult> caseResults(const MatrixInfo& info, const std::vector<Ma
     r.name = name;
     r.runs = cs.size();
     for (const auto* c : cs) {
-      if (c->verdict.ok) ++r.ok;
-      else if (r.first_failure.empty()) r.first_failure = c->dataset_label + ": " + c->verdict.message;
+      if (c->verdict.ok)
+        ++r.ok;
+      else if (r.first_failure.empty())
+        r.first_failure = c->dataset_label + ": " + c->verdict.message;
     }
     r.xy_paper = metricOf(cs, kMetrics[2].get).mean;
     r.rmse_planar = metricOf(cs, kMetrics[3].get).mean;
@@ -111,12 +113,17 @@ std::string formatMatrixMarkdown(const MatrixInfo& info, const std::vector<Matri
 }
 
 const std::vector<std::string>& matrixCsvColumns() {
-  static const std::vector<std::string> cols = {
-      "case",          "config",         "dataset",         "data",          "status",
-      "message",       "fail_time_s",    "rmse_x_m",        "rmse_y_m",      "xy_paper_m",
-      "rmse_planar_m", "rmse_z_m",       "rmse_3d_m",       "rmse_orientation_deg", "max_3d_m",
-      "final_error_xy_m", "path_length_m", "drift_percent", "poses",         "run_seconds",
-      "trajectory",    "groundtruth"};
+  static const std::vector<std::string> cols = {"case",          "config",
+                                                "dataset",       "data",
+                                                "status",        "message",
+                                                "fail_time_s",   "rmse_x_m",
+                                                "rmse_y_m",      "xy_paper_m",
+                                                "rmse_planar_m", "rmse_z_m",
+                                                "rmse_3d_m",     "rmse_orientation_deg",
+                                                "max_3d_m",      "final_error_xy_m",
+                                                "path_length_m", "drift_percent",
+                                                "poses",         "run_seconds",
+                                                "trajectory",    "groundtruth"};
   return cols;
 }
 
@@ -130,29 +137,28 @@ std::string formatMatrixCsv(const std::vector<MatrixCell>& cells) {
     auto m = [a](double eval::EvalResult::*f) { return csvNumber(a ? a->*f : kNaN); };
     std::string message = c.verdict.message;
     if (c.verdict.ok && !a) message += " (not evaluated: " + c.eval_note + ")";
-    const std::vector<std::string> row = {
-        c.case_name,
-        c.config,
-        c.dataset_label,
-        c.dataset,
-        c.verdict.ok ? "ok" : "failed",
-        message,
-        csvNumber(c.verdict.fail_time),
-        m(&eval::EvalResult::rmse_x),
-        m(&eval::EvalResult::rmse_y),
-        m(&eval::EvalResult::xy_paper),
-        m(&eval::EvalResult::rmse_planar),
-        m(&eval::EvalResult::rmse_z),
-        m(&eval::EvalResult::rmse_3d),
-        m(&eval::EvalResult::rmse_rot_deg),
-        m(&eval::EvalResult::max_3d),
-        m(&eval::EvalResult::final_error_xy),
-        m(&eval::EvalResult::path_length),
-        m(&eval::EvalResult::drift_percent),
-        a ? std::to_string(a->n_pairs) : "",
-        csvNumber(c.run_seconds),
-        c.trajectory,
-        c.groundtruth};
+    const std::vector<std::string> row = {c.case_name,
+                                          c.config,
+                                          c.dataset_label,
+                                          c.dataset,
+                                          c.verdict.ok ? "ok" : "failed",
+                                          message,
+                                          csvNumber(c.verdict.fail_time),
+                                          m(&eval::EvalResult::rmse_x),
+                                          m(&eval::EvalResult::rmse_y),
+                                          m(&eval::EvalResult::xy_paper),
+                                          m(&eval::EvalResult::rmse_planar),
+                                          m(&eval::EvalResult::rmse_z),
+                                          m(&eval::EvalResult::rmse_3d),
+                                          m(&eval::EvalResult::rmse_rot_deg),
+                                          m(&eval::EvalResult::max_3d),
+                                          m(&eval::EvalResult::final_error_xy),
+                                          m(&eval::EvalResult::path_length),
+                                          m(&eval::EvalResult::drift_percent),
+                                          a ? std::to_string(a->n_pairs) : "",
+                                          csvNumber(c.run_seconds),
+                                          c.trajectory,
+                                          c.groundtruth};
     for (std::size_t i = 0; i < row.size(); ++i) s += (i ? "," : "") + csvField(row[i]);
     s += "\n";
   }

@@ -43,7 +43,8 @@ std::vector<std::string> splitTopLevel(const std::string& s) {
 GridAxis parseGridAxis(const std::string& arg) {
   const auto eq = arg.find('=');
   if (eq == std::string::npos || eq == 0)
-    throw UsageError(fmt::format("--grid '{}': expected key.path=v1,v2,... (e.g. plugins.visual_msckf.sigma_px=0.5,1).", arg));
+    throw UsageError(
+        fmt::format("--grid '{}': expected key.path=v1,v2,... (e.g. plugins.visual_msckf.sigma_px=0.5,1).", arg));
   GridAxis a;
   a.key = arg.substr(0, eq);
   if (a.key.find_first_of(" \t\n=") != std::string::npos)
@@ -114,7 +115,8 @@ void applyGridValue(ConfigNode& root, const std::string& key, const std::string&
   while (n) {
     const std::size_t dot = key.find('.', start);
     const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
-    if (n->kind == ConfigNode::Kind::Seq && !part.empty() && part.find_first_not_of("0123456789") == std::string::npos) {
+    if (n->kind == ConfigNode::Kind::Seq && !part.empty() &&
+        part.find_first_not_of("0123456789") == std::string::npos) {
       const std::size_t i = std::stoul(part);
       n = i < n->seq.size() ? &n->seq[i] : nullptr;
     } else {
@@ -164,8 +166,9 @@ SweepPlan planSweep(const SweepDefinition& def) {
       run.key = hex16(fnv1a64(fmt::format("dvio-sweep/1\n{}\ndata={}\nalign={} window={}\n", toYaml(r), dataset,
                                           def.align, def.align_window)));
       if (auto it = keys.find(run.key); it != keys.end())
-        throw UsageError(fmt::format("runs {} and {} of the sweep are the same run (a grid value that changes nothing?).",
-                                     it->second, run.task));
+        throw UsageError(
+            fmt::format("runs {} and {} of the sweep are the same run (a grid value that changes nothing?).",
+                        it->second, run.task));
       keys[run.key] = run.task;
       plan.runs.push_back(std::move(run));
     }
@@ -214,8 +217,8 @@ SweepPlan readManifest(const std::string& path) {
     const auto cols = splitTabs(line);
     if (!header) {
       if (cols.size() < 4 || cols[0] != "task" || cols[1] != "key" || cols[2] != "seed" || cols[3] != "dataset")
-        throw InputError(fmt::format("{}:{}: expected the header 'task, key, seed, dataset, <grid keys>' (tab-separated).",
-                                     path, lineno));
+        throw InputError(fmt::format(
+            "{}:{}: expected the header 'task, key, seed, dataset, <grid keys>' (tab-separated).", path, lineno));
       plan.param_names.assign(cols.begin() + 4, cols.end());
       header = true;
       continue;
@@ -247,8 +250,19 @@ SweepPlan readManifest(const std::string& path) {
 }
 
 std::vector<std::string> runArguments(const std::string& dataset, const std::string& align, double align_window) {
-  return {"run",   "config.yaml", "--data", dataset, "--out",   "traj.tum",   "--json",
-          "run.json", "--quiet",  "--align", align,  "--align-window", fmt::format("{}", align_window)};
+  return {"run",
+          "config.yaml",
+          "--data",
+          dataset,
+          "--out",
+          "traj.tum",
+          "--json",
+          "run.json",
+          "--quiet",
+          "--align",
+          align,
+          "--align-window",
+          fmt::format("{}", align_window)};
 }
 
 // ------------------------------------------------------------------ status files
@@ -269,11 +283,16 @@ RunStatus readStatus(const std::string& path) {
     std::string v = line.substr(colon + 1);
     while (!v.empty() && (v.front() == ' ')) v.erase(v.begin());
     try {
-      if (k == "exit_code") s.exit_code = std::stoi(v);
-      else if (k == "signal") s.signal = std::stoi(v);
-      else if (k == "timed_out") s.timed_out = v == "true";
-      else if (k == "timeout_s") s.timeout_s = std::stod(v);
-      else if (k == "process_seconds") s.process_seconds = std::stod(v);
+      if (k == "exit_code")
+        s.exit_code = std::stoi(v);
+      else if (k == "signal")
+        s.signal = std::stoi(v);
+      else if (k == "timed_out")
+        s.timed_out = v == "true";
+      else if (k == "timeout_s")
+        s.timeout_s = std::stod(v);
+      else if (k == "process_seconds")
+        s.process_seconds = std::stod(v);
     } catch (const std::exception&) {
       // A damaged status file reads as "finished, cause unknown": judgeRun reports the exit status.
     }
@@ -340,7 +359,8 @@ std::string formatSlurmScript(const SweepPlan& plan, const std::string& dir, con
   s += "if [ \"$rc\" -gt 128 ]; then code=-1; sig=$((rc - 128)); fi\n";
   s += "secs=$(awk -v a=\"$start\" -v b=\"$end\" 'BEGIN { printf \"%.3f\", b - a }')\n";
   s += fmt::format(
-      "printf 'exit_code: %s\\nsignal: %s\\ntimed_out: %s\\ntimeout_s: {:g}\\nprocess_seconds: %s\\n' \"$code\" \"$sig\" "
+      "printf 'exit_code: %s\\nsignal: %s\\ntimed_out: %s\\ntimeout_s: {:g}\\nprocess_seconds: %s\\n' \"$code\" "
+      "\"$sig\" "
       "\"$timed_out\" \"$secs\" >status.tmp && mv status.tmp status\n",
       def.timeout);
   s += "exit \"$rc\"\n";
@@ -380,10 +400,13 @@ std::string formatResultsCsv(const SweepPlan& plan, const std::vector<SweepResul
     s += fmt::format("{},{}", run.task, run.key);
     for (const auto& [k, v] : run.params) s += "," + csvField(v);
     s += "," + csvField(run.seed) + "," + csvField(run.dataset) + "," +
-         (!r.finished ? "missing" : ok ? "ok" : "failed") + "," + csvField(r.verdict.message) + "," +
-         csvNumber(r.verdict.fail_time) + "," + m(r.record.rmse_x) + "," + m(r.record.rmse_y) + "," +
-         m(r.record.xy_paper) + "," + m(r.record.rmse_planar) + "," + csvNumber(r.finished ? r.record.wall_seconds : std::numeric_limits<double>::quiet_NaN()) +
-         "," + csvNumber(r.status.process_seconds) + "\n";
+         (!r.finished ? "missing"
+          : ok        ? "ok"
+                      : "failed") +
+         "," + csvField(r.verdict.message) + "," + csvNumber(r.verdict.fail_time) + "," + m(r.record.rmse_x) + "," +
+         m(r.record.rmse_y) + "," + m(r.record.xy_paper) + "," + m(r.record.rmse_planar) + "," +
+         csvNumber(r.finished ? r.record.wall_seconds : std::numeric_limits<double>::quiet_NaN()) + "," +
+         csvNumber(r.status.process_seconds) + "\n";
   }
   return s;
 }

@@ -36,20 +36,20 @@ using ParamSet = std::vector<std::pair<std::string, std::string>>;  ///< key -> 
 std::vector<ParamSet> cartesianProduct(const std::vector<GridAxis>& axes);
 
 struct SweepDefinition {
-  std::string base;                 ///< base config path
+  std::string base;  ///< base config path
   std::vector<GridAxis> grid;
-  std::vector<std::string> sets;    ///< fixed --set overrides (applied before the grid values)
+  std::vector<std::string> sets;  ///< fixed --set overrides (applied before the grid values)
   std::vector<std::pair<std::string, std::string>> datasets;  ///< (seed or "", dataset spec)
   std::string align = "se3";
   double align_window = 90.0;
-  double timeout = 0.0;             ///< per run, s (0 = none)
+  double timeout = 0.0;  ///< per run, s (0 = none)
 };
 
 struct SweepRun {
-  std::size_t task = 0;    ///< 0-based; the Slurm array task id
-  std::string key;         ///< 16 hex digits: FNV-1a of config + dataset + evaluation options
+  std::size_t task = 0;  ///< 0-based; the Slurm array task id
+  std::string key;       ///< 16 hex digits: FNV-1a of config + dataset + evaluation options
   ParamSet params;
-  std::string seed;        ///< "" when the datasets came from --data
+  std::string seed;  ///< "" when the datasets came from --data
   std::string dataset;
   std::string config_yaml;  ///< merged configuration (empty when read back from a manifest)
 };
@@ -88,8 +88,8 @@ RunStatus readStatus(const std::string& path);
 
 /// The sbatch array script for the tasks in `tasks` (all of them when empty).
 struct SlurmOptions {
-  std::string dvio;                   ///< absolute path of the dvio binary (DVIO in the environment overrides)
-  std::vector<std::string> sbatch;    ///< extra "#SBATCH" options, e.g. --partition=short
+  std::string dvio;                 ///< absolute path of the dvio binary (DVIO in the environment overrides)
+  std::vector<std::string> sbatch;  ///< extra "#SBATCH" options, e.g. --partition=short
   std::string job_name = "dvio-sweep";
 };
 std::string formatSlurmScript(const SweepPlan& plan, const std::string& dir, const SweepDefinition& def,

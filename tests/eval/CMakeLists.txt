@@ -4,5 +4,7 @@ dvio_add_test(test_eval
   LIBRARIES dvio_eval)
 
 # Runs the built `dvio` binary (exit codes, stdout/stderr, --json, --plot).
-dvio_add_test(test_eval_cli SOURCES test_eval_cli.cpp LIBRARIES dvio_eval)
-add_dependencies(test_eval_cli dvio)
+if(TARGET dvio)
+  dvio_add_test(test_eval_cli SOURCES test_eval_cli.cpp LIBRARIES dvio_eval)
+  add_dependencies(test_eval_cli dvio)
+endif()

@@ -90,7 +90,8 @@ std::vector<std::string> projectCases() {
   const fs::path dir = fs::path(DVIO_SOURCE_DIR) / "configs";
   if (!fs::is_directory(dir)) return out;
   for (const auto& e : fs::directory_iterator(dir))
-    if (std::regex_match(e.path().filename().string(), std::regex(R"(case\d\d\.yaml)"))) out.push_back(e.path().string());
+    if (std::regex_match(e.path().filename().string(), std::regex(R"(case\d\d\.yaml)")))
+      out.push_back(e.path().string());
   std::sort(out.begin(), out.end());
   return out;
 }
@@ -103,9 +104,8 @@ const char* kVisual = "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {}
 class MatrixCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("dvio_matrix_cli_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("dvio_matrix_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -138,7 +138,7 @@ const std::string kGrid =
 
 /// The columns of results.csv that must agree between two executions of the same runs.
 std::vector<std::string> resultKey(const std::map<std::string, std::string>& row) {
-  return {row.at("task"),   row.at("key"),      row.at("seed"),     row.at("status"),
+  return {row.at("task"),     row.at("key"),      row.at("seed"),       row.at("status"),
           row.at("rmse_x_m"), row.at("rmse_y_m"), row.at("xy_paper_m"), row.at("rmse_planar_m")};
 }
 
@@ -166,8 +166,8 @@ TEST_F(MatrixCli, WritesAllFourFilesAndItsNumbersEqualDvioEval) {
   for (const auto& c : projectCases()) configs.push_back(c);
   std::string args;
   for (const auto& c : configs) args += " " + c;
-  const Result r = run("matrix" + args +
-                       " --seeds 1-2 --duration 40 --camera features --jobs 2 --timeout 240 --out " + path("m"));
+  const Result r =
+      run("matrix" + args + " --seeds 1-2 --duration 40 --camera features --jobs 2 --timeout 240 --out " + path("m"));
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   for (const char* f : {"table.md", "table.csv", "trajectories.png", "errors.png"})
     EXPECT_TRUE(fs::is_regular_file(dir_ / "m" / f)) << f;
@@ -355,8 +355,8 @@ TEST_F(MatrixCli, EmittedSlurmArrayReproducesTheLocalResults) {
   const std::string base = write("dr.yaml", kDeadReckoning);
   ASSERT_EQ(run("sweep --base " + base + " " + kGrid + " --jobs 2 --out " + path("local")).code, 0);
 
-  const Result e = run("sweep --base " + base + " " + kGrid + " --emit slurm --sbatch=--time=00:10:00 --out " +
-                       path("slurm"));
+  const Result e =
+      run("sweep --base " + base + " " + kGrid + " --emit slurm --sbatch=--time=00:10:00 --out " + path("slurm"));
   ASSERT_EQ(e.code, 0) << e.out << e.err;
   const std::string script = path("slurm/sweep.sbatch");
   const std::string text = slurp(script);
@@ -420,7 +420,8 @@ class LocalSlurm {
 
   /// "" when the cluster is up, else why not.
   std::string start() {
-    for (const char* p : {"/usr/sbin/slurmctld", "/usr/sbin/slurmd", "/usr/sbin/munged", "/usr/bin/sbatch", "/usr/bin/sinfo"})
+    for (const char* p :
+         {"/usr/sbin/slurmctld", "/usr/sbin/slurmd", "/usr/sbin/munged", "/usr/bin/sbatch", "/usr/bin/sinfo"})
       if (!executable(p)) return std::string(p) + " is not installed (Debian: apt-get install slurm-wlm munge)";
     if (::geteuid() != 0) return "slurmd must run as root here";
     char host[256] = {};

@@ -61,8 +61,7 @@ TEST(Seeds, RangesListsAndErrors) {
 
 TEST(Grid, SplitsAtTopLevelCommasOnly) {
   EXPECT_EQ(splitTopLevel("0.01,0.09"), (std::vector<std::string>{"0.01", "0.09"}));
-  EXPECT_EQ(splitTopLevel("[0.1,0.1,0.1],[0.2,0.2,0.2]"),
-            (std::vector<std::string>{"[0.1,0.1,0.1]", "[0.2,0.2,0.2]"}));
+  EXPECT_EQ(splitTopLevel("[0.1,0.1,0.1],[0.2,0.2,0.2]"), (std::vector<std::string>{"[0.1,0.1,0.1]", "[0.2,0.2,0.2]"}));
   EXPECT_EQ(splitTopLevel("~,{}"), (std::vector<std::string>{"~", "{}"}));
   EXPECT_EQ(splitTopLevel("{a: 1, b: [2,3]},'x,y'"), (std::vector<std::string>{"{a: 1, b: [2,3]}", "'x,y'"}));
 
@@ -149,8 +148,10 @@ TEST_F(TempDir, RunJsonAndVerdicts) {
   EXPECT_DOUBLE_EQ(r.wall_seconds, 1.5);
   EXPECT_EQ(judgeRun(0, 0, false, 0, r, "").message, "ok");
 
-  const std::string bad = write("bad.json", R"({"ok": false, "fail_time": 35.25, "failure": "diverged: speed 6 m/s", "ate": null})");
-  const RunVerdict v = judgeRun(1, 0, false, 0, readRunJson(bad), "dvio: c.yaml: run failed at t = 35.25 s: diverged\n");
+  const std::string bad =
+      write("bad.json", R"({"ok": false, "fail_time": 35.25, "failure": "diverged: speed 6 m/s", "ate": null})");
+  const RunVerdict v =
+      judgeRun(1, 0, false, 0, readRunJson(bad), "dvio: c.yaml: run failed at t = 35.25 s: diverged\n");
   EXPECT_FALSE(v.ok);
   EXPECT_DOUBLE_EQ(v.fail_time, 35.25);
   EXPECT_EQ(v.message, "failed at t = 35.25 s: diverged: speed 6 m/s");
@@ -179,7 +180,8 @@ TEST_F(TempDir, ChildrenExitCodesSignalsAndTimeouts) {
     s.timeout_s = timeout;
     return s;
   };
-  const std::vector<ChildSpec> specs = {sh("exit 0"), sh("exit 3"), sh("kill -SEGV $$"), sh("sleep 20", 0.3),
+  const std::vector<ChildSpec> specs = {sh("exit 0"),          sh("exit 3"),
+                                        sh("kill -SEGV $$"),   sh("sleep 20", 0.3),
                                         sh("pwd > where.txt"), ChildSpec{{"/nonexistent/prog"}, "", "", "", 0.0}};
   std::vector<ChildOutcome> out(specs.size());
   std::vector<int> seen(specs.size(), 0);
@@ -223,7 +225,9 @@ TEST_F(TempDir, ChildPoolNeverExceedsItsJobBound) {
 TEST(Baseline, RegressionRules) {
   BaselineScenario sc;
   sc.name = "features";
-  sc.expect = {{"case01", true, 0.20, 0.30}, {"case02", true, 0.40, 0.5}, {"case07", false, std::nan(""), std::nan("")},
+  sc.expect = {{"case01", true, 0.20, 0.30},
+               {"case02", true, 0.40, 0.5},
+               {"case07", false, std::nan(""), std::nan("")},
                {"case09", true, 1.0, 1.0}};
   auto res = [](const std::string& n, std::size_t ok, double xy) {
     CaseResult r;
@@ -235,14 +239,15 @@ TEST(Baseline, RegressionRules) {
     return r;
   };
   // Within 25 %: 0.249 < 0.25 and 0.499 < 0.5.
-  BaselineCheck c = compareWithBaseline({res("case01", 1, 0.249), res("case02", 1, 0.499), res("case07", 0, std::nan("")),
-                                         res("case09", 1, 1.0)},
-                                        sc, 0.25);
+  BaselineCheck c = compareWithBaseline(
+      {res("case01", 1, 0.249), res("case02", 1, 0.499), res("case07", 0, std::nan("")), res("case09", 1, 1.0)}, sc,
+      0.25);
   EXPECT_TRUE(c.passed()) << c.report("features");
 
   // +26 % fails and names the case; a case that used to succeed and fails is a regression too.
-  c = compareWithBaseline({res("case01", 1, 0.252), res("case02", 1, 0.4), res("case07", 0, std::nan("")), res("case09", 0, std::nan(""))},
-                          sc, 0.25);
+  c = compareWithBaseline(
+      {res("case01", 1, 0.252), res("case02", 1, 0.4), res("case07", 0, std::nan("")), res("case09", 0, std::nan(""))},
+      sc, 0.25);
   ASSERT_EQ(c.regressions.size(), 2u) << c.report("features");
   EXPECT_NE(c.regressions[0].find("case01: XY RMSE 0.252 m exceeds the baseline 0.200 m"), std::string::npos);
   EXPECT_NE(c.regressions[1].find("case09 used to succeed"), std::string::npos);
@@ -339,12 +344,14 @@ TEST_F(TempDir, SweepPlanKeysConfigsAndManifest) {
   EXPECT_NE(planSweep(other).runs[5].key, p.runs[5].key);
   // The key follows the effective configuration, not the file's text: a pressure section that the
   // grid replaces (~ or {}) everywhere changes no run, a changed DVL sigma changes every run.
-  write("base.yaml", "plugin_path: [myplugins]\ninit: { type: dvl_imu_init }\n"
-                     "plugins: { dvl_velocity: { sigma: [0.05, 0.05, 0.05] }, pressure: { sigma: 9 } }\n");
+  write("base.yaml",
+        "plugin_path: [myplugins]\ninit: { type: dvl_imu_init }\n"
+        "plugins: { dvl_velocity: { sigma: [0.05, 0.05, 0.05] }, pressure: { sigma: 9 } }\n");
   const SweepPlan same = planSweep(def);
   for (std::size_t i = 0; i < p.runs.size(); ++i) EXPECT_EQ(same.runs[i].key, p.runs[i].key) << i;
-  write("base.yaml", "plugin_path: [myplugins]\ninit: { type: dvl_imu_init }\n"
-                     "plugins: { dvl_velocity: { sigma: [0.05, 0.07, 0.05] }, pressure: {} }\n");
+  write("base.yaml",
+        "plugin_path: [myplugins]\ninit: { type: dvl_imu_init }\n"
+        "plugins: { dvl_velocity: { sigma: [0.05, 0.07, 0.05] }, pressure: {} }\n");
   const SweepPlan changed = planSweep(def);
   for (std::size_t i = 0; i < p.runs.size(); ++i) EXPECT_NE(changed.runs[i].key, p.runs[i].key) << i;
 

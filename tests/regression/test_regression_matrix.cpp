@@ -73,7 +73,8 @@ std::vector<std::pair<std::string, std::string>> projectCases() {
   if (fs::is_directory(dir))
     for (const auto& e : fs::directory_iterator(dir)) {
       const std::string f = e.path().filename().string();
-      if (std::regex_match(f, std::regex(R"(case\d\d\.yaml)"))) out.emplace_back(e.path().stem().string(), e.path().string());
+      if (std::regex_match(f, std::regex(R"(case\d\d\.yaml)")))
+        out.emplace_back(e.path().stem().string(), e.path().string());
     }
   std::sort(out.begin(), out.end());
   return out;
@@ -105,8 +106,10 @@ TEST_F(Regression, CasesMatchTheBaseline) {
       for (const auto& c : sc["cases"]) {
         const std::string n = c.as<std::string>();
         auto it = std::find_if(cases.begin(), cases.end(), [&](const auto& x) { return x.first == n; });
-        if (it != cases.end()) configs.push_back(it->second);
-        else skipped += " " + name + "/" + n;
+        if (it != cases.end())
+          configs.push_back(it->second);
+        else
+          skipped += " " + name + "/" + n;
       }
     }
     if (configs.empty()) continue;
@@ -128,7 +131,8 @@ TEST_F(Regression, CasesMatchTheBaseline) {
 }
 
 TEST_F(Regression, TheComparisonCatchesRegressions) {
-  const std::string dr = write("dr.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {}, pressure: {} }\n");
+  const std::string dr =
+      write("dr.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {}, pressure: {} }\n");
   const std::string scenario = " --seeds 1 --duration 20 --camera features --quiet --out " + path("m");
   const std::string bl = path("baseline.yaml");
   Result r = dvio("matrix " + dr + scenario + " --write-baseline " + bl + " --baseline-scenario quick");
@@ -142,8 +146,10 @@ TEST_F(Regression, TheComparisonCatchesRegressions) {
   const double xy = b["scenarios"]["quick"]["expect"]["dr"]["xy_rmse"].as<double>();
   ASSERT_GT(xy, 0.0);
   auto baselineWith = [&](const std::string& expect) {
-    return write("b2.yaml", "tolerance: 0.25\nscenarios:\n  quick:\n    seeds: \"1\"\n    duration: 20\n"
-                            "    camera: features\n    cases: [dr, broken]\n    expect:\n" + expect);
+    return write("b2.yaml",
+                 "tolerance: 0.25\nscenarios:\n  quick:\n    seeds: \"1\"\n    duration: 20\n"
+                 "    camera: features\n    cases: [dr, broken]\n    expect:\n" +
+                     expect);
   };
   // Tightened so that the current result is 30 % above it: a regression naming the case.
   r = dvio("matrix " + dr + scenario + " --baseline " +
@@ -159,12 +165,11 @@ TEST_F(Regression, TheComparisonCatchesRegressions) {
   // A case that used to succeed and now fails (its config broke) is a regression.
   const std::string broken =
       write("broken.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: { sigmaa: 1 } }\n");
-  r = dvio("matrix " + dr + " " + broken + scenario + " --baseline " +
-           baselineWith("      dr: { status: ok, xy_rmse: " + num(xy) +
-                        " }\n      broken: { status: ok, xy_rmse: 1.0 }\n"));
+  r = dvio(
+      "matrix " + dr + " " + broken + scenario + " --baseline " +
+      baselineWith("      dr: { status: ok, xy_rmse: " + num(xy) + " }\n      broken: { status: ok, xy_rmse: 1.0 }\n"));
   EXPECT_EQ(r.code, 1) << r.out << r.err;
-  EXPECT_NE(r.out.find("REGRESSION (quick): broken used to succeed (XY RMSE 1.000 m) and now fails"),
-            std::string::npos)
+  EXPECT_NE(r.out.find("REGRESSION (quick): broken used to succeed (XY RMSE 1.000 m) and now fails"), std::string::npos)
       << r.out;
   // ... but not when the baseline already has it failing.
   r = dvio("matrix " + dr + " " + broken + scenario + " --baseline " +
@@ -172,7 +177,8 @@ TEST_F(Regression, TheComparisonCatchesRegressions) {
   EXPECT_EQ(r.code, 0) << r.out << r.err;
 
   // A baseline recorded on other data is refused rather than compared.
-  r = dvio("matrix " + dr + " --seeds 1 --duration 25 --camera features --quiet --out " + path("m") + " --baseline " + bl);
+  r = dvio("matrix " + dr + " --seeds 1 --duration 25 --camera features --quiet --out " + path("m") + " --baseline " +
+           bl);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("recorded on other data (duration 25 s here, 20 s there)"), std::string::npos) << r.err;
 }
