@@ -198,8 +198,11 @@ TEST(DvlImuInitPlugin, ForcedModes) {
 TEST(DvlImuInitPlugin, RejectsBadParameters) {
   auto expectError = [](const std::map<std::string, ParamValue>& over, const std::string& key) {
     TestKernel k;
+    // The exception is caught while its library is loaded (its type lives there).
+    auto lp = dvio::test::loadPlugin("dvl_imu_init");
+    lp.plugin->setInstanceName("init");
     try {
-      configured(k, over);
+      lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "init", over), k);
       ADD_FAILURE() << "no error for " << key;
     } catch (const dvio::InputError& e) {
       EXPECT_NE(std::string(e.what()).find("init." + key), std::string::npos) << e.what();
