@@ -20,6 +20,7 @@ struct EvalCli {
   std::string gt, est, cov, plot;
   std::string align = "posyaw";
   double align_window = 90.0;
+  std::string nees_frame = "initial";
   double max_dt = 0.02;
   bool interpolate = false;
   bool json = false;
@@ -50,6 +51,10 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
                 "interpolate the ground truth at the estimate's timestamps instead of taking the nearest pose");
   sub->add_option("--cov", o->cov,
                   "per-pose covariance CSV (t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz) for NEES");
+  sub->add_option("--nees-frame", o->nees_frame,
+                  "frame of the NEES: initial (the filter's own frame: yaw + translation of the first pose only) or "
+                  "alignment (the ATE alignment, which absorbs part of the error)")
+      ->check(CLI::IsMember({"initial", "alignment"}));
   sub->add_option("--plot", o->plot, "write a PNG: top view of both trajectories and the XY error over time");
   sub->add_flag("--json", o->json, "print the result as JSON on stdout instead of the table");
 
@@ -57,6 +62,7 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
             eval::EvalOptions opt;
             opt.align = eval::parseAlignMode(o->align);
             opt.align_window = o->align_window;
+            opt.nees_frame = eval::parseNeesFrame(o->nees_frame);
             opt.association.max_dt = o->max_dt;
             opt.association.interpolate = o->interpolate;
             opt.gt_name = o->gt;

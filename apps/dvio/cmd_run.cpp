@@ -24,6 +24,7 @@ struct RunOptions {
   bool no_eval = false;
   double align_window = 90.0;
   std::string align = "se3";
+  std::string nees_frame = "initial";
 };
 }  // namespace
 
@@ -40,6 +41,10 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--json", o->json, "Write the run summary and ATE as JSON to this file");
   sub->add_option("--align", o->align, "Alignment for the ATE table")->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}));
   sub->add_option("--align-window", o->align_window, "Alignment window from the start (s)");
+  sub->add_option("--nees-frame", o->nees_frame,
+                  "Frame of the NEES: initial (the filter's own frame, anchored at the first pose) or alignment "
+                  "(the ATE alignment)")
+      ->check(CLI::IsMember({"initial", "alignment"}));
   sub->add_flag("--no-eval", o->no_eval, "Do not print the ATE table");
   sub->add_flag("--quiet,-q", g.quiet, "Only warnings and errors");
   sub->add_option("--log-level", g.log_level, "debug, info, warn, error, off");
@@ -80,6 +85,7 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
       eval::EvalOptions eo;
       eo.align = eval::parseAlignMode(o->align);
       eo.align_window = o->align_window;
+      eo.nees_frame = eval::parseNeesFrame(o->nees_frame);
       try {
         ate = eval::evaluate(gt, sum.trajectory, eo, &sum.covariances);
       } catch (const InputError& e) {

@@ -20,27 +20,38 @@ std::string spanOf(const std::vector<StampedPose>& v) {
   return fmt::format("{:.3f} to {:.3f} s", v.front().t, v.back().t);
 }
 
+// Yaw + translation that puts the first estimated pose on the first ground-truth pose: the
+// filter's initial frame expressed in the ground truth's (see NeesFrame::kInitialPose).
+Similarity initialFrame(const PosePair& first) {
+  Similarity f;
+  const double dyaw = yawOf(first.gt.q.toRotationMatrix() * first.est.q.toRotationMatrix().transpose());
+  f.R = Eigen::AngleAxisd(dyaw, Vec3::UnitZ()).toRotationMatrix();
+  f.t = first.gt.p - f.R * first.est.p;
+  return f;
+}
+
 // Mean NEES over the poses that have a covariance row at the estimate's time (Bar-Shalom, Li &
 // Kirubarajan 2001; the consistency figure OpenVINS reports): position e_pᵀ P_pos⁻¹ e_p with the
-// covariance carried through the alignment (s² R P Rᵀ); orientation θᵀ P_rot⁻¹ θ with
+// covariance carried through the frame change (s² R P Rᵀ); orientation θᵀ P_rot⁻¹ θ with
 // θ = Log(R̂ᵀ R), the IMU-frame error of R = R̂ Exp(θ) (docs/conventions.md), which a global
 // rotation of the estimate leaves unchanged.
-NeesResult computeNees(const EvalResult& r, const std::vector<PoseCovariance>& cov_in, const EvalOptions& o) {
+NeesResult computeNees(const std::vector<PosePair>& pairs, const Similarity& frame,
+                       const std::vector<PoseCovariance>& cov_in, const EvalOptions& o) {
   std::vector<PoseCovariance> cov = cov_in;
   std::sort(cov.begin(), cov.end(), [](const PoseCovariance& a, const PoseCovariance& b) { return a.t < b.t; });
-  const Mat3& R = r.alignment.R;
-  const double s2 = r.alignment.s * r.alignment.s;
+  const Mat3& R = frame.R;
+  const double s2 = frame.s * frame.s;
   double sum_p = 0.0, sum_r = 0.0;
   std::size_t n = 0;
-  for (const PoseError& e : r.poses) {
-    auto it = std::lower_bound(cov.begin(), cov.end(), e.t, [](const PoseCovariance& c, double t) { return c.t < t; });
+  for (const PosePair& pair : pairs) {
+    auto it = std::lower_bound(cov.begin(), cov.end(), pair.t, [](const PoseCovariance& c, double t) { return c.t < t; });
     const PoseCovariance* c = nullptr;
     double best = o.covariance_max_dt + 1e-12;
-    if (it != cov.end() && std::abs(it->t - e.t) <= best) {
+    if (it != cov.end() && std::abs(it->t - pair.t) <= best) {
       c = &*it;
-      best = std::abs(it->t - e.t);
+      best = std::abs(it->t - pair.t);
     }
-    if (it != cov.begin() && std::abs(std::prev(it)->t - e.t) <= best) c = &*std::prev(it);
+    if (it != cov.begin() && std::abs(std::prev(it)->t - pair.t) <= best) c = &*std::prev(it);
     if (!c) continue;
 
     const Mat3 P_pos = s2 * R * c->P_pos * R.transpose();
@@ -52,8 +63,9 @@ NeesResult computeNees(const EvalResult& r, const std::vector<PoseCovariance>& c
     if (!c->P_rot.allFinite() || llt_r.info() != Eigen::Success)
       throw InputError(
           fmt::format("{}: the orientation covariance at t = {:.6f} s is not positive definite.", o.cov_name, c->t));
-    sum_p += e.e_p.dot(llt_p.solve(e.e_p));
-    const Vec3 theta = logQuat(e.q_est.conjugate() * e.q_gt);
+    const Vec3 e_p = frame.apply(pair.est.p) - pair.gt.p;
+    sum_p += e_p.dot(llt_p.solve(e_p));
+    const Vec3 theta = logQuat(frame.apply(pair.est.q).conjugate() * pair.gt.q);
     sum_r += theta.dot(llt_r.solve(theta));
     ++n;
   }
@@ -61,6 +73,7 @@ NeesResult computeNees(const EvalResult& r, const std::vector<PoseCovariance>& c
     throw InputError(fmt::format("{}: no covariance row has the timestamp (within {} s) of an associated pose of {}.",
                                  o.cov_name, o.covariance_max_dt, o.est_name));
   NeesResult out;
+  out.frame = o.nees_frame;
   out.poses = n;
   out.position = sum_p / static_cast<double>(n);
   out.orientation = sum_r / static_cast<double>(n);
@@ -68,6 +81,16 @@ NeesResult computeNees(const EvalResult& r, const std::vector<PoseCovariance>& c
 }
 
 }  // namespace
+
+NeesFrame parseNeesFrame(const std::string& name) {
+  if (name == "initial") return NeesFrame::kInitialPose;
+  if (name == "alignment") return NeesFrame::kAlignment;
+  throw UsageError(fmt::format("unknown NEES frame '{}'; use initial or alignment.", name));
+}
+
+const char* neesFrameName(NeesFrame frame) {
+  return frame == NeesFrame::kInitialPose ? "initial" : "alignment";
+}
 
 EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est, const EvalOptions& options,
                     const std::vector<PoseCovariance>* cov) {
@@ -168,7 +191,9 @@ EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<Stampe
   if (r.path_length > 0.0) r.drift_percent = 100.0 * r.final_error_3d / r.path_length;
 
   if (cov) {
-    r.nees = computeNees(r, *cov, options);
+    const Similarity frame =
+        options.nees_frame == NeesFrame::kInitialPose ? initialFrame(pairs.front()) : r.alignment;
+    r.nees = computeNees(pairs, frame, *cov, options);
     r.has_nees = true;
   }
   return r;
@@ -250,9 +275,11 @@ std::string formatTable(const EvalResult& r) {
   };
   if (r.has_nees) {
     rows.push_back(
-        {fmt::format("NEES position ({} poses, 3 if consistent)", r.nees.poses), num(r.nees.position, 3), ""});
-    rows.push_back(
-        {fmt::format("NEES orientation ({} poses, 3 if consistent)", r.nees.poses), num(r.nees.orientation, 3), ""});
+        {fmt::format("NEES position ({} poses, {} frame, 3 if consistent)", r.nees.poses, neesFrameName(r.nees.frame)),
+         num(r.nees.position, 3), ""});
+    rows.push_back({fmt::format("NEES orientation ({} poses, {} frame, 3 if consistent)", r.nees.poses,
+                                neesFrameName(r.nees.frame)),
+                    num(r.nees.orientation, 3), ""});
   }
   std::size_t wl = 0, wv = 0;
   for (const Row& row : rows) {
@@ -313,8 +340,9 @@ std::string toJson(const EvalResult& r) {
   kv("drift_percent", jsonNum(r.drift_percent));
   kv("warning", r.warning.empty() ? std::string("null") : jsonString(r.warning));
   kv("nees",
-     r.has_nees ? fmt::format("{{\"poses\": {}, \"position\": {}, \"orientation\": {}}}", r.nees.poses,
-                              jsonNum(r.nees.position), jsonNum(r.nees.orientation))
+     r.has_nees ? fmt::format("{{\"frame\": \"{}\", \"poses\": {}, \"position\": {}, \"orientation\": {}}}",
+                              neesFrameName(r.nees.frame), r.nees.poses, jsonNum(r.nees.position),
+                              jsonNum(r.nees.orientation))
                 : std::string("null"),
      true);
   s += "}\n";

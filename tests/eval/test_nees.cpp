@@ -37,9 +37,11 @@ NeesCase drawCase(std::mt19937& rng, std::size_t n, double cov_factor) {
   return c;
 }
 
+// No alignment and the NEES in that same (raw) frame: the estimate is compared as it stands.
 EvalOptions noAlign() {
   EvalOptions o;
   o.align = AlignMode::kNone;
+  o.nees_frame = NeesFrame::kAlignment;
   o.cov_name = "run.cov.csv";
   return o;
 }
@@ -85,11 +87,50 @@ TEST(Nees, PositionCovarianceFollowsTheAlignment) {
   EvalOptions o = noAlign();
   o.align = AlignMode::kSe3;
   o.align_window = 0.0;
+  o.nees_frame = NeesFrame::kAlignment;
   const EvalResult r = evaluate(c.gt, c.est, o, &c.cov);
   EXPECT_LT((r.alignment.R - R.transpose()).norm(), 0.01);
   EXPECT_NEAR(r.nees.position, 3.0, 0.16);
   // The IMU-frame orientation error does not change under a global rotation of the estimate.
   EXPECT_NEAR(r.nees.orientation, 3.0, 0.16);
+}
+
+// The filter's frame differs from the ground truth's by the initial yaw and position only; the
+// first pose is exact (the filter sets it at initialization).
+NeesCase inFilterFrame(std::mt19937& rng, const Mat3& R, const Vec3& t) {
+  NeesCase c = drawCase(rng, 4000, 1.0);
+  c.est[0].p = c.gt[0].p;
+  c.est[0].q = c.gt[0].q;
+  c.est = test::transformed(c.est, R, t);
+  for (auto& k : c.cov) k.P_pos = R * k.P_pos * R.transpose();
+  return c;
+}
+
+TEST(Nees, InitialFrameRemovesTheStartingYawAndPositionOnly) {
+  std::mt19937 rng(24);
+  const Mat3 yaw = Eigen::AngleAxisd(-2.1, Vec3::UnitZ()).toRotationMatrix();
+  const NeesCase c = inFilterFrame(rng, yaw, Vec3(4, -7, 1.5));
+  EvalOptions o = noAlign();  // the ATE alignment plays no part in the initial frame
+  o.nees_frame = NeesFrame::kInitialPose;
+  const EvalResult r = evaluate(c.gt, c.est, o, &c.cov);
+  EXPECT_EQ(r.nees.frame, NeesFrame::kInitialPose);
+  EXPECT_NEAR(r.nees.position, 3.0, 0.16);
+  EXPECT_NEAR(r.nees.orientation, 3.0, 0.16);
+  EXPECT_NE(formatTable(r).find("initial frame"), std::string::npos);
+  EXPECT_NE(toJson(r).find("\"frame\": \"initial\""), std::string::npos);
+
+  // A tilt is an error the filter must own (roll and pitch are observable): the initial frame
+  // does not take it away, the position NEES explodes (0.05 rad of pitch over a 160 m track).
+  std::mt19937 rng2(24);
+  const Mat3 tilt = Eigen::AngleAxisd(0.05, Vec3::UnitY()).toRotationMatrix();
+  const NeesCase d = inFilterFrame(rng2, tilt, Vec3::Zero());
+  EXPECT_GT(evaluate(d.gt, d.est, o, &d.cov).nees.position, 30.0);
+}
+
+TEST(Nees, FrameNamesParse) {
+  EXPECT_EQ(parseNeesFrame("initial"), NeesFrame::kInitialPose);
+  EXPECT_EQ(parseNeesFrame("alignment"), NeesFrame::kAlignment);
+  EXPECT_THROW(parseNeesFrame("aligned"), UsageError);
 }
 
 TEST(Nees, OrientationErrorIsExpressedInTheImuFrame) {

@@ -16,8 +16,24 @@
 
 namespace dvio::eval {
 
+/// Frame in which the NEES compares the estimate with ground truth.
+enum class NeesFrame {
+  /// The filter's own frame: the estimate is moved by the yaw + translation that puts its first
+  /// associated pose on the ground truth's, nothing else.  The filter defines its global frame at
+  /// initialization (origin and yaw set, not estimated), so this is where its covariance applies.
+  kInitialPose,
+  /// The ATE alignment.  A fit over the errors absorbs part of them (an se3 fit over the first
+  /// 90 s also tilts the run by its roll/pitch error), so the NEES it gives is not the filter's.
+  kAlignment,
+};
+
+/// "initial" / "alignment" -> frame; anything else throws dvio::UsageError.
+NeesFrame parseNeesFrame(const std::string& name);
+const char* neesFrameName(NeesFrame frame);
+
 struct EvalOptions {
   AlignMode align = AlignMode::kPosYaw;
+  NeesFrame nees_frame = NeesFrame::kInitialPose;
   /// Alignment fitted on the pairs with t - t_first <= align_window (s); 0 = the whole run.
   double align_window = 90.0;
   AssociationOptions association;
@@ -46,6 +62,7 @@ struct PoseError {
 /// Normalized estimation error squared, mean over the poses that have a covariance row.  For a
 /// consistent filter the expectation equals the degrees of freedom (3 each).
 struct NeesResult {
+  NeesFrame frame = NeesFrame::kInitialPose;
   std::size_t poses = 0;
   double position = std::numeric_limits<double>::quiet_NaN();
   double orientation = std::numeric_limits<double>::quiet_NaN();
