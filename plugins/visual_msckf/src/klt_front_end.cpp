@@ -142,7 +142,8 @@ const std::vector<TrackedPoint>& KltFrontEnd::process(const cv::Mat& image) {
     mask_.setTo(0);
   }
 
-  if (static_cast<int>(next.size()) < opt_.max_features) detect(next);
+  const int missing = opt_.max_features - static_cast<int>(next.size());
+  if (missing > 0 && (missing >= std::max(1, opt_.detect_min_missing) || points_.empty())) detect(next);
   stats_.total = static_cast<int>(next.size());
   points_.swap(next);
   std::swap(pyr_prev_, pyr_cur_);
@@ -181,10 +182,19 @@ void KltFrontEnd::detect(std::vector<TrackedPoint>& out) {
         for (size_t i = 0; i < corners.size(); ++i)
           kps_.emplace_back(corners[i], 1.f, -1.f, static_cast<float>(corners.size() - i));
       }
-      std::sort(kps_.begin(), kps_.end(),
-                [](const cv::KeyPoint& a, const cv::KeyPoint& b) { return a.response > b.response; });
-      for (const auto& kp : kps_) {
+      // Strongest first.  A cell holds thousands of corners and few are wanted, so only a prefix
+      // is ordered (a larger one when the mask rejected the whole prefix).
+      const auto stronger = [](const cv::KeyPoint& a, const cv::KeyPoint& b) { return a.response > b.response; };
+      size_t sorted = 0;
+      for (size_t k = 0; k < kps_.size(); ++k) {
         if (want <= 0 || total >= opt_.max_features) break;
+        if (k == sorted) {
+          const size_t end = std::min(kps_.size(), std::max<size_t>(2 * sorted, 8 * static_cast<size_t>(want) + 16));
+          std::partial_sort(kps_.begin() + static_cast<std::ptrdiff_t>(sorted),
+                            kps_.begin() + static_cast<std::ptrdiff_t>(end), kps_.end(), stronger);
+          sorted = end;
+        }
+        const cv::KeyPoint& kp = kps_[k];
         const cv::Point2f q(kp.pt.x + static_cast<float>(x0), kp.pt.y + static_cast<float>(y0));
         const cv::Point ip(static_cast<int>(q.x + 0.5f), static_cast<int>(q.y + 0.5f));
         if (ip.x < border || ip.y < border || ip.x >= cam_.width - border || ip.y >= cam_.height - border)

@@ -55,7 +55,10 @@ void MsckfUpdateBuilder::ensureCapacity(int rows) {
 bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObservation>& obs,
                                    Eigen::MatrixXd& Hx, Eigen::MatrixXd& Hf, Eigen::VectorXd& r) {
   const int m = 2 * static_cast<int>(obs.size());
-  Hx.setZero(m, cols_);
+  // The dense H_x is needed only for stacking (QR compression, inspection); the information form
+  // works from the per-observation blocks in jac_.
+  const bool dense = opt_.stack || &Hx != &Hx_;
+  if (dense) Hx.setZero(m, cols_);
   Hf.resize(m, 3);
   r.resize(m);
   jac_.resize(obs.size());
@@ -72,8 +75,10 @@ bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObserv
     J.J_ext = w.asDiagonal() * pj.H_extrinsic;
     J.r = w.asDiagonal() * (o.uv - pj.z);
     const int row = 2 * static_cast<int>(j);
-    Hx.block<2, 6>(row, 6 * o.slot) = J.J_clone;
-    if (with_ext_) Hx.block<2, 6>(row, ext_col_) = J.J_ext;
+    if (dense) {
+      Hx.block<2, 6>(row, 6 * o.slot) = J.J_clone;
+      if (with_ext_) Hx.block<2, 6>(row, ext_col_) = J.J_ext;
+    }
     Hf.middleRows<2>(row) = w.asDiagonal() * pj.H_feature;
     r.segment<2>(row) = J.r;
   }
@@ -166,7 +171,7 @@ FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector
   llt_.solveInPlace(Y_);
   const Eigen::Vector3d bvec = Hf_.transpose() * Y_.col(0);
   const Mat3 C = Hf_.transpose() * Y_.rightCols<3>();
-  const double chi2 = rf_.dot(Y_.col(0)) - bvec.dot(C.ldlt().solve(bvec));
+  const double chi2 = rf_.dot(Y_.col(0)) - bvec.dot(C.llt().solve(bvec));
   const double thr = opt_.chi2_multiplier * chi2_.quantile(mo);
   if (stats) {
     stats->chi2 = chi2;
@@ -241,8 +246,10 @@ void MsckfUpdateBuilder::compress(Compression method, Eigen::MatrixXd& Hc, Eigen
   // which reveals the rank (Λ is singular along the unobservable directions: global position and
   // yaw) and keeps |L_ij| <= 1.  Hc = Lᵀ P and rc = L⁻¹ P η satisfy Hcᵀ Hc = Λ, Hcᵀ rc = η.
   const int n = cols_;
-  Eigen::MatrixXd A = Lambda_.selfadjointView<Eigen::Lower>();
-  if (features_ > 0) A.noalias() -= Tall_.topRows(3 * features_).transpose() * Tall_.topRows(3 * features_);
+  // Λ - Σ TᵀT on the lower triangle only (a symmetric rank-3k update, half the flops of a product).
+  Eigen::MatrixXd L = Lambda_;
+  if (features_ > 0) L.selfadjointView<Eigen::Lower>().rankUpdate(Tall_.topRows(3 * features_).transpose(), -1.0);
+  Eigen::MatrixXd A = L.selfadjointView<Eigen::Lower>();
   std::vector<int> perm(static_cast<size_t>(n));
   for (int i = 0; i < n; ++i) perm[static_cast<size_t>(i)] = i;
   const double tol = 1e-10 * std::max(A.diagonal().maxCoeff(), 0.0);

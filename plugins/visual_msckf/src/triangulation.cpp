@@ -30,18 +30,9 @@ size_t Triangulator::nearestToAxis(const std::vector<RayObservation>& obs) {
   return best;
 }
 
-namespace {
-
-/// Anchor-relative geometry of one observation: R_AtoCi and the anchor origin in Ci.
-struct RelativeView {
-  Mat3 R_AtoC;
-  Vec3 p_AinC;
-  Vec2 uv;
-};
-
 /// Sum of squared normalized-plane errors for inverse-depth parameters x = (α, β, ρ):
 /// ρ ^Ci p_f = R_AtoCi [α, β, 1]ᵀ + ρ ^Ci p_A, whose projection is the prediction.
-double cost(const std::vector<RelativeView>& v, const Vec3& x) {
+double Triangulator::cost(const std::vector<RelativeView>& v, const Vec3& x) {
   double c = 0.0;
   const Vec3 b(x.x(), x.y(), 1.0);
   for (const auto& o : v) {
@@ -51,8 +42,6 @@ double cost(const std::vector<RelativeView>& v, const Vec3& x) {
   }
   return c;
 }
-
-}  // namespace
 
 TriangulationResult Triangulator::triangulate(const std::vector<RayObservation>& obs, size_t anchor) const {
   TriangulationResult res;
@@ -73,7 +62,8 @@ TriangulationResult Triangulator::triangulate(const std::vector<RayObservation>&
     M += P;
     y += P * c;
   }
-  Eigen::SelfAdjointEigenSolver<Mat3> eig(M, Eigen::EigenvaluesOnly);
+  Eigen::SelfAdjointEigenSolver<Mat3> eig;
+  eig.computeDirect(M, Eigen::EigenvaluesOnly);  // closed form for 3x3
   const Vec3 ev = eig.eigenvalues();  // ascending
   res.condition = ev(0) > 0.0 ? ev(2) / ev(0) : std::numeric_limits<double>::infinity();
   if (!(res.condition < opt_.max_condition)) {
@@ -92,8 +82,8 @@ TriangulationResult Triangulator::triangulate(const std::vector<RayObservation>&
   }
 
   // ---- 2. inverse-depth Levenberg-Marquardt in the anchor frame.
-  std::vector<RelativeView> views;
-  views.reserve(obs.size());
+  std::vector<RelativeView>& views = views_;
+  views.clear();
   for (const auto& o : obs) {
     RelativeView v;
     const Mat3 R_GtoC = o.camera.R_CtoG.transpose();
@@ -124,7 +114,7 @@ TriangulationResult Triangulator::triangulate(const std::vector<RayObservation>&
     for (int tries = 0; tries < 10 && !accepted; ++tries) {
       Mat3 A_lm = JtJ;
       A_lm.diagonal() += lambda * JtJ.diagonal().cwiseMax(1e-12);
-      dx = A_lm.ldlt().solve(Jtr);
+      dx = A_lm.llt().solve(Jtr);  // positive definite: JᵀJ plus a positive damping
       const double c_new = cost(views, x + dx);
       if (c_new < c) {
         x += dx;

@@ -26,6 +26,11 @@ struct FrontEndOptions {
   double shi_tomasi_quality = 0.01;
   int grid_cols = 5, grid_rows = 3;
   int max_features = 250;
+  /// Detection runs only when at least this many features are missing from `max_features` (1:
+  /// every frame that lost one).  FAST on CLAHE-equalized ice finds ~40 000 corners per frame, so
+  /// topping up one or two lost tracks per frame costs more than all the tracking; OpenVINS's KLT
+  /// tracker skips detection the same way.  The first frame always detects.
+  int detect_min_missing = 20;
   double min_distance_px = 8.0;
   int klt_window = 15;            ///< square window side, px
   int klt_levels = 3;             ///< pyramid levels above the base (OpenCV maxLevel)

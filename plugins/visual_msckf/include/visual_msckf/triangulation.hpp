@@ -66,6 +66,15 @@ class Triangulator {
 
  private:
   TriangulationOptions opt_;
+  /// Anchor-relative views of the feature being refined; kept to avoid an allocation per feature
+  /// (a Triangulator is used by one thread at a time).
+  struct RelativeView {
+    Mat3 R_AtoC;
+    Vec3 p_AinC;
+    Vec2 uv;
+  };
+  mutable std::vector<RelativeView> views_;
+  static double cost(const std::vector<RelativeView>& v, const Vec3& x);
 };
 
 }  // namespace dvio::visual
