@@ -37,6 +37,12 @@ elapsed=$(( $(date +%s) - start ))
 mkdir -p "$here/docs/images"
 cp "$out/trajectories.png" "$here/docs/images/results-trajectories.png"
 cp "$out/errors.png" "$here/docs/images/results-errors.png"
+# The analysis written by hand below this marker line survives a regeneration.
+marker='<!-- Hand-written analysis below: kept by scripts/regenerate-results.sh -->'
+kept=""
+if [ -f "$here/docs/results.md" ] && grep -qF "$marker" "$here/docs/results.md"; then
+  kept="$(awk -v m="$marker" 'f || $0 == m { f = 1; print }' "$here/docs/results.md")"
+fi
 commit=$(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo unknown)
 dirty=$(git -C "$here" status --porcelain 2>/dev/null | grep -q . && echo " with local changes" || true)
 {
@@ -68,5 +74,9 @@ dirty=$(git -C "$here" status --porcelain 2>/dev/null | grep -q . && echo " with
   echo "XY error over time (Fig. 6b); the shaded span is the alignment window:"
   echo
   echo "![errors](images/results-errors.png)"
+  if [ -n "$kept" ]; then
+    echo
+    printf '%s\n' "$kept"
+  fi
 } > "$here/docs/results.md"
 echo "regenerate-results: wrote $here/docs/results.md and docs/images/results-{trajectories,errors}.png"

@@ -28,13 +28,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct MatrixOptions {
-  std::vector<std::string> configs, data, sets;
-  std::string seeds, camera, scenario = "icewater", out;
-  double duration = 0.0, timeout = 0.0;
-  int jobs = 0;
-  std::string align = "se3";
-  double align_window = 90.0;
+struct MatrixOptions : BatchOptions {
+  std::vector<std::string> configs, sets;
+  std::string out;
   std::string baseline, baseline_scenario, write_baseline;
 };
 
@@ -161,30 +157,9 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
       "Run several case configs on one or more datasets (or seeds of the synthetic scenario), each run a separate "
       "process, and write the paper's Table II (table.md), table.csv, trajectories.png and errors.png");
   sub->add_option("configs", o->configs, "Case configs (YAML), e.g. configs/case*.yaml")->required();
-  CLI::Option* data = sub->add_option("--data", o->data, "Dataset folder or URI (repeatable)");
-  sub->add_option("--seeds", o->seeds,
-                  "Seeds of the synthetic scenario, e.g. 1-5 or 1,3,7 (default 1; runs synthetic:SCENARIO?seed=N)")
-      ->excludes(data);
-  sub->add_option("--duration", o->duration, "With --seeds: seconds of the scenario (default: all of it)")
-      ->check(CLI::PositiveNumber)
-      ->excludes(data);
-  sub->add_option("--camera", o->camera, "With --seeds: camera mode of the synthetic data")
-      ->check(CLI::IsMember({"features", "render", "none"}))
-      ->excludes(data);
-  sub->add_option("--scenario", o->scenario, "With --seeds: the synthetic scenario")
-      ->capture_default_str()
-      ->excludes(data);
-  sub->add_option("--jobs,-j", o->jobs, "Runs at a time (default: the number of cores)")->check(CLI::Range(1, 1024));
-  sub->add_option("--timeout", o->timeout, "Wall-clock limit of one run in seconds (0 = none); a run over it fails")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+  addBatchOptions(sub, *o,
+                  "Seeds of the synthetic scenario, e.g. 1-5 or 1,3,7 (default 1; runs synthetic:SCENARIO?seed=N)");
   sub->add_option("--set", o->sets, "Override a key in every case: key.path=value (repeatable; '~' removes it)");
-  sub->add_option("--align", o->align, "Alignment for the ATE (as `dvio run`)")
-      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
-      ->capture_default_str();
-  sub->add_option("--align-window", o->align_window, "Alignment window from the start (s; the paper: 90)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
   sub->add_option("--out", o->out, "Output folder (table.md, table.csv, trajectories.png, errors.png, runs/)")
       ->required();
   sub->add_option("--baseline", o->baseline,
@@ -235,20 +210,8 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
         cell.dataset = datasets[di].spec;
         cell.trajectory = (dir / "traj.tum").string();
         ChildSpec s;
-        s.argv = {exe,
-                  "run",
-                  cell.config,
-                  "--data",
-                  cell.dataset,
-                  "--out",
-                  "traj.tum",
-                  "--json",
-                  "run.json",
-                  "--quiet",
-                  "--align",
-                  o->align,
-                  "--align-window",
-                  fmt::format("{}", o->align_window)};
+        s.argv = {exe};
+        for (auto& a : runArguments(cell.config, cell.dataset, o->align, o->align_window)) s.argv.push_back(std::move(a));
         for (const auto& set : o->sets) {
           s.argv.push_back("--set");
           s.argv.push_back(set);
@@ -274,7 +237,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
       for (std::size_t di = 0; di < datasets.size(); ++di) gts[di] = groundTruthOf(datasets[di], out);
     })};
 
-    const int jobs = o->jobs > 0 ? o->jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int jobs = batchJobs(*o);
     ProgressLine progress(showProgress(g.quiet), "matrix", specs.size());
     std::vector<ChildOutcome> outcomes(specs.size());
     std::size_t failed = 0;

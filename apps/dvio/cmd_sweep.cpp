@@ -21,13 +21,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct SweepOptions {
-  std::string base, out, collect, emit, seeds, camera, scenario = "icewater";
-  std::vector<std::string> grid, sets, data, sbatch;
-  double duration = 0.0, timeout = 0.0;
-  int jobs = 0;
-  std::string align = "se3";
-  double align_window = 90.0;
+struct SweepOptions : BatchOptions {
+  std::string base, out, collect, emit;
+  std::vector<std::string> grid, sets, sbatch;
   bool retry_failed = false;
 };
 
@@ -71,30 +67,9 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--grid", o->grid,
                   "key.path=v1,v2,... (repeatable); values are YAML, '~' removes the key: plugins.keyframe=~,{}");
   sub->add_option("--set", o->sets, "Fixed override for every run: key.path=value (repeatable)");
-  CLI::Option* data = sub->add_option("--data", o->data, "Dataset folder or URI (repeatable) instead of --seeds");
-  sub->add_option("--seeds", o->seeds,
+  addBatchOptions(sub, *o,
                   "Seeds of the synthetic scenario, e.g. 1-5 (runs synthetic:SCENARIO?seed=N; default: the base "
-                  "config's dataset)")
-      ->excludes(data);
-  sub->add_option("--duration", o->duration, "With --seeds: seconds of the scenario (default: all of it)")
-      ->check(CLI::PositiveNumber)
-      ->excludes(data);
-  sub->add_option("--camera", o->camera, "With --seeds: camera mode of the synthetic data")
-      ->check(CLI::IsMember({"features", "render", "none"}))
-      ->excludes(data);
-  sub->add_option("--scenario", o->scenario, "With --seeds: the synthetic scenario")
-      ->capture_default_str()
-      ->excludes(data);
-  sub->add_option("--jobs,-j", o->jobs, "Runs at a time (default: the number of cores)")->check(CLI::Range(1, 1024));
-  sub->add_option("--timeout", o->timeout, "Wall-clock limit of one run in seconds (0 = none)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
-  sub->add_option("--align", o->align, "Alignment for the ATE (as `dvio run`)")
-      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
-      ->capture_default_str();
-  sub->add_option("--align-window", o->align_window, "Alignment window from the start (s)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+                  "config's dataset)");
   sub->add_option("--out", o->out, "Sweep folder (manifest.tsv, runs/, results.csv, summary.md)");
   sub->add_option("--emit", o->emit, "Write a job script instead of running: slurm (sbatch array + manifest)")
       ->check(CLI::IsMember({"slurm"}));
@@ -204,14 +179,14 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
       for (const char* f : {"traj.tum", "run.json"}) fs::remove(rd / f);
       ChildSpec s;
       s.argv.push_back(exe);
-      for (const auto& a : runArguments(r.dataset, def.align, def.align_window)) s.argv.push_back(a);
+      for (const auto& a : runArguments("config.yaml", r.dataset, def.align, def.align_window)) s.argv.push_back(a);
       s.cwd = rd.string();
       s.stdout_path = (rd / "stdout.log").string();
       s.stderr_path = (rd / "stderr.log").string();
       s.timeout_s = def.timeout;
       specs.push_back(s);
     }
-    const int jobs = o->jobs > 0 ? o->jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    const int jobs = batchJobs(*o);
     ProgressLine progress(showProgress(g.quiet), "sweep", specs.size());
     std::size_t failed = 0;
     runChildren(

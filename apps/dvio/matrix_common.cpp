@@ -1,5 +1,7 @@
 #include "matrix_common.hpp"
 
+#include <CLI/CLI.hpp>
+
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <signal.h>
@@ -467,6 +469,41 @@ std::string fileSafe(const std::string& s) {
   }
   if (o.empty() || o == "." || o == "..") o = "_" + o;
   return o;
+}
+
+// ------------------------------------------------------------------ shared options
+void addBatchOptions(CLI::App* sub, BatchOptions& o, const std::string& seeds_help) {
+  CLI::Option* data = sub->add_option("--data", o.data, "Dataset folder or URI (repeatable)");
+  sub->add_option("--seeds", o.seeds, seeds_help)->excludes(data);
+  sub->add_option("--duration", o.duration, "With --seeds: seconds of the scenario (default: all of it)")
+      ->check(CLI::PositiveNumber)
+      ->excludes(data);
+  sub->add_option("--camera", o.camera, "With --seeds: camera mode of the synthetic data")
+      ->check(CLI::IsMember({"features", "render", "none"}))
+      ->excludes(data);
+  sub->add_option("--scenario", o.scenario, "With --seeds: the synthetic scenario")
+      ->capture_default_str()
+      ->excludes(data);
+  sub->add_option("--jobs,-j", o.jobs, "Runs at a time (default: the number of cores)")->check(CLI::Range(1, 1024));
+  sub->add_option("--timeout", o.timeout, "Wall-clock limit of one run in seconds (0 = none); a run over it fails")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  sub->add_option("--align", o.align, "Alignment for the ATE (as `dvio run`)")
+      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
+      ->capture_default_str();
+  sub->add_option("--align-window", o.align_window, "Alignment window from the start (s; the paper: 90)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
+int batchJobs(const BatchOptions& o) {
+  return o.jobs > 0 ? o.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+std::vector<std::string> runArguments(const std::string& config, const std::string& dataset, const std::string& align,
+                                      double align_window) {
+  return {"run",    config,     "--data",  dataset, "--out", "traj.tum",      "--json",
+          "run.json", "--quiet", "--align", align,   "--align-window", fmt::format("{}", align_window)};
 }
 
 }  // namespace dvio::app

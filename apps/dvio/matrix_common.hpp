@@ -12,7 +12,35 @@
 #include <string>
 #include <vector>
 
+namespace CLI {
+class App;
+}
+
 namespace dvio::app {
+
+// ------------------------------------------------------------------ shared options
+/// What `dvio matrix` and `dvio sweep` both take: the data (folders/URIs or seeds of the synthetic
+/// scenario), how many runs at a time, and how each run's ATE is scored.
+struct BatchOptions {
+  std::vector<std::string> data;
+  std::string seeds, camera, scenario = "icewater";
+  double duration = 0.0, timeout = 0.0;
+  int jobs = 0;
+  std::string align = "se3";
+  double align_window = 90.0;
+};
+
+/// Declares --data, --seeds, --duration, --camera, --scenario, --jobs, --timeout, --align and
+/// --align-window on `sub` (the --seeds help differs between the two commands).
+void addBatchOptions(CLI::App* sub, BatchOptions& o, const std::string& seeds_help);
+
+/// Jobs to run at once: --jobs, else the number of cores.
+int batchJobs(const BatchOptions& o);
+
+/// Arguments of one `dvio run` child after the program name: the config, the dataset, the files it
+/// writes in its working directory (traj.tum, run.json) and the scoring options.
+std::vector<std::string> runArguments(const std::string& config, const std::string& dataset, const std::string& align,
+                                      double align_window);
 
 // ------------------------------------------------------------------ child processes
 struct ChildSpec {

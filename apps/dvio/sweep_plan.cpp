@@ -249,22 +249,6 @@ SweepPlan readManifest(const std::string& path) {
   return plan;
 }
 
-std::vector<std::string> runArguments(const std::string& dataset, const std::string& align, double align_window) {
-  return {"run",
-          "config.yaml",
-          "--data",
-          dataset,
-          "--out",
-          "traj.tum",
-          "--json",
-          "run.json",
-          "--quiet",
-          "--align",
-          align,
-          "--align-window",
-          fmt::format("{}", align_window)};
-}
-
 // ------------------------------------------------------------------ status files
 std::string formatStatus(const ChildOutcome& o, double timeout_s) {
   return fmt::format("exit_code: {}\nsignal: {}\ntimed_out: {}\ntimeout_s: {}\nprocess_seconds: {:.3f}\n",
@@ -346,7 +330,7 @@ std::string formatSlurmScript(const SweepPlan& plan, const std::string& dir, con
   s += "cd \"$run\" || exit 1\n";
   s += "rm -f traj.tum run.json status.tmp\n";
   s += "start=$(date +%s.%N)\n";
-  const std::vector<std::string> args = runArguments("DATA", def.align, def.align_window);
+  const std::vector<std::string> args = runArguments("config.yaml", "DATA", def.align, def.align_window);
   std::string cmd;
   for (const auto& a : args) cmd += " " + (a == "DATA" ? std::string("\"$data\"") : shellQuote(a));
   const bool limit = def.timeout > 0.0;

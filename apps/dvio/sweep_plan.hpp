@@ -71,9 +71,6 @@ SweepPlan planSweep(const SweepDefinition& def);
 std::string formatManifest(const SweepPlan& plan);
 SweepPlan readManifest(const std::string& path);
 
-/// The arguments after `dvio` for one run, cwd = the run folder: run config.yaml --data D ...
-std::vector<std::string> runArguments(const std::string& dataset, const std::string& align, double align_window);
-
 /// The status file a finished run leaves (also written by the sbatch script).
 struct RunStatus {
   bool present = false;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <set>
 
 #include "dvio/error.hpp"
@@ -72,7 +73,10 @@ ConfigNode fromYaml(const YAML::Node& y, const std::string& file) {
         if (n.find(key))
           throw InputError(fmt::format("{}:{}: duplicate key '{}'.", file, kv.first.Mark().line + 1, key));
         ConfigNode child = fromYaml(kv.second, file);
-        if (child.line == 0) child.line = kv.first.Mark().line + 1;
+        // A map or list is located at its key (a block one starts on the next line): that is where
+        // a reader looks for a section, e.g. for the parameters it leaves at their defaults.
+        if (child.line == 0 || child.kind == ConfigNode::Kind::Map || child.kind == ConfigNode::Kind::Seq)
+          child.line = kv.first.Mark().line + 1;
         n.map.emplace_back(key, std::move(child));
       }
       break;
@@ -182,7 +186,14 @@ void applyOverride(ConfigNode& root, const std::string& assignment) {
   const std::string text = assignment.substr(eq + 1);
   const std::string origin = "--set " + path;
   ConfigNode value = parseConfigText(text.empty() ? "~" : text, origin);
-  value.file = origin;
+  // Located by the override alone ("--set a.b: ..."): the line within its one-line text says nothing.
+  std::function<void(ConfigNode&)> locate = [&](ConfigNode& n) {
+    n.file = origin;
+    n.line = 0;
+    for (auto& kv : n.map) locate(kv.second);
+    for (auto& e : n.seq) locate(e);
+  };
+  locate(value);
   std::vector<std::string> parts;
   size_t start = 0;
   while (true) {
@@ -336,7 +347,8 @@ void checkKeys(const ConfigNode& map, const std::string& prefix, const std::vect
 
 Params validateParams(const ParamSchema& schema, const ConfigNode* section, const std::string& prefix,
                       const std::string& instance, const ConfigNode& owner) {
-  Params out(instance);
+  Params out(instance, prefix);
+  out.setSectionWhere((section && !section->isNull() ? *section : owner).where());
   std::vector<std::string> allowed{"type"};
   for (const auto& s : schema.specs()) allowed.push_back(s.name);
   if (section && !section->isNull()) {
@@ -379,7 +391,7 @@ Params validateParams(const ParamSchema& schema, const ConfigNode* section, cons
       }
       case ParamType::StringList: v = asStringList(*n, key); break;
     }
-    out.set(spec.name, v, true);
+    out.set(spec.name, v, true, n->where());
   }
   return out;
 }

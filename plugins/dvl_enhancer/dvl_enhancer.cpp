@@ -67,24 +67,19 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
-    const std::string key = "plugins." + instanceName() + ".";
+    // Every rejected value names the file, line and key (Params::invalid and its checks).
     en::EnhancerOptions o;
-    o.clouds = p.get<int>("clouds");
-    if (o.clouds < 1) throw dvio::InputError(key + "clouds: must be at least 1 (got " + std::to_string(o.clouds) + ").");
-    o.buffer_seconds = p.get<double>("buffer_seconds");
-    if (!(o.buffer_seconds > 0.0) || !std::isfinite(o.buffer_seconds))
-      throw dvio::InputError(key + "buffer_seconds: must be a positive number of seconds (got " +
-                             fmtNum(o.buffer_seconds) + ").");
-    o.match.sigma_z = p.get<double>("sigma_z");
-    if (!(o.match.sigma_z > 0.0) || !std::isfinite(o.match.sigma_z))
-      throw dvio::InputError(key + "sigma_z: must be a positive number of metres (got " + fmtNum(o.match.sigma_z) + ").");
+    o.clouds = p.atLeast("clouds", 1);
+    o.buffer_seconds = p.positive("buffer_seconds");
+    o.match.sigma_z = p.positive("sigma_z");
     o.match.interpolation = p.get<std::string>("interpolation") == "depth" ? en::DepthInterpolation::Depth
                                                                            : en::DepthInterpolation::InverseDepth;
     enhancer_.setOptions(o);
 
     const auto& meta = k.meta();
-    time_offset_ = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_dvl;
-    if (!std::isfinite(time_offset_)) throw dvio::InputError(key + "time_offset: must be a finite number of seconds.");
+    time_offset_ = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_dvl;
+    if (!std::isfinite(time_offset_))
+      throw p.invalid("time_offset", "is not given and meta.yaml's time_offset_dvl is not a finite number of seconds");
     const std::string dvl = p.get<std::string>("dvl_instance"), cam = p.get<std::string>("camera_instance");
     names_ = {dvl + ".R_DtoI", dvl + ".p_ID", dvl + ".t_d", cam + ".R_CtoI", cam + ".p_CinI"};
     for (size_t i = 0; i < 4; ++i) {
@@ -100,7 +95,7 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
     if (!log_path.empty()) {
       depth_log_ = std::make_unique<std::ofstream>(log_path, std::ios::trunc);
       if (!*depth_log_)
-        throw dvio::InputError(key + "depth_log: cannot open '" + log_path + "' for writing.");
+        throw p.invalid("depth_log", "names '" + log_path + "', which cannot be opened for writing");
       *depth_log_ << "id,anchor_time,u,v,z_b,z_a,verdict\n" << std::setprecision(10);
     }
     k.subscribe(*this, dvio::mtype::kDvlBeams);

@@ -13,6 +13,7 @@
 
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
+#include "dvio/param_geometry.hpp"
 #include "dvio/plugin.hpp"
 #include "dvl_imu_init_core.hpp"
 
@@ -107,23 +108,25 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
+    // Every rejected value names the file, line and key (Params::invalid and its checks).
     kernel_ = &k;
-    const std::string key = "init.";
     const auto& meta = k.meta();
     const std::string mode = p.get<std::string>("mode");
     mode_ = mode == "static" ? Mode::Static : mode == "dvl_aided" ? Mode::DvlAided : Mode::Auto;
-    static_window_ = positive(p, key, "static_window");
-    dvl_window_ = positive(p, key, "dvl_window");
+    static_window_ = p.positive("static_window");
+    dvl_window_ = p.positive("dvl_window");
     min_dvl_ = p.get<int>("min_dvl_samples");
-    if (min_dvl_ < 4) throw dvio::InputError(key + "min_dvl_samples: must be at least 4 (9 unknowns).");
-    static_gyro_std_ = positive(p, key, "static_gyro_std");
-    static_accel_std_ = positive(p, key, "static_accel_std");
-    static_dvl_speed_ = positive(p, key, "static_dvl_speed");
-    static_dvl_accel_ = positive(p, key, "static_dvl_accel");
+    if (min_dvl_ < 4)
+      throw p.invalid("min_dvl_samples",
+                      "must be at least 4, the DVL-aided fit has 9 unknowns (got " + std::to_string(min_dvl_) + ")");
+    static_gyro_std_ = p.positive("static_gyro_std");
+    static_accel_std_ = p.positive("static_accel_std");
+    static_dvl_speed_ = p.positive("static_dvl_speed");
+    static_dvl_accel_ = p.positive("static_dvl_accel");
     rho_g_ = meta.water_density * meta.gravity;
-    gravity_tol_ = positive(p, key, "gravity_tolerance");
-    static_velocity_sigma_ = positive(p, key, "static_velocity_sigma");
-    dvl_max_speed_ = positive(p, key, "dvl_max_speed");
+    gravity_tol_ = p.positive("gravity_tolerance");
+    static_velocity_sigma_ = p.positive("static_velocity_sigma");
+    dvl_max_speed_ = p.positive("dvl_max_speed");
     gravity_ = k.gravity();
     gyro_noise_ = meta.imu_noise.gyro_noise;
 
@@ -131,36 +134,26 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     if (ds.empty()) {
       // A noise-free dataset declares 0: the fit's weights only need a positive scale.
       opt_.dvl_sigma = Vec3::Constant(std::max(meta.dvl_velocity_sigma, 1e-3));
-    } else if (ds.size() == 3 && ds[0] > 0 && ds[1] > 0 && ds[2] > 0) {
-      opt_.dvl_sigma = Vec3(ds[0], ds[1], ds[2]);
     } else {
-      throw dvio::InputError(key + "dvl_sigma: expected 3 positive numbers (m/s) or an empty list.");
+      if (ds.size() != 3)
+        throw p.invalid("dvl_sigma", "needs 3 positive numbers (m/s) or an empty list, but has " +
+                                         std::to_string(ds.size()));
+      p.positiveList("dvl_sigma");
+      opt_.dvl_sigma = Vec3(ds[0], ds[1], ds[2]);
     }
-    opt_.bg_prior_sigma = positive(p, key, "bg_prior_sigma");
+    opt_.bg_prior_sigma = p.positive("bg_prior_sigma");
 
-    Quat q = meta.imu_T_dvl.q;
-    const auto qv = p.get<std::vector<double>>("R_DtoI");
-    if (!qv.empty()) {
-      if (qv.size() != 4) throw dvio::InputError(key + "R_DtoI: expected 4 numbers (quaternion x, y, z, w).");
-      q = Quat(qv[3], qv[0], qv[1], qv[2]);
-      if (!(q.norm() > 1e-6)) throw dvio::InputError(key + "R_DtoI: the quaternion has zero norm.");
-    }
-    opt_.R_DtoI = q.normalized().toRotationMatrix();
-    opt_.p_ID = meta.imu_T_dvl.p;
-    const auto pv = p.get<std::vector<double>>("p_ID");
-    if (!pv.empty()) {
-      if (pv.size() != 3) throw dvio::InputError(key + "p_ID: expected 3 numbers (m).");
-      opt_.p_ID = Vec3(pv[0], pv[1], pv[2]);
-    }
-    dvl_td_ = p.given("dvl_time_offset") ? p.get<double>("dvl_time_offset") : meta.time_offset_dvl;
-    pressure_td_ = p.given("pressure_time_offset") ? p.get<double>("pressure_time_offset") : meta.time_offset_pressure;
+    opt_.R_DtoI = dvio::quaternionParam(p, "R_DtoI", meta.imu_T_dvl.q).normalized().toRotationMatrix();
+    opt_.p_ID = dvio::vec3Param(p, "p_ID", meta.imu_T_dvl.p, "m");
+    dvl_td_ = p.given("dvl_time_offset") ? p.finite("dvl_time_offset") : meta.time_offset_dvl;
+    pressure_td_ = p.given("pressure_time_offset") ? p.finite("pressure_time_offset") : meta.time_offset_pressure;
 
-    sig_rp_ = positive(p, key, "sigma_roll_pitch");
-    sig_yaw_ = positive(p, key, "sigma_yaw");
-    sig_p_ = positive(p, key, "sigma_p");
-    sig_v_ = positive(p, key, "sigma_v");
-    sig_bg_ = positive(p, key, "sigma_bg");
-    sig_ba_ = positive(p, key, "sigma_ba");
+    sig_rp_ = p.positive("sigma_roll_pitch");
+    sig_yaw_ = p.positive("sigma_yaw");
+    sig_p_ = p.positive("sigma_p");
+    sig_v_ = p.positive("sigma_v");
+    sig_bg_ = p.positive("sigma_bg");
+    sig_ba_ = p.positive("sigma_ba");
     correlate_ = p.get<bool>("correlate_tilt_accel_bias");
 
     k.subscribe(*this, dvio::mtype::kDvl);
@@ -381,11 +374,6 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     const auto it = s.references.find("pressure_reference_pa");
     if (it != s.references.end()) txt += ", pressure reference " + fmtNum(it->second, 1) + " Pa";
     return txt;
-  }
-  static double positive(const dvio::Params& p, const std::string& key, const std::string& name) {
-    const double v = p.get<double>(name);
-    if (!(v > 0.0) || !std::isfinite(v)) throw dvio::InputError(key + name + ": must be a positive number.");
-    return v;
   }
   void log(dvio::LogLevel level, const std::string& msg) const {
     if (kernel_ != nullptr && kernel_->logger().enabled(level)) kernel_->logger().log(level, instanceName(), msg);

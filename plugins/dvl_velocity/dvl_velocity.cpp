@@ -9,6 +9,7 @@
 
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
+#include "dvio/param_geometry.hpp"
 #include "dvio/plugin.hpp"
 #include "dvl_velocity_model.hpp"
 
@@ -63,46 +64,26 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
-    const std::string key = "plugins." + instanceName() + ".";
-    const auto sig = p.get<std::vector<double>>("sigma");
+    // Every rejected value names the file, line and key (Params::invalid and its checks).
+    const auto sig = p.positiveList("sigma");
     if (sig.size() != 3)
-      throw dvio::InputError(key + "sigma: expected 3 numbers (m/s), got " + std::to_string(sig.size()) + ".");
-    for (double v : sig)
-      if (!(v > 0.0) || !std::isfinite(v))
-        throw dvio::InputError(key + "sigma: every entry must be a positive number of m/s.");
+      throw p.invalid("sigma", "needs 3 numbers (m/s, one per DVL axis) but has " + std::to_string(sig.size()));
     R_noise_ = Eigen::Vector3d(sig[0] * sig[0], sig[1] * sig[1], sig[2] * sig[2]).asDiagonal();
-    max_speed_ = positive(p, key, "max_speed");
-    alpha_window_ = p.get<double>("angular_accel_window");
-    if (!(alpha_window_ >= 0.0)) throw dvio::InputError(key + "angular_accel_window: must be >= 0 s.");
+    max_speed_ = p.positive("max_speed");
+    alpha_window_ = p.nonNegative("angular_accel_window");
     chi2_multiplier_ = p.get<double>("chi2_multiplier");
-    silence_timeout_ = positive(p, key, "silence_timeout");
-    late_tolerance_ = p.get<double>("late_tolerance");
-    if (!(late_tolerance_ >= 0.0)) throw dvio::InputError(key + "late_tolerance: must be >= 0 s.");
+    silence_timeout_ = p.positive("silence_timeout");
+    late_tolerance_ = p.nonNegative("late_tolerance");
     kernel_ = &k;
 
     // Extrinsics: meta.yaml unless the config overrides them.
     const auto& meta = k.meta();
-    Quat q = meta.imu_T_dvl.q;
-    Vec3 t = meta.imu_T_dvl.p;
-    const auto qv = p.get<std::vector<double>>("R_DtoI");
-    if (!qv.empty()) {
-      if (qv.size() != 4)
-        throw dvio::InputError(key + "R_DtoI: expected 4 numbers (quaternion x, y, z, w), got " +
-                               std::to_string(qv.size()) + ".");
-      q = Quat(qv[3], qv[0], qv[1], qv[2]);
-      if (!(q.norm() > 1e-6) || !std::isfinite(q.norm()))
-        throw dvio::InputError(key + "R_DtoI: the quaternion has zero or non-finite norm.");
-    }
-    const auto pv = p.get<std::vector<double>>("p_ID");
-    if (!pv.empty()) {
-      if (pv.size() != 3)
-        throw dvio::InputError(key + "p_ID: expected 3 numbers (m), got " + std::to_string(pv.size()) + ".");
-      t = Vec3(pv[0], pv[1], pv[2]);
-    }
-    const double scale = p.get<double>("scale");
-    if (!(scale > 0.0)) throw dvio::InputError(key + "scale: must be positive.");
-    const double td = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_dvl;
-    if (!std::isfinite(td)) throw dvio::InputError(key + "time_offset: must be a finite number of seconds.");
+    const Quat q = dvio::quaternionParam(p, "R_DtoI", meta.imu_T_dvl.q);
+    const Vec3 t = dvio::vec3Param(p, "p_ID", meta.imu_T_dvl.p, "m");
+    const double scale = p.positive("scale");
+    const double td = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_dvl;
+    if (!std::isfinite(td))
+      throw p.invalid("time_offset", "is not given and meta.yaml's time_offset_dvl is not a finite number of seconds");
 
     const std::string n = instanceName();
     R_DtoI_ = std::make_shared<dvio::RotationVar>(n + ".R_DtoI", q);
@@ -114,10 +95,10 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     est_trans_ = p.get<bool>("estimate_translation");
     est_scale_ = p.get<bool>("estimate_scale");
     est_td_ = p.get<bool>("estimate_time_offset");
-    if (est_rot_) register3(k, R_DtoI_, positive(p, key, "sigma_rotation"));
-    if (est_trans_) register3(k, p_ID_, positive(p, key, "sigma_translation"));
-    if (est_scale_) register1(k, scale_, positive(p, key, "sigma_scale"));
-    if (est_td_) register1(k, td_, positive(p, key, "sigma_time_offset"));
+    if (est_rot_) register3(k, R_DtoI_, p.positive("sigma_rotation"));
+    if (est_trans_) register3(k, p_ID_, p.positive("sigma_translation"));
+    if (est_scale_) register1(k, scale_, p.positive("sigma_scale"));
+    if (est_td_) register1(k, td_, p.positive("sigma_time_offset"));
 
     k.subscribe(*this, dvio::mtype::kDvl);
     log(k, dvio::LogLevel::Info,
@@ -282,11 +263,6 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   }
 
  private:
-  static double positive(const dvio::Params& p, const std::string& key, const std::string& name) {
-    const double v = p.get<double>(name);
-    if (!(v > 0.0) || !std::isfinite(v)) throw dvio::InputError(key + name + ": must be a positive number.");
-    return v;
-  }
   static void register3(dvio::Kernel& k, const dvio::VariablePtr& v, double sigma) {
     k.registerVariable(v, Eigen::MatrixXd::Identity(3, 3) * sigma * sigma);
   }

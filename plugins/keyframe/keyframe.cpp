@@ -51,26 +51,19 @@ class KeyframePlugin final : public dvio::Plugin {
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
-    const std::string key = "plugins." + instanceName() + ".";
+    // Every rejected value names the file, line and key (Params::invalid and its checks).
     kf::KeyframeOptions o;
-    o.min_features = p.get<int>("min_features");
-    if (o.min_features < 0)
-      throw dvio::InputError(key + "min_features: must not be negative (got " + std::to_string(o.min_features) + ").");
-    o.min_translation = p.get<double>("min_translation");
-    if (!(o.min_translation >= 0.0) || !std::isfinite(o.min_translation))
-      throw dvio::InputError(key + "min_translation: must be a non-negative number of metres (got " +
-                             fmtNum(o.min_translation) + ").");
+    o.min_features = p.atLeast("min_features", 0);
+    o.min_translation = p.nonNegative("min_translation");
     o.translation_mode =
         p.get<std::string>("translation_mode") == "3d" ? kf::TranslationMode::ThreeD : kf::TranslationMode::Horizontal;
     o.min_lost_ratio = p.get<double>("min_lost_ratio");
     if (!(o.min_lost_ratio >= 0.0 && o.min_lost_ratio <= 1.0))
-      throw dvio::InputError(key + "min_lost_ratio: must be between 0 and 1 (got " + fmtNum(o.min_lost_ratio) + ").");
+      throw p.invalid("min_lost_ratio", "must be between 0 and 1 inclusive (got " + fmtNum(o.min_lost_ratio) + ")");
     o.lost_reference =
         p.get<std::string>("lost_reference") == "frame" ? kf::LostReference::Frame : kf::LostReference::Keyframe;
-    o.max_keyframes = p.get<int>("max_keyframes");
     // Fig. 3 needs an oldest and a second-latest keyframe distinct from each other.
-    if (o.max_keyframes < 2)
-      throw dvio::InputError(key + "max_keyframes: must be at least 2 (got " + std::to_string(o.max_keyframes) + ").");
+    o.max_keyframes = p.atLeast("max_keyframes", 2);
     policy_.setOptions(o);
     if (k.logger().enabled(dvio::LogLevel::Info))
       k.logger().log(dvio::LogLevel::Info, instanceName(),

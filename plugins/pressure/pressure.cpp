@@ -11,6 +11,7 @@
 
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
+#include "dvio/param_geometry.hpp"
 #include "dvio/plugin.hpp"
 #include "pressure_model.hpp"
 
@@ -53,40 +54,33 @@ class PressurePlugin final : public dvio::Plugin {
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
-    const std::string key = "plugins." + instanceName() + ".";
+    // Every rejected value names the file, line and key (Params::invalid and its checks).
     const auto& meta = k.meta();
     density_ = p.get<double>("density");
     if (density_ == 0.0) density_ = meta.water_density;
+    if (!(density_ > 0.0) || !std::isfinite(density_))
+      throw p.invalid("density", "must be a positive number of kg/m^3, or 0 to take meta.yaml's water_density (got " +
+                                     fmtNum(density_, 1) + ")");
     gravity_ = p.get<double>("gravity");
     if (gravity_ == 0.0) gravity_ = meta.gravity;
-    if (!(density_ > 0.0) || !(gravity_ > 0.0))
-      throw dvio::InputError(key + "density/gravity: must be positive (or 0 to take meta.yaml's values).");
+    if (!(gravity_ > 0.0) || !std::isfinite(gravity_))
+      throw p.invalid("gravity", "must be a positive number of m/s^2, or 0 to take meta.yaml's gravity (got " +
+                                     fmtNum(gravity_, 5) + ")");
     sigma_ = p.get<double>("sigma");
     // 0: meta.yaml's figure, floored at 1 mm (a noise-free dataset declares 0).
     if (sigma_ == 0.0) sigma_ = std::max(meta.pressure_sigma / (density_ * gravity_), 1e-3);
     if (!(sigma_ > 0.0) || !std::isfinite(sigma_))
-      throw dvio::InputError(key + "sigma: must be a positive number of m (or 0 to take meta.yaml's pressure_sigma).");
-    time_offset_ = p.given("time_offset") ? p.get<double>("time_offset") : meta.time_offset_pressure;
-    reference_samples_ = p.get<int>("reference_samples");
-    if (reference_samples_ < 1) throw dvio::InputError(key + "reference_samples: must be at least 1.");
+      throw p.invalid("sigma", "must be a positive number of m, or 0 to take meta.yaml's pressure_sigma (got " +
+                                   fmtNum(sigma_) + ")");
+    time_offset_ = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_pressure;
+    reference_samples_ = p.atLeast("reference_samples", 1);
     dvl_instance_ = p.get<std::string>("dvl_instance");
     chi2_multiplier_ = p.get<double>("chi2_multiplier");
 
-    q_DtoI_ = meta.imu_T_dvl.q;
-    p_ID_ = meta.imu_T_dvl.p;
-    p_DP_ = meta.dvl_T_pressure.p;
-    const auto qv = p.get<std::vector<double>>("R_DtoI");
-    if (!qv.empty()) {
-      if (qv.size() != 4)
-        throw dvio::InputError(key + "R_DtoI: expected 4 numbers (quaternion x, y, z, w), got " +
-                               std::to_string(qv.size()) + ".");
-      q_DtoI_ = Quat(qv[3], qv[0], qv[1], qv[2]);
-      if (!(q_DtoI_.norm() > 1e-6) || !std::isfinite(q_DtoI_.norm()))
-        throw dvio::InputError(key + "R_DtoI: the quaternion has zero or non-finite norm.");
-      q_DtoI_.normalize();
-    }
-    p_ID_ = vec3(p, key, "p_ID", p_ID_);
-    p_DP_ = vec3(p, key, "p_DP", p_DP_);
+    // Extrinsics: meta.yaml unless the config overrides them.
+    q_DtoI_ = dvio::quaternionParam(p, "R_DtoI", meta.imu_T_dvl.q);
+    p_ID_ = dvio::vec3Param(p, "p_ID", meta.imu_T_dvl.p, "m");
+    p_DP_ = dvio::vec3Param(p, "p_DP", meta.dvl_T_pressure.p, "m");
 
     k.subscribe(*this, dvio::mtype::kPressure);
     H_.setZero(1, 6);
@@ -193,13 +187,6 @@ class PressurePlugin final : public dvio::Plugin {
     return false;  // the samples that made the reference carry no information beyond it
   }
 
-  static Vec3 vec3(const dvio::Params& p, const std::string& key, const std::string& name, const Vec3& def) {
-    const auto v = p.get<std::vector<double>>(name);
-    if (v.empty()) return def;
-    if (v.size() != 3)
-      throw dvio::InputError(key + name + ": expected 3 numbers (m), got " + std::to_string(v.size()) + ".");
-    return {v[0], v[1], v[2]};
-  }
   void log(dvio::Kernel& k, dvio::LogLevel level, const std::string& msg) const {
     if (k.logger().enabled(level)) k.logger().log(level, instanceName(), msg);
   }

@@ -37,23 +37,21 @@ class HeadingPlugin final : public dvio::Plugin {
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
-    const std::string key = "plugins." + instanceName() + ".";
-    sigma_ = p.get<double>("sigma");
-    if (!std::isfinite(sigma_) || !(sigma_ > 0.0))
-      throw dvio::InputError(key + "sigma: must be a positive angle in rad, got " + std::to_string(sigma_) + ".");
-    yaw_offset_ = p.get<double>("yaw_offset");
-    time_offset_ = p.get<double>("time_offset");
-    if (!std::isfinite(yaw_offset_) || !std::isfinite(time_offset_))
-      throw dvio::InputError(key + "yaw_offset/time_offset: must be finite numbers.");
+    // A rejected value names the file, line and key: p.positive("sigma") and the other checks of
+    // dvio::Params, or p.invalid(name, "must ...") for a rule of your own.
+    sigma_ = p.positive("sigma");
+    yaw_offset_ = p.finite("yaw_offset");
+    time_offset_ = p.finite("time_offset");
     options_.gate = p.get<bool>("gate");
     options_.chi2_percentile = p.get<double>("chi2_percentile");
     options_.chi2_multiplier = p.get<double>("chi2_multiplier");
     options_.who = instanceName();
-    if (options_.chi2_percentile >= 1.0 || options_.chi2_percentile == 0.0)
-      throw dvio::InputError(key + "chi2_percentile: must be in (0, 1), or negative for filter.chi2_percentile; got " +
-                             std::to_string(options_.chi2_percentile) + ".");
-    if (options_.chi2_multiplier == 0.0)
-      throw dvio::InputError(key + "chi2_multiplier: must be positive, or negative for filter.chi2_multiplier.");
+    if (options_.chi2_percentile >= 1.0 || options_.chi2_percentile == 0.0 || std::isnan(options_.chi2_percentile))
+      throw p.invalid("chi2_percentile", "must be in (0, 1), or negative for filter.chi2_percentile (got " +
+                                             std::to_string(options_.chi2_percentile) + ")");
+    if (options_.chi2_multiplier == 0.0 || std::isnan(options_.chi2_multiplier))
+      throw p.invalid("chi2_multiplier", "must be positive, or negative for filter.chi2_multiplier (got " +
+                                             std::to_string(options_.chi2_multiplier) + ")");
 
     // The new measurement type: the kernel calls the reader on <dataset>/heading.csv after every
     // plugin is configured, and dispatches the rows to the subscribers of "heading" in time order.

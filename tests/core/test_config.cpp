@@ -147,6 +147,57 @@ TEST_F(ConfigTest, PluginParametersAreValidatedAgainstDeclarations) {
   EXPECT_NE(e.find("'plugins.dvl_velocity.estimate_scale' should be true or false but is '3'"), std::string::npos) << e;
 }
 
+// A plugin's own checks (Params::invalid and the checks built on it) name the file, the line the
+// key is written on and the full key, read the way the estimator reads a section; a key left at its
+// default points at the line of the section.
+TEST_F(ConfigTest, PluginChecksNameFileLineAndKey) {
+  const std::string c = write("case.yaml",
+                              "# a run\n"                       // 1
+                              "plugins:\n"                      // 2
+                              "  dvl_aft:\n"                    // 3
+                              "    type: dvl_velocity\n"        // 4
+                              "    max_speed: -1\n"             // 5
+                              "    sigma: [0.1, 0.0, 0.1]\n");  // 6
+  const ConfigNode root = loadConfigFile(c);
+  const std::string file = fs::weakly_canonical(c).string();
+  const ConfigNode& sec = *root.find("plugins")->find("dvl_aft");
+  ParamSchema schema;
+  schema.add("max_speed", 5.0, "m/s", "sentinel speed")
+      .add("sigma", std::vector<double>{0.05, 0.05, 0.05}, "m/s", "noise", 3)
+      .add("scale", 1.0, "", "scale factor");
+  const Params p = validateParams(schema, &sec, "plugins.dvl_aft", "dvl_aft", root);
+  EXPECT_EQ(p.key("max_speed"), "plugins.dvl_aft.max_speed");
+  EXPECT_EQ(p.where("max_speed"), file + ":5");
+  EXPECT_EQ(p.invalid("max_speed", "must exceed min_speed").what(),
+            file + ":5: key 'plugins.dvl_aft.max_speed' must exceed min_speed.");
+  std::string e = errorOf([&] { p.positive("max_speed"); });
+  EXPECT_EQ(e, file + ":5: key 'plugins.dvl_aft.max_speed' must be a positive number (got -1).");
+  e = errorOf([&] { p.positiveList("sigma"); });
+  EXPECT_EQ(e.rfind(file + ":6: key 'plugins.dvl_aft.sigma' ", 0), 0u) << e;
+  // Defaulted: the section's line (where `dvl_aft:` is written).
+  EXPECT_FALSE(p.given("scale"));
+  EXPECT_EQ(p.where("scale"), file + ":3");
+  EXPECT_EQ(p.invalid("scale", "must be positive").what(), file + ":3: key 'plugins.dvl_aft.scale' must be positive.");
+
+  // A value from --set names the override.
+  ConfigNode over = root;
+  applyOverride(over, "plugins.dvl_aft.scale=-2");
+  const Params q = validateParams(schema, over.find("plugins")->find("dvl_aft"), "plugins.dvl_aft", "dvl_aft", over);
+  e = errorOf([&] { q.positive("scale"); });
+  EXPECT_EQ(e, "--set plugins.dvl_aft.scale: key 'plugins.dvl_aft.scale' must be a positive number (got -2).");
+
+  // The initializer's section has the prefix "init"; a flow map is located at its key too.
+  const std::string c2 = write("init.yaml", "init: { type: dvl_imu_init, static_window: 0 }\n");
+  const ConfigNode root2 = loadConfigFile(c2);
+  ParamSchema s2;
+  s2.add("static_window", 2.0, "s", "window").add("min_samples", 4, "", "samples");
+  const Params ip = validateParams(s2, root2.find("init"), "init", "init", root2);
+  e = errorOf([&] { ip.positive("static_window"); });
+  EXPECT_EQ(e, fs::weakly_canonical(c2).string() + ":1: key 'init.static_window' must be a positive number (got 0).");
+  e = errorOf([&] { ip.atLeast("min_samples", 5); });
+  EXPECT_EQ(e, fs::weakly_canonical(c2).string() + ":1: key 'init.min_samples' must be at least 5 (got 4).");
+}
+
 TEST(DidYouMean, FindsCloseWordsOnly) {
   EXPECT_EQ(didYouMean("sigma_pxx", {"sigma_px", "max_clones"}), "sigma_px");
   EXPECT_EQ(didYouMean("completely_else", {"sigma_px", "max_clones"}), "");

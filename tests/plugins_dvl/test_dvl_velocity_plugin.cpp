@@ -108,7 +108,9 @@ TEST(DvlVelocityPlugin, ConfigOverridesMetaAndRejectsBadValues) {
     EXPECT_TRUE(k.registered.empty());
     EXPECT_DOUBLE_EQ(lp.plugin->processingTime(dvio::DvlVelocity(10.0, Vec3::Zero(), true)), 9.9);
   }
-  auto expectError = [](const std::map<std::string, ParamValue>& over, const std::string& key) {
+  // One sentence: "key 'plugins.dvl_velocity.NAME' PROBLEM." (file:line first when read from a file).
+  auto expectError = [](const std::map<std::string, ParamValue>& over, const std::string& key,
+                        const std::string& problem) {
     auto lp = dvio::test::loadPlugin("dvl_velocity");
     TestKernel k;
     lp.plugin->setInstanceName("dvl_velocity");
@@ -116,15 +118,20 @@ TEST(DvlVelocityPlugin, ConfigOverridesMetaAndRejectsBadValues) {
       lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_velocity", over), k);
       ADD_FAILURE() << "no error for " << key;
     } catch (const dvio::InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("plugins.dvl_velocity." + key), std::string::npos) << e.what();
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind("key 'plugins.dvl_velocity." + key + "' ", 0), 0u) << what;
+      EXPECT_NE(what.find(problem), std::string::npos) << what;
+      EXPECT_EQ(what.back(), '.') << what;
     }
   };
-  expectError({{"sigma", std::vector<double>{0.05, -0.05, 0.05}}}, "sigma");
-  expectError({{"R_DtoI", std::vector<double>{0.0, 0.0, 1.0}}}, "R_DtoI");
-  expectError({{"R_DtoI", std::vector<double>{0.0, 0.0, 0.0, 0.0}}}, "R_DtoI");
-  expectError({{"p_ID", std::vector<double>{0.1}}}, "p_ID");
-  expectError({{"scale", -1.0}}, "scale");
-  expectError({{"estimate_scale", true}, {"sigma_scale", 0.0}}, "sigma_scale");
+  expectError({{"sigma", std::vector<double>{0.05, -0.05, 0.05}}}, "sigma", "positive numbers only (found -0.05)");
+  expectError({{"R_DtoI", std::vector<double>{0.0, 0.0, 1.0}}}, "R_DtoI", "needs 4 numbers (quaternion x, y, z, w)");
+  expectError({{"R_DtoI", std::vector<double>{0.0, 0.0, 0.0, 0.0}}}, "R_DtoI", "zero norm");
+  expectError({{"p_ID", std::vector<double>{0.1}}}, "p_ID", "needs 3 numbers (x, y, z in m)");
+  expectError({{"scale", -1.0}}, "scale", "must be a positive number (got -1)");
+  expectError({{"max_speed", 0.0}}, "max_speed", "must be a positive number (got 0)");
+  expectError({{"late_tolerance", -0.1}}, "late_tolerance", "must be zero or positive (got -0.1)");
+  expectError({{"estimate_scale", true}, {"sigma_scale", 0.0}}, "sigma_scale", "must be a positive number");
 }
 
 /// At the true state the residual vanishes, and the Jacobian columns the plugin hands the kernel

@@ -364,7 +364,7 @@ TEST(DvlEnhancerPlugin, RejectsBadParametersNamingTheKey) {
       lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "enh", {{name, v}}), k);
       ADD_FAILURE() << name << " accepted";
     } catch (const dvio::InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("plugins.enh." + name), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind("key 'plugins.enh." + name + "' ", 0), 0u) << e.what();
     }
   };
   expectError("clouds", std::int64_t{0});

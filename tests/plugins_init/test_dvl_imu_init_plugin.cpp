@@ -205,13 +205,15 @@ TEST(DvlImuInitPlugin, RejectsBadParameters) {
       lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "init", over), k);
       ADD_FAILURE() << "no error for " << key;
     } catch (const dvio::InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("init." + key), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind("key 'init." + key + "' ", 0), 0u) << e.what();
     }
   };
   expectError({{"dvl_sigma", std::vector<double>{0.05, 0.05}}}, "dvl_sigma");
   expectError({{"static_window", 0.0}}, "static_window");
   expectError({{"min_dvl_samples", std::int64_t{2}}}, "min_dvl_samples");
   expectError({{"p_ID", std::vector<double>{1.0, 2.0}}}, "p_ID");
+  expectError({{"R_DtoI", std::vector<double>{0.0, 0.0, 0.0, 0.0}}}, "R_DtoI");
+  expectError({{"dvl_sigma", std::vector<double>{0.05, 0.0, 0.05}}}, "dvl_sigma");
 }
 
 }  // namespace

@@ -226,7 +226,7 @@ TEST(KeyframePlugin, RejectsBadParametersNamingTheKey) {
       lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "kf", {{name, v}}), k);
       ADD_FAILURE() << name << " accepted";
     } catch (const dvio::InputError& e) {
-      EXPECT_NE(std::string(e.what()).find("plugins.kf." + name), std::string::npos) << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind("key 'plugins.kf." + name + "' ", 0), 0u) << e.what();
     }
   };
   expectError("max_keyframes", std::int64_t{1});

@@ -143,15 +143,28 @@ TEST(PressurePlugin, WithoutAnInitializerReferenceTheFirstSamplesMakeIt) {
 }
 
 TEST(PressurePlugin, RejectsBadParameters) {
-  auto lp = dvio::test::loadPlugin("pressure");
-  TestKernel k;
-  lp.plugin->setInstanceName("pressure");
-  EXPECT_THROW(lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "pressure", {{"sigma", -1.0}}), k),
-               dvio::InputError);
-  EXPECT_THROW(lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "pressure", {{"p_DP", std::vector<double>{1.0}}}), k),
-               dvio::InputError);
-  EXPECT_THROW(lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "pressure", {{"reference_samples", std::int64_t{0}}}), k),
-               dvio::InputError);
+  // One sentence naming the key: "key 'plugins.pressure.NAME' PROBLEM."
+  auto expectError = [](const std::map<std::string, dvio::ParamValue>& over, const std::string& key,
+                        const std::string& problem) {
+    auto lp = dvio::test::loadPlugin("pressure");
+    TestKernel k;
+    lp.plugin->setInstanceName("pressure");
+    try {
+      lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "pressure", over), k);
+      ADD_FAILURE() << "no error for " << key;
+    } catch (const dvio::InputError& e) {
+      const std::string what = e.what();
+      EXPECT_EQ(what.rfind("key 'plugins.pressure." + key + "' ", 0), 0u) << what;
+      EXPECT_NE(what.find(problem), std::string::npos) << what;
+    }
+  };
+  expectError({{"sigma", -1.0}}, "sigma", "or 0 to take meta.yaml's pressure_sigma");
+  expectError({{"density", -1000.0}}, "density", "or 0 to take meta.yaml's water_density");
+  expectError({{"gravity", -9.8}}, "gravity", "must be a positive number of m/s^2");
+  expectError({{"p_DP", std::vector<double>{1.0}}}, "p_DP", "needs 3 numbers (x, y, z in m) or an empty list, but has 1");
+  expectError({{"p_ID", std::vector<double>{1.0, 2.0, 3.0, 4.0}}}, "p_ID", "but has 4");
+  expectError({{"R_DtoI", std::vector<double>{0.0, 0.0, 1.0}}}, "R_DtoI", "needs 4 numbers (quaternion x, y, z, w)");
+  expectError({{"reference_samples", std::int64_t{0}}}, "reference_samples", "must be at least 1 (got 0)");
 }
 
 }  // namespace

@@ -145,7 +145,7 @@ inline Params defaultParams(const Plugin& plugin, const std::string& instance,
                             const std::map<std::string, ParamValue>& overrides = {}) {
   ParamSchema schema;
   plugin.declare(schema);
-  Params p(instance);
+  Params p(instance, "plugins." + instance);  // the estimator's key prefix
   for (const auto& s : schema.specs()) {
     auto it = overrides.find(s.name);
     if (it != overrides.end())

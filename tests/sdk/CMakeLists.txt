@@ -42,3 +42,6 @@ dvio_add_test(test_sdk_heading_model
   SOURCES ${PROJECT_SOURCE_DIR}/templates/heading_plugin/tests/test_heading_model.cpp
   LIBRARIES dvio::sdk)
 target_include_directories(test_sdk_heading_model PRIVATE ${PROJECT_SOURCE_DIR}/templates/heading_plugin)
+
+# The SDK's shared geometry parameters (dvio/param_geometry.hpp), header-only.
+dvio_add_test(test_sdk_param_geometry SOURCES test_param_geometry.cpp LIBRARIES dvio::sdk)

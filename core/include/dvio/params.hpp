@@ -4,9 +4,12 @@
 // same declarations print with `dvio plugins --describe NAME`.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <variant>
@@ -98,11 +101,18 @@ class ParamSchema {
   std::vector<ParamSpec> specs_;
 };
 
-/// Validated values for one plugin instance (every declared key is present).
+/// Validated values for one plugin instance (every declared key is present), with where each
+/// came from, so that a plugin's own checks (a range, a relation between two keys) name the file,
+/// line and key like the host's schema checks do:
+///
+///     if (!(v > 0.0)) throw p.invalid("sigma", "must be positive");
+///     // configs/plugins/dvl.yaml:12: key 'plugins.dvl_velocity.sigma' must be positive.
 class Params {
  public:
   Params() = default;
-  explicit Params(std::string instance) : instance_(std::move(instance)) {}
+  /// `prefix` is the key path of the section ("plugins.dvl_velocity", "init"); empty: the instance.
+  explicit Params(std::string instance, std::string prefix = {})
+      : instance_(std::move(instance)), prefix_(prefix.empty() ? instance_ : std::move(prefix)) {}
 
   template <class T>
   T get(const std::string& name) const {
@@ -122,17 +132,85 @@ class Params {
   /// True when the user wrote the key (not defaulted).
   bool given(const std::string& name) const { return given_.count(name) > 0; }
 
-  void set(const std::string& name, ParamValue v, bool given) {
+  /// `where`: "file:line" of the value, or of the section when the value is a default.
+  void set(const std::string& name, ParamValue v, bool given, std::string where = {}) {
     values_[name] = std::move(v);
     if (given) given_[name] = true;
+    if (!where.empty()) where_[name] = std::move(where);
   }
+  /// Where the section itself was written (used for defaulted keys).
+  void setSectionWhere(std::string where) { section_where_ = std::move(where); }
+
   const std::string& instance() const { return instance_; }
+  const std::string& prefix() const { return prefix_; }
   const std::map<std::string, ParamValue>& values() const { return values_; }
 
+  /// Full key path of a parameter: "plugins.dvl_velocity.sigma".
+  std::string key(const std::string& name) const { return prefix_.empty() ? name : prefix_ + "." + name; }
+  /// "file:line" the parameter's value came from ("" when the values were not read from a file).
+  std::string where(const std::string& name) const {
+    auto it = where_.find(name);
+    return it != where_.end() ? it->second : section_where_;
+  }
+  /// The error to throw when a value fails a plugin's own check: one sentence
+  /// "FILE:LINE: key 'PREFIX.NAME' PROBLEM." (`problem` without the final full stop).
+  InputError invalid(const std::string& name, const std::string& problem) const {
+    const std::string at = where(name);
+    return InputError((at.empty() ? std::string() : at + ": ") + "key '" + key(name) + "' " + problem + ".");
+  }
+
+  // Common checks; each returns the value or throws invalid(...).
+  double positive(const std::string& name) const {
+    const double v = get<double>(name);
+    if (!(v > 0.0) || !(v < std::numeric_limits<double>::infinity()))
+      throw invalid(name, "must be a positive number (got " + show(v) + ")");
+    return v;
+  }
+  double nonNegative(const std::string& name) const {
+    const double v = get<double>(name);
+    if (!(v >= 0.0) || !(v < std::numeric_limits<double>::infinity()))
+      throw invalid(name, "must be zero or positive (got " + show(v) + ")");
+    return v;
+  }
+  double finite(const std::string& name) const {
+    const double v = get<double>(name);
+    if (!(std::abs(v) < std::numeric_limits<double>::infinity()))
+      throw invalid(name, "must be a finite number (got " + show(v) + ")");
+    return v;
+  }
+  /// Strictly between 0 and 1.
+  double fraction(const std::string& name) const {
+    const double v = get<double>(name);
+    if (!(v > 0.0 && v < 1.0)) throw invalid(name, "must lie between 0 and 1 (got " + show(v) + ")");
+    return v;
+  }
+  int atLeast(const std::string& name, int lo) const {
+    const int v = get<int>(name);
+    if (v < lo) throw invalid(name, "must be at least " + std::to_string(lo) + " (got " + std::to_string(v) + ")");
+    return v;
+  }
+  /// A list of positive numbers (noise sigmas).
+  std::vector<double> positiveList(const std::string& name) const {
+    const auto v = get<std::vector<double>>(name);
+    for (double x : v)
+      if (!(x > 0.0) || !(x < std::numeric_limits<double>::infinity()))
+        throw invalid(name, "must hold positive numbers only (found " + show(x) + ")");
+    return v;
+  }
+
  private:
+  static std::string show(double v) {
+    std::ostringstream s;
+    s << v;
+    return s.str();
+  }
+
   std::string instance_;
+  std::string prefix_;
+  std::string section_where_;
   std::map<std::string, ParamValue> values_;
   std::map<std::string, bool> given_;
+  std::map<std::string, std::string> where_;
 };
 
 }  // namespace dvio

@@ -57,6 +57,8 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.add("grid_cols", 5, "", "detection grid columns");
   s.add("grid_rows", 3, "", "detection grid rows");
   s.add("max_features", 250, "", "features kept per frame (detection tops up to this)");
+  s.add("detect_min_missing", 20, "",
+        "detect new features only when at least this many are missing from max_features (1: every frame)");
   s.add("min_distance_px", 8.0, "px", "minimum distance between features");
   s.add("klt_window", 15, "px", "KLT window side");
   s.add("klt_levels", 3, "", "KLT pyramid levels above the base image");
@@ -68,62 +70,50 @@ void VisualMsckf::declare(ParamSchema& s) const {
 }
 
 void VisualMsckf::configure(const Params& p, Kernel& kernel) {
-  auto positive = [&](const std::string& k) {
-    const double v = p.get<double>(k);
-    if (!(v > 0.0) || !std::isfinite(v)) throw InputError(key(k) + ": must be a positive number (got " + num(v) + ").");
-    return v;
-  };
-  auto atLeast = [&](const std::string& k, int lo) {
-    const int v = p.get<int>(k);
-    if (v < lo) throw InputError(key(k) + ": must be at least " + std::to_string(lo) + " (got " + std::to_string(v) + ").");
-    return v;
-  };
-  auto fraction = [&](const std::string& k) {
-    const double v = p.get<double>(k);
-    if (!(v > 0.0 && v < 1.0)) throw InputError(key(k) + ": must be between 0 and 1 (got " + num(v) + ").");
-    return v;
-  };
-
+  // Every rejected value names the file, line and key (Params::invalid and its checks).
   const std::string in = p.get<std::string>("input");
   input_ = in == "camera" ? Input::Camera : in == "features" ? Input::Features : Input::Auto;
-  sigma_px_ = positive("sigma_px");
-  default_policy_.setMaxClones(atLeast("max_clones", 2));
-  min_observations_ = atLeast("min_observations", 2);
-  tri_opt_.max_condition = positive("max_condition");
-  tri_opt_.min_depth = positive("min_depth");
-  tri_opt_.max_depth = positive("max_depth");
+  sigma_px_ = p.positive("sigma_px");
+  default_policy_.setMaxClones(p.atLeast("max_clones", 2));
+  min_observations_ = p.atLeast("min_observations", 2);
+  tri_opt_.max_condition = p.positive("max_condition");
+  tri_opt_.min_depth = p.positive("min_depth");
+  tri_opt_.max_depth = p.positive("max_depth");
   if (tri_opt_.max_depth <= tri_opt_.min_depth)
-    throw InputError(key("max_depth") + ": must be larger than min_depth (" + num(tri_opt_.min_depth) + ").");
-  update_opt_.chi2_percentile = fraction("chi2_percentile");
-  update_opt_.chi2_multiplier = positive("chi2_multiplier");
+    throw p.invalid("max_depth", "must be larger than min_depth (" + num(tri_opt_.min_depth) + ")");
+  update_opt_.chi2_percentile = p.fraction("chi2_percentile");
+  update_opt_.chi2_multiplier = p.positive("chi2_multiplier");
   compression_ = p.get<std::string>("compression") == "qr" ? Compression::Qr : Compression::Information;
   update_opt_.stack = compression_ == Compression::Qr;  // the information form needs no rows
   estimate_extrinsics_ = p.get<bool>("estimate_extrinsics");
-  ext_sigma_rot_ = positive("extrinsic_sigma_rot");
-  ext_sigma_pos_ = positive("extrinsic_sigma_pos");
-  max_speed_ = positive("max_speed");
-  max_position_std_ = positive("max_position_std");
+  ext_sigma_rot_ = p.positive("extrinsic_sigma_rot");
+  ext_sigma_pos_ = p.positive("extrinsic_sigma_pos");
+  max_speed_ = p.positive("max_speed");
+  max_position_std_ = p.positive("max_position_std");
   save_tracks_dir_ = p.get<std::string>("save_tracks_dir");
 
   fe_opt_.downsample = p.get<double>("downsample");
   if (!(fe_opt_.downsample > 0.0 && fe_opt_.downsample <= 1.0))
-    throw InputError(key("downsample") + ": must be in (0, 1] (got " + num(fe_opt_.downsample) + ").");
+    throw p.invalid("downsample", "must be in (0, 1] (got " + num(fe_opt_.downsample) + ")");
   fe_opt_.clahe = p.get<bool>("clahe");
-  fe_opt_.clahe_clip = positive("clahe_clip");
-  fe_opt_.clahe_tiles = atLeast("clahe_tiles", 1);
+  fe_opt_.clahe_clip = p.positive("clahe_clip");
+  fe_opt_.clahe_tiles = p.atLeast("clahe_tiles", 1);
   fe_opt_.detector = p.get<std::string>("detector");
-  fe_opt_.fast_threshold = atLeast("fast_threshold", 1);
-  fe_opt_.grid_cols = atLeast("grid_cols", 1);
-  fe_opt_.grid_rows = atLeast("grid_rows", 1);
-  fe_opt_.max_features = atLeast("max_features", 8);
-  fe_opt_.min_distance_px = positive("min_distance_px");
-  fe_opt_.klt_window = atLeast("klt_window", 3);
-  fe_opt_.klt_levels = atLeast("klt_levels", 0);
-  fe_opt_.klt_iterations = atLeast("klt_iterations", 1);
-  fe_opt_.klt_epsilon = positive("klt_epsilon");
-  fe_opt_.fb_threshold_px = positive("fb_threshold_px");
-  fe_opt_.ransac_threshold_px = positive("ransac_threshold_px");
-  fe_opt_.ransac_confidence = fraction("ransac_confidence");
+  fe_opt_.fast_threshold = p.atLeast("fast_threshold", 1);
+  fe_opt_.grid_cols = p.atLeast("grid_cols", 1);
+  fe_opt_.grid_rows = p.atLeast("grid_rows", 1);
+  fe_opt_.max_features = p.atLeast("max_features", 8);
+  fe_opt_.detect_min_missing = p.atLeast("detect_min_missing", 1);
+  if (fe_opt_.detect_min_missing > fe_opt_.max_features)
+    throw p.invalid("detect_min_missing", "must not exceed max_features (" + std::to_string(fe_opt_.max_features) + ")");
+  fe_opt_.min_distance_px = p.positive("min_distance_px");
+  fe_opt_.klt_window = p.atLeast("klt_window", 3);
+  fe_opt_.klt_levels = p.atLeast("klt_levels", 0);
+  fe_opt_.klt_iterations = p.atLeast("klt_iterations", 1);
+  fe_opt_.klt_epsilon = p.positive("klt_epsilon");
+  fe_opt_.fb_threshold_px = p.positive("fb_threshold_px");
+  fe_opt_.ransac_threshold_px = p.positive("ransac_threshold_px");
+  fe_opt_.ransac_confidence = p.fraction("ransac_confidence");
   triangulator_ = Triangulator(tri_opt_);
 
   meta_ = kernel.meta();
