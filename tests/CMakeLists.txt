@@ -8,6 +8,7 @@ function(dvio_add_test NAME)
   endif()
   add_executable(${NAME} ${ARG_SOURCES})
   target_link_libraries(${NAME} PRIVATE GTest::gtest_main ${ARG_LIBRARIES} dvio_warnings)
+  target_include_directories(${NAME} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/common)
   target_compile_definitions(${NAME} PRIVATE
     DVIO_TEST_BUILD_DIR="${CMAKE_BINARY_DIR}" DVIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     DVIO_BUILD_PLUGIN_DIR="${DVIO_BUILD_PLUGIN_DIR}")

@@ -9,48 +9,13 @@
 #include <fstream>
 #include <sstream>
 
+#include "cli_test_fixture.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
-const std::string kDvio = DVIO_TEST_BUILD_DIR "/bin/dvio";
-
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-class Cli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("dvio_cli_" + std::to_string(::getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    fs::create_directories(p.parent_path());
-    std::ofstream(p) << text;
-    return p.string();
-  }
-  Result run(const std::string& args) {
-    const std::string out = (dir_ / "stdout.txt").string(), err = (dir_ / "stderr.txt").string();
-    const std::string cmd = kDvio + " " + args + " >" + out + " 2>" + err + " </dev/null";
-    const int st = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    auto slurp = [](const std::string& p) {
-      std::ifstream f(p);
-      std::stringstream ss;
-      ss << f.rdbuf();
-      return ss.str();
-    };
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
-  fs::path dir_;
-};
+using Result = dvio::test::CliResult;
+class Cli : public dvio::test::CliTest {};
 }  // namespace
 
 TEST_F(Cli, UsageErrorsExitWith2) {

@@ -24,23 +24,15 @@
 #include <sstream>
 #include <thread>
 
+#include "cli_test_fixture.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kDvio = DVIO_TEST_BUILD_DIR "/bin/dvio";
-
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using dvio::test::kDvio;
+using dvio::test::slurp;
+using Result = dvio::test::CliResult;
 
 /// RFC 4180 split of one line (the matrix quotes messages holding commas).
 std::vector<std::string> csvSplit(const std::string& line) {
@@ -101,34 +93,7 @@ std::vector<std::string> projectCases() {
 const char* kDeadReckoning = "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {}, pressure: {} }\n";
 const char* kVisual = "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {}, pressure: {}, visual_msckf: {} }\n";
 
-class MatrixCli : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("dvio_matrix_cli_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    fs::create_directories(p.parent_path());
-    std::ofstream(p) << text;
-    return p.string();
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  Result run(const std::string& args, const std::string& env = "") {
-    const std::string out = path("stdout.txt"), err = path("stderr.txt");
-    const std::string cmd = env + " " + kDvio + " " + args + " >" + out + " 2>" + err + " </dev/null";
-    const int st = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
-  fs::path dir_;
-};
+class MatrixCli : public dvio::test::CliTest {};
 
 /// The sweep every sweep test uses: 2 x 2 grid (one axis toggles a plugin) on one seed = 4 runs.
 const std::string kGrid =

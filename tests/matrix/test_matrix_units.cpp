@@ -18,28 +18,14 @@
 #include "matrix_report.hpp"
 #include "sweep_plan.hpp"
 
+#include "cli_test_fixture.hpp"
+
 namespace dvio::app {
 namespace {
 
 namespace fs = std::filesystem;
 
-class TempDir : public ::testing::Test {
- protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("dvio_matrix_units_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string write(const std::string& name, const std::string& text) {
-    const fs::path p = dir_ / name;
-    fs::create_directories(p.parent_path());
-    std::ofstream(p) << text;
-    return p.string();
-  }
-  fs::path dir_;
-};
+class TempDir : public dvio::test::CliTest {};
 
 // ------------------------------------------------------------------ seeds, grid
 TEST(Seeds, RangesListsAndErrors) {

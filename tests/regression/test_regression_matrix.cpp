@@ -21,49 +21,20 @@
 #include <regex>
 #include <sstream>
 
+#include "cli_test_fixture.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kDvio = DVIO_TEST_BUILD_DIR "/bin/dvio";
 const std::string kBaseline = DVIO_SOURCE_DIR "/tests/regression/baseline.yaml";
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using dvio::test::slurp;
+using Result = dvio::test::CliResult;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
-class Regression : public ::testing::Test {
+class Regression : public dvio::test::CliTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("dvio_regression_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string write(const std::string& name, const std::string& text) {
-    std::ofstream(dir_ / name) << text;
-    return (dir_ / name).string();
-  }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  Result dvio(const std::string& args) {
-    const std::string out = path("stdout.txt"), err = path("stderr.txt");
-    const int st = std::system((kDvio + " " + args + " >" + out + " 2>" + err + " </dev/null").c_str());
-    Result r;
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  }
-  fs::path dir_;
+  Result dvio(const std::string& args) const { return run(args); }
 };
 
 /// configs/caseNN.yaml by name ("case06" -> path), sorted.
