@@ -1,6 +1,8 @@
 // Benchmarks of the visual MSCKF plugin (docs/performance.md: Google Benchmark, -O2).
 //   BM_FrontEnd/808x620      one frame of CLAHE + KLT (forward-backward) + RANSAC + detection
 //   BM_FrontEnd/1616x1240/2  the paper's full-size images downsampled by 0.5 first
+//   BM_FrontEndRenderedIce   the same on the simulator's rendered ice (CLAHE finds ~40 000 FAST
+//                            corners there), with OpenCV's default threads and with one thread
 //   BM_MsckfUpdate/...       100 features seen in all 11 clones: triangulation, Jacobians,
 //                            nullspace projection, chi-square test, stacking and compression
 //   BM_EkfApply              the EKF update with the compressed system on a 15 + 66 state
@@ -10,6 +12,7 @@
 #include <cmath>
 #include <random>
 
+#include "dvio/sim/camera_sim.hpp"
 #include "synthetic_images.hpp"
 #include "visual_msckf/klt_front_end.hpp"
 #include "visual_msckf/msckf_update.hpp"
@@ -62,6 +65,53 @@ BENCHMARK(BM_FrontEnd)
     ->Args({808, 620, 1})
     ->Args({1616, 1240, 2})
     ->ArgNames({"w", "h", "down"})
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime()
+    ->Repetitions(5)
+    ->ReportAggregatesOnly(true);
+
+/// 60 frames (4 s at 15 Hz) of the rendered ice along a transect 1.5 m below it, forward and back.
+const std::vector<cv::Mat>& renderedIce() {
+  static const std::vector<cv::Mat> frames = [] {
+    sim::IceSurfaceParams ip;  // the scenario's ice, full-size texture
+    ip.holes = sim::IceSurface::transectHoles(0.0, 0.0, 40.0);
+    const sim::IceSurface ice(ip);
+    PinholeRadtan cam;  // 808 x 620, the scenario's camera
+    cam.dist = {-0.05, 0.01, 5e-4, -3e-4};
+    const sim::CameraSimulator camsim(ice, cam, Extrinsic{}, sim::CameraSimParams{}, 1);
+    std::vector<cv::Mat> out;
+    for (int k = 0; k < 60; ++k) {
+      const Quat q(rotationFromRpy(0.03 * std::sin(0.4 * k), 0.02 * std::cos(0.5 * k), 0.0));
+      const Vec3 p(5.0 + 0.4 * k / 15.0, 0.1 * std::sin(0.1 * k), 0.0);
+      out.push_back(camsim.render(q, p, static_cast<std::uint64_t>(k)));
+    }
+    for (int k = 58; k > 0; --k) out.push_back(out[static_cast<size_t>(k)]);
+    return out;
+  }();
+  return frames;
+}
+
+void BM_FrontEndRenderedIce(benchmark::State& state) {
+  const int saved = cv::getNumThreads();
+  if (state.range(0) > 0) cv::setNumThreads(static_cast<int>(state.range(0)));
+  const auto& frames = renderedIce();
+  PinholeRadtan cam;
+  cam.dist = {-0.05, 0.01, 5e-4, -3e-4};
+  KltFrontEnd fe(cam, FrontEndOptions{});
+  size_t i = 0;
+  long tracked = 0, n = 0;
+  for (auto _ : state) {
+    tracked += static_cast<long>(fe.process(frames[i]).size());
+    ++n;
+    i = (i + 1) % frames.size();
+  }
+  cv::setNumThreads(saved);
+  state.counters["features"] = static_cast<double>(tracked) / static_cast<double>(n);
+}
+BENCHMARK(BM_FrontEndRenderedIce)
+    ->Arg(0)
+    ->Arg(1)
+    ->ArgName("threads")
     ->Unit(benchmark::kMillisecond)
     ->MeasureProcessCPUTime()
     ->Repetitions(5)

@@ -22,7 +22,9 @@ struct TriangulationOptions {
   double max_depth = 50.0;     ///< m, in the anchor frame
   int max_iterations = 20;     ///< Levenberg-Marquardt iterations
   double initial_lambda = 1e-3;
-  double step_tolerance = 1e-10;  ///< stop when the (α, β, ρ) step is below this (relative)
+  /// Stop when the (α, β, ρ) step is below this (relative): 1e-8 of a normalized coordinate is
+  /// 4e-6 px at f = 400, far below the pixel noise.
+  double step_tolerance = 1e-8;
 };
 
 /// One observation: the camera pose of the clone in G and the normalized undistorted coordinates.
