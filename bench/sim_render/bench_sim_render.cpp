@@ -1,5 +1,6 @@
-// Cost of the simulated camera and ice (issue 3: render mode <= 10 ms per 808x620 frame on one
-// core; features mode fast enough for the 20-minute scenario in < 30 s).
+// Cost of the simulated camera and ice (issue 3: render mode <= 10 ms per 808x620 frame, measured
+// on one thread and on all cores as `dvio sim` renders; features mode fast enough for the 20-minute
+// scenario in < 30 s).
 //   ninja -C BUILD bench_sim_render && BUILD/bench/bench_sim_render
 #include <benchmark/benchmark.h>
 
