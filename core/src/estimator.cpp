@@ -150,9 +150,19 @@ void Estimator::bindSubscriptions() {
     auto it = dataset_->streams.find(type);
     static const std::vector<MeasurementPtr> empty;
     s.stream = it == dataset_->streams.end() ? &empty : &it->second;
-    if (s.stream->empty())
-      log_.log(LogLevel::Warn, plugin->instanceName(),
-               fmt::format("the dataset has no '{}' measurements; this plugin will receive nothing", type));
+    if (s.stream->empty()) {
+      // A warning only when nothing at all reaches the plugin: a plugin that takes either of two
+      // inputs (the visual MSCKF: images or simulated tracks) subscribes to both.
+      bool any = false;
+      for (const auto& [other, other_type] : pending_subs_) {
+        if (other != plugin) continue;
+        auto o = dataset_->streams.find(other_type);
+        any = any || (o != dataset_->streams.end() && !o->second.empty());
+      }
+      log_.log(any ? LogLevel::Info : LogLevel::Warn, plugin->instanceName(),
+               any ? fmt::format("the dataset has no '{}' measurements", type)
+                   : fmt::format("the dataset has no '{}' measurements; this plugin will receive nothing", type));
+    }
     // A silence longer than 10 nominal periods (at least 1 s) is reported as a dropout.
     if (s.stream->size() > 2) {
       std::vector<double> dts;
@@ -365,6 +375,17 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
     sum.fail_time = filter_->state().time;
     sum.failure = fmt::format("a plugin threw: {}", e.what());
     log_.log(LogLevel::Error, "kernel", fmt::format("run failed at t = {:.2f} s: {}", sum.fail_time, sum.failure));
+  }
+  if (!sum.ok) {
+    // The statistics up to the failure (how many features were used before a VIO diverged ...)
+    // are what a user needs to understand it.  A plugin that cannot report now is skipped.
+    for (auto& p : plugins_) {
+      try {
+        p->finish(*this);
+      } catch (const std::exception& e) {
+        log_.log(LogLevel::Debug, p->instanceName(), fmt::format("no statistics after the failure: {}", e.what()));
+      }
+    }
   }
   sum.end_time = filter_->state().time;
   sum.report = report_;

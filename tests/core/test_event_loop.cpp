@@ -96,6 +96,34 @@ TEST_F(EventLoop, LateMeasurementsAreDroppedCountedAndWarnedOnce) {
   EXPECT_EQ(warnings, 1);
 }
 
+TEST_F(EventLoop, AFailedRunStillReportsThePluginStatistics) {
+  StderrLogger log(LogLevel::Off);
+  Estimator est(config({"plugins.a.fail_at=5.0"}), log);
+  est.open(staticDataset(30.0));
+  const RunSummary s = est.run();
+  ASSERT_FALSE(s.ok);
+  EXPECT_NEAR(s.fail_time, 5.0, 1e-9);
+  EXPECT_EQ(s.failure, "test failure");
+  // DVL samples at 1.00, 1.25, ..., 4.75 s were processed before the failure at 5 s.
+  EXPECT_EQ(s.report.at("a.count"), 16);
+  EXPECT_TRUE(s.report.count("b.count"));
+}
+
+TEST_F(EventLoop, WarnsOnlyWhenNothingReachesAPlugin) {
+  StderrLogger log(LogLevel::Info);
+  Estimator est(config({"plugins.a.also=camera", "plugins.c={type: testsensor, stream: heading}"}), log);
+  est.open(staticDataset(3.0));
+  ASSERT_TRUE(est.run().ok);
+  std::string warn_a, warn_c, info_a;
+  for (const auto& l : log.history()) {
+    if (l.find("has no 'camera' measurements") != std::string::npos) (l.find("receive nothing") == std::string::npos ? info_a : warn_a) = l;
+    if (l.find("has no 'heading' measurements; this plugin will receive nothing") != std::string::npos) warn_c = l;
+  }
+  EXPECT_FALSE(info_a.empty());  // a still gets its DVL: a note, not a warning
+  EXPECT_TRUE(warn_a.empty()) << warn_a;
+  EXPECT_FALSE(warn_c.empty());
+}
+
 TEST_F(EventLoop, MissingInitializerIsAnInputError) {
   StderrLogger log(LogLevel::Off);
   Estimator est(config({"init=~"}), log);

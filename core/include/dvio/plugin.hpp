@@ -56,7 +56,8 @@ class DVIO_VISIBLE Plugin {
   }
   /// IMU-clock time at which `m` is to be processed (e.g. m.t + estimated time offset).
   virtual double processingTime(const Measurement& m) const { return m.t; }
-  /// End of the run: report statistics.
+  /// End of the run: report statistics (Kernel::report).  Also called after a failed run, so that
+  /// the statistics up to the failure reach the summary: do not update the state here.
   virtual void finish(Kernel& kernel) { (void)kernel; }
 
   virtual ClonePolicy* asClonePolicy() { return nullptr; }

@@ -2,6 +2,7 @@
 // processing time, and reports what it received.
 #include <cmath>
 
+#include "dvio/error.hpp"
 #include "dvio/plugin.hpp"
 
 namespace {
@@ -14,14 +15,19 @@ class TestSensor final : public dvio::Plugin {
     s.add("gain", 2.0, "-", "a test parameter");
     s.add("time_shift", 0.0, "s", "processing time = stamp + time_shift");
     s.add("stream", "dvl", "measurement type to subscribe to");
+    s.add("also", "", "a second measurement type to subscribe to (empty: none)");
+    s.add("fail_at", -1.0, "s", "fail the run (RunError) at the first measurement at or after this time; < 0: never");
   }
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
     gain_ = p.get<double>("gain");
     shift_ = p.get<double>("time_shift");
+    fail_at_ = p.get<double>("fail_at");
     k.subscribe(*this, p.get<std::string>("stream"));
+    if (!p.get<std::string>("also").empty()) k.subscribe(*this, p.get<std::string>("also"));
   }
   double processingTime(const dvio::Measurement& m) const override { return m.t + shift_; }
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
+    if (fail_at_ >= 0.0 && m.t >= fail_at_) throw dvio::RunError(m.t, "test failure");
     ++count_;
     max_dt_ = std::max(max_dt_, std::abs(k.state().time - processingTime(m)));
     if (m.t < last_) ++out_of_order_;
@@ -35,7 +41,7 @@ class TestSensor final : public dvio::Plugin {
   }
 
  private:
-  double gain_ = 0.0, shift_ = 0.0, max_dt_ = 0.0, last_ = -1e300;
+  double gain_ = 0.0, shift_ = 0.0, max_dt_ = 0.0, last_ = -1e300, fail_at_ = -1.0;
   int count_ = 0, out_of_order_ = 0;
 };
 }  // namespace
