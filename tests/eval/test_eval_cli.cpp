@@ -117,7 +117,12 @@ TEST_F(EvalCli, NeesWithACovarianceFile) {
   writeCovarianceCsv(path("est.cov.csv"), cov);
   const CliRun r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --cov " + path("est.cov.csv"));
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.out.find("NEES position (2001 poses"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("NEES position (2001 poses, initial frame"), std::string::npos) << r.out;
+  const CliRun a = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --cov " + path("est.cov.csv") +
+                       " --nees-frame alignment --json");
+  ASSERT_EQ(a.code, 0) << a.err;
+  EXPECT_NE(a.out.find("\"frame\": \"alignment\""), std::string::npos) << a.out;
+  EXPECT_EQ(run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --nees-frame aligned").code, 2);
 }
 
 TEST_F(EvalCli, AssociationOptions) {
