@@ -37,7 +37,7 @@ TEST_F(LoaderTest, FindsThroughEnvironmentLoadsAndCalls) {
   EXPECT_EQ(info.version, "9.8.7");
   ParamSchema s;
   p->declare(s);
-  ASSERT_EQ(s.specs().size(), 3u);
+  ASSERT_EQ(s.specs().size(), 5u);  // gain, time_shift, stream, also, fail_at
   EXPECT_EQ(s.specs()[0].name, "gain");
   bool found = false;
   for (const auto& l : loader.discover()) found = found || l.name == "testsensor";
