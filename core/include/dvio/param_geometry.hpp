@@ -14,7 +14,6 @@
 #pragma once
 
 #include <cmath>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -24,14 +23,9 @@
 namespace dvio {
 
 namespace param_geometry_detail {
-inline std::string show(double v) {
-  std::ostringstream s;
-  s << v;
-  return s.str();
-}
 inline void requireFinite(const Params& p, const std::string& name, const std::vector<double>& v) {
   for (double x : v)
-    if (!std::isfinite(x)) throw p.invalid(name, "must hold finite numbers only (found " + show(x) + ")");
+    if (!std::isfinite(x)) throw p.invalid(name, "must hold finite numbers only (found " + Params::show(x) + ")");
 }
 }  // namespace param_geometry_detail
 

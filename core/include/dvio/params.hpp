@@ -198,13 +198,14 @@ class Params {
     return v;
   }
 
- private:
+  /// A number as a message shows it (shortest round form: 0.05, -1, 1e-06).
   static std::string show(double v) {
     std::ostringstream s;
     s << v;
     return s.str();
   }
 
+ private:
   std::string instance_;
   std::string prefix_;
   std::string section_where_;
