@@ -1,7 +1,6 @@
 // `dvio eval` end to end: runs the built binary on TUM files written here and checks the exit
 // codes (0 ok, 1 rejected input, 2 usage), the one-sentence errors, --json and --plot.
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -9,15 +8,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <regex>
-#include <sstream>
 #include <string>
 
 #include "dvio/eval/evaluate.hpp"
 #include "dvio/eval/plot.hpp"
 #include "dvio/runtime/trajectory_io.hpp"
+#include "cli_test_fixture.hpp"
 #include "eval_test_util.hpp"
 
 namespace dvio::eval {
@@ -25,24 +23,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int code = -1;
-  std::string out, err;
-};
+using CliRun = dvio::test::CliResult;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-class EvalCli : public ::testing::Test {
+class EvalCli : public dvio::test::CliTest {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("dvio_eval_cli_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::create_directories(dir_);
+    CliTest::SetUp();
     gt_ = test::makeTrajectory(200.0, 20.0);
     // Estimate: the ground truth at 10 Hz, turned 29° in yaw, shifted, drifting sideways by
     // 2e-5 t² (0.8 m at 200 s; quadratic, so no rigid transform fitted early can absorb it).
@@ -53,22 +39,7 @@ class EvalCli : public ::testing::Test {
     writeTum(path("gt.tum"), gt_);
     writeTum(path("est.tum"), est_);
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-
-  CliRun run(const std::string& args) const {
-    const std::string cmd =
-        std::string(DVIO_TEST_BUILD_DIR) + "/bin/dvio " + args + " >" + path("stdout") + " 2>" + path("stderr");
-    const int status = std::system(cmd.c_str());
-    CliRun r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(dir_ / "stdout");
-    r.err = slurp(dir_ / "stderr");
-    return r;
-  }
-
-  fs::path dir_;
   std::vector<StampedPose> gt_, est_;
 };
 

@@ -3,6 +3,8 @@
 // columns), invalid-sample handling, and calibration on a known trajectory.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "analytic_motion.hpp"
 #include "dvl_velocity_model.hpp"
 #include "plugin_test_kernel.hpp"
@@ -17,6 +19,14 @@ using dvio::test::AnalyticMotion;
 using dvio::test::TestKernel;
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+/// The test kernel's IMU readings taken from `m` (which must outlive the kernel's use of them).
+std::function<dvio::ImuReading(double)> imuOf(const AnalyticMotion& m) {
+  return [&m](double t) {
+    const auto s = m.imu(t);
+    return dvio::ImuReading{t, s.w, s.a};
+  };
+}
 
 AnalyticMotion richMotion() {
   AnalyticMotion m;
@@ -146,10 +156,7 @@ TEST(DvlVelocityPlugin, UpdateAtTheTruthHasZeroResidualAndTheModelJacobian) {
   m.py = {1.5, 0.35, 1.0};
   m.pz = {0.8, 0.3, 0.2};
   m.roll = {0.4, 1.1, 0.7};
-  k.imu_fn = [&](double t) {
-    const auto s = m.imu(t);
-    return dvio::ImuReading{t, s.w, s.a};
-  };
+  k.imu_fn = imuOf(m);
   lp.plugin->setInstanceName("dvl_velocity");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_velocity",
                                               {{"estimate_rotation", true},
@@ -203,10 +210,7 @@ TEST(DvlVelocityPlugin, SlightlyLateSampleIsCarriedBackToItsValidityTime) {
   configureMeta(k);
   k.mutableMeta().time_offset_dvl = 0.0;
   const AnalyticMotion m = richMotion();
-  k.imu_fn = [&](double t) {
-    const auto s = m.imu(t);
-    return dvio::ImuReading{t, s.w, s.a};
-  };
+  k.imu_fn = imuOf(m);
   lp.plugin->setInstanceName("dvl_velocity");
   lp.plugin->configure(
       dvio::test::makeParams(*lp.plugin, "dvl_velocity", {{"estimate_time_offset", true}, {"late_tolerance", 0.3}}), k);
@@ -264,10 +268,7 @@ TEST(DvlVelocityPlugin, EstimatesTimeOffsetAndScaleOnAKnownTrajectory) {
   configureMeta(k);
   k.mutableMeta().time_offset_dvl = 0.0;
   const AnalyticMotion m = richMotion();
-  k.imu_fn = [&](double t) {
-    const auto s = m.imu(t);
-    return dvio::ImuReading{t, s.w, s.a};
-  };
+  k.imu_fn = imuOf(m);
   lp.plugin->setInstanceName("dvl_velocity");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_velocity",
                                               {{"estimate_scale", true},
@@ -310,10 +311,7 @@ TEST(DvlVelocityPlugin, EstimatesTheExtrinsicRotationAndLeverArmOnAKnownTrajecto
   m.py = {1.5, 0.35, 1.0};
   m.pz = {0.8, 0.3, 0.2};
   m.roll = {0.4, 1.1, 0.7};
-  k.imu_fn = [&](double t) {
-    const auto s = m.imu(t);
-    return dvio::ImuReading{t, s.w, s.a};
-  };
+  k.imu_fn = imuOf(m);
   lp.plugin->setInstanceName("dvl_velocity");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_velocity",
                                               {{"estimate_rotation", true},
