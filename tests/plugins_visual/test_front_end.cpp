@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <set>
 
@@ -229,5 +230,69 @@ TEST(FrontEnd, LostTracksAreReplacedWithFreshIds) {
   for (const auto& p : again) {
     EXPECT_GT(p.id, max_id);
     EXPECT_EQ(p.age, 0);
+  }
+}
+
+// Issue 17: a minimum distance larger than the image (up to 1e308, inf, or NaN) must neither hang
+// in cv::circle nor overflow lround.  A distance beyond the image diagonal leaves room for exactly
+// one feature, with either detector, also while tracking.
+TEST(FrontEnd, HugeMinimumDistanceKeepsOneFeature) {
+  const auto blobs = makeBlobs(kSize, 5000, 12);
+  const cv::Mat f0 = renderBlobs(kSize, blobs, [](const Blob&) { return cv::Point2d(0.0, 0.0); });
+  const cv::Mat f1 = renderBlobs(kSize, blobs, [](const Blob&) { return cv::Point2d(1.5, 0.5); });
+  for (const char* detector : {"fast", "shi_tomasi"}) {
+    for (double d : {1e4, 1e9, 1e308, std::numeric_limits<double>::infinity()}) {
+      FrontEndOptions o;
+      o.detector = detector;
+      o.min_distance_px = d;
+      KltFrontEnd fe(camera808(), o);
+      EXPECT_EQ(fe.process(f0).size(), 1u) << detector << " " << d;
+      EXPECT_EQ(fe.process(f1).size(), 1u) << detector << " " << d;
+      EXPECT_EQ(fe.lastStats().kept, 1) << detector << " " << d;
+    }
+  }
+}
+
+// A distance the image can hold many times is honoured exactly (to the pixel rounding of the
+// mask), and a value below one pixel or NaN behaves as one pixel.
+TEST(FrontEnd, LargeAndTinyMinimumDistances) {
+  const cv::Mat img = renderBlobs(kSize, makeBlobs(kSize, 5000, 13));
+  FrontEndOptions o;
+  o.min_distance_px = 150.0;
+  KltFrontEnd fe(camera808(), o);
+  const auto& pts = fe.process(img);
+  ASSERT_GE(pts.size(), 6u);  // 808 x 620 holds at least 5 x 4 discs' centres 150 px apart
+  for (size_t i = 0; i < pts.size(); ++i)
+    for (size_t j = i + 1; j < pts.size(); ++j) EXPECT_GE(cv::norm(pts[i].px - pts[j].px), 150.0 - 1.0);
+  FrontEndOptions one = FrontEndOptions{}, tiny = one, nan = one;
+  one.min_distance_px = 1.0;
+  tiny.min_distance_px = 1e-300;
+  nan.min_distance_px = std::numeric_limits<double>::quiet_NaN();
+  KltFrontEnd a(camera808(), one), b(camera808(), tiny), c(camera808(), nan);
+  const auto pa = a.process(img), pb = b.process(img), pc = c.process(img);
+  ASSERT_EQ(pa.size(), pb.size());
+  ASSERT_EQ(pa.size(), pc.size());
+  for (size_t i = 0; i < pa.size(); ++i) {
+    EXPECT_EQ(pa[i].px, pb[i].px);
+    EXPECT_EQ(pa[i].px, pc[i].px);
+  }
+}
+
+// Shi-Tomasi detection honours the same mask as FAST (goodFeaturesToTrack searches where its mask
+// is non-zero, the complement of the exclusion discs): it fills the frame, keeps the minimum
+// distance and stays off the KLT border.
+TEST(FrontEnd, ShiTomasiDetectionFillsTheFrameWithMinimumDistance) {
+  FrontEndOptions o;
+  o.detector = "shi_tomasi";
+  KltFrontEnd fe(camera808(), o);
+  const auto& pts = fe.process(renderBlobs(kSize, makeBlobs(kSize, 5000, 14)));
+  EXPECT_GE(static_cast<int>(pts.size()), o.max_features * 9 / 10);
+  const float border = static_cast<float>(o.klt_window / 2 + 1) - 0.5f;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_GE(pts[i].px.x, border);
+    EXPECT_GE(pts[i].px.y, border);
+    EXPECT_LE(pts[i].px.x, 808.0f - border);
+    EXPECT_LE(pts[i].px.y, 620.0f - border);
+    for (size_t j = i + 1; j < pts.size(); ++j) EXPECT_GE(cv::norm(pts[i].px - pts[j].px), o.min_distance_px - 1.0);
   }
 }

@@ -1,6 +1,7 @@
 #include "visual_msckf/klt_front_end.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <opencv2/calib3d.hpp>
@@ -10,6 +11,17 @@
 #include <string>
 
 namespace dvio::visual {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+/// Seconds since `t`, and restarts `t` (one clock read per stage boundary).
+double lap(Clock::time_point& t) {
+  const Clock::time_point now = Clock::now();
+  const double s = std::chrono::duration<double>(now - t).count();
+  t = now;
+  return s;
+}
+}  // namespace
 
 KltFrontEnd::KltFrontEnd(const PinholeRadtan& camera, FrontEndOptions opt)
     : opt_(std::move(opt)), cam_full_(camera), cam_(camera) {
@@ -21,6 +33,13 @@ KltFrontEnd::KltFrontEnd(const PinholeRadtan& camera, FrontEndOptions opt)
     clahe_ = cv::createCLAHE(opt_.clahe_clip, cv::Size(opt_.clahe_tiles, opt_.clahe_tiles));
   if (opt_.detector != "fast" && opt_.detector != "shi_tomasi")
     throw std::invalid_argument("detector must be 'fast' or 'shi_tomasi'");
+  // Any min_distance_px is usable (issue 17): a distance beyond the image diagonal excludes the
+  // whole image just as well as a larger one, so it is clamped there before it is rounded (1e308
+  // would overflow lround) and before it sizes a cv::circle (1e9 would rasterize for minutes) or
+  // goodFeaturesToTrack's grid.  NaN and values below one pixel mean one pixel.
+  const double diagonal = std::ceil(std::hypot(static_cast<double>(cam_.width), static_cast<double>(cam_.height)));
+  min_distance_ = opt_.min_distance_px >= 1.0 ? std::min(opt_.min_distance_px, diagonal) : 1.0;
+  mask_radius_ = static_cast<int>(std::lround(min_distance_));
 }
 
 void KltFrontEnd::toGray(const cv::Mat& image) {
@@ -55,9 +74,13 @@ void KltFrontEnd::toGray(const cv::Mat& image) {
 }
 
 const std::vector<TrackedPoint>& KltFrontEnd::process(const cv::Mat& image) {
+  times_ = FrontEndTimes{};
+  Clock::time_point clock = Clock::now();
   toGray(image);
+  times_.clahe = lap(clock);
   const cv::Size win(opt_.klt_window, opt_.klt_window);
   cv::buildOpticalFlowPyramid(img_, pyr_cur_, win, opt_.klt_levels, true);
+  times_.pyramid = lap(clock);
 
   stats_ = FrontEndStats{};
   stats_.previous = static_cast<int>(points_.size());
@@ -90,6 +113,7 @@ const std::vector<TrackedPoint>& KltFrontEnd::process(const cv::Mat& image) {
       idx.push_back(static_cast<int>(i));
     }
     stats_.fb = static_cast<int>(idx.size());
+    times_.track = lap(clock);
 
     // RANSAC on the fundamental matrix in normalized undistorted coordinates: the epipolar
     // constraint holds there for the radial-tangential camera; the pixel threshold is converted
@@ -121,7 +145,7 @@ const std::vector<TrackedPoint>& KltFrontEnd::process(const cv::Mat& image) {
     });
     mask_.create(cam_.height, cam_.width, CV_8UC1);
     mask_.setTo(0);
-    const int rad = std::max(1, static_cast<int>(std::lround(opt_.min_distance_px)));
+    const int rad = mask_radius_;
     for (size_t k : order) {
       const TrackedPoint& old = points_[static_cast<size_t>(idx[k])];
       const cv::Point2f& q = p1_[static_cast<size_t>(idx[k])];
@@ -141,9 +165,11 @@ const std::vector<TrackedPoint>& KltFrontEnd::process(const cv::Mat& image) {
     mask_.create(cam_.height, cam_.width, CV_8UC1);
     mask_.setTo(0);
   }
+  times_.ransac = lap(clock);
 
   const int missing = opt_.max_features - static_cast<int>(next.size());
   if (missing > 0 && (missing >= std::max(1, opt_.detect_min_missing) || points_.empty())) detect(next);
+  times_.detect = lap(clock);
   stats_.total = static_cast<int>(next.size());
   points_.swap(next);
   std::swap(pyr_prev_, pyr_cur_);
@@ -161,9 +187,14 @@ void KltFrontEnd::detect(std::vector<TrackedPoint>& out) {
     const int cy = std::min(gr - 1, static_cast<int>(p.px.y) / std::max(1, ch));
     ++count[static_cast<size_t>(cy * gc + cx)];
   }
-  const int rad = std::max(1, static_cast<int>(std::lround(opt_.min_distance_px)));
-  // A border where the KLT window would leave the image.
-  const int border = opt_.klt_window / 2 + 1;
+  const int rad = mask_radius_;
+  // A border where the KLT window would leave the image, masked so that Shi-Tomasi spends its
+  // candidates inside (with a minimum distance beyond the cell size it returns only one per cell).
+  const int border = std::min({opt_.klt_window / 2 + 1, cam_.width / 2, cam_.height / 2});
+  mask_.rowRange(0, border).setTo(255);
+  mask_.rowRange(cam_.height - border, cam_.height).setTo(255);
+  mask_.colRange(0, border).setTo(255);
+  mask_.colRange(cam_.width - border, cam_.width).setTo(255);
   int total = static_cast<int>(out.size());
   for (int cy = 0; cy < gr && total < opt_.max_features; ++cy) {
     for (int cx = 0; cx < gc && total < opt_.max_features; ++cx) {
@@ -176,9 +207,10 @@ void KltFrontEnd::detect(std::vector<TrackedPoint>& out) {
       if (opt_.detector == "fast") {
         cv::FAST(img_(roi), kps_, opt_.fast_threshold, true);
       } else {
+        // goodFeaturesToTrack searches where its mask is non-zero: the complement of ours.
         std::vector<cv::Point2f> corners;
-        cv::goodFeaturesToTrack(img_(roi), corners, want * 4, opt_.shi_tomasi_quality, opt_.min_distance_px,
-                                mask_(roi));
+        cv::bitwise_not(mask_(roi), allowed_);
+        cv::goodFeaturesToTrack(img_(roi), corners, want * 4, opt_.shi_tomasi_quality, min_distance_, allowed_);
         for (size_t i = 0; i < corners.size(); ++i)
           kps_.emplace_back(corners[i], 1.f, -1.f, static_cast<float>(corners.size() - i));
       }

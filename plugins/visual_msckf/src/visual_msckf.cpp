@@ -1,6 +1,7 @@
 #include "visual_msckf/visual_msckf.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -19,6 +20,18 @@ std::string num(double v) {
   std::ostringstream s;
   s << v;
   return s.str();
+}
+
+using Clock = std::chrono::steady_clock;
+double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+/// q-quantile of `v` by nearest rank (the smallest value with at least q n values at or below
+/// it), reordering `v`.  v must not be empty.
+double quantile(std::vector<double>& v, double q) {
+  const double rank = std::ceil(q * static_cast<double>(v.size()));
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::max(1.0, rank)) - 1);
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
 }
 }  // namespace
 
@@ -47,6 +60,9 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.add("max_speed", 10.0, "m/s", "divergence guard: the run fails when the speed estimate exceeds this");
   s.add("max_position_std", 100.0, "m", "divergence guard: the run fails when a position standard deviation exceeds this");
   s.add("save_tracks_dir", "", "folder for images with the tracked features drawn (empty: off; --save-tracks)");
+  s.add("profile_stages", false,
+        "time every frame's stages (decode, CLAHE, pyramid, track, RANSAC, detect, update, enhancer) and "
+        "report their median, 95th percentile and mean in the run summary");
   // front end (paper Sec. V; values of the published implementation)
   s.add("downsample", 1.0, "", "image scale factor before tracking (0.5 for 1616x1240 images)");
   s.add("clahe", true, "apply CLAHE before tracking");
@@ -91,6 +107,7 @@ void VisualMsckf::configure(const Params& p, Kernel& kernel) {
   max_speed_ = p.positive("max_speed");
   max_position_std_ = p.positive("max_position_std");
   save_tracks_dir_ = p.get<std::string>("save_tracks_dir");
+  profile_stages_ = p.get<bool>("profile_stages");
 
   fe_opt_.downsample = p.get<double>("downsample");
   if (!(fe_opt_.downsample > 0.0 && fe_opt_.downsample <= 1.0))
@@ -169,7 +186,9 @@ void VisualMsckf::onMeasurement(const Measurement& m, Kernel& kernel) {
     if (active_ != Input::Camera) return;
     const auto* frame = dynamic_cast<const CameraFrame*>(&m);
     if (!frame) return;
+    const Clock::time_point t0 = Clock::now();
     const cv::Mat image = frame->image();
+    const Clock::time_point t1 = Clock::now();
     if (image.empty()) {
       kernel.logger().log(LogLevel::Warn, instanceName(),
                           "cannot read image '" + frame->path + "' at t = " + num(m.t) + " s; frame skipped");
@@ -189,7 +208,21 @@ void VisualMsckf::onMeasurement(const Measurement& m, Kernel& kernel) {
     std::vector<FrameObservation> obs;
     obs.reserve(front_end_->points().size());
     for (const auto& tp : front_end_->points()) obs.push_back({tp.id, tp.uv, tp.px, tp.prev_px, tp.age});
+    const Clock::time_point t2 = Clock::now();
     processFrame(obs, kernel, &front_end_->lastImage());
+    if (profile_stages_) {
+      const Clock::time_point t3 = Clock::now();
+      const FrontEndTimes& ft = front_end_->lastTimes();
+      FrameStageTimes& st = stage_times_.back();  // processFrame added it
+      st.decode = seconds(t0, t1);
+      st.clahe = ft.clahe;
+      st.pyramid = ft.pyramid;
+      st.track = ft.track;
+      st.ransac = ft.ransac;
+      st.detect = ft.detect;
+      st.update = seconds(t2, t3) - st.enhancer;
+      st.total = seconds(t0, t3);
+    }
   } else if (m.type == mtype::kFeatures) {
     if (active_ == Input::Auto) lockInput(Input::Features, kernel);
     if (active_ != Input::Features) return;
@@ -208,7 +241,13 @@ void VisualMsckf::onMeasurement(const Measurement& m, Kernel& kernel) {
       f.age = tr ? tr->frames_tracked : 0;
       obs.push_back(f);
     }
+    const Clock::time_point t0 = Clock::now();
     processFrame(obs, kernel, nullptr);
+    if (profile_stages_) {
+      FrameStageTimes& st = stage_times_.back();
+      st.total = seconds(t0, Clock::now());
+      st.update = st.total - st.enhancer;
+    }
   }
 }
 
@@ -219,6 +258,7 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
   const double t = s.time;
   ++stats_.frames;
   stats_.features_seen += static_cast<long>(obs.size());
+  enhancer_seconds_ = 0.0;
 
   // What the front end saw, for the clone policy (the keyframe criteria of §III.F).
   FrameSummary fs;
@@ -289,6 +329,11 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
     }
   }
   guard(kernel.state());
+  if (profile_stages_) {
+    FrameStageTimes st;
+    st.enhancer = enhancer_seconds_;
+    stage_times_.push_back(st);
+  }
   if (!save_tracks_dir_.empty()) saveTracks(obs, image, t);
   if (stats_.frames % 150 == 0 && kernel.logger().enabled(LogLevel::Debug)) {
     std::ostringstream m;
@@ -358,8 +403,12 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
     fe.p_G = tri.p_G;
     fe.anchor_time = std::next(fe.observations.begin(), static_cast<long>(anchor))->first;
     // Registered refiners (the DVL enhancer of §IV) may move the feature before its update.
-    for (FeatureRefiner* r : kernel.featureRefiners()) {
-      if (r && r->refine(fe, s, kernel)) fe.refined = true;
+    if (!kernel.featureRefiners().empty()) {
+      const Clock::time_point r0 = Clock::now();
+      for (FeatureRefiner* r : kernel.featureRefiners()) {
+        if (r && r->refine(fe, s, kernel)) fe.refined = true;
+      }
+      enhancer_seconds_ += seconds(r0, Clock::now());
     }
     if (fe.refined) ++stats_.refined;
     if (!fe.p_G.allFinite()) {
@@ -458,6 +507,24 @@ void VisualMsckf::finish(Kernel& kernel) {
   kernel.report(who, "triangulation_failed", static_cast<double>(stats_.triangulation_failed));
   kernel.report(who, "updates", static_cast<double>(stats_.updates));
   if (stats_.refined) kernel.report(who, "features_refined", static_cast<double>(stats_.refined));
+  if (profile_stages_ && !stage_times_.empty()) {
+    // Per-frame stage profile (ms): median, 95th percentile and mean over the frames.
+    const std::pair<const char*, double FrameStageTimes::*> stages[] = {
+        {"decode", &FrameStageTimes::decode}, {"clahe", &FrameStageTimes::clahe},
+        {"pyramid", &FrameStageTimes::pyramid}, {"track", &FrameStageTimes::track},
+        {"ransac", &FrameStageTimes::ransac}, {"detect", &FrameStageTimes::detect},
+        {"update", &FrameStageTimes::update}, {"enhancer", &FrameStageTimes::enhancer},
+        {"total", &FrameStageTimes::total}};
+    std::vector<double> v(stage_times_.size());
+    for (const auto& [name, field] : stages) {
+      double sum = 0.0;
+      for (size_t i = 0; i < v.size(); ++i) sum += v[i] = 1e3 * (stage_times_[i].*field);
+      const std::string k = std::string("stage_") + name;
+      kernel.report(who, k + "_mean_ms", sum / static_cast<double>(v.size()));
+      kernel.report(who, k + "_median_ms", quantile(v, 0.5));
+      kernel.report(who, k + "_p95_ms", quantile(v, 0.95));
+    }
+  }
 }
 
 }  // namespace dvio::visual

@@ -60,6 +60,13 @@ struct FrontEndStats {
   int total = 0;     ///< features in this frame
 };
 
+/// Wall time of the last frame's stages (s), for the stage profile of the whole-run benchmark
+/// (docs/performance.md).  CLAHE includes the grayscale conversion and downsampling; RANSAC the
+/// undistortion and the duplicate mask.
+struct FrontEndTimes {
+  double clahe = 0.0, pyramid = 0.0, track = 0.0, ransac = 0.0, detect = 0.0;
+};
+
 class KltFrontEnd {
  public:
   /// `camera` describes the input images (full resolution).
@@ -75,6 +82,7 @@ class KltFrontEnd {
 
   const std::vector<TrackedPoint>& points() const { return points_; }
   const FrontEndStats& lastStats() const { return stats_; }
+  const FrontEndTimes& lastTimes() const { return times_; }
   /// The preprocessed (gray, scaled, CLAHE) image of the last frame.
   const cv::Mat& lastImage() const { return img_; }
 
@@ -85,12 +93,15 @@ class KltFrontEnd {
   FrontEndOptions opt_;
   PinholeRadtan cam_full_, cam_;
   double focal_ = 1.0;
+  double min_distance_ = 8.0;  ///< opt_.min_distance_px clamped to [1, image diagonal]
+  int mask_radius_ = 8;        ///< its rounded value, the radius of the exclusion discs
   cv::Ptr<cv::CLAHE> clahe_;
-  cv::Mat gray_, scaled_, img_, mask_;
+  cv::Mat gray_, scaled_, img_, mask_, allowed_;
   std::vector<cv::Mat> pyr_prev_, pyr_cur_;
   std::vector<TrackedPoint> points_;
   long next_id_ = 1;
   FrontEndStats stats_;
+  FrontEndTimes times_;
   // scratch reused between frames
   std::vector<cv::Point2f> p0_, p1_, pb_;
   std::vector<uchar> st1_, st2_;

@@ -39,6 +39,14 @@ struct VisualStatistics {
   long updates = 0, update_rows = 0;
 };
 
+/// Wall time of one camera frame's stages (s): what `profile_stages` collects for the whole-run
+/// benchmark (docs/performance.md).  `update` is the MSCKF side without the refiners (keyframe
+/// decision, triangulation, Jacobians, EKF update, marginalization); `total` spans the whole
+/// onMeasurement, so total minus the sum of the stages is the plugin's bookkeeping.
+struct FrameStageTimes {
+  double decode = 0, clahe = 0, pyramid = 0, track = 0, ransac = 0, detect = 0, update = 0, enhancer = 0, total = 0;
+};
+
 class VisualMsckf final : public Plugin {
  public:
   PluginInfo info() const override;
@@ -54,6 +62,8 @@ class VisualMsckf final : public Plugin {
 
   const FeatureDatabase& database() const { return db_; }
   const VisualStatistics& statistics() const { return stats_; }
+  /// One entry per frame when `profile_stages` is on.
+  const std::vector<FrameStageTimes>& stageTimes() const { return stage_times_; }
 
  private:
   enum class Input { Auto, Camera, Features };
@@ -78,6 +88,7 @@ class VisualMsckf final : public Plugin {
   double ext_sigma_rot_ = 0.01, ext_sigma_pos_ = 0.01;
   double max_speed_ = 10.0, max_position_std_ = 100.0;
   std::string save_tracks_dir_;
+  bool profile_stages_ = false;
   Compression compression_ = Compression::Information;
   MsckfUpdateBuilder::Options update_opt_;
   TriangulationOptions tri_opt_;
@@ -99,6 +110,8 @@ class VisualMsckf final : public Plugin {
   bool tracks_dir_ready_ = false;
   long saved_frames_ = 0;
   VisualStatistics stats_;
+  std::vector<FrameStageTimes> stage_times_;
+  double enhancer_seconds_ = 0.0;  ///< time in the refiners during the current frame
 };
 
 }  // namespace dvio::visual

@@ -1,0 +1,317 @@
+// Whole-run benchmark of the image path (issue 16; docs/performance.md "Image path, whole runs").
+//
+// Renders the icewater scenario once into a dataset folder of PNG images (reused by later runs),
+// then runs case 1 and case 8 on it from disk, as `dvio run` does (PNG decode included), on one
+// core and on two.  Each run is a child process (this program with --child) pinned to its cores,
+// so that its peak RSS is its own and the OpenCV thread pool matches the core count; the best
+// (smallest wall time) of --repeat runs is reported.  The child turns on the visual plugin's
+// `profile_stages`, which times every frame's stages; the table gives their median, 95th
+// percentile and mean, and checks that the means add up to the whole run's wall time per frame.
+// `--features-table` adds case 8 in features mode at 100, 150 and 250 tracked features per frame
+// (15 clones, one core): the per-frame cost of the estimator alone, for comparisons at a fixed load.
+#include <fmt/format.h>
+#include <sched.h>
+#include <spawn.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "dvio/error.hpp"
+#include "dvio/eval/evaluate.hpp"
+#include "dvio/runtime/config.hpp"
+#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/runtime/estimator.hpp"
+#include "dvio/sim/scenario.hpp"
+#include "dvio/sim/simulator.hpp"
+
+extern char** environ;
+
+namespace fs = std::filesystem;
+using namespace dvio;
+
+namespace {
+
+const char* const kStages[] = {"decode", "clahe", "pyramid", "track", "ransac", "detect", "update", "enhancer"};
+
+/// Pins this process to `cores` CPUs (CPU 0 first, as `taskset -c 0`) and sizes OpenCV's pool.
+void pinToCores(int cores) {
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  if (sched_getaffinity(0, sizeof allowed, &allowed) != 0) throw std::runtime_error("sched_getaffinity failed");
+  cpu_set_t use;
+  CPU_ZERO(&use);
+  int n = 0;
+  for (int c = 0; c < CPU_SETSIZE && n < cores; ++c)
+    if (CPU_ISSET(c, &allowed)) {
+      CPU_SET(c, &use);
+      ++n;
+    }
+  if (n < cores) throw std::runtime_error(fmt::format("only {} CPUs available, {} asked for", n, cores));
+  if (sched_setaffinity(0, sizeof use, &use) != 0) throw std::runtime_error("sched_setaffinity failed");
+  cv::setNumThreads(cores);
+}
+
+std::string scenarioDir() { return std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"; }
+
+/// The rendered dataset: generated on first use, then reused (a marker file says it is complete).
+void ensureRenderedDataset(const std::string& dir, int duration, int jobs) {
+  const fs::path marker = fs::path(dir) / ".bench_image_run_complete";
+  const std::string stamp = fmt::format("icewater seed=1 duration={} camera=render\n", duration);
+  {
+    std::ifstream in(marker);
+    std::stringstream got;
+    got << in.rdbuf();
+    if (in && got.str() == stamp) return;
+  }
+  std::cerr << fmt::format("rendering the {} s icewater scenario into {} (once) ...\n", duration, dir);
+  const auto t0 = std::chrono::steady_clock::now();
+  fs::remove(marker);
+  const sim::Simulator simulator(sim::loadScenario(
+      sim::resolveScenario("icewater", {scenarioDir()}),
+      {"seed=1", "duration=" + std::to_string(duration), "camera.mode=render"}));
+  sim::GenerateOptions go;
+  go.image_paths = true;
+  const Dataset ds = simulator.generate(go);
+  fs::create_directories(dir);
+  DatasetWriteOptions o;
+  o.write_images = true;
+  o.jobs = jobs;
+  writeDatasetDirectory(ds, dir, o);
+  std::ofstream(marker) << stamp;
+  std::cerr << fmt::format("  done in {:.1f} s\n",
+                           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+}
+
+// ---- child: one run, results as "key value" lines on stdout --------------------------------------
+
+int child(const std::string& config, const std::string& data, int cores, const std::vector<std::string>& sets,
+          double target_features, int duration) {
+  pinToCores(cores);
+  std::vector<std::string> overrides = {"output.trajectory=~", "output.covariance=~",
+                                        "plugins.visual_msckf.profile_stages=true"};
+  overrides.insert(overrides.end(), sets.begin(), sets.end());
+  const RunConfig cfg = loadRunConfig(std::string(DVIO_SOURCE_DIR) + "/configs/" + config + ".yaml", overrides);
+  std::optional<Dataset> mem;
+  if (target_features > 0.0) {
+    // Features mode at a fixed load: scale the landmark density so that the camera sees
+    // `target_features` per frame on average (measured on a 20 s pilot with the default density).
+    const auto gen = [](double duration, double density) {
+      std::map<std::string, std::string> q = {{"seed", "1"}, {"duration", fmt::format("{}", duration)}, {"camera", "features"}};
+      if (density > 0.0) q["camera.landmark_density"] = fmt::format("{:.6g}", density);
+      return sim::syntheticDataset("icewater", q, {scenarioDir()});
+    };
+    const double base_density = 6.0;  // configs/scenarios/icewater.yaml
+    const Dataset pilot = gen(20.0, base_density);
+    double seen = 0.0, frames = 0.0;
+    for (const auto& m : pilot.streams.at(mtype::kFeatures)) {
+      seen += static_cast<double>(static_cast<const FeatureFrame&>(*m).observations.size());
+      frames += 1.0;
+    }
+    mem = gen(duration, base_density * target_features / std::max(1.0, seen / std::max(1.0, frames)));
+  }
+  StderrLogger log(LogLevel::Warn);
+  const auto t0 = std::chrono::steady_clock::now();
+  Estimator est(cfg, log);
+  if (mem) {
+    est.open(std::move(*mem));
+  } else {
+    est.open(data);
+  }
+  const RunSummary s = est.run();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const Dataset& ds = est.dataset();
+  const double data_s = ds.imu.back().t - ds.imu.front().t;
+  std::cout << fmt::format("ok {}\nwall_s {:.6f}\ndata_s {:.6f}\n", s.ok ? 1 : 0, wall, data_s);
+  if (!s.ok) std::cout << fmt::format("failure {:.2f} s: {}\n", s.fail_time, s.failure);
+  for (const auto& [k, v] : s.report) std::cout << fmt::format("{} {:.9g}\n", k, v);
+  if (!ds.groundtruth.empty() && s.trajectory.size() > 2) {
+    const eval::EvalResult r = eval::evaluate(ds.groundtruth, s.trajectory);
+    std::cout << fmt::format("xy_rmse {:.6f}\nplanar_rmse {:.6f}\n", r.xy_paper, r.rmse_planar);
+  }
+  return 0;
+}
+
+// ---- parent --------------------------------------------------------------------------------------
+
+struct RunResult {
+  std::map<std::string, double> v;
+  std::string failure;
+  double peak_rss_mb = 0.0;
+  double get(const std::string& k) const {
+    const auto it = v.find(k);
+    return it == v.end() ? std::nan("") : it->second;
+  }
+};
+
+RunResult spawnChild(const std::vector<std::string>& args) {
+  int fd[2];
+  if (pipe(fd) != 0) throw std::runtime_error("pipe failed");
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, fd[1], STDOUT_FILENO);
+  posix_spawn_file_actions_addclose(&fa, fd[0]);
+  std::vector<std::string> all = {"/proc/self/exe", "--child"};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (auto& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  close(fd[1]);
+  if (rc != 0) throw std::runtime_error("posix_spawn failed");
+  std::string out;
+  char buf[4096];
+  for (ssize_t n; (n = read(fd[0], buf, sizeof buf)) > 0;) out.append(buf, static_cast<size_t>(n));
+  close(fd[0]);
+  int status = 0;
+  rusage ru{};
+  wait4(pid, &status, 0, &ru);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw std::runtime_error("the benchmark child failed: " + fmt::format("{}", fmt::join(args, " ")));
+  RunResult r;
+  r.peak_rss_mb = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  std::istringstream in(out);
+  for (std::string line; std::getline(in, line);) {
+    const size_t sp = line.find(' ');
+    if (sp == std::string::npos) continue;
+    const std::string k = line.substr(0, sp), val = line.substr(sp + 1);
+    if (k == "failure") {
+      r.failure = val;
+      continue;
+    }
+    try {
+      r.v[k] = std::stod(val);
+    } catch (const std::exception&) {
+    }
+  }
+  return r;
+}
+
+/// The best (smallest wall time) of `repeat` runs.
+RunResult best(const std::vector<std::string>& args, int repeat) {
+  std::optional<RunResult> b;
+  for (int i = 0; i < repeat; ++i) {
+    RunResult r = spawnChild(args);
+    if (!b || r.get("wall_s") < b->get("wall_s")) b = std::move(r);
+  }
+  return *b;
+}
+
+std::string stageKey(const std::string& stage, const char* what) {
+  return fmt::format("visual_msckf.stage_{}_{}_ms", stage, what);
+}
+
+void printRun(const std::string& label, const RunResult& r) {
+  const double frames = r.get("visual_msckf.frames");
+  const double per_frame = 1e3 * r.get("wall_s") / frames;
+  std::cout << fmt::format("\n{}: {}, {:.1f} s of data in {:.2f} s wall = {:.2f}x real time; {:.0f} frames, "
+                           "{:.3f} ms per frame all-in; XY RMSE {:.4f} m (planar {:.4f} m); peak RSS {:.0f} MB\n",
+                           label, r.get("ok") == 1.0 ? "ok" : "FAILED (" + r.failure + ")", r.get("data_s"),
+                           r.get("wall_s"), r.get("data_s") / r.get("wall_s"), frames, per_frame, r.get("xy_rmse"),
+                           r.get("planar_rmse"), r.peak_rss_mb);
+  std::cout << fmt::format("  {:<10} {:>9} {:>9} {:>9}\n", "stage", "median", "p95", "mean");
+  double sum = 0.0;
+  for (const char* st : kStages) {
+    sum += r.get(stageKey(st, "mean"));
+    std::cout << fmt::format("  {:<10} {:>9.3f} {:>9.3f} {:>9.3f}\n", st, r.get(stageKey(st, "median")),
+                             r.get(stageKey(st, "p95")), r.get(stageKey(st, "mean")));
+  }
+  std::cout << fmt::format("  {:<10} {:>9.3f} {:>9.3f} {:>9.3f}   (the visual plugin's whole frame)\n", "frame",
+                           r.get(stageKey("total", "median")), r.get(stageKey("total", "p95")),
+                           r.get(stageKey("total", "mean")));
+  std::cout << fmt::format("  stages sum to {:.3f} ms = {:.1f} % of the {:.3f} ms per frame all-in (ms)\n", sum,
+                           100.0 * sum / per_frame, per_frame);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Whole-run benchmark of the image path (docs/performance.md)."};
+  std::string data = std::string(DVIO_BENCH_TMP) + "/image_run/icewater_render";
+  int duration = 150, repeat = 3;
+  std::vector<std::string> cases = {"case01", "case08"};
+  std::vector<int> core_counts = {1, 2};
+  bool features_table = false, no_render = false;
+  std::vector<std::string> sets;
+  // child mode
+  bool is_child = false;
+  std::string child_config;
+  int child_cores = 1;
+  double child_features = 0.0;
+  app.add_option("--data", data, "rendered dataset folder (generated there when missing)");
+  app.add_option("--duration", duration, "seconds of the icewater scenario to render (>= 120)")->check(CLI::Range(120, 1200));
+  app.add_option("--repeat", repeat, "runs per configuration; the fastest is reported")->check(CLI::Range(1, 50));
+  app.add_option("--cases", cases, "configs/<case>.yaml to run on the rendered data");
+  app.add_option("--cores", core_counts, "core counts to run on")->check(CLI::Range(1, 64));
+  app.add_option("--set", sets, "extra config overrides for every run (key=value)");
+  app.add_flag("--features-table", features_table, "also case 8 in features mode at 100/150/250 features, one core");
+  app.add_flag("--no-render-runs", no_render, "skip the runs on rendered images (with --features-table)");
+  app.add_flag("--child", is_child, "internal: one run")->group("");
+  app.add_option("--config", child_config)->group("");
+  app.add_option("--child-cores", child_cores)->group("");
+  app.add_option("--child-features", child_features)->group("");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    if (is_child) return child(child_config, data, child_cores, sets, child_features, duration);
+
+    std::vector<std::string> common;
+    for (const auto& s : sets) {
+      common.push_back("--set");
+      common.push_back(s);
+    }
+    if (!no_render) {
+      ensureRenderedDataset(data, duration, 2);
+      std::cout << fmt::format("image path, whole runs: {} ({} s of icewater seed 1, rendered 808x620 PNG); "
+                               "best of {} runs each; times in ms\n",
+                               data, duration, repeat);
+      for (const auto& c : cases)
+        for (int cores : core_counts) {
+          std::vector<std::string> args = {"--config", c, "--data", data, "--child-cores", std::to_string(cores)};
+          args.insert(args.end(), common.begin(), common.end());
+          printRun(fmt::format("{} on {} core{}", c, cores, cores > 1 ? "s" : ""), best(args, repeat));
+        }
+    }
+    if (features_table) {
+      std::cout << fmt::format("\ncase08 in features mode ({} s of icewater seed 1, 15 clones, one core, best of {}); "
+                               "ms per frame\n",
+                               duration, repeat);
+      std::cout << fmt::format("  {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}\n", "features", "measured", "median",
+                               "p95", "mean", "all-in", "RTF");
+      for (int n : {100, 150, 250}) {
+        std::vector<std::string> args = {"--config", "case08", "--duration", std::to_string(duration), "--child-cores", "1",
+                                         "--child-features", std::to_string(n), "--set",
+                                         "plugins.visual_msckf.max_clones=15"};
+        args.insert(args.end(), common.begin(), common.end());
+        const RunResult r = best(args, repeat);
+        const double frames = r.get("visual_msckf.frames");
+        std::cout << fmt::format("  {:>8} {:>9.1f} {:>9.3f} {:>9.3f} {:>9.3f} {:>10.3f} {:>8.1f}{}\n", n,
+                                 r.get("visual_msckf.features_per_frame"), r.get(stageKey("total", "median")),
+                                 r.get(stageKey("total", "p95")), r.get(stageKey("total", "mean")),
+                                 1e3 * r.get("wall_s") / frames, r.get("data_s") / r.get("wall_s"),
+                                 r.get("ok") == 1.0 ? "" : "  FAILED (" + r.failure + ")");
+      }
+    }
+  } catch (const InputError& e) {
+    std::cerr << "bench_image_run: " << e.what() << "\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "bench_image_run: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
