@@ -51,6 +51,7 @@ struct SimOptions {
   std::uint64_t seed = 1;
   double duration = 0.0;
   int jobs = 1;
+  int png_compression = 3;
 };
 
 }  // namespace
@@ -79,6 +80,9 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--set", o->sets,
                   "Override a scenario key: key.path=value (repeatable), e.g. --set dvl.time_offset=-10");
   sub->add_option("--jobs,-j", o->jobs, "Threads rendering images (render mode)")->check(CLI::Range(1, 256));
+  sub->add_option("--png-compression", o->png_compression,
+                  "zlib level of the PNG images, 0 (stored: twice the size, ~10x faster to decode) to 9")
+      ->check(CLI::Range(0, 9));
   sub->add_flag("--quiet,-q", g.quiet, "No progress and no summary");
 
   Command c;
@@ -115,6 +119,7 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g) {
     DatasetWriteOptions wo;
     wo.write_images = render;
     wo.jobs = o->jobs;
+    wo.png_compression = o->png_compression;
     wo.progress = bar("rendering images");
     writeDatasetDirectory(ds, o->out, wo);
 

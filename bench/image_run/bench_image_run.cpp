@@ -37,6 +37,8 @@
 #include "dvio/runtime/estimator.hpp"
 #include "dvio/sim/scenario.hpp"
 #include "dvio/sim/simulator.hpp"
+#include "dvio/camera_frame.hpp"
+#include "visual_msckf/klt_front_end.hpp"
 
 extern char** environ;
 
@@ -68,9 +70,10 @@ void pinToCores(int cores) {
 std::string scenarioDir() { return std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"; }
 
 /// The rendered dataset: generated on first use, then reused (a marker file says it is complete).
-void ensureRenderedDataset(const std::string& dir, int duration, int jobs) {
+void ensureRenderedDataset(const std::string& dir, int duration, int jobs, int png_compression) {
   const fs::path marker = fs::path(dir) / ".bench_image_run_complete";
-  const std::string stamp = fmt::format("icewater seed=1 duration={} camera=render\n", duration);
+  const std::string stamp =
+      fmt::format("icewater seed=1 duration={} camera=render png_compression={}\n", duration, png_compression);
   {
     std::ifstream in(marker);
     std::stringstream got;
@@ -90,6 +93,7 @@ void ensureRenderedDataset(const std::string& dir, int duration, int jobs) {
   DatasetWriteOptions o;
   o.write_images = true;
   o.jobs = jobs;
+  o.png_compression = png_compression;
   writeDatasetDirectory(ds, dir, o);
   std::ofstream(marker) << stamp;
   std::cerr << fmt::format("  done in {:.1f} s\n",
@@ -142,6 +146,48 @@ int child(const std::string& config, const std::string& data, int cores, const s
     const eval::EvalResult r = eval::evaluate(ds.groundtruth, s.trajectory);
     std::cout << fmt::format("xy_rmse {:.6f}\nplanar_rmse {:.6f}\n", r.xy_paper, r.rmse_planar);
   }
+  return 0;
+}
+
+// ---- front end alone on the first frames (for callgrind: per-lever instruction counts) -----------
+
+int frontEndOnly(const std::string& data, int frames, const std::vector<std::string>& fe_sets) {
+  pinToCores(1);
+  visual::FrontEndOptions o;
+  for (const std::string& kv : fe_sets) {
+    const size_t eq = kv.find('=');
+    const std::string k = kv.substr(0, eq);
+    const double v = eq == std::string::npos ? std::nan("") : std::stod(kv.substr(eq + 1));
+    if (k == "fb_levels") o.fb_levels = static_cast<int>(v);
+    else if (k == "klt_iterations") o.klt_iterations = static_cast<int>(v);
+    else if (k == "detect_min_missing") o.detect_min_missing = static_cast<int>(v);
+    else if (k == "clahe") o.clahe = v != 0.0;
+    else throw UsageError("--fe: unknown key '" + k + "' (fb_levels, klt_iterations, detect_min_missing, clahe)");
+  }
+  const Dataset ds = readDatasetDirectory(data);
+  visual::KltFrontEnd fe(ds.meta.camera, o);
+  const auto& cams = ds.streams.at(mtype::kCamera);
+  double t[6] = {0, 0, 0, 0, 0, 0};
+  double checksum = 0.0;
+  long tracked = 0;
+  const int n = std::min<int>(frames, static_cast<int>(cams.size()));
+  for (int i = 0; i < n; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const cv::Mat img = static_cast<const CameraFrame&>(*cams[static_cast<size_t>(i)]).image();
+    t[0] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (const auto& p : fe.process(img)) checksum += p.px.x + 1e-3 * p.px.y;
+    tracked += static_cast<long>(fe.points().size());
+    const visual::FrontEndTimes& ft = fe.lastTimes();
+    t[1] += ft.clahe;
+    t[2] += ft.pyramid;
+    t[3] += ft.track;
+    t[4] += ft.ransac;
+    t[5] += ft.detect;
+  }
+  std::cout << fmt::format("front end on {} frames: {:.1f} features per frame, checksum {:.6f}\n", n,
+                           static_cast<double>(tracked) / n, checksum);
+  const char* names[] = {"decode", "clahe", "pyramid", "track", "ransac", "detect"};
+  for (int k = 0; k < 6; ++k) std::cout << fmt::format("  {:<8} {:8.3f} ms per frame\n", names[k], 1e3 * t[k] / n);
   return 0;
 }
 
@@ -242,11 +288,13 @@ void printRun(const std::string& label, const RunResult& r) {
 
 int main(int argc, char** argv) {
   CLI::App app{"Whole-run benchmark of the image path (docs/performance.md)."};
-  std::string data = std::string(DVIO_BENCH_TMP) + "/image_run/icewater_render";
-  int duration = 150, repeat = 3;
+  std::string data;
+  int duration = 120, repeat = 3, png_compression = 0;
   std::vector<std::string> cases = {"case01", "case08"};
   std::vector<int> core_counts = {1, 2};
   bool features_table = false, no_render = false;
+  int front_end_frames = 0;
+  std::vector<std::string> fe_sets;
   std::vector<std::string> sets;
   // child mode
   bool is_child = false;
@@ -255,18 +303,29 @@ int main(int argc, char** argv) {
   double child_features = 0.0;
   app.add_option("--data", data, "rendered dataset folder (generated there when missing)");
   app.add_option("--duration", duration, "seconds of the icewater scenario to render (>= 120)")->check(CLI::Range(120, 1200));
+  app.add_option("--png-compression", png_compression, "zlib level of the rendered PNGs (0: stored)")
+      ->check(CLI::Range(0, 9));
   app.add_option("--repeat", repeat, "runs per configuration; the fastest is reported")->check(CLI::Range(1, 50));
   app.add_option("--cases", cases, "configs/<case>.yaml to run on the rendered data");
   app.add_option("--cores", core_counts, "core counts to run on")->check(CLI::Range(1, 64));
   app.add_option("--set", sets, "extra config overrides for every run (key=value)");
   app.add_flag("--features-table", features_table, "also case 8 in features mode at 100/150/250 features, one core");
   app.add_flag("--no-render-runs", no_render, "skip the runs on rendered images (with --features-table)");
+  app.add_option("--front-end", front_end_frames,
+                 "only decode + front end on the first N frames, one thread (for callgrind)")->check(CLI::Range(1, 1000000));
+  app.add_option("--fe", fe_sets, "front-end option for --front-end (key=value)");
   app.add_flag("--child", is_child, "internal: one run")->group("");
   app.add_option("--config", child_config)->group("");
   app.add_option("--child-cores", child_cores)->group("");
   app.add_option("--child-features", child_features)->group("");
   CLI11_PARSE(app, argc, argv);
   try {
+    if (data.empty())
+      data = fmt::format("{}/image_run/icewater_render_{}s_png{}", DVIO_BENCH_TMP, duration, png_compression);
+    if (front_end_frames > 0) {
+      ensureRenderedDataset(data, duration, 2, png_compression);
+      return frontEndOnly(data, front_end_frames, fe_sets);
+    }
     if (is_child) return child(child_config, data, child_cores, sets, child_features, duration);
 
     std::vector<std::string> common;
@@ -275,10 +334,10 @@ int main(int argc, char** argv) {
       common.push_back(s);
     }
     if (!no_render) {
-      ensureRenderedDataset(data, duration, 2);
-      std::cout << fmt::format("image path, whole runs: {} ({} s of icewater seed 1, rendered 808x620 PNG); "
+      ensureRenderedDataset(data, duration, 2, png_compression);
+      std::cout << fmt::format("image path, whole runs: {} ({} s of icewater seed 1, rendered 808x620 PNG, zlib level {}); "
                                "best of {} runs each; times in ms\n",
-                               data, duration, repeat);
+                               data, duration, png_compression, repeat);
       for (const auto& c : cases)
         for (int cores : core_counts) {
           std::vector<std::string> args = {"--config", c, "--data", data, "--child-cores", std::to_string(cores)};
@@ -306,6 +365,9 @@ int main(int argc, char** argv) {
                                  r.get("ok") == 1.0 ? "" : "  FAILED (" + r.failure + ")");
       }
     }
+  } catch (const UsageError& e) {
+    std::cerr << "bench_image_run: " << e.what() << "\n";
+    return 2;
   } catch (const InputError& e) {
     std::cerr << "bench_image_run: " << e.what() << "\n";
     return 1;

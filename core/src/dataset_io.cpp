@@ -598,7 +598,7 @@ void writeDatasetDirectory(const Dataset& ds, const std::string& dir, const Data
     std::atomic<size_t> next{0}, done{0};
     std::mutex err_mutex;
     std::string error;
-    const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, 3};
+    const std::vector<int> png = {cv::IMWRITE_PNG_COMPRESSION, std::clamp(opt.png_compression, 0, 9)};
     auto worker = [&]() {
       while (true) {
         const size_t i = next++;

@@ -98,7 +98,8 @@ const std::vector<TrackedPoint>& KltFrontEnd::process(const cv::Mat& image) {
                              cv::OPTFLOW_USE_INITIAL_FLOW);
     // Forward-backward check: track back and require landing near the start.
     pb_ = p0_;
-    cv::calcOpticalFlowPyrLK(pyr_cur_, pyr_prev_, p1_, pb_, st2_, err_, win, opt_.klt_levels, crit,
+    const int fb_levels = opt_.fb_levels < 0 ? opt_.klt_levels : std::min(opt_.fb_levels, opt_.klt_levels);
+    cv::calcOpticalFlowPyrLK(pyr_cur_, pyr_prev_, p1_, pb_, st2_, err_, win, fb_levels, crit,
                              cv::OPTFLOW_USE_INITIAL_FLOW);
     std::vector<int> idx;
     idx.reserve(n);

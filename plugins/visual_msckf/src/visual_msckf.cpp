@@ -81,6 +81,7 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.add("klt_iterations", 10, "", "KLT iterations per level");
   s.add("klt_epsilon", 0.01, "px", "KLT convergence threshold");
   s.add("fb_threshold_px", 1.0, "px", "forward-backward check: largest distance back to the start");
+  s.add("fb_levels", -1, "", "pyramid levels above the base of the backward track (-1: klt_levels)");
   s.add("ransac_threshold_px", 1.0, "px", "fundamental-matrix RANSAC threshold");
   s.add("ransac_confidence", 0.999, "", "fundamental-matrix RANSAC confidence");
 }
@@ -129,6 +130,7 @@ void VisualMsckf::configure(const Params& p, Kernel& kernel) {
   fe_opt_.klt_iterations = p.atLeast("klt_iterations", 1);
   fe_opt_.klt_epsilon = p.positive("klt_epsilon");
   fe_opt_.fb_threshold_px = p.positive("fb_threshold_px");
+  fe_opt_.fb_levels = p.atLeast("fb_levels", -1);
   fe_opt_.ransac_threshold_px = p.positive("ransac_threshold_px");
   fe_opt_.ransac_confidence = p.fraction("ransac_confidence");
   triangulator_ = Triangulator(tri_opt_);

@@ -37,6 +37,10 @@ struct FrontEndOptions {
   int klt_iterations = 10;
   double klt_epsilon = 0.01;
   double fb_threshold_px = 1.0;   ///< forward-backward: max distance back to the start, px
+  /// Pyramid levels above the base of the backward track (-1: klt_levels).  It starts at the
+  /// forward track's origin, so for a track that passes the check the answer is within
+  /// fb_threshold_px of the start and the coarse levels add little.
+  int fb_levels = -1;
   double ransac_threshold_px = 1.0;  ///< epipolar distance, px (converted with the focal length)
   double ransac_confidence = 0.999;
 };

@@ -31,6 +31,9 @@ struct DatasetWriteOptions {
   /// (what `dvio sim --camera render` uses; the frames are rendered lazily, one at a time).
   bool write_images = false;
   int jobs = 1;                           ///< threads rendering and saving images
+  /// zlib level of the PNG images, 0 (stored: about twice the size of level 3, but ~10x faster to
+  /// decode; what the image benchmark uses, docs/performance.md) to 9.
+  int png_compression = 3;
   std::function<void(double)> progress;   ///< fraction of the images written (0..1)
 };
 void writeDatasetDirectory(const Dataset& ds, const std::string& dir, const DatasetWriteOptions& options);
