@@ -18,6 +18,7 @@ option(DVIO_WERROR "Treat compiler warnings as errors (CI)" OFF)
 option(DVIO_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(DVIO_BUILD_TESTS "Build the test suite" ON)
 option(DVIO_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+option(DVIO_FUZZ "Build fuzz/ as libFuzzer targets (clang; docs/reliability.md)" OFF)
 
 include(GNUInstallDirs)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -51,6 +52,13 @@ if(DVIO_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+if(DVIO_FUZZ)
+  # Coverage instrumentation everywhere, the libFuzzer driver only in the fuzz programs.
+  add_compile_options(-fsanitize=address,undefined,fuzzer-no-link -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # Build-tree layout: plugins land in one folder the host searches.
 set(DVIO_BUILD_PLUGIN_DIR ${CMAKE_BINARY_DIR}/plugins)
 set(DVIO_INSTALL_PLUGIN_DIR ${CMAKE_INSTALL_LIBDIR}/dvio/plugins)
@@ -76,6 +84,9 @@ if(DVIO_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   dvio_subdir(tests)
+endif()
+if(DVIO_BUILD_TESTS OR DVIO_FUZZ)
+  dvio_subdir(fuzz)
 endif()
 if(DVIO_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -3,7 +3,11 @@
 set -euo pipefail
 PKGS=(g++ cmake ninja-build pkg-config
       libeigen3-dev libopencv-dev libyaml-cpp-dev libboost-dev libboost-math-dev
-      libfmt-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev)
+      libfmt-dev libcli11-dev libgtest-dev libgmock-dev libbenchmark-dev
+      # the real single-node Slurm test of `dvio sweep --emit slurm` (tests/matrix)
+      slurm-wlm munge
+      # libFuzzer targets (fuzz/, run for a bounded time by .ci/run)
+      clang-14 libfuzzer-14-dev libclang-rt-14-dev)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

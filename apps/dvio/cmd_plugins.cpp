@@ -55,11 +55,16 @@ Command addPluginsCommand(CLI::App& app, GlobalOptions& g) {
       p->declare(schema);
       std::cout << fmt::format("{} {} — {}\n  roles: {}\n  library: {}\n\n", info.name, info.version, info.description,
                                rolesText(info.roles), loader.locate(*describe));
-      std::cout << fmt::format("  {:<24} {:<13} {:<18} {:<10} {}\n", "parameter", "type", "default", "unit", "meaning");
-      for (const auto& s : schema.specs())
-        std::cout << fmt::format("  {:<24} {:<13} {:<18} {:<10} {}\n", s.name, toString(s.type),
+      std::cout << fmt::format("  {:<24} {:<13} {:<18} {:<10} {:<20} {}\n", "parameter", "type", "default", "unit",
+                               "range", "meaning");
+      for (const auto& s : schema.specs()) {
+        std::string range = rangeText(s);
+        if (!s.unit.empty() && range.size() > s.unit.size()) range.resize(range.size() - s.unit.size() - 1);
+        std::cout << fmt::format("  {:<24} {:<13} {:<18} {:<10} {:<20} {}\n", s.name, toString(s.type),
                                  s.default_value ? valueText(*s.default_value) : "(required)", s.unit.empty() ? "-" : s.unit,
+                                 range.empty() ? "-" : range,
                                  s.doc + (s.choices.empty() ? "" : " [" + valueText(s.choices) + "]"));
+      }
       return 0;
     }
     const auto libs = loader.discover();

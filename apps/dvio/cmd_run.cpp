@@ -17,11 +17,34 @@
 
 namespace dvio::app {
 
+RunOutputs resolveRunOutputs(const std::string& out, const std::string& cov, const std::string& cfg_trajectory,
+                             const std::string& cfg_covariance) {
+  RunOutputs r;
+  r.trajectory = !out.empty() ? out : cfg_trajectory;
+  if (!cov.empty()) {
+    r.covariance = cov;
+  } else if (!out.empty() && !cfg_covariance.empty() &&
+             !(std::filesystem::exists(out) && !std::filesystem::is_regular_file(out))) {
+    // The config asks for a covariance file; with --out it goes beside the trajectory, named after
+    // it (issue 13.8: never into the working directory when --out points elsewhere).  A device
+    // (--out /dev/stdout) has no "beside": then only --cov writes a covariance.
+    std::filesystem::path p(out);
+    const std::string stem = p.extension() == ".tum" ? p.stem().string() : p.filename().string();
+    r.covariance = (p.parent_path() / (stem + ".cov.csv")).string();
+  } else {
+    r.covariance = cfg_covariance;
+  }
+  if (!r.trajectory.empty() && r.trajectory == r.covariance)
+    throw UsageError(fmt::format("--cov {}: the same file as the trajectory.", r.covariance));
+  return r;
+}
+
 namespace {
 struct RunOptions {
   std::string config, data, out, cov, save_tracks, json;
   std::vector<std::string> sets;
   bool no_eval = false;
+  bool strict = false;
   double align_window = 90.0;
   std::string align = "se3";
   std::string nees_frame = "initial";
@@ -46,6 +69,8 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
                   "(the ATE alignment)")
       ->check(CLI::IsMember({"initial", "alignment"}));
   sub->add_flag("--no-eval", o->no_eval, "Do not print the ATE table");
+  sub->add_flag("--strict", o->strict,
+                "Exit 1 when the run ends 'ok, with warnings' (an update plugin far from a consistent filter)");
   sub->add_flag("--quiet,-q", g.quiet, "Only warnings and errors");
   sub->add_option("--log-level", g.log_level, "debug, info, warn, error, off");
 
@@ -55,16 +80,30 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
     StderrLogger log(g.quiet ? LogLevel::Warn : parseLogLevel(g.log_level));
     RunConfig cfg = loadRunConfig(o->config, o->sets);
     if (!o->save_tracks.empty()) cfg.broadcast_params["save_tracks_dir"] = o->save_tracks;
-    const std::string traj = !o->out.empty() ? o->out : cfg.output.trajectory;
-    const std::string cov = !o->cov.empty() ? o->cov : cfg.output.covariance;
+    const RunOutputs paths = resolveRunOutputs(o->out, o->cov, cfg.output.trajectory, cfg.output.covariance);
+    const std::string& traj = paths.trajectory;
+    const std::string& cov = paths.covariance;
+    // Opened before the data is read: an unwritable path fails now, not after the run.  The
+    // poses are streamed into PATH.partial as the run goes and renamed at the end.
+    StreamedFile traj_file, cov_file, json_file;
+    if (!traj.empty()) traj_file = StreamedFile(traj, "trajectory file");
+    if (!cov.empty()) cov_file = StreamedFile(cov, "covariance file");
+    if (!o->json.empty()) json_file = StreamedFile(o->json, "JSON summary");
+    if (traj_file.isOpen()) traj_file.line("# t x y z qx qy qz qw", false);
+    if (cov_file.isOpen()) cov_file.line(covarianceHeader(), false);
 
     RunSummary sum;
     std::vector<StampedPose> gt;
     std::string source;
-    {
+    try {
       // The estimator (and with it every plugin library) lives only in this scope; nothing that a
       // plugin created escapes it.
       Estimator est(cfg, log);
+      est.setPoseSink([&](const StampedPose& p, const PoseCovariance& c) {
+        const std::string cl = cov_file.isOpen() ? covarianceLine(c) : std::string();
+        if (traj_file.isOpen()) traj_file.line(tumLine(p));
+        if (cov_file.isOpen()) cov_file.line(cl);
+      });
       est.open(o->data);
       source = est.dataset().source;
       gt = est.dataset().groundtruth;
@@ -76,9 +115,19 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
           std::fflush(stderr);
         }
       });
+      // A failed run (diverged) keeps its trajectory up to the failure under the final name: the
+      // run says so and exits 1 (docs/config.md).
+      if (traj_file.isOpen()) traj_file.finish();
+      if (cov_file.isOpen()) cov_file.finish();
+    } catch (...) {
+      for (StreamedFile* f : {&traj_file, &cov_file}) {
+        const std::string left = f->abandon();
+        if (!left.empty())
+          std::cerr << fmt::format("warning: run: the unfinished output is in {} ({} poses)\n", left, f->dataLines());
+      }
+      json_file.abandon();
+      throw;
     }
-    if (!traj.empty()) writeTum(traj, sum.trajectory);
-    if (!cov.empty()) writeCovarianceCsv(cov, sum.covariances);
 
     std::optional<eval::EvalResult> ate;
     if (!o->no_eval && !gt.empty() && sum.trajectory.size() > 2) {
@@ -93,9 +142,16 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
       }
     }
     std::cout << formatRunReport(o->config, source, traj, sum, ate ? &*ate : nullptr);
-    if (!o->json.empty()) writeRunJson(o->json, o->config, source, sum, ate ? &*ate : nullptr);
+    if (json_file.isOpen()) {
+      json_file.line(runJson(o->config, source, sum, ate ? &*ate : nullptr));
+      json_file.finish();
+    }
     if (!sum.ok) {
       std::cerr << fmt::format("dvio: {}: run failed at t = {:.2f} s: {}\n", o->config, sum.fail_time, sum.failure);
+      return 1;
+    }
+    if (o->strict && !healthWarnings(sum).empty()) {
+      std::cerr << fmt::format("dvio: {}: run ended 'ok, with warnings' and --strict is set.\n", o->config);
       return 1;
     }
     return 0;

@@ -38,6 +38,12 @@ int main(int argc, char** argv) {
   } catch (const dvio::UsageError& e) {
     std::cerr << "dvio: " << e.what() << "\n";
     return 2;
+  } catch (const dvio::InputError& e) {
+    // A value given with --set is command-line input: whatever is wrong with it (syntax, unknown
+    // key, type, range), the exit status is the usage one (docs/reliability.md).
+    const std::string m = e.what();
+    std::cerr << "dvio: " << m << "\n";
+    return m.rfind("--set ", 0) == 0 || m.rfind("command line (", 0) == 0 ? 2 : 1;
   } catch (const dvio::Error& e) {
     std::cerr << "dvio: " << e.what() << "\n";
     return 1;

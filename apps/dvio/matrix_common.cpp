@@ -290,6 +290,8 @@ RunRecord readRunJson(const std::string& path) {
     r.ok = j["ok"].as<bool>();
     r.fail_time = num(j["fail_time"]);
     if (j["failure"] && j["failure"].IsScalar()) r.failure = j["failure"].as<std::string>();
+    if (j["warnings"] && j["warnings"].IsSequence())
+      for (const auto& w : j["warnings"]) r.warnings.push_back(w.as<std::string>());
     r.wall_seconds = num(j["wall_seconds"]);
     r.end_time = num(j["end_time"]);
     const YAML::Node a = j["ate"];
@@ -349,6 +351,9 @@ RunVerdict judgeRun(int exit_code, int signal, bool timed_out, double timeout_s,
   if (!json.present) return fail("no run summary was written (run.json missing or unreadable)");
   v.ok = true;
   v.message = "ok";
+  // The run's health warnings (docs/reliability.md) are shown with the run in every report.
+  for (size_t i = 0; i < json.warnings.size(); ++i)
+    v.message += (i == 0 ? ", with warnings: " : "; ") + json.warnings[i];
   return v;
 }
 

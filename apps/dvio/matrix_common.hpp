@@ -108,6 +108,7 @@ struct RunRecord {
   std::string failure;
   double wall_seconds = std::numeric_limits<double>::quiet_NaN();
   double end_time = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::string> warnings;  ///< the run's health warnings ("ok, with warnings")
   bool has_ate = false;  ///< the "ate" block is present (the dataset had ground truth)
   double rmse_x = std::numeric_limits<double>::quiet_NaN(), rmse_y = rmse_x, xy_paper = rmse_x, rmse_planar = rmse_x,
          rmse_3d = rmse_x;

@@ -5,6 +5,9 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+
+#include "dvio/runtime/trajectory_io.hpp"
 
 #include "dvio/error.hpp"
 
@@ -12,11 +15,45 @@ namespace dvio::app {
 
 std::string fs_basename(const std::string& path) { return std::filesystem::path(path).filename().string(); }
 
+std::vector<std::string> healthWarnings(const RunSummary& sum) {
+  std::vector<std::string> w;
+  static const char* kCauses =
+      "likely causes: a wrong extrinsic (rotation or lever arm), a time offset, an axis sign, a scale factor, or a "
+      "noise figure set too small";
+  for (const auto& [who, u] : sum.updates) {
+    if (u.total() < kMinUpdatesForHealth) continue;
+    if (u.rejectionRate() > kMaxRejectionRate)
+      w.push_back(fmt::format("{}: {:.0f} % of its {} updates were rejected by the chi-square gate (a consistent filter "
+                              "rejects about 5 %); {}",
+                              who, 100.0 * u.rejectionRate(), u.total(), kCauses));
+    if (u.worst_window_nis > kMaxWindowNisPerDof)
+      w.push_back(fmt::format("{}: mean NIS {:.1f} per degree of freedom over its updates at t = {:.1f}..{:.1f} s "
+                              "(about 1 for a consistent filter, warning above {:g}); {}",
+                              who, u.worst_window_nis, u.worst_window_t0, u.worst_window_t1, kMaxWindowNisPerDof,
+                              kCauses));
+    if (u.lag_pairs >= kMinUpdatesForHealth && u.lag1Autocorrelation() > kMaxInnovationAutocorrelation &&
+        u.lag1Significance() > kMinAutocorrelationSigma)
+      w.push_back(fmt::format("{}: its innovations are correlated from one update to the next (lag-1 "
+                              "autocorrelation {:.2f} over {} pairs, {:.0f} sigma; about 0 for a consistent filter, "
+                              "warning above {:g}); likely causes: a time offset, a scale factor, a slowly wrong "
+                              "extrinsic, or a bias the filter does not model",
+                              who, u.lag1Autocorrelation(), u.lag_pairs, u.lag1Significance(),
+                              kMaxInnovationAutocorrelation));
+  }
+  return w;
+}
+
+std::string runStatus(const RunSummary& sum) {
+  if (!sum.ok) return fmt::format("failed at t = {:.2f} s: {}", sum.fail_time, sum.failure);
+  return healthWarnings(sum).empty() ? "ok" : "ok, with warnings";
+}
+
 std::string formatRunReport(const std::string& config, const std::string& source, const std::string& traj,
                             const RunSummary& sum, const eval::EvalResult* ate) {
   std::string s;
   s += fmt::format("dvio run {} on {}\n", config, source);
-  s += fmt::format("  status        : {}\n", sum.ok ? "ok" : fmt::format("failed at t = {:.2f} s: {}", sum.fail_time, sum.failure));
+  s += fmt::format("  status        : {}\n", runStatus(sum));
+  for (const auto& w : healthWarnings(sum)) s += fmt::format("  warning       : {}\n", w);
   if (!sum.init_method.empty()) s += fmt::format("  initialized   : t = {:.2f} s ({} method)\n", sum.init_time, sum.init_method);
   const double span = sum.end_time - sum.init_time;
   s += fmt::format("  data          : {:.1f} s in {:.2f} s wall ({:.0f}x real time)\n", span, sum.wall_seconds,
@@ -26,8 +63,11 @@ std::string formatRunReport(const std::string& config, const std::string& source
     s += fmt::format("  stream {:<22}: {} processed, {} late, {} before init, {} gaps\n", k, st.processed,
                      st.dropped_late, st.before_init, st.gaps);
   for (const auto& [k, u] : sum.updates)
-    s += fmt::format("  updates {:<21}: {} accepted, {} rejected by the chi-square gate{}\n", k, u.accepted, u.rejected,
-                     u.dof_sum > 0 ? fmt::format(" (mean chi2/dof {:.2f})", u.chi2_sum / u.dof_sum) : "");
+    s += fmt::format("  updates {:<21}: {} accepted, {} rejected by the chi-square gate ({:.1f} %){}{}{}\n", k,
+                     u.accepted, u.rejected, 100.0 * u.rejectionRate(),
+                     u.dof_sum > 0 ? fmt::format(", mean chi2/dof {:.2f} accepted", u.chi2_sum / u.dof_sum) : "",
+                     u.nis_dof > 0 ? fmt::format(", mean NIS/dof {:.2f} all", u.meanNisPerDof()) : "",
+                     u.lag_pairs > 0 ? fmt::format(", innovation autocorrelation {:.2f}", u.lag1Autocorrelation()) : "");
   for (const auto& [k, v] : sum.report) s += fmt::format("  {:<30}: {:.6g}\n", k, v);
   if (ate) {
     s += "\n";
@@ -36,10 +76,9 @@ std::string formatRunReport(const std::string& config, const std::string& source
   return s;
 }
 
-void writeRunJson(const std::string& path, const std::string& config, const std::string& source,
-                  const RunSummary& sum, const eval::EvalResult* ate) {
-  std::ofstream f(path);
-  if (!f) throw InputError(path + ": cannot write the JSON summary.");
+std::string runJson(const std::string& config, const std::string& source, const RunSummary& sum,
+                    const eval::EvalResult* ate) {
+  std::ostringstream f;
   auto esc = [](const std::string& x) {
     std::string o;
     for (char c : x) {
@@ -57,6 +96,25 @@ void writeRunJson(const std::string& path, const std::string& config, const std:
   f << fmt::format("  \"config\": \"{}\",\n  \"dataset\": \"{}\",\n", esc(config), esc(source));
   f << fmt::format("  \"ok\": {},\n  \"fail_time\": {},\n  \"failure\": \"{}\",\n", sum.ok ? "true" : "false",
                    num(sum.fail_time), esc(sum.failure));
+  f << fmt::format("  \"status\": \"{}\",\n  \"warnings\": [", esc(runStatus(sum)));
+  {
+    const auto w = healthWarnings(sum);
+    for (size_t i = 0; i < w.size(); ++i) f << (i ? ", " : "") << "\"" << esc(w[i]) << "\"";
+  }
+  f << "],\n  \"updates\": {";
+  {
+    bool first_u = true;
+    for (const auto& [k, u] : sum.updates) {
+      f << (first_u ? "" : ",")
+        << fmt::format("\n    \"{}\": {{\"accepted\": {}, \"rejected\": {}, \"rejection_rate\": {}, "
+                       "\"mean_nis_per_dof\": {}, \"worst_window_nis_per_dof\": {}, \"innovation_autocorrelation\": {}}}",
+                       esc(k), u.accepted, u.rejected, num(u.rejectionRate()), num(u.meanNisPerDof()),
+                       u.worst_window_nis >= 0 ? num(u.worst_window_nis) : std::string("null"),
+                       num(u.lag1Autocorrelation()));
+      first_u = false;
+    }
+  }
+  f << "\n  },\n";
   f << fmt::format("  \"init_method\": \"{}\",\n  \"init_time\": {},\n  \"end_time\": {},\n  \"wall_seconds\": {},\n",
                    esc(sum.init_method), num(sum.init_time), num(sum.end_time), num(sum.wall_seconds));
   f << "  \"report\": {";
@@ -65,7 +123,8 @@ void writeRunJson(const std::string& path, const std::string& config, const std:
     f << (first ? "" : ",") << fmt::format("\n    \"{}\": {}", esc(k), num(v));
     first = false;
   }
-  f << "\n  },\n  \"ate\": " << (ate ? eval::toJson(*ate) : std::string("null")) << "\n}\n";
+  f << "\n  },\n  \"ate\": " << (ate ? eval::toJson(*ate) : std::string("null")) << "\n}";
+  return f.str();
 }
 
 }  // namespace dvio::app

@@ -123,6 +123,11 @@ ConfigNode loadRecursive(const std::string& path, std::vector<std::string>& stac
     if (from.empty()) throw InputError(path + ": config file not found.");
     throw InputError(fmt::format("{}: included file '{}' not found.", from, path));
   }
+  // A device or FIFO (/dev/zero, /dev/stdin) would be read without end.
+  if (!fs::is_regular_file(canon)) {
+    if (from.empty()) throw InputError(path + ": the config is not a regular file.");
+    throw InputError(fmt::format("{}: included file '{}' is not a regular file.", from, path));
+  }
   ConfigNode node = fromYaml(parseYamlFile(canon.string()), canon.string());
   if (node.isNull()) {
     node.kind = ConfigNode::Kind::Map;
@@ -345,6 +350,30 @@ void checkKeys(const ConfigNode& map, const std::string& prefix, const std::vect
   }
 }
 
+std::string rangeText(const ParamSpec& spec) {
+  if (!spec.min && !spec.max) return {};
+  auto num = [](double v) { return Params::show(v); };
+  return fmt::format("[{}, {}]{}", spec.min ? num(*spec.min) : "-inf", spec.max ? num(*spec.max) : "inf",
+                     spec.unit.empty() ? "" : " " + spec.unit);
+}
+
+void checkRange(const ParamSpec& spec, const ParamValue& v, const ConfigNode& n, const std::string& key) {
+  if (!spec.min && !spec.max) return;
+  auto inside = [&](double x) { return (!spec.min || x >= *spec.min) && (!spec.max || x <= *spec.max); };
+  auto bad = [&](const std::string& what, double x) {
+    return InputError(fmt::format("{}: key '{}'{} is {} but must lie in {}.", n.where(), key, what, Params::show(x),
+                                  rangeText(spec)));
+  };
+  if (const auto* d = std::get_if<double>(&v)) {
+    if (!inside(*d)) throw bad("", *d);
+  } else if (const auto* i = std::get_if<std::int64_t>(&v)) {
+    if (!inside(static_cast<double>(*i))) throw bad("", static_cast<double>(*i));
+  } else if (const auto* l = std::get_if<std::vector<double>>(&v)) {
+    for (size_t k = 0; k < l->size(); ++k)
+      if (!inside((*l)[k])) throw bad(fmt::format(" element {}", k), (*l)[k]);
+  }
+}
+
 Params validateParams(const ParamSchema& schema, const ConfigNode* section, const std::string& prefix,
                       const std::string& instance, const ConfigNode& owner) {
   Params out(instance, prefix);
@@ -391,12 +420,65 @@ Params validateParams(const ParamSchema& schema, const ConfigNode* section, cons
       }
       case ParamType::StringList: v = asStringList(*n, key); break;
     }
+    checkRange(spec, v, *n, key);
     out.set(spec.name, v, true, n->where());
   }
   return out;
 }
 
 // ------------------------------------------------------------------ run configuration
+namespace {
+/// The kernel's own numeric keys, with their ranges (docs/config.md): the same check and message
+/// as a plugin parameter's.
+struct KernelKey {
+  const char* key;
+  double lo, hi;
+  const char* unit;
+};
+constexpr KernelKey kKernelKeys[] = {
+    {"imu.gyro_noise", 1e-9, 1.0, "rad/s/sqrt(Hz)"},
+    {"imu.accel_noise", 1e-9, 10.0, "m/s^2/sqrt(Hz)"},
+    {"imu.gyro_walk", 1e-12, 1.0, "rad/s^2/sqrt(Hz)"},
+    {"imu.accel_walk", 1e-12, 10.0, "m/s^3/sqrt(Hz)"},
+    {"filter.chi2_percentile", 1e-6, 1.0 - 1e-9, ""},
+    {"filter.chi2_multiplier", 0.01, 1000.0, ""},
+    {"filter.max_velocity", 0.01, 100.0, "m/s"},
+    {"filter.max_position_sigma", 0.01, 1e6, "m"},
+    // Earth's gravity is 9.78 (equator) to 9.83 m/s^2 (poles); a value outside is a typo.
+    {"filter.gravity", 9.7, 9.9, "m/s^2"},
+    // The pose clock steps by 1/rate: above 10 kHz (beyond any IMU) it only fills the disk.
+    {"output.rate", 0.001, 10000.0, "Hz"},
+};
+
+double kernelNumber(const ConfigNode& c, const std::string& key) {
+  for (const auto& k : kKernelKeys)
+    if (key == k.key) {
+      ParamSpec spec;
+      spec.min = k.lo;
+      spec.max = k.hi;
+      spec.unit = k.unit;
+      const double v = asDouble(c, key);
+      checkRange(spec, ParamValue(v), c, key);
+      return v;
+    }
+  throw Error("kernel key '" + key + "' has no declared range");
+}
+}  // namespace
+
+std::vector<ParamSpec> kernelParamSpecs() {
+  std::vector<ParamSpec> out;
+  for (const auto& k : kKernelKeys) {
+    ParamSpec s;
+    s.name = k.key;
+    s.type = ParamType::Double;
+    s.unit = k.unit;
+    s.min = k.lo;
+    s.max = k.hi;
+    out.push_back(s);
+  }
+  return out;
+}
+
 RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   RunConfig rc;
   rc.file = file;
@@ -421,8 +503,7 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
     checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk"});
     auto get = [&](const char* k, double& dst) {
       if (const ConfigNode* c = n->find(k)) {
-        dst = asDouble(*c, std::string("imu.") + k);
-        if (!(dst > 0.0)) throw InputError(fmt::format("{}: key 'imu.{}' must be positive.", c->where(), k));
+        dst = kernelNumber(*c, std::string("imu.") + k);
         rc.imu_given[k] = true;
       }
     };
@@ -434,16 +515,15 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   if (const ConfigNode* n = root.find("filter")) {
     if (!n->isMap()) throw InputError(fmt::format("{}: key 'filter' should be a map.", n->where()));
     checkKeys(*n, "filter.", {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity"});
-    if (const ConfigNode* c = n->find("chi2_percentile")) {
-      rc.filter.chi2_percentile = asDouble(*c, "filter.chi2_percentile");
-      if (!(rc.filter.chi2_percentile > 0.0 && rc.filter.chi2_percentile < 1.0))
-        throw InputError(fmt::format("{}: key 'filter.chi2_percentile' must be in (0, 1).", c->where()));
-    }
-    if (const ConfigNode* c = n->find("chi2_multiplier")) rc.filter.chi2_multiplier = asDouble(*c, "filter.chi2_multiplier");
-    if (const ConfigNode* c = n->find("max_velocity")) rc.filter.max_velocity = asDouble(*c, "filter.max_velocity");
+    if (const ConfigNode* c = n->find("chi2_percentile"))
+      rc.filter.chi2_percentile = kernelNumber(*c, "filter.chi2_percentile");
+    if (const ConfigNode* c = n->find("chi2_multiplier"))
+      rc.filter.chi2_multiplier = kernelNumber(*c, "filter.chi2_multiplier");
+    if (const ConfigNode* c = n->find("max_velocity")) rc.filter.max_velocity = kernelNumber(*c, "filter.max_velocity");
     if (const ConfigNode* c = n->find("max_position_sigma"))
-      rc.filter.max_position_sigma = asDouble(*c, "filter.max_position_sigma");
-    if (const ConfigNode* c = n->find("gravity")) rc.filter.gravity = asDouble(*c, "filter.gravity");
+      rc.filter.max_position_sigma = kernelNumber(*c, "filter.max_position_sigma");
+    // Absent: meta.yaml's gravity.  Given: used, so it must be a real gravity (-1 is not ignored).
+    if (const ConfigNode* c = n->find("gravity")) rc.filter.gravity = kernelNumber(*c, "filter.gravity");
   }
   if (const ConfigNode* n = root.find("init")) {
     if (!n->isNull()) {
@@ -482,8 +562,7 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
     if (const ConfigNode* c = n->find("trajectory")) rc.output.trajectory = path(*c, "output.trajectory");
     if (const ConfigNode* c = n->find("covariance")) rc.output.covariance = path(*c, "output.covariance");
     if (const ConfigNode* c = n->find("rate")) {
-      rc.output.rate = asDouble(*c, "output.rate");
-      if (!(rc.output.rate > 0)) throw InputError(fmt::format("{}: key 'output.rate' must be positive.", c->where()));
+      rc.output.rate = kernelNumber(*c, "output.rate");
     }
   }
   (void)dir;

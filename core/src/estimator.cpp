@@ -39,8 +39,16 @@ void StderrLogger::log(LogLevel level, const std::string& who, const std::string
 // ------------------------------------------------------------------ construction
 Estimator::Estimator(const RunConfig& cfg, Logger& log) : cfg_(cfg), log_(log), loader_(cfg.plugin_path) {
   std::set<std::string> names;
+  // A plugin that cannot be loaded is named where the config asks for it.
+  auto create = [&](const std::string& type, const ConfigNode& where) {
+    try {
+      return loader_.create(type);
+    } catch (const InputError& e) {
+      throw InputError(fmt::format("{}: {}", where.where(), e.what()));
+    }
+  };
   for (const auto& pc : cfg_.plugins) {
-    auto p = loader_.create(pc.type);
+    auto p = create(pc.type, pc.section);
     p->setInstanceName(pc.instance);
     ParamSchema schema;
     p->declare(schema);
@@ -64,7 +72,7 @@ Estimator::Estimator(const RunConfig& cfg, Logger& log) : cfg_(cfg), log_(log), 
                                    pc.section.where(), pc.instance));
   }
   if (!cfg_.init.type.empty()) {
-    init_plugin_ = loader_.create(cfg_.init.type);
+    init_plugin_ = create(cfg_.init.type, cfg_.init.section);
     init_plugin_->setInstanceName("init");
     if (!init_plugin_->asInitializer())
       throw InputError(fmt::format("{}: init.type '{}' is not an initializer plugin.", cfg_.init.section.where(),
@@ -76,6 +84,8 @@ Estimator::Estimator(const RunConfig& cfg, Logger& log) : cfg_(cfg), log_(log), 
 }
 
 Estimator::~Estimator() {
+  // The logger outlives the estimator: it must not read the filter's clock after this.
+  if (auto* sl = dynamic_cast<StderrLogger*>(&log_)) sl->setClock(nullptr);
   // Measurements and plugin objects die before the loader unloads the libraries (member order).
   subs_.clear();
   dataset_.reset();
@@ -265,6 +275,7 @@ void Estimator::record(RunSummary& sum) {
   c.P_rot = s.covariance().block<3, 3>(0, 0);
   c.P_pos = s.covariance().block<3, 3>(3, 3);
   sum.covariances.push_back(c);
+  if (pose_sink_) pose_sink_(p, c);
 }
 
 RunSummary Estimator::run(const std::function<void(double)>& progress) {

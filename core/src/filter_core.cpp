@@ -71,6 +71,19 @@ UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eige
     throw RunError(state_.time, fmt::format("{}: innovation covariance is not positive definite", who));
   res.chi2 = r.dot(ldlt.solve(r));
   auto& st = stats_[who];
+  st.addNis(state_.time, res.chi2, m);
+  {
+    const Eigen::LLT<Eigen::MatrixXd> llt(S);
+    if (llt.info() == Eigen::Success) {
+      Eigen::VectorXd w = llt.matrixL().solve(r);
+      if (st.prev_white.size() == w.size()) {
+        st.lag1_sum += w.dot(st.prev_white);
+        st.lag0_sum += 0.5 * (w.squaredNorm() + st.prev_white.squaredNorm());
+        ++st.lag_pairs;
+      }
+      st.prev_white = std::move(w);
+    }
+  }
   if (o.gate) {
     const double pct = o.chi2_percentile > 0 ? o.chi2_percentile : opt_.chi2_percentile;
     const double mul = o.chi2_multiplier > 0 ? o.chi2_multiplier : opt_.chi2_multiplier;

@@ -2,10 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <system_error>
+#include <utility>
 
 #include "dvio/csv.hpp"
 #include "dvio/error.hpp"
@@ -48,14 +53,90 @@ std::vector<StampedPose> readTum(const std::string& path) {
   return out;
 }
 
+// ------------------------------------------------------------------ streamed, atomic output
+StreamedFile::StreamedFile(std::string path, std::string what) : path_(std::move(path)), what_(std::move(what)) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const auto st = fs::status(path_, ec);
+  direct_ = !ec && fs::exists(st) && !fs::is_regular_file(st);
+  if (!ec && fs::is_directory(st))
+    throw InputError(fmt::format("{}: cannot write the {} (it is a folder).", path_, what_));
+  tmp_ = direct_ ? path_ : path_ + ".partial";
+  errno = 0;
+  f_ = std::fopen(tmp_.c_str(), "w");
+  if (!f_) fail("open", errno);
+}
+
+StreamedFile::StreamedFile(StreamedFile&& o) noexcept { *this = std::move(o); }
+StreamedFile& StreamedFile::operator=(StreamedFile&& o) noexcept {
+  if (this != &o) {
+    if (f_) abandon();
+    path_ = std::move(o.path_);
+    tmp_ = std::move(o.tmp_);
+    what_ = std::move(o.what_);
+    f_ = std::exchange(o.f_, nullptr);
+    direct_ = o.direct_;
+    lines_ = o.lines_;
+  }
+  return *this;
+}
+
+StreamedFile::~StreamedFile() {
+  if (f_) abandon();
+}
+
+void StreamedFile::fail(const std::string& op, int err) {
+  const std::string reason = err ? std::strerror(err) : "unknown error";
+  // What was written stays under the partial name (the destructor decides), never the final one.
+  if (op == "rename")
+    throw InputError(fmt::format("{}: cannot rename it to {} ({}).", tmp_, path_, reason));
+  throw InputError(fmt::format("{}: cannot write the {} ({}).", path_, what_, reason));
+}
+
+void StreamedFile::line(const std::string& text, bool data) {
+  if (!f_) throw Error(fmt::format("{}: write after the file was closed", path_));
+  errno = 0;
+  if (std::fwrite(text.data(), 1, text.size(), f_) != text.size() || std::fputc('\n', f_) == EOF) fail("write", errno);
+  if (data) ++lines_;
+}
+
+void StreamedFile::finish() {
+  if (!f_) throw Error(fmt::format("{}: finished twice", path_));
+  errno = 0;
+  if (std::fflush(f_) != 0) fail("write", errno);
+  FILE* f = std::exchange(f_, nullptr);
+  errno = 0;
+  if (std::fclose(f) != 0) {
+    const int err = errno;
+    if (!direct_ && lines_ == 0) std::remove(tmp_.c_str());
+    fail("write", err);
+  }
+  if (direct_) return;
+  errno = 0;
+  if (std::rename(tmp_.c_str(), path_.c_str()) != 0) fail("rename", errno);
+}
+
+std::string StreamedFile::abandon() {
+  if (!f_) return {};
+  std::fclose(std::exchange(f_, nullptr));
+  if (direct_) return {};
+  if (lines_ == 0) {
+    std::remove(tmp_.c_str());
+    return {};
+  }
+  return tmp_;
+}
+
+std::string tumLine(const StampedPose& p) {
+  return fmt::format("{:.6f} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}", p.t, p.p.x(), p.p.y(), p.p.z(), p.q.x(),
+                     p.q.y(), p.q.z(), p.q.w());
+}
+
 void writeTum(const std::string& path, const std::vector<StampedPose>& poses) {
-  FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw InputError(path + ": cannot write the trajectory file.");
-  std::fprintf(f, "# t x y z qx qy qz qw\n");
-  for (const auto& p : poses)
-    std::fprintf(f, "%.6f %.6f %.6f %.6f %.9f %.9f %.9f %.9f\n", p.t, p.p.x(), p.p.y(), p.p.z(), p.q.x(), p.q.y(),
-                 p.q.z(), p.q.w());
-  std::fclose(f);
+  StreamedFile f(path, "trajectory file");
+  f.line("# t x y z qx qy qz qw", false);
+  for (const auto& p : poses) f.line(tumLine(p));
+  f.finish();
 }
 
 static const std::vector<std::string> kCovHeader = {"t",   "pxx", "pxy", "pxz", "pyy", "pyz", "pzz",
@@ -82,17 +163,24 @@ std::vector<PoseCovariance> readCovarianceCsv(const std::string& path) {
   return out;
 }
 
+std::string covarianceHeader() { return "t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz"; }
+
+std::string covarianceLine(const PoseCovariance& c) {
+  const auto& P = c.P_pos;
+  const auto& R = c.P_rot;
+  // A covariance that overflowed (a prior of 1e308) is not a result: readers would take 'inf' as data.
+  if (!P.allFinite() || !R.allFinite() || !std::isfinite(c.t))
+    throw RunError(c.t, fmt::format("the pose covariance at t = {:.6f} s is not finite (a prior or noise figure too large?)", c.t));
+  return fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", c.t,
+                     P(0, 0), P(0, 1), P(0, 2), P(1, 1), P(1, 2), P(2, 2), R(0, 0), R(0, 1), R(0, 2), R(1, 1), R(1, 2),
+                     R(2, 2));
+}
+
 void writeCovarianceCsv(const std::string& path, const std::vector<PoseCovariance>& covs) {
-  FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw InputError(path + ": cannot write the covariance file.");
-  std::fprintf(f, "t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz\n");
-  for (const auto& c : covs) {
-    const auto& P = c.P_pos;
-    const auto& R = c.P_rot;
-    std::fprintf(f, "%.6f,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", c.t, P(0, 0), P(0, 1), P(0, 2),
-                 P(1, 1), P(1, 2), P(2, 2), R(0, 0), R(0, 1), R(0, 2), R(1, 1), R(1, 2), R(2, 2));
-  }
-  std::fclose(f);
+  StreamedFile f(path, "covariance file");
+  f.line(covarianceHeader(), false);
+  for (const auto& c : covs) f.line(covarianceLine(c));
+  f.finish();
 }
 
 }  // namespace dvio

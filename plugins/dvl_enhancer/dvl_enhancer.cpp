@@ -64,6 +64,11 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
           "visual plugin instance whose estimated camera extrinsics (<instance>.R_CtoI, .p_CinI) are used when present");
     s.add("depth_log", "",
           "CSV file of every feature considered: id, anchor time, u, v, z_b, z_a, verdict (empty: off)");
+    // Physically sensible ranges (issue 17); values outside are file:line errors.
+    s.range("clouds", 1.0, 100.0);
+    s.range("buffer_seconds", 0.1, 3600.0);
+    s.range("sigma_z", 0.0001, 100.0);
+    s.range("time_offset", -60.0, 60.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {

@@ -105,6 +105,29 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.add("sigma_ba", 0.02, "m/s^2", "initial sigma of the accelerometer bias");
     s.add("correlate_tilt_accel_bias", true,
           "initial covariance carries the tilt error an accelerometer bias causes (d theta = [up]x b_a / g)");
+    // Physically sensible ranges (issue 17); values outside are file:line errors.
+    s.range("static_window", 0.1, 60.0);
+    s.range("dvl_window", 1.0, 600.0);
+    s.range("min_dvl_samples", 4.0, 1e5);
+    s.range("static_gyro_std", 1e-6, 1.0);
+    s.range("static_accel_std", 1e-5, 10.0);
+    s.range("static_dvl_speed", 0.0001, 5.0);
+    s.range("static_dvl_accel", 0.0001, 10.0);
+    s.range("static_velocity_sigma", 1e-6, 1.0);
+    s.range("gravity_tolerance", 0.0001, 0.5);
+    s.range("dvl_sigma", 1e-5, 10.0);
+    s.range("dvl_max_speed", 0.01, 100.0);
+    s.range("bg_prior_sigma", 1e-7, 1.0);
+    s.range("R_DtoI", -1.0, 1.0);
+    s.range("p_ID", -100.0, 100.0);
+    s.range("dvl_time_offset", -60.0, 60.0);
+    s.range("pressure_time_offset", -60.0, 60.0);
+    s.range("sigma_roll_pitch", 1e-6, 3.2);
+    s.range("sigma_yaw", 1e-9, 3.2);
+    s.range("sigma_p", 1e-9, 1000.0);
+    s.range("sigma_v", 1e-6, 10.0);
+    s.range("sigma_bg", 1e-8, 1.0);
+    s.range("sigma_ba", 1e-7, 10.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {

@@ -61,6 +61,21 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     s.add("silence_timeout", 1.0, "s", "no usable sample for this long: the DVL is reported silent");
     s.add("late_tolerance", 0.3, "s",
           "with t_d estimated: a sample whose validity time fell this much behind the filter is still used");
+    // Physically sensible ranges (issue 17); values outside are file:line errors.
+    s.range("sigma", 1e-5, 10.0);
+    s.range("max_speed", 0.01, 100.0);
+    s.range("R_DtoI", -1.0, 1.0);
+    s.range("p_ID", -100.0, 100.0);
+    s.range("scale", 0.5, 2.0);
+    s.range("time_offset", -60.0, 60.0);
+    s.range("sigma_rotation", 1e-6, 3.2);
+    s.range("sigma_translation", 1e-6, 10.0);
+    s.range("sigma_scale", 1e-6, 1.0);
+    s.range("sigma_time_offset", 1e-6, 10.0);
+    s.range("angular_accel_window", 0.0, 10.0);
+    s.range("chi2_multiplier", -1.0, 1000.0);
+    s.range("silence_timeout", 0.01, 3600.0);
+    s.range("late_tolerance", 0.0, 60.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {

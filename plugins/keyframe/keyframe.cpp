@@ -48,6 +48,11 @@ class KeyframePlugin final : public dvio::Plugin {
           "what the lost fraction is counted from: keyframe (lost since the last keyframe) or frame (the previous frame only)",
           {"keyframe", "frame"});
     s.add("max_keyframes", 15, "", "clone window size; beyond it the oldest keyframe is marginalized");
+    // Physically sensible ranges (issue 17); values outside are file:line errors.
+    s.range("min_features", 0.0, 1e5);
+    s.range("min_translation", 0.0, 1000.0);
+    s.range("min_lost_ratio", 0.0, 1.0);
+    s.range("max_keyframes", 2.0, 1000.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {

@@ -51,6 +51,16 @@ class PressurePlugin final : public dvio::Plugin {
     s.add("p_ID", std::vector<double>{}, "m", "DVL origin in the IMU frame when not estimated; empty: meta.yaml");
     s.add("p_DP", std::vector<double>{}, "m", "pressure port in the DVL frame; empty: meta.yaml dvl_T_pressure");
     s.add("chi2_multiplier", -1.0, "", "chi-square gate multiplier; negative: filter.chi2_multiplier");
+    // Physically sensible ranges (issue 17); values outside are file:line errors.
+    s.range("sigma", 0.0, 100.0);
+    s.range("density", 0.0, 1100.0);
+    s.range("gravity", 0.0, 9.9);
+    s.range("time_offset", -60.0, 60.0);
+    s.range("reference_samples", 1.0, 1e5);
+    s.range("R_DtoI", -1.0, 1.0);
+    s.range("p_ID", -100.0, 100.0);
+    s.range("p_DP", -100.0, 100.0);
+    s.range("chi2_multiplier", -1.0, 1000.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {

@@ -52,31 +52,32 @@ TEST_F(Cli, BadPluginValueExitsWith1NamingFileLineAndKey) {
   Result r = run("run " + c + data);
   EXPECT_EQ(r.code, 1) << r.err;
   const std::string file = fs::weakly_canonical(c).string();
-  EXPECT_NE(r.err.find("dvio: " + file + ":4: key 'plugins.dvl_velocity.max_speed' must be a positive number (got -1)."),
+  EXPECT_NE(r.err.find("dvio: " + file + ":4: key 'plugins.dvl_velocity.max_speed' is -1 but must lie in [0.01, 100] m/s."),
             std::string::npos)
       << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 
-  // From --set: the override and the key.
+  // From --set: the override and the key; a usage error (docs/reliability.md).
   const std::string ok = write("ok.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {}, pressure: {} }\n");
   r = run("run " + ok + data + " --set plugins.dvl_velocity.max_speed=-1");
-  EXPECT_EQ(r.code, 1) << r.err;
-  EXPECT_NE(r.err.find("--set plugins.dvl_velocity.max_speed: key 'plugins.dvl_velocity.max_speed' must be a "
-                       "positive number (got -1)."),
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--set plugins.dvl_velocity.max_speed: key 'plugins.dvl_velocity.max_speed' is -1 but must "
+                       "lie in [0.01, 100] m/s."),
             std::string::npos)
       << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 
   // A shared geometry parameter (dvio/param_geometry.hpp) and a relation of the initializer.
   r = run("run " + ok + data + " --set plugins.pressure.R_DtoI=[0,0,1]");
-  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("key 'plugins.pressure.R_DtoI' needs 4 numbers (quaternion x, y, z, w)"), std::string::npos)
       << r.err;
   const std::string bad_init = write("bad_init.yaml",
                                      "init:\n  type: dvl_imu_init\n  min_dvl_samples: 2\nplugins: { dvl_velocity: {} }\n");
   r = run("run " + bad_init + data);
   EXPECT_EQ(r.code, 1) << r.err;
-  EXPECT_NE(r.err.find(fs::weakly_canonical(bad_init).string() + ":3: key 'init.min_dvl_samples' must be at least 4"),
+  EXPECT_NE(r.err.find(fs::weakly_canonical(bad_init).string() + ":3: key 'init.min_dvl_samples' is 2 but must lie in [4, "
+                       "100000]."),
             std::string::npos)
       << r.err;
 }

@@ -22,6 +22,8 @@ class CsvReader {
     std::string line;
     while (std::getline(in_, line)) {
       ++line_no_;
+      // A UTF-8 byte order mark (spreadsheet exports) is not part of the first column's name.
+      if (line_no_ == 1 && line.compare(0, 3, "\xEF\xBB\xBF") == 0) line.erase(0, 3);
       strip(line);
       if (line.empty() || line[0] == '#') continue;
       header_ = split(line);
@@ -32,7 +34,17 @@ class CsvReader {
       if (i >= header_.size() || header_[i] != expected[i])
         throw InputError(path + ":" + std::to_string(line_no_) + ": header column " + std::to_string(i + 1) +
                          " should be '" + expected[i] + "' but is '" +
-                         (i < header_.size() ? header_[i] : std::string("<missing>")) + "'.");
+                         (i < header_.size() ? printable(header_[i]) : std::string("<missing>")) + "'.");
+    }
+    // The format lists exactly these columns (docs/dataset.md): an extra one is a file for
+    // another reader or a shifted export, not data to drop silently.
+    if (header_.size() > expected.size()) {
+      std::string list;
+      for (const auto& e : expected) list += (list.empty() ? "" : ",") + e;
+      throw InputError(path + ":" + std::to_string(line_no_) + ": header has " + std::to_string(header_.size()) +
+                       " columns but the format has exactly " + std::to_string(expected.size()) + " (" + list +
+                       "); column " + std::to_string(expected.size() + 1) + " '" + printable(header_[expected.size()]) +
+                       "' is extra.");
     }
     ncols_ = expected.size();
   }
@@ -45,7 +57,7 @@ class CsvReader {
       strip(line);
       if (line.empty() || line[0] == '#') continue;
       fields_ = split(line);
-      if (fields_.size() < ncols_)
+      if (fields_.size() != ncols_)
         throw InputError(path_ + ":" + std::to_string(line_no_) + ": expected " + std::to_string(ncols_) +
                          " fields but found " + std::to_string(fields_.size()) + ".");
       out.resize(ncols_);
@@ -75,9 +87,26 @@ class CsvReader {
     const double v = std::strtod(s.c_str(), &end);
     if (end == s.c_str() || *end != '\0' || errno == ERANGE) {
       if (col < ncols_ && isStringColumn(col)) return std::numeric_limits<double>::quiet_NaN();
-      throw error(col, "is not a number: '" + s + "'.");
+      throw error(col, "is not a number: '" + printable(s) + "'.");
     }
     return v;
+  }
+
+  /// `s` with bytes that do not print (control characters, a stray byte order mark) shown as
+  /// \xHH, so that an error message never hides what is wrong.
+  static std::string printable(const std::string& s) {
+    static const char* hex = "0123456789ABCDEF";
+    std::string o;
+    for (unsigned char c : s) {
+      if (c >= 0x20 && c < 0x7F) {
+        o.push_back(static_cast<char>(c));
+      } else {
+        o += "\\x";
+        o.push_back(hex[c >> 4]);
+        o.push_back(hex[c & 15]);
+      }
+    }
+    return o;
   }
 
   /// Columns that hold text (e.g. camera.csv 'file') are not parsed as numbers.

@@ -43,6 +43,10 @@ struct ParamSpec {
   std::string doc;                          ///< one line
   int list_size = -1;                       ///< for lists: required length, -1 any
   std::vector<std::string> choices;         ///< for strings: allowed values (empty: any)
+  /// Physically sensible range of a number (each element of a list), bounds included; a value
+  /// outside it is a file:line error before the plugin sees it (issue 17: no value may make a
+  /// loop run forever or a product overflow).  Unset: any finite number.
+  std::optional<double> min, max;
 };
 
 class ParamSchema {
@@ -88,6 +92,22 @@ class ParamSchema {
   ParamSchema& push(ParamSpec s) {
     specs_.push_back(std::move(s));
     return *this;
+  }
+
+  /// Declares the range [lo, hi] of the numeric parameter `name` (declared before):
+  ///     s.add("sigma", 0.05, "m/s", "...");
+  ///     s.range("sigma", 1e-6, 10.0);
+  ParamSchema& range(const std::string& name, double lo, double hi) {
+    for (auto& s : specs_)
+      if (s.name == name) {
+        if (s.type != ParamType::Int && s.type != ParamType::Double && s.type != ParamType::DoubleList)
+          throw Error("parameter '" + name + "' is not a number: it has no range");
+        if (!(lo <= hi)) throw Error("parameter '" + name + "': range lower bound above the upper one");
+        s.min = lo;
+        s.max = hi;
+        return *this;
+      }
+    throw Error("range for undeclared parameter '" + name + "'");
   }
 
   const std::vector<ParamSpec>& specs() const { return specs_; }

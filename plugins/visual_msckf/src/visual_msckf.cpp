@@ -84,6 +84,35 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.add("fb_levels", -1, "", "pyramid levels above the base of the backward track (-1: klt_levels)");
   s.add("ransac_threshold_px", 1.0, "px", "fundamental-matrix RANSAC threshold");
   s.add("ransac_confidence", 0.999, "", "fundamental-matrix RANSAC confidence");
+  // Physically sensible ranges (issue 17); values outside are file:line errors.
+  s.range("sigma_px", 0.001, 100.0);
+  s.range("max_clones", 2.0, 1000.0);
+  s.range("min_observations", 2.0, 1000.0);
+  s.range("max_condition", 1.0, 1e12);
+  s.range("min_depth", 0.001, 1000.0);
+  s.range("max_depth", 0.001, 1e5);
+  s.range("chi2_percentile", 1e-6, 0.999999999);
+  s.range("chi2_multiplier", 0.01, 1000.0);
+  s.range("extrinsic_sigma_rot", 1e-6, 3.2);
+  s.range("extrinsic_sigma_pos", 1e-6, 10.0);
+  s.range("max_speed", 0.01, 100.0);
+  s.range("max_position_std", 0.01, 1e6);
+  s.range("downsample", 0.01, 1.0);
+  s.range("clahe_clip", 0.01, 1000.0);
+  s.range("clahe_tiles", 1.0, 64.0);
+  s.range("fast_threshold", 1.0, 255.0);
+  s.range("grid_cols", 1.0, 100.0);
+  s.range("grid_rows", 1.0, 100.0);
+  s.range("max_features", 8.0, 10000.0);
+  s.range("detect_min_missing", 1.0, 10000.0);
+  s.range("min_distance_px", 0.5, 200.0);
+  s.range("klt_window", 3.0, 101.0);
+  s.range("klt_levels", 0.0, 8.0);
+  s.range("klt_iterations", 1.0, 1000.0);
+  s.range("klt_epsilon", 1e-6, 10.0);
+  s.range("fb_threshold_px", 0.01, 100.0);
+  s.range("ransac_threshold_px", 0.01, 100.0);
+  s.range("ransac_confidence", 0.5, 0.999999999);
 }
 
 void VisualMsckf::configure(const Params& p, Kernel& kernel) {

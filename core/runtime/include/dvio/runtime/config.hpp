@@ -59,6 +59,14 @@ std::string didYouMean(const std::string& word, const std::vector<std::string>& 
 void checkKeys(const ConfigNode& map, const std::string& prefix, const std::vector<std::string>& allowed);
 
 /// Validates one plugin section against its declarations (the `type` key is skipped).
+/// "[lo, hi] unit" of a ranged parameter ("" when it has no range), as `dvio plugins --describe` prints it.
+std::string rangeText(const ParamSpec& spec);
+/// Throws the file:line error for a number (or list element) outside its declared range.
+void checkRange(const ParamSpec& spec, const ParamValue& v, const ConfigNode& n, const std::string& key);
+
+/// The kernel's own numeric keys (imu.*, filter.*, output.rate) with their ranges.
+std::vector<ParamSpec> kernelParamSpecs();
+
 Params validateParams(const ParamSchema& schema, const ConfigNode* section, const std::string& prefix,
                       const std::string& instance, const ConfigNode& owner);
 

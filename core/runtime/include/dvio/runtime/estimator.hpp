@@ -70,6 +70,9 @@ class Estimator final : public Kernel {
   /// Runs to the end of the data.  A RunError (divergence, non-finite state) ends the run with
   /// summary.ok = false; what was estimated until then is kept.
   RunSummary run(const std::function<void(double fraction)>& progress = {});
+  /// Called with every pose as it is recorded (streamed output, docs/reliability.md); an
+  /// InputError it throws (a failed write) ends the run with that error.
+  void setPoseSink(std::function<void(const StampedPose&, const PoseCovariance&)> sink) { pose_sink_ = std::move(sink); }
 
   const Dataset& dataset() const { return *dataset_; }
   FilterCore& filter() { return *filter_; }
@@ -127,6 +130,7 @@ class Estimator final : public Kernel {
   ClonePolicy* clone_policy_ = nullptr;
   std::vector<FeatureRefiner*> refiners_;
   std::map<std::string, double> report_;
+  std::function<void(const StampedPose&, const PoseCovariance&)> pose_sink_;
   InitialState init_state_;
   bool initialized_ = false;
   bool configuring_ = false;

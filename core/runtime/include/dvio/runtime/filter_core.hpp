@@ -2,6 +2,7 @@
 // chi-square gate, stochastic cloning, marginalization, variable registration, health checks.
 #pragma once
 
+#include <cmath>
 #include <map>
 #include <string>
 #include <vector>
@@ -17,6 +18,50 @@ struct UpdateStats {
   long accepted = 0, rejected = 0;
   double chi2_sum = 0.0;  ///< over accepted updates
   long dof_sum = 0;
+  /// Normalized innovation squared r^T S^-1 r of every update, accepted or not (a consistent
+  /// filter gives a mean of its dimension), and the worst mean per degree of freedom over
+  /// consecutive windows of kNisWindow updates, with the window's time span (the run health
+  /// check, docs/reliability.md).
+  static constexpr int kNisWindow = 50;
+  double nis_sum = 0.0;
+  long nis_dof = 0;
+  double window_nis = 0.0;
+  long window_dof = 0;
+  int window_n = 0;
+  double window_t0 = 0.0;
+  double worst_window_nis = -1.0;  ///< per dof; negative: no complete window yet
+  double worst_window_t0 = 0.0, worst_window_t1 = 0.0;
+  /// Whiteness of the innovations: the whitened innovation w = L^-1 r (S = L L^T) of a consistent
+  /// filter is uncorrelated from one update to the next; a time offset or a slowly varying model
+  /// error makes consecutive ones alike.  lag1 = sum w_k . w_(k-1), over pairs of equal size.
+  Eigen::VectorXd prev_white;
+  double lag1_sum = 0.0, lag0_sum = 0.0;
+  long lag_pairs = 0;
+  /// Lag-1 autocorrelation of the whitened innovations (0 when too few pairs).
+  double lag1Autocorrelation() const { return lag0_sum > 0.0 ? lag1_sum / lag0_sum : 0.0; }
+  /// Its significance: white innovations give lag1_sum ~ N(0, lag0_sum), so this is ~ N(0, 1).
+  double lag1Significance() const { return lag0_sum > 0.0 ? lag1_sum / std::sqrt(lag0_sum) : 0.0; }
+  long total() const { return accepted + rejected; }
+  double rejectionRate() const { return total() > 0 ? static_cast<double>(rejected) / total() : 0.0; }
+  double meanNisPerDof() const { return nis_dof > 0 ? nis_sum / nis_dof : 0.0; }
+  void addNis(double t, double nis, int dof) {
+    nis_sum += nis;
+    nis_dof += dof;
+    if (window_n == 0) window_t0 = t;
+    window_nis += nis;
+    window_dof += dof;
+    if (++window_n == kNisWindow) {
+      const double m = window_nis / static_cast<double>(window_dof);
+      if (m > worst_window_nis) {
+        worst_window_nis = m;
+        worst_window_t0 = window_t0;
+        worst_window_t1 = t;
+      }
+      window_nis = 0.0;
+      window_dof = 0;
+      window_n = 0;
+    }
+  }
 };
 
 class FilterCore {

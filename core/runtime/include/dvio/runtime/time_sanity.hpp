@@ -1,0 +1,21 @@
+// Time sanity before a run (issue 13.6, docs/reliability.md): every sensor stream must share the
+// IMU's clock and units.  A stream whose stamps do not overlap the IMU's span, or whose span is
+// about 1e3, 1e6 or 1e9 times the IMU's (milliseconds, microseconds or nanoseconds beside
+// seconds), is an InputError naming both files and their spans.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace dvio {
+
+struct StreamSpan {
+  std::string file;  ///< "imu.csv", "camera.csv", ... (or the stream's type for in-process data)
+  double t0 = 0.0, t1 = 0.0;
+  long count = 0;  ///< -1: unknown (the stream is judged when its span is known)
+};
+
+/// Throws InputError for the first stream of `others` that cannot share the IMU's clock.
+void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& others);
+
+}  // namespace dvio

@@ -1,0 +1,3 @@
+﻿name: "bom"
+rates: {imu: 200}
+rates: {imu: 100}

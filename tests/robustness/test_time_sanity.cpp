@@ -1,0 +1,48 @@
+// Time sanity before a run (issue 13.6): streams that cannot share the IMU's clock.
+#include <gtest/gtest.h>
+
+#include "dvio/error.hpp"
+#include "dvio/runtime/time_sanity.hpp"
+
+using namespace dvio;
+
+namespace {
+std::string errorOf(const StreamSpan& imu, const std::vector<StreamSpan>& others) {
+  try {
+    checkStreamTimes(imu, others);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+}  // namespace
+
+TEST(TimeSanity, OverlappingStreamsInSecondsPass) {
+  const StreamSpan imu{"imu.csv", 1403636579.76, 1403636661.0, 8000};
+  EXPECT_EQ(errorOf(imu, {{"dvl.csv", 1403636580.0, 1403636660.0, 320}, {"camera.csv", 1403636579.8, 1403636661.0, 1600}}),
+            "");
+  // A stream that starts late or ends early still overlaps; an empty one is not judged.
+  const StreamSpan sim{"imu.csv", 0.0, 60.0, 12000};
+  EXPECT_EQ(errorOf(sim, {{"pressure.csv", 30.0, 90.0, 100}, {"features.csv", 0, 0, 0}}), "");
+}
+
+TEST(TimeSanity, NanosecondsBesideSecondsAreNamed) {
+  const StreamSpan imu{"imu.csv", 1403636579.76, 1403636661.0, 8000};
+  EXPECT_EQ(errorOf(imu, {{"camera.csv", 1403636579763555584.0, 1403636661013555712.0, 1600}}),
+            "camera.csv: 1.40363657976e+18 .. 1.40363666101e+18 s: its stamps are about 1e9 times the IMU's (imu.csv: "
+            "1403636579.76 .. 1403636661 s); is one file in nanoseconds and the other in seconds? Every file "
+            "must be in seconds on one clock (docs/dataset.md).");
+  // Milliseconds on a clock starting at 0 overlap the IMU's span but stretch 1000 times beyond it.
+  const StreamSpan sim{"imu.csv", 0.0, 60.0, 12000};
+  EXPECT_NE(errorOf(sim, {{"dvl.csv", 0.0, 60000.0, 240}}).find("about 1e3 times the IMU's"), std::string::npos);
+  EXPECT_NE(errorOf(sim, {{"dvl.csv", 0.0, 60.0e6, 240}}).find("in microseconds"), std::string::npos);
+}
+
+TEST(TimeSanity, DisjointSpansAreNamed) {
+  const StreamSpan imu{"imu.csv", 0.0, 60.0, 12000};
+  EXPECT_EQ(errorOf(imu, {{"dvl.csv", 100.0, 160.0, 240}}),
+            "dvl.csv: 100 .. 160 s: its stamps do not overlap the IMU's (imu.csv: 0 .. 60 s); every file must be on one "
+            "clock (docs/dataset.md).");
+  // A factor that is not a power of 1000 is only a clock mismatch.
+  EXPECT_NE(errorOf(imu, {{"dvl.csv", 6000.0, 6100.0, 240}}).find("do not overlap"), std::string::npos);
+}
