@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "dvio/error.hpp"
@@ -9,7 +10,7 @@
 namespace dvio {
 
 namespace {
-std::string span(const StreamSpan& s) { return fmt::format("{}: {:.12g} .. {:.12g} s", s.file, s.t0, s.t1); }
+std::string span(const StreamSpan& s) { return fmt::format("{}: {:.15g} .. {:.15g} s", s.file, s.t0, s.t1); }
 
 /// The power of 1000 (1, 2 or 3) that `ratio` is within a factor 3 of, else 0.
 int thousandsFactor(double ratio) {
@@ -21,11 +22,20 @@ int thousandsFactor(double ratio) {
 }
 }  // namespace
 
-void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& others) {
+void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& others, double imu_period) {
   static const char* kUnit[] = {"", "milliseconds", "microseconds", "nanoseconds"};
   // Unknown spans (a source that cannot tell without reading through) are not judged.
   if ((imu.count >= 0 && imu.count < 2) || !std::isfinite(imu.t0) || !std::isfinite(imu.t1)) return;
   const double imu_span = imu.t1 - imu.t0;
+  // Stamps so large that a double cannot resolve the IMU's period (3e13 s: 4 ms steps) make every
+  // dt wrong; a time base must be subtracted first.
+  const double period = imu_period > 0.0 ? imu_period : (imu.count > 1 ? imu_span / (imu.count - 1) : 0.0);
+  const double big = std::max(std::abs(imu.t0), std::abs(imu.t1));
+  const double resolution = std::nextafter(big, HUGE_VAL) - big;
+  if (period > 0.0 && resolution > 0.01 * period)
+    throw InputError(fmt::format("{}: stamps of {:.6g} s resolve only {:.3g} s in double precision, {:.0f} % of the IMU "
+                                 "period ({:.3g} s); subtract a time base from every file (docs/dataset.md).",
+                                 span(imu), big, resolution, 100.0 * resolution / period, period));
   for (const auto& s : others) {
     if (s.count == 0 || !std::isfinite(s.t0) || !std::isfinite(s.t1)) continue;
     // A factor of 1000^k between the stamps (or, when both start near 0, between the spans).

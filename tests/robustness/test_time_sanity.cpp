@@ -29,7 +29,7 @@ TEST(TimeSanity, OverlappingStreamsInSecondsPass) {
 TEST(TimeSanity, NanosecondsBesideSecondsAreNamed) {
   const StreamSpan imu{"imu.csv", 1403636579.76, 1403636661.0, 8000};
   EXPECT_EQ(errorOf(imu, {{"camera.csv", 1403636579763555584.0, 1403636661013555712.0, 1600}}),
-            "camera.csv: 1.40363657976e+18 .. 1.40363666101e+18 s: its stamps are about 1e9 times the IMU's (imu.csv: "
+            "camera.csv: 1.40363657976356e+18 .. 1.40363666101356e+18 s: its stamps are about 1e9 times the IMU's (imu.csv: "
             "1403636579.76 .. 1403636661 s); is one file in nanoseconds and the other in seconds? Every file "
             "must be in seconds on one clock (docs/dataset.md).");
   // Milliseconds on a clock starting at 0 overlap the IMU's span but stretch 1000 times beyond it.
@@ -45,4 +45,14 @@ TEST(TimeSanity, DisjointSpansAreNamed) {
             "clock (docs/dataset.md).");
   // A factor that is not a power of 1000 is only a clock mismatch.
   EXPECT_NE(errorOf(imu, {{"dvl.csv", 6000.0, 6100.0, 240}}).find("do not overlap"), std::string::npos);
+}
+
+TEST(TimeSanity, StampsTooLargeForDoublePrecisionAreNamed) {
+  // 3e13 s: a double steps by 3.9 ms there, 39 % of a 100 Hz IMU's period.
+  const StreamSpan imu{"imu.csv", 3e13, 3e13 + 20.0, 2001};
+  EXPECT_EQ(errorOf(imu, {}),
+            "imu.csv: 30000000000000 .. 30000000000020 s: stamps of 3e+13 s resolve only 0.00391 s in double precision, "
+            "39 % of the IMU period (0.01 s); subtract a time base from every file (docs/dataset.md).");
+  // A Unix-epoch clock in seconds resolves 0.24 us: fine for a 1 kHz IMU.
+  EXPECT_EQ(errorOf({"imu.csv", 1.7e9, 1.7e9 + 60.0, 60001}, {}), "");
 }

@@ -1,7 +1,8 @@
 // Time sanity before a run (issue 13.6, docs/reliability.md): every sensor stream must share the
 // IMU's clock and units.  A stream whose stamps do not overlap the IMU's span, or whose span is
 // about 1e3, 1e6 or 1e9 times the IMU's (milliseconds, microseconds or nanoseconds beside
-// seconds), is an InputError naming both files and their spans.
+// seconds), is an InputError naming both files and their spans; so are IMU stamps too large for
+// double precision to resolve the IMU's period.
 #pragma once
 
 #include <string>
@@ -15,7 +16,9 @@ struct StreamSpan {
   long count = 0;  ///< -1: unknown (the stream is judged when its span is known)
 };
 
-/// Throws InputError for the first stream of `others` that cannot share the IMU's clock.
-void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& others);
+/// Throws InputError for the first stream of `others` that cannot share the IMU's clock, or when
+/// the IMU's stamps are too large for a double to resolve 1 % of its period (`imu_period`, s;
+/// 0: from its span and count).
+void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& others, double imu_period = 0.0);
 
 }  // namespace dvio
