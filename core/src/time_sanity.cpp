@@ -54,4 +54,11 @@ void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& othe
   }
 }
 
+double silenceThreshold(std::vector<double> dts, double periods, double floor) {
+  if (dts.empty()) return floor;
+  const auto mid = dts.begin() + static_cast<long>(dts.size() / 2);
+  std::nth_element(dts.begin(), mid, dts.end());
+  return std::max(floor, periods * *mid);
+}
+
 }  // namespace dvio

@@ -56,3 +56,11 @@ TEST(TimeSanity, StampsTooLargeForDoublePrecisionAreNamed) {
   // A Unix-epoch clock in seconds resolves 0.24 us: fine for a 1 kHz IMU.
   EXPECT_EQ(errorOf({"imu.csv", 1.7e9, 1.7e9 + 60.0, 60001}, {}), "");
 }
+
+TEST(TimeSanity, SilenceThresholdIsTenMedianPeriodsWithAFloor) {
+  // 4 Hz with one late sample: the median ignores it.
+  EXPECT_DOUBLE_EQ(silenceThreshold({0.25, 0.25, 0.25, 3.0, 0.25}), 2.5);
+  EXPECT_DOUBLE_EQ(silenceThreshold({0.01, 0.01, 0.01}), 1.0);            // 100 Hz: the 1 s floor
+  EXPECT_DOUBLE_EQ(silenceThreshold({0.01, 0.01, 0.01}, 10.0, 0.0), 0.1);  // the IMU's rule: no floor
+  EXPECT_DOUBLE_EQ(silenceThreshold({}), 1.0);
+}

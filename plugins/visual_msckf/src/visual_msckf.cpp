@@ -111,6 +111,7 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.range("klt_iterations", 1.0, 1000.0);
   s.range("klt_epsilon", 1e-6, 10.0);
   s.range("fb_threshold_px", 0.01, 100.0);
+  s.range("fb_levels", -1.0, 8.0);
   s.range("ransac_threshold_px", 0.01, 100.0);
   s.range("ransac_confidence", 0.5, 0.999999999);
 }

@@ -21,4 +21,9 @@ struct StreamSpan {
 /// 0: from its span and count).
 void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& others, double imu_period = 0.0);
 
+/// The silence after which a stream counts as dropped out: `periods` times its nominal period
+/// (the median of the steps `dts` between its first stamps), and at least `floor` seconds.  One
+/// rule for every stream: the kernel's dropout report and the IMU's gap check use it.
+double silenceThreshold(std::vector<double> dts, double periods = 10.0, double floor = 1.0);
+
 }  // namespace dvio
