@@ -440,6 +440,8 @@ constexpr KernelKey kKernelKeys[] = {
     {"imu.accel_noise", 1e-9, 10.0, "m/s^2/sqrt(Hz)"},
     {"imu.gyro_walk", 1e-12, 1.0, "rad/s^2/sqrt(Hz)"},
     {"imu.accel_walk", 1e-12, 10.0, "m/s^3/sqrt(Hz)"},
+    {"imu.gyro_range", 0.1, 1000.0, "rad/s"},
+    {"imu.accel_range", 1.0, 10000.0, "m/s^2"},
     {"filter.chi2_percentile", 1e-6, 1.0 - 1e-9, ""},
     {"filter.chi2_multiplier", 0.01, 1000.0, ""},
     {"filter.max_velocity", 0.01, 100.0, "m/s"},
@@ -500,7 +502,9 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   }
   if (const ConfigNode* n = root.find("imu")) {
     if (!n->isMap()) throw InputError(fmt::format("{}: key 'imu' should be a map.", n->where()));
-    checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk"});
+    checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk", "gyro_range", "accel_range"});
+    if (const ConfigNode* c = n->find("gyro_range")) rc.imu_limits.gyro_range = kernelNumber(*c, "imu.gyro_range");
+    if (const ConfigNode* c = n->find("accel_range")) rc.imu_limits.accel_range = kernelNumber(*c, "imu.accel_range");
     auto get = [&](const char* k, double& dst) {
       if (const ConfigNode* c = n->find(k)) {
         dst = kernelNumber(*c, std::string("imu.") + k);
@@ -514,7 +518,14 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   }
   if (const ConfigNode* n = root.find("filter")) {
     if (!n->isMap()) throw InputError(fmt::format("{}: key 'filter' should be a map.", n->where()));
-    checkKeys(*n, "filter.", {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity"});
+    checkKeys(*n, "filter.",
+              {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity", "imu_gap"});
+    if (const ConfigNode* c = n->find("imu_gap")) {
+      const std::string v = asString(*c, "filter.imu_gap");
+      if (v != "report" && v != "stop")
+        throw InputError(fmt::format("{}: key 'filter.imu_gap' is '{}' but must be one of: report, stop.", c->where(), v));
+      rc.filter.stop_on_imu_gap = v == "stop";
+    }
     if (const ConfigNode* c = n->find("chi2_percentile"))
       rc.filter.chi2_percentile = kernelNumber(*c, "filter.chi2_percentile");
     if (const ConfigNode* c = n->find("chi2_multiplier"))

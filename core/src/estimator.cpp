@@ -12,6 +12,7 @@
 
 #include "dvio/error.hpp"
 #include "dvio/runtime/dataset_io.hpp"
+#include "dvio/runtime/time_sanity.hpp"
 
 namespace fs = std::filesystem;
 
@@ -100,6 +101,14 @@ void Estimator::open(Dataset ds) {
   dataset_ = std::make_unique<Dataset>(std::move(ds));
   if (dataset_->imu.size() < 2)
     throw InputError(fmt::format("{}: the dataset has no IMU samples (imu.csv).", dataset_->source));
+  // Before the run (docs/reliability.md): one clock for every stream, and plausible IMU data.
+  checkDatasetTimes(*dataset_);
+  imu_guard_ = guardImu(dataset_->imu, cfg_.imu_limits, cfg_.filter.stop_on_imu_gap,
+                        dataset_->directory.empty() ? std::string("the IMU stream")
+                                                    : (fs::path(dataset_->directory) / "imu.csv").string(),
+                        log_);
+  if (dataset_->imu.size() < 2)
+    throw InputError(fmt::format("{}: no plausible IMU samples (imu.csv).", dataset_->source));
   ImuNoise noise = dataset_->meta.imu_noise;
   if (cfg_.imu_given.count("gyro_noise")) noise.gyro_noise = cfg_.imu.gyro_noise;
   if (cfg_.imu_given.count("accel_noise")) noise.accel_noise = cfg_.imu.accel_noise;
@@ -178,8 +187,7 @@ void Estimator::bindSubscriptions() {
       std::vector<double> dts;
       for (size_t i = 1; i < std::min<size_t>(s.stream->size(), 50); ++i)
         dts.push_back((*s.stream)[i]->t - (*s.stream)[i - 1]->t);
-      std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
-      s.gap_threshold = std::max(1.0, 10.0 * dts[dts.size() / 2]);
+      s.gap_threshold = silenceThreshold(dts);
     }
     subs_.push_back(s);
   }
@@ -296,6 +304,7 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
       if (s.plugin != init_plugin_.get() && (s.type == mtype::kCamera || s.type == mtype::kFeatures)) frame_output = true;
     const double out_dt = 1.0 / cfg_.output.rate;
     double next_out = t0;
+    long out_steps = 0;  // next_out = t0 + k dt: advances even where t0 + dt rounds to t0 (3e13 s)
     std::set<std::string> warned_late;
     double next_progress = 0.0;
     const Measurement* last_frame_recorded = nullptr;
@@ -328,7 +337,7 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
           filter_->propagateTo(next_out);
           filter_->checkHealth("propagation");
           record(sum);
-          next_out += out_dt;
+          next_out = t0 + static_cast<double>(++out_steps) * out_dt;
         }
       }
       if (!next || next_t > t_end) break;
@@ -400,6 +409,8 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
   }
   sum.end_time = filter_->state().time;
   sum.report = report_;
+  sum.report["imu.rejected"] = static_cast<double>(imu_guard_.rejected);
+  sum.report["imu.gaps"] = static_cast<double>(imu_guard_.gaps);
   sum.updates = filter_->updateStats();
   sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   if (progress) progress(1.0);

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 #include "dvio/error.hpp"
 
@@ -52,6 +53,18 @@ void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& othe
                                    "(docs/dataset.md).",
                                    span(s), span(imu)));
   }
+}
+
+void checkDatasetTimes(const Dataset& ds) {
+  auto name = [&](const std::string& type) {
+    return ds.directory.empty() ? "the '" + type + "' stream" : (std::filesystem::path(ds.directory) / (type + ".csv")).string();
+  };
+  if (ds.imu.empty()) return;
+  const StreamSpan imu{name("imu"), ds.imu.front().t, ds.imu.back().t, static_cast<long>(ds.imu.size())};
+  std::vector<StreamSpan> others;
+  for (const auto& [type, ms] : ds.streams)
+    if (!ms.empty()) others.push_back({name(type), ms.front()->t, ms.back()->t, static_cast<long>(ms.size())});
+  checkStreamTimes(imu, others, ds.meta.imu_rate > 0.0 ? 1.0 / ds.meta.imu_rate : 0.0);
 }
 
 double silenceThreshold(std::vector<double> dts, double periods, double floor) {

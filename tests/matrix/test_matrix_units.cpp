@@ -133,6 +133,13 @@ TEST_F(TempDir, RunJsonAndVerdicts) {
   EXPECT_TRUE(std::isnan(r.rmse_3d));
   EXPECT_DOUBLE_EQ(r.wall_seconds, 1.5);
   EXPECT_EQ(judgeRun(0, 0, false, 0, r, "").message, "ok");
+  // A run that ended 'ok, with warnings' (docs/reliability.md) is ok, and its report row says why.
+  const std::string warned = write("warned.json", R"({"ok": true, "status": "ok, with warnings",
+  "warnings": ["dvl_velocity: 31 % of its 353 updates were rejected", "pressure: mean NIS 4.0"], "ate": null})");
+  const RunVerdict w = judgeRun(0, 0, false, 0, readRunJson(warned), "");
+  EXPECT_TRUE(w.ok);
+  EXPECT_EQ(w.message,
+            "ok, with warnings: dvl_velocity: 31 % of its 353 updates were rejected; pressure: mean NIS 4.0");
 
   const std::string bad =
       write("bad.json", R"({"ok": false, "fail_time": 35.25, "failure": "diverged: speed 6 m/s", "ate": null})");

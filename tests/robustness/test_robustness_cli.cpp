@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
 #include <functional>
 #include <fstream>
 #include <map>
@@ -96,6 +99,19 @@ class Robust : public dvio::test::CliTest {
     const Result r = run("sim --duration " + std::to_string(seconds) + " --camera none --quiet --out " + ds);
     EXPECT_EQ(r.code, 0) << r.err;
     return ds;
+  }
+  static std::string num(double v) {
+    char b[64];
+    std::snprintf(b, sizeof b, "%.6f", v);
+    return b;
+  }
+  /// The "RMSE 3D" figure of a run's ATE table (m); NaN when absent.
+  static double rmse3d(const std::string& out) {
+    const size_t at = out.find("RMSE 3D");
+    if (at == std::string::npos) return std::nan("");
+    const size_t m = out.find(" m\n", at);
+    const size_t sp = out.rfind(' ', m - 1);
+    return std::stod(out.substr(sp + 1, m - sp - 1));
   }
   /// Rewrites one CSV file of a dataset: `f(fields)` edits each data row.
   static void editRows(const std::string& file, const std::function<void(std::vector<std::string>&)>& f) {
@@ -245,4 +261,55 @@ TEST_F(Robust, ARunWritesNothingIntoTheWorkingDirectory) {
   EXPECT_TRUE(fs::is_empty(dir_ / "cwd")) << "the run wrote into its working directory";
   EXPECT_TRUE(fs::exists(dir_ / "out" / "est.tum"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "est.cov.csv"));
+}
+
+TEST_F(Robust, ImplausibleImuDataIsCaughtWhereItEnters) {
+  const std::string c = caseFile();
+  const std::string clean = simulate("clean", 60);
+  const Result base = run("run " + c + " --data " + clean + " --out " + path("clean.tum"));
+  ASSERT_EQ(base.code, 0) << base.err;
+
+  // One row with a gyro of 1e6 rad/s: rejected and named; the estimate as good as without it.
+  const std::string spike = simulate("spike", 60);
+  int row = 0;
+  editRows(spike + "/imu.csv", [&](std::vector<std::string>& v) {
+    if (++row == 3000) v[1] = "1e6";
+  });
+  const Result sp = run("run " + c + " --data " + spike + " --out " + path("spike.tum"));
+  expectCatalogued("imu-spike", sp);
+  const double rmse0 = rmse3d(base.out), rmse1 = rmse3d(sp.out);
+  ASSERT_TRUE(rmse0 > 0 && rmse1 > 0) << base.out << sp.out;
+  EXPECT_LT(std::abs(rmse1 - rmse0), 0.1 * rmse0) << "clean " << rmse0 << " m, with the spike " << rmse1 << " m";
+
+  // 10 s of IMU rows removed: reported with the file, line and span.
+  const std::string gap = simulate("gap", 60);
+  {
+    std::ifstream in(gap + "/imu.csv");
+    std::string line, out;
+    while (std::getline(in, line)) {
+      const double t = std::isdigit(static_cast<unsigned char>(line[0])) ? std::stod(line) : -1.0;
+      if (!(t > 30.0 && t < 40.0)) out += line + "\n";
+    }
+    in.close();
+    std::ofstream(gap + "/imu.csv") << out;
+  }
+  expectCatalogued("imu-gap", run("run " + c + " --no-eval --data " + gap + " --out " + path("gap.tum")));
+  expectCatalogued("imu-gap-stop",
+                   run("run " + c + " --no-eval --data " + gap + " --out " + path("gap.tum") + " --set filter.imu_gap=stop"));
+}
+
+TEST_F(Robust, StreamsOnAnotherClockAreErrorsBeforeTheRun) {
+  const std::string c = caseFile();
+  const std::string ns = simulate("ns", 10);
+  editRows(ns + "/dvl.csv", [](std::vector<std::string>& v) { v[0] = num(std::stod(v[0]) * 1e9); });
+  expectCatalogued("time-units", run("run " + c + " --data " + ns));
+
+  const std::string late = simulate("late", 10);
+  editRows(late + "/pressure.csv", [](std::vector<std::string>& v) { v[0] = num(std::stod(v[0]) + 1000.0); });
+  expectCatalogued("no-overlap", run("run " + c + " --data " + late));
+
+  const std::string big = simulate("big", 10);
+  for (const char* f : {"imu.csv", "dvl.csv", "dvl_beams.csv", "pressure.csv"})
+    editRows(big + "/" + f, [](std::vector<std::string>& v) { v[0] = num(std::stod(v[0]) + 3e13); });
+  expectCatalogued("stamps-huge", run("run " + c + " --data " + big + " --set output.rate=1000"));
 }

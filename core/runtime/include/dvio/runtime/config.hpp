@@ -83,6 +83,14 @@ struct FilterOptions {
   double max_velocity = 5.0;          ///< m/s: beyond this the run is declared diverged
   double max_position_sigma = 500.0;  ///< m
   double gravity = -1.0;              ///< m/s^2; negative: from the dataset's meta.yaml
+  bool stop_on_imu_gap = false;       ///< filter.imu_gap: stop (default: report and propagate across)
+};
+
+/// The IMU's measuring range (docs/reliability.md): a sample beyond it is implausible and rejected.
+/// Defaults: a typical MEMS/FOG unit's full scale, 2000 deg/s and 16 g per axis.
+struct ImuLimits {
+  double gyro_range = 34.9;     ///< rad/s per axis
+  double accel_range = 156.9;   ///< m/s^2 per axis
 };
 
 struct OutputOptions {
@@ -96,6 +104,7 @@ struct RunConfig {
   std::string dataset = "synthetic:icewater?seed=1";
   std::vector<std::string> plugin_path;  ///< absolute
   ImuNoise imu;
+  ImuLimits imu_limits;
   std::map<std::string, bool> imu_given;  ///< which imu keys the config set (others from meta.yaml)
   PluginInstanceConfig init;  ///< the initializer (type empty: none)
   FilterOptions filter;

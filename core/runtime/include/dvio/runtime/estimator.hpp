@@ -14,6 +14,7 @@
 #include "dvio/plugin.hpp"
 #include "dvio/runtime/config.hpp"
 #include "dvio/runtime/filter_core.hpp"
+#include "dvio/runtime/imu_guard.hpp"
 #include "dvio/runtime/plugin_loader.hpp"
 #include "dvio/runtime/trajectory_io.hpp"
 
@@ -131,6 +132,7 @@ class Estimator final : public Kernel {
   std::vector<FeatureRefiner*> refiners_;
   std::map<std::string, double> report_;
   std::function<void(const StampedPose&, const PoseCovariance&)> pose_sink_;
+  ImuGuardStats imu_guard_;
   InitialState init_state_;
   bool initialized_ = false;
   bool configuring_ = false;

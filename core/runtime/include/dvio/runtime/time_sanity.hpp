@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "dvio/dataset.hpp"
+
 namespace dvio {
 
 struct StreamSpan {
@@ -20,6 +22,9 @@ struct StreamSpan {
 /// the IMU's stamps are too large for a double to resolve 1 % of its period (`imu_period`, s;
 /// 0: from its span and count).
 void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& others, double imu_period = 0.0);
+
+/// checkStreamTimes on a dataset: its IMU and every stream, named by their files.
+void checkDatasetTimes(const Dataset& ds);
 
 /// The silence after which a stream counts as dropped out: `periods` times its nominal period
 /// (the median of the steps `dts` between its first stamps), and at least `floor` seconds.  One
