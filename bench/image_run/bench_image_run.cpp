@@ -67,6 +67,15 @@ void pinToCores(int cores) {
   cv::setNumThreads(cores);
 }
 
+/// User + system CPU time of this process (all its threads), s.  On one pinned core it is the wall
+/// time the run would take on an otherwise idle machine, whatever else runs meanwhile.
+double processCpuSeconds() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+}
+
 std::string scenarioDir() { return std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"; }
 
 /// The rendered dataset: generated on first use, then reused (a marker file says it is complete).
@@ -112,14 +121,15 @@ int child(const std::string& config, const std::string& data, int cores, const s
   std::optional<Dataset> mem;
   if (target_features > 0.0) {
     // Features mode at a fixed load: scale the landmark density so that the camera sees
-    // `target_features` per frame on average (measured on a 20 s pilot with the default density).
+    // `target_features` per frame on average (measured on a pilot run of the generator with the
+    // default density over the same span).
     const auto gen = [](double duration, double density) {
       std::map<std::string, std::string> q = {{"seed", "1"}, {"duration", fmt::format("{}", duration)}, {"camera", "features"}};
       if (density > 0.0) q["camera.landmark_density"] = fmt::format("{:.6g}", density);
       return sim::syntheticDataset("icewater", q, {scenarioDir()});
     };
     const double base_density = 6.0;  // configs/scenarios/icewater.yaml
-    const Dataset pilot = gen(20.0, base_density);
+    const Dataset pilot = gen(duration, base_density);
     double seen = 0.0, frames = 0.0;
     for (const auto& m : pilot.streams.at(mtype::kFeatures)) {
       seen += static_cast<double>(static_cast<const FeatureFrame&>(*m).observations.size());
@@ -128,6 +138,7 @@ int child(const std::string& config, const std::string& data, int cores, const s
     mem = gen(duration, base_density * target_features / std::max(1.0, seen / std::max(1.0, frames)));
   }
   StderrLogger log(LogLevel::Warn);
+  const double cpu0 = processCpuSeconds();
   const auto t0 = std::chrono::steady_clock::now();
   Estimator est(cfg, log);
   if (mem) {
@@ -137,9 +148,11 @@ int child(const std::string& config, const std::string& data, int cores, const s
   }
   const RunSummary s = est.run();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double cpu = processCpuSeconds() - cpu0;
   const Dataset& ds = est.dataset();
-  const double data_s = ds.imu.back().t - ds.imu.front().t;
-  std::cout << fmt::format("ok {}\nwall_s {:.6f}\ndata_s {:.6f}\n", s.ok ? 1 : 0, wall, data_s);
+  // A run that stopped early covers the data up to its stop.
+  const double data_s = (s.ok ? ds.imu.back().t : s.fail_time) - ds.imu.front().t;
+  std::cout << fmt::format("ok {}\nwall_s {:.6f}\ncpu_s {:.6f}\ndata_s {:.6f}\n", s.ok ? 1 : 0, wall, cpu, data_s);
   if (!s.ok) std::cout << fmt::format("failure {:.2f} s: {}\n", s.fail_time, s.failure);
   for (const auto& [k, v] : s.report) std::cout << fmt::format("{} {:.9g}\n", k, v);
   if (!ds.groundtruth.empty() && s.trajectory.size() > 2) {
@@ -265,11 +278,13 @@ std::string stageKey(const std::string& stage, const char* what) {
 void printRun(const std::string& label, const RunResult& r) {
   const double frames = r.get("visual_msckf.frames");
   const double per_frame = 1e3 * r.get("wall_s") / frames;
-  std::cout << fmt::format("\n{}: {}, {:.1f} s of data in {:.2f} s wall = {:.2f}x real time; {:.0f} frames, "
-                           "{:.3f} ms per frame all-in; XY RMSE {:.4f} m (planar {:.4f} m); peak RSS {:.0f} MB\n",
+  std::cout << fmt::format("\n{}: {}, {:.1f} s of data in {:.2f} s wall = {:.2f}x real time ({:.2f} s CPU = "
+                           "{:.2f}x by CPU time); {:.0f} frames, {:.3f} ms per frame all-in ({:.3f} ms CPU); XY RMSE "
+                           "{:.4f} m (planar {:.4f} m); peak RSS {:.0f} MB\n",
                            label, r.get("ok") == 1.0 ? "ok" : "FAILED (" + r.failure + ")", r.get("data_s"),
-                           r.get("wall_s"), r.get("data_s") / r.get("wall_s"), frames, per_frame, r.get("xy_rmse"),
-                           r.get("planar_rmse"), r.peak_rss_mb);
+                           r.get("wall_s"), r.get("data_s") / r.get("wall_s"), r.get("cpu_s"),
+                           r.get("data_s") / r.get("cpu_s"), frames, per_frame, 1e3 * r.get("cpu_s") / frames,
+                           r.get("xy_rmse"), r.get("planar_rmse"), r.peak_rss_mb);
   std::cout << fmt::format("  {:<10} {:>9} {:>9} {:>9}\n", "stage", "median", "p95", "mean");
   double sum = 0.0;
   for (const char* st : kStages) {
@@ -306,8 +321,8 @@ int main(int argc, char** argv) {
   app.add_option("--png-compression", png_compression, "zlib level of the rendered PNGs (0: stored)")
       ->check(CLI::Range(0, 9));
   app.add_option("--repeat", repeat, "runs per configuration; the fastest is reported")->check(CLI::Range(1, 50));
-  app.add_option("--cases", cases, "configs/<case>.yaml to run on the rendered data");
-  app.add_option("--cores", core_counts, "core counts to run on")->check(CLI::Range(1, 64));
+  app.add_option("--cases", cases, "configs/<case>.yaml to run on the rendered data")->delimiter(',');
+  app.add_option("--cores", core_counts, "core counts to run on")->delimiter(',')->check(CLI::Range(1, 64));
   app.add_option("--set", sets, "extra config overrides for every run (key=value)");
   app.add_flag("--features-table", features_table, "also case 8 in features mode at 100/150/250 features, one core");
   app.add_flag("--no-render-runs", no_render, "skip the runs on rendered images (with --features-table)");
@@ -349,19 +364,27 @@ int main(int argc, char** argv) {
       std::cout << fmt::format("\ncase08 in features mode ({} s of icewater seed 1, 15 clones, one core, best of {}); "
                                "ms per frame\n",
                                duration, repeat);
-      std::cout << fmt::format("  {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>8}\n", "features", "measured", "median",
-                               "p95", "mean", "all-in", "RTF");
+      std::cout << fmt::format("  {:>8} {:>9} {:>9} {:>9} {:>9} {:>10} {:>10} {:>8}\n", "features", "measured",
+                               "median", "p95", "mean", "all-in", "all-in CPU", "RTF");
       for (int n : {100, 150, 250}) {
         std::vector<std::string> args = {"--config", "case08", "--duration", std::to_string(duration), "--child-cores", "1",
                                          "--child-features", std::to_string(n), "--set",
-                                         "plugins.visual_msckf.max_clones=15"};
+                                         "plugins.visual_msckf.max_clones=15", "--set",
+                                         // Without DVL the position is unobservable: its standard
+                                         // deviation and speed pass the divergence guards'
+                                         // limits (kernel's and plugin's).  A timing run at a fixed load goes on
+                                         // (its accuracy is not the point).
+                                         "plugins.visual_msckf.max_position_std=1e6", "--set",
+                                         "filter.max_velocity=1e6", "--set", "filter.max_position_sigma=1e6",
+                                         "--set", "plugins.visual_msckf.max_speed=1e6"};
         args.insert(args.end(), common.begin(), common.end());
         const RunResult r = best(args, repeat);
         const double frames = r.get("visual_msckf.frames");
-        std::cout << fmt::format("  {:>8} {:>9.1f} {:>9.3f} {:>9.3f} {:>9.3f} {:>10.3f} {:>8.1f}{}\n", n,
+        std::cout << fmt::format("  {:>8} {:>9.1f} {:>9.3f} {:>9.3f} {:>9.3f} {:>10.3f} {:>10.3f} {:>8.1f}{}\n", n,
                                  r.get("visual_msckf.features_per_frame"), r.get(stageKey("total", "median")),
                                  r.get(stageKey("total", "p95")), r.get(stageKey("total", "mean")),
-                                 1e3 * r.get("wall_s") / frames, r.get("data_s") / r.get("wall_s"),
+                                 1e3 * r.get("wall_s") / frames, 1e3 * r.get("cpu_s") / frames,
+                                 r.get("data_s") / r.get("wall_s"),
                                  r.get("ok") == 1.0 ? "" : "  FAILED (" + r.failure + ")");
       }
     }
