@@ -375,8 +375,8 @@ int main(int argc, char** argv) {
                                          // limits (kernel's and plugin's).  A timing run at a fixed load goes on
                                          // (its accuracy is not the point).
                                          "plugins.visual_msckf.max_position_std=1e6", "--set",
-                                         "filter.max_velocity=1e6", "--set", "filter.max_position_sigma=1e6",
-                                         "--set", "plugins.visual_msckf.max_speed=1e6"};
+                                         "filter.max_velocity=100", "--set", "filter.max_position_sigma=1e6",
+                                         "--set", "plugins.visual_msckf.max_speed=100"};
         args.insert(args.end(), common.begin(), common.end());
         const RunResult r = best(args, repeat);
         const double frames = r.get("visual_msckf.frames");
