@@ -14,6 +14,7 @@
 #include "dvio/runtime/dataset_io.hpp"
 #include "dvio/sim/scenario.hpp"
 #include "dvio/sim/simulator.hpp"
+#include "dvio/sim/trajectory_check.hpp"
 
 namespace dvio::app {
 
@@ -52,6 +53,7 @@ struct SimOptions {
   double duration = 0.0;
   int jobs = 1;
   int png_compression = 3;
+  bool force = false;
 };
 
 }  // namespace
@@ -83,6 +85,9 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--png-compression", o->png_compression,
                   "zlib level of the PNG images, 0 (stored: twice the size, ~10x faster to decode) to 9")
       ->check(CLI::Range(0, 9));
+  sub->add_flag("--force", o->force,
+                "With --trajectory: write the dataset even when the path leaves the water or its camera or DVL "
+                "cannot see the ice (a warning instead of an error)");
   sub->add_flag("--quiet,-q", g.quiet, "No progress and no summary");
 
   Command c;
@@ -101,6 +106,20 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g) {
     const std::string path = sim::resolveScenario(o->scenario, scenarioDirs());
     sim::Simulator s(sim::loadScenario(path, overrides));
     const bool render = s.params().camera.mode == "render";
+    if (!s.params().pose_file.path.empty()) {
+      // A recorded path must stay under the ice with the upward sensors facing it (docs/dataset.md,
+      // "Trajectory files"); otherwise the dataset has no DVL return and no feature to track.
+      sim::TrajectoryCheckOptions co;
+      co.max_blind_time = s.params().pose_file_max_blind_time;
+      const std::vector<sim::TrajectoryProblem> problems = sim::checkTrajectory(s, co);
+      const std::string file = s.params().pose_file.path;
+      for (const auto& pr : problems)
+        std::cerr << "dvio: " << (o->force ? "warning: " : "") << file << ": " << pr.message << "\n";
+      if (!problems.empty() && !o->force)
+        throw InputError(fmt::format("{}: the trajectory is not usable under the ice ({} problem{} above, the first at "
+                                     "t = {:.2f} s); nothing written (--force writes the dataset anyway).",
+                                     file, problems.size(), problems.size() > 1 ? "s" : "", problems[0].t));
+    }
 
     const bool show = !g.quiet && isatty(STDOUT_FILENO);
     auto bar = [show](const char* what) {

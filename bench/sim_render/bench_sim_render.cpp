@@ -23,8 +23,8 @@ const IceSurface& ice() {
   return s;
 }
 
-dvio::PinholeRadtan camera() {
-  dvio::PinholeRadtan c;  // 808 x 620
+dvio::CameraModel camera() {
+  dvio::CameraModel c;  // 808 x 620
   c.dist = {-0.08, 0.012, 4e-4, -3e-4};
   return c;
 }

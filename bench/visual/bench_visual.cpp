@@ -40,7 +40,7 @@ std::vector<cv::Mat> sequence(cv::Size size, int frames, double scale) {
 void BM_FrontEnd(benchmark::State& state) {
   const int w = static_cast<int>(state.range(0)), h = static_cast<int>(state.range(1));
   const double downsample = 1.0 / static_cast<double>(state.range(2));
-  PinholeRadtan cam;
+  CameraModel cam;
   cam.width = w;
   cam.height = h;
   cam.fx = cam.fy = 0.5 * w;
@@ -76,7 +76,7 @@ const std::vector<cv::Mat>& renderedIce() {
     sim::IceSurfaceParams ip;  // the scenario's ice, full-size texture
     ip.holes = sim::IceSurface::transectHoles(0.0, 0.0, 40.0);
     const sim::IceSurface ice(ip);
-    PinholeRadtan cam;  // 808 x 620, the scenario's camera
+    CameraModel cam;  // 808 x 620, the scenario's camera
     cam.dist = {-0.05, 0.01, 5e-4, -3e-4};
     const sim::CameraSimulator camsim(ice, cam, Extrinsic{}, sim::CameraSimParams{}, 1);
     std::vector<cv::Mat> out;
@@ -95,7 +95,7 @@ void BM_FrontEndRenderedIce(benchmark::State& state) {
   const int saved = cv::getNumThreads();
   if (state.range(0) > 0) cv::setNumThreads(static_cast<int>(state.range(0)));
   const auto& frames = renderedIce();
-  PinholeRadtan cam;
+  CameraModel cam;
   cam.dist = {-0.05, 0.01, 5e-4, -3e-4};
   KltFrontEnd fe(cam, FrontEndOptions{});
   size_t i = 0;

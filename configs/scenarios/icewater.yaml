@@ -75,6 +75,7 @@ trajectory:
 pose_file:              # used by `dvio sim --trajectory FILE.tum` (or --set pose_file.path=FILE)
   knot_spacing: 0.1     # s between the B-spline's control poses (larger: smoother)
   ice_clearance: 1.5    # m, mean ice underside above the path's mean height
+  max_blind_time: 3.0   # s, longest stretch without ice in the camera's view or a DVL return
 
 imu:                    # paper's field configuration (GLRC unit)
   rate: 100.0           # Hz
@@ -105,6 +106,7 @@ pressure:               # on the DVL housing
 
 camera:                 # upward monocular camera
   mode: features        # features | render | none
+  model: pinhole-radtan # lens model of the intrinsics: pinhole-radtan | pinhole-equidistant
   rate: 15.0            # Hz
   time_offset: 0.0      # s
   intrinsics:           # the paper's 1616x1240 camera downsampled by 0.5

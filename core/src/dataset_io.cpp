@@ -266,6 +266,13 @@ DatasetMeta readMeta(const std::string& path) {
   {
     MetaSection s = top.sub("camera");
     auto& c = m.camera;
+    if (const YAML::Node v = s.raw("model"); v && !v.IsNull()) {
+      const std::optional<DistortionModel> model = cameraModelFromName(s.str("model", ""));
+      if (!model)
+        throw InputError(fmt::format("{}: key 'camera.model' must be one of {} (it is '{}').", s.where(v),
+                                     cameraModelNames(), v.Scalar()));
+      c.model = *model;
+    }
     c.width = s.integer("width", c.width);
     c.height = s.integer("height", c.height);
     if (c.width <= 0 || c.height <= 0)
@@ -365,9 +372,10 @@ void writeMeta(const std::string& path, const DatasetMeta& m) {
                  extrinsicYaml(m.imu_T_cam), extrinsicYaml(m.dvl_T_pressure));
   const auto& c = m.camera;
   fmt::format_to(out,
-                 "camera:  # pinhole, radial-tangential distortion [k1, k2, p1, p2]\n  width: {}\n  height: {}\n"
+                 "camera:\n  model: {}  # distortion [{}]\n  width: {}\n  height: {}\n"
                  "  fx: {}\n  fy: {}\n  cx: {}\n  cy: {}\n  distortion: [{}, {}, {}, {}]\n",
-                 c.width, c.height, c.fx, c.fy, c.cx, c.cy, c.dist[0], c.dist[1], c.dist[2], c.dist[3]);
+                 toString(c.model), distortionCoefficientNames(c.model), c.width, c.height, c.fx, c.fy, c.cx, c.cy,
+                 c.dist[0], c.dist[1], c.dist[2], c.dist[3]);
   fmt::format_to(out, "dvl:\n  beam_angle_deg: {}\n  beam_dirs:  # unit vectors in the DVL frame\n", m.dvl.beam_angle_deg);
   for (const Vec3& d : m.dvl.beam_dirs) fmt::format_to(out, "    - [{}, {}, {}]\n", d.x(), d.y(), d.z());
   fmt::format_to(out, "environment:\n  water_density: {}  # kg/m^3\n  gravity: {}  # m/s^2\n  atmosphere_pa: {}\n",

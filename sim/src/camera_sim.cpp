@@ -27,7 +27,7 @@ struct CameraSimulator::Tables {
   mutable std::vector<float> lamp_angle;  ///< off-axis part of the lamp factor per pixel
   std::vector<Vec3> border_rays;          ///< unit rays sampled along the image border (footprints)
   double r_fold = std::numeric_limits<double>::infinity();  ///< radial distortion folds beyond |n|
-  void buildRays(const PinholeRadtan& cam, double falloff) const;
+  void buildRays(const CameraModel& cam, double falloff) const;
   // Landmarks binned on a grid (CSR), for observe().
   double grid_x0 = 0.0, grid_y0 = 0.0, grid_cell = 1.0;
   int grid_nx = 0, grid_ny = 0;
@@ -43,7 +43,7 @@ void require(bool ok, const char* field, const std::string& rule, double value) 
   if (!ok) throw InputError(fmt::format("camera simulator: field '{}' must be {} (got {}).", field, rule, value));
 }
 
-void validate(const PinholeRadtan& c, const CameraSimParams& p) {
+void validate(const CameraModel& c, const CameraSimParams& p) {
   require(c.width > 0 && c.width <= 16384, "camera.width", "in [1, 16384]", c.width);
   require(c.height > 0 && c.height <= 16384, "camera.height", "in [1, 16384]", c.height);
   require(std::isfinite(c.fx) && c.fx > 0.0, "camera.fx", "> 0", c.fx);
@@ -69,50 +69,14 @@ void validate(const PinholeRadtan& c, const CameraSimParams& p) {
   require(n <= 5e7, "landmark_density", "small enough for at most 5e7 landmarks over the area", p.landmark_density);
 }
 
-/// Radial-tangential distortion of normalized (x, y) and its Jacobian (for Newton undistortion).
-void distortWithJacobian(const PinholeRadtan& c, double x, double y, double& dx, double& dy, double J[4]) {
-  const double k1 = c.dist[0], k2 = c.dist[1], p1 = c.dist[2], p2 = c.dist[3];
-  const double r2 = x * x + y * y, radial = 1.0 + k1 * r2 + k2 * r2 * r2, dr = 2.0 * (k1 + 2.0 * k2 * r2);
-  dx = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
-  dy = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
-  J[0] = radial + x * x * dr + 2.0 * p1 * y + 6.0 * p2 * x;
-  J[1] = x * y * dr + 2.0 * p1 * x + 2.0 * p2 * y;
-  J[2] = x * y * dr + 2.0 * p1 * x + 2.0 * p2 * y;
-  J[3] = radial + y * y * dr + 6.0 * p1 * y + 2.0 * p2 * x;
-}
-
-/// Smallest normalized radius at which r (1 + k1 r^2 + k2 r^4) stops increasing: beyond it the
-/// distortion folds back, so a point there must not be reported as seen.
-double foldRadius(const PinholeRadtan& c) {
-  const double k1 = c.dist[0], k2 = c.dist[1];
-  for (double r = 0.0; r < 20.0; r += 1e-3) {
-    const double r2 = r * r;
-    if (1.0 + 3.0 * k1 * r2 + 5.0 * k2 * r2 * r2 <= 0.0) return r;
-  }
-  return std::numeric_limits<double>::infinity();
-}
-
-/// Undistorted normalized coordinates of pixel (u, v): Newton on the distortion from (nx, ny) (or
-/// from PinholeRadtan::undistort when they are not finite).  False when it does not converge or
-/// the point lies beyond the fold radius (no ray for this pixel).
-bool undistortPixel(const PinholeRadtan& c, double r_fold, double u, double v, double& nx, double& ny) {
-  const double tx = (u - c.cx) / c.fx, ty = (v - c.cy) / c.fy;  // distorted target
-  if (!std::isfinite(nx) || !std::isfinite(ny)) {
-    const Eigen::Vector2d n0 = c.undistort(Eigen::Vector2d(u, v));
-    nx = n0.x();
-    ny = n0.y();
-  }
-  for (int it = 0; it < 30; ++it) {
-    double dx, dy, J[4];
-    distortWithJacobian(c, nx, ny, dx, dy, J);
-    const double ex = dx - tx, ey = dy - ty;
-    if (ex * ex + ey * ey < 1e-26) return std::hypot(nx, ny) < r_fold;
-    const double det = J[0] * J[3] - J[1] * J[2];
-    if (!(det > 1e-9)) return false;
-    nx -= (J[3] * ex - J[1] * ey) / det;
-    ny -= (-J[2] * ex + J[0] * ey) / det;
-  }
-  return false;
+/// Undistorted normalized coordinates of pixel (u, v) by the camera model (CameraModel::undistort).
+/// False when it does not converge or the point lies beyond the fold radius (no ray for this pixel).
+bool undistortPixel(const CameraModel& c, double r_fold, double u, double v, double& nx, double& ny) {
+  Eigen::Vector2d n;
+  const bool ok = c.undistort(Eigen::Vector2d(u, v), n, r_fold);
+  nx = n.x();
+  ny = n.y();
+  return ok;
 }
 
 double normalCdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
@@ -159,7 +123,7 @@ void addFootprint(Box& box, const std::vector<Vec3>& border_rays, const Mat3& R_
 
 // ---- construction -------------------------------------------------------------------------------
 
-CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam, const Extrinsic& imu_T_cam,
+CameraSimulator::CameraSimulator(const IceSurface& ice, const CameraModel& cam, const Extrinsic& imu_T_cam,
                                  const CameraSimParams& p, std::uint64_t seed)
     : ice_(ice), cam_(cam), imu_T_cam_(imu_T_cam), p_(p), seed_(seed) {
   validate(cam_, p_);
@@ -168,7 +132,7 @@ CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam
   const int W = cam_.width, H = cam_.height;
   T->width = W;
   T->height = H;
-  T->r_fold = foldRadius(cam_);
+  T->r_fold = cam_.foldRadius();
   // Border samples every 8 px plus the corners; where the distortion cannot be inverted the
   // outermost valid ray, walking towards the principal point, stands in for the border.
   const auto addBorder = [&](int u, int v) {
@@ -241,13 +205,13 @@ CameraSimulator::CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam
   tables_ = std::move(T);
 }
 
-void CameraSimulator::Tables::buildRays(const PinholeRadtan& cam, double falloff) const {
+void CameraSimulator::Tables::buildRays(const CameraModel& cam, double falloff) const {
   const size_t N = static_cast<size_t>(width) * static_cast<size_t>(height);
   rx.assign(N, 0.0f);
   ry.assign(N, 0.0f);
   rz.assign(N, 0.0f);
   lamp_angle.assign(N, 0.0f);
-  // Newton on the distortion, warm-started from the row neighbour.
+  // Every pixel undistorted by the camera model (CameraModel::undistort).
   cv::parallel_for_(cv::Range(0, height), [&](const cv::Range& rows) {
     for (int v = rows.start; v < rows.end; ++v) {
       double nx = std::numeric_limits<double>::quiet_NaN(), ny = nx;
@@ -665,7 +629,9 @@ std::vector<FeatureObservation> CameraSimulator::observe(const Quat& q_ItoG, con
         if (pc.z() <= 1e-6) continue;  // behind the camera
         // Normalized coordinates (paper Eq. 7), in the image after distortion.
         const Eigen::Vector2d n(pc.x() / pc.z(), pc.y() / pc.z());
-        if (n.norm() >= T.r_fold || !cam_.inImage(cam_.project(n))) continue;
+        if (n.norm() >= T.r_fold) continue;
+        const Eigen::Vector2d px = cam_.project(n);
+        if (!cam_.inImage(px)) continue;
         // Occlusion: the line of sight must reach the landmark before any other ice.
         const double dist = std::sqrt(dist2);
         const Vec3 dir = rel / dist;
@@ -677,8 +643,13 @@ std::vector<FeatureObservation> CameraSimulator::observe(const Quat& q_ItoG, con
         f.u = n.x();
         f.v = n.y();
         if (p_.pixel_noise > 0.0) {
-          f.u += p_.pixel_noise * gauss() / cam_.fx;
-          f.v += p_.pixel_noise * gauss() / cam_.fy;
+          // Noise on the pixel, then back through the camera model: a pixel σ is σ/f in
+          // normalized units only at the centre of an undistorted image.
+          const double du = p_.pixel_noise * gauss(), dv = p_.pixel_noise * gauss();
+          Eigen::Vector2d nn;
+          if (!cam_.undistort(px + Eigen::Vector2d(du, dv), nn, T.r_fold)) continue;
+          f.u = nn.x();
+          f.v = nn.y();
         }
         obs.push_back(f);
       }

@@ -427,6 +427,7 @@ ScenarioParams loadScenario(const std::string& path, const std::vector<std::stri
     p.pose_file.path = s.str("path", p.pose_file.path);
     p.pose_file.knot_spacing = s.positive("knot_spacing", p.pose_file.knot_spacing);
     p.pose_file_ice_clearance = s.positive("ice_clearance", p.pose_file_ice_clearance);
+    p.pose_file_max_blind_time = s.positive("max_blind_time", p.pose_file_max_blind_time);
     s.finish();
   }
   {
@@ -473,6 +474,9 @@ ScenarioParams loadScenario(const std::string& path, const std::vector<std::stri
     c.mode = s.str("mode", c.mode, {"features", "render", "none"});
     c.sim.rate = s.positive("rate", c.sim.rate);
     c.time_offset = s.num("time_offset", c.time_offset);
+    // The lens model of the intrinsics below (camera_model.hpp); the same names as meta.yaml's camera.model.
+    c.intrinsics.model =
+        *cameraModelFromName(s.str("model", toString(c.intrinsics.model), {"pinhole-radtan", "pinhole-equidistant"}));
     {
       Section k = s.sub("intrinsics");
       auto& in = c.intrinsics;

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -127,4 +128,27 @@ TEST_F(Cli, ShortRunWritesTrajectoryAndPrintsAte) {
   EXPECT_TRUE(fs::exists(out));
   EXPECT_NE(r.out.find("RMSE X"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("status        : ok"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, SimTrajectoryThroughTheIceExitsWith1OrWarnsWithForce) {
+  // A level IMU path that climbs 8 m at 0.5 m/s after 10 s (file times from 1000 s): it goes
+  // through the ice, which sits 1.5 m above the path's mean height.
+  std::ostringstream tum;
+  tum << "# t x y z qx qy qz qw\n";
+  for (int k = 0; k <= 800; ++k) {
+    const double t = 0.05 * k, z = t < 10.0 ? 0.0 : std::min(8.0, 0.5 * (t - 10.0));
+    tum << 1000.0 + t << " " << 0.3 * t << " 0 " << z << " 0 0 0 1\n";
+  }
+  const std::string f = write("climb.tum", tum.str());
+  const std::string out = (dir_ / "ds").string();
+  const Result r = run("sim --trajectory " + f + " --camera none --quiet --out " + out);
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("climb.tum"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("above the ice underside"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("(file time 10"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out)) << "nothing is written on a rejected trajectory";
+  const Result forced = run("sim --trajectory " + f + " --camera none --quiet --force --out " + out);
+  EXPECT_EQ(forced.code, 0) << forced.err;
+  EXPECT_NE(forced.err.find("warning"), std::string::npos) << forced.err;
+  EXPECT_TRUE(fs::exists(out + "/meta.yaml"));
 }

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <vector>
 
 #include "visual_msckf/camera_measurement.hpp"
 
@@ -110,4 +111,75 @@ TEST(CameraJacobians, ExtrinsicConventionMatchesImuTCam) {
   const Vec3 p_G = c.p_IinG + c.R_ItoG * (e.p_CinI + e.R_CtoI * Vec3(0, 0, 2.0));
   const Vec3 pc = pointInCamera(c, e, p_G);
   EXPECT_NEAR((pc - Vec3(0, 0, 2.0)).norm(), 0.0, 1e-12);
+}
+
+namespace {
+
+/// The lens models the plugin supports (camera.model), with distortion strong enough to matter.
+std::vector<CameraModel> lensModels() {
+  CameraModel radtan;
+  radtan.dist = {-0.21, 0.04, 8e-4, -5e-4};
+  CameraModel fisheye;
+  fisheye.model = DistortionModel::Equidistant;
+  fisheye.fx = fisheye.fy = 400.0;
+  fisheye.dist = {0.0035, 0.0007, -0.0021, 0.0002};
+  return {radtan, fisheye};
+}
+
+}  // namespace
+
+TEST(CameraJacobians, PixelJacobiansMatchCentralDifferencesForEachLensModel) {
+  // The measurement through the lens, h(π(^C p_f)), against central differences of the pixel, to
+  // 1e-6 relative (issue 13's criterion for the camera models).
+  for (const CameraModel& cam : lensModels()) {
+    std::mt19937 rng(5);
+    const double h = 1e-6;
+    const auto pixel = [&cam](const ClonePose& c, const CameraExtrinsic& e, const Vec3& p) {
+      return cam.project(project(c, e, p));
+    };
+    for (int trial = 0; trial < 50; ++trial) {
+      const Geometry s = randomSetup(rng);
+      ProjectionJacobians J;
+      ASSERT_TRUE(projectPixelWithJacobians(s.clone, s.ext, cam, s.p_G, J, cam.foldRadius()));
+      EXPECT_LT((J.z - pixel(s.clone, s.ext, s.p_G)).norm(), 1e-10);
+      Mat26 num_clone, num_ext;
+      Mat23 num_f;
+      for (int i = 0; i < 3; ++i) {
+        const Vec3 e = Vec3::Unit(i) * h;
+        ClonePose a = s.clone, b = s.clone;
+        a.R_ItoG = s.clone.R_ItoG * expSO3(e);
+        b.R_ItoG = s.clone.R_ItoG * expSO3(-e);
+        num_clone.col(i) = (pixel(a, s.ext, s.p_G) - pixel(b, s.ext, s.p_G)) / (2 * h);
+        a = s.clone;
+        b = s.clone;
+        a.p_IinG += e;
+        b.p_IinG -= e;
+        num_clone.col(3 + i) = (pixel(a, s.ext, s.p_G) - pixel(b, s.ext, s.p_G)) / (2 * h);
+        num_f.col(i) = (pixel(s.clone, s.ext, s.p_G + e) - pixel(s.clone, s.ext, s.p_G - e)) / (2 * h);
+        CameraExtrinsic ea = s.ext, eb = s.ext;
+        ea.R_CtoI = s.ext.R_CtoI * expSO3(e);
+        eb.R_CtoI = s.ext.R_CtoI * expSO3(-e);
+        num_ext.col(i) = (pixel(s.clone, ea, s.p_G) - pixel(s.clone, eb, s.p_G)) / (2 * h);
+        ea = s.ext;
+        eb = s.ext;
+        ea.p_CinI += e;
+        eb.p_CinI -= e;
+        num_ext.col(3 + i) = (pixel(s.clone, ea, s.p_G) - pixel(s.clone, eb, s.p_G)) / (2 * h);
+      }
+      EXPECT_LT((num_clone - J.H_clone).norm(), 1e-6 * J.H_clone.norm()) << toString(cam.model) << " " << trial;
+      EXPECT_LT((num_f - J.H_feature).norm(), 1e-6 * J.H_feature.norm()) << toString(cam.model) << " " << trial;
+      EXPECT_LT((num_ext - J.H_extrinsic).norm(), 1e-6 * J.H_extrinsic.norm()) << toString(cam.model) << " " << trial;
+    }
+  }
+}
+
+TEST(CameraJacobians, PixelProjectionRejectsPointsBeyondTheFold) {
+  CameraModel cam;
+  cam.dist = {-0.2, 0.0, 0.0, 0.0};  // folds at |n| = sqrt(1 / 0.6) = 1.29
+  ClonePose c;
+  CameraExtrinsic e;
+  ProjectionJacobians J;
+  EXPECT_TRUE(projectPixelWithJacobians(c, e, cam, Vec3(1.2, 0.0, 1.0), J, cam.foldRadius()));
+  EXPECT_FALSE(projectPixelWithJacobians(c, e, cam, Vec3(1.4, 0.0, 1.0), J, cam.foldRadius()));
+  EXPECT_FALSE(projectPixelWithJacobians(c, e, cam, Vec3(0.1, 0.0, -1.0), J, cam.foldRadius()));
 }

@@ -18,8 +18,8 @@ using dvio::visual::testing::renderBlobs;
 
 namespace {
 
-PinholeRadtan camera808() {
-  PinholeRadtan c;
+CameraModel camera808() {
+  CameraModel c;
   c.width = 808;
   c.height = 620;
   c.fx = c.fy = 400.0;
@@ -154,7 +154,7 @@ TEST(FrontEnd, ForwardBackwardCheckDropsTracksIntoAFeaturelessRegion) {
 }
 
 TEST(FrontEnd, UndistortedCoordinatesRoundTripThroughTheCamera) {
-  PinholeRadtan cam = camera808();
+  CameraModel cam = camera808();
   cam.dist = {-0.21, 0.04, 8e-4, -5e-4};
   KltFrontEnd fe(cam, FrontEndOptions{});
   const auto& pts = fe.process(renderBlobs(kSize, makeBlobs(kSize, 5000, 6)));
@@ -167,7 +167,7 @@ TEST(FrontEnd, UndistortedCoordinatesRoundTripThroughTheCamera) {
 }
 
 TEST(FrontEnd, DownsamplingScalesTheIntrinsics) {
-  PinholeRadtan full = camera808();
+  CameraModel full = camera808();
   full.width = 1616;
   full.height = 1240;
   full.fx = full.fy = 800.0;

@@ -4,6 +4,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/QR>
 #include <random>
+#include <utility>
 
 #include "visual_msckf/msckf_update.hpp"
 #include "visual_msckf/triangulation.hpp"
@@ -197,6 +198,81 @@ TEST(FeatureUpdate, ChiSquareIsConsistentOverMonteCarlo) {
   EXPECT_GT(frac, 0.92);
   EXPECT_LT(frac, 0.98);
   EXPECT_NEAR(ratio / trials, 1.0, 0.1);
+}
+
+namespace {
+
+/// Mean χ²/dof and the accepted fraction of `trials` features seen through `cam` with 1 px noise
+/// added to the pixel, as in the previous test but with points over a wide field of view.
+std::pair<double, double> lensMonteCarlo(const CameraModel& cam, const MsckfUpdateOptions& opt, int trials) {
+  std::mt19937 rng(9);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const int n = 8, cols = 6 * n + 6;
+  const Scene truth = makeScene(n, 0.04);
+  const Eigen::MatrixXd P = randomCovariance(cols, rng, 0.002, 0.003);
+  const Eigen::MatrixXd L = P.llt().matrixL();
+  MsckfUpdateBuilder b(opt);
+  Triangulator tri;
+  int passed = 0;
+  double ratio = 0.0;
+  std::uniform_real_distribution<double> u(-1.4, 1.4), d(1.0, 2.0);
+  for (int t = 0; t < trials; ++t) {
+    Eigen::VectorXd z(cols);
+    for (int i = 0; i < cols; ++i) z(i) = g(rng);
+    const Eigen::VectorXd err = L * z;
+    Scene est = truth;
+    for (int i = 0; i < n; ++i) {
+      est.clones[static_cast<size_t>(i)].R_ItoG = truth.clones[static_cast<size_t>(i)].R_ItoG * expSO3(-err.segment<3>(6 * i));
+      est.clones[static_cast<size_t>(i)].p_IinG = truth.clones[static_cast<size_t>(i)].p_IinG - err.segment<3>(6 * i + 3);
+    }
+    est.ext.R_CtoI = truth.ext.R_CtoI * expSO3(-err.segment<3>(6 * n));
+    est.ext.p_CinI = truth.ext.p_CinI - err.segment<3>(6 * n + 3);
+    const Vec3 p = pointInView(truth, n / 2, u(rng), u(rng), d(rng));
+    std::vector<SlotObservation> obs;
+    std::vector<RayObservation> rays;
+    for (int i = 0; i < n; ++i) {
+      // What the front end does: a pixel with noise, undistorted to the normalized plane.
+      const Vec2 px = cam.project(measure(truth, i, p)) + Vec2(g(rng), g(rng));
+      const Vec2 uv = cam.undistort(px);
+      obs.push_back({i, uv});
+      rays.push_back({cameraPose(est.clones[static_cast<size_t>(i)], est.ext), uv});
+    }
+    const auto tr = tri.triangulate(rays, Triangulator::nearestToAxis(rays));
+    if (!tr.ok()) ADD_FAILURE() << "triangulation failed in trial " << t;
+    b.reset(est.clones, est.ext, true, P);
+    FeatureStats st;
+    const FeatureVerdict v = b.addFeature(tr.p_G, obs, &st);
+    if (v == FeatureVerdict::RejectedProjection) ADD_FAILURE() << "projection rejected in trial " << t;
+    passed += v == FeatureVerdict::Accepted ? 1 : 0;
+    ratio += st.chi2 / st.dof;
+  }
+  return {ratio / trials, static_cast<double>(passed) / trials};
+}
+
+}  // namespace
+
+TEST(FeatureUpdate, PixelResidualsAreConsistentThroughEachLensModel) {
+  // With the camera model in the options the residual is in pixels: χ²/dof averages 1 for a barrel
+  // radtan lens and for an equidistant fisheye, over points up to 54 degrees off the axis.  Without
+  // it, σ_px / f on the normalized plane misstates the noise away from the centre of the fisheye.
+  CameraModel radtan;
+  radtan.dist = {-0.12, 0.02, 8e-4, -5e-4};
+  CameraModel fisheye;
+  fisheye.model = DistortionModel::Equidistant;
+  fisheye.fx = fisheye.fy = 400.0;
+  fisheye.dist = {0.0035, 0.0007, -0.0021, 0.0002};
+  for (const CameraModel& cam : {radtan, fisheye}) {
+    MsckfUpdateOptions o;
+    o.camera = cam;
+    o.sigma_px = 1.0;
+    const auto [ratio, frac] = lensMonteCarlo(cam, o, 500);
+    EXPECT_NEAR(ratio, 1.0, 0.1) << toString(cam.model);
+    EXPECT_GT(frac, 0.92) << toString(cam.model);
+    EXPECT_LT(frac, 0.98) << toString(cam.model);
+  }
+  const auto [ratio_focal, frac_focal] = lensMonteCarlo(fisheye, noiseOptions(fisheye.fx, fisheye.fy, 1.0), 500);
+  EXPECT_GT(std::abs(ratio_focal - 1.0), 0.3) << "sigma_px / f is wrong on a fisheye (mean chi2/dof "
+                                              << ratio_focal << ", accepted " << frac_focal << ")";
 }
 
 TEST(FeatureUpdate, GateRejectsAnOutlierTrack) {

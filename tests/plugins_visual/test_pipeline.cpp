@@ -22,7 +22,7 @@ namespace {
 
 /// Vehicle driving along x at 0.4 m/s under an ice surface about 1.6 m above, camera looking up.
 struct Scenario {
-  PinholeRadtan cam;
+  CameraModel cam;
   Extrinsic imu_T_cam;
   std::vector<Vec3> points;
   Vec3 rot_amp{0.03, 0.02, 0.1}, rot_freq{0.7, 0.4, 0.2};  // roll, pitch, yaw oscillations (rad, rad/s)

@@ -45,3 +45,6 @@ target_include_directories(test_sdk_heading_model PRIVATE ${PROJECT_SOURCE_DIR}/
 
 # The SDK's shared geometry parameters (dvio/param_geometry.hpp), header-only.
 dvio_add_test(test_sdk_param_geometry SOURCES test_param_geometry.cpp LIBRARIES dvio::sdk)
+
+# The SDK camera models (dvio/camera_model.hpp) against OpenCV's projections and numeric differences.
+dvio_add_test(test_sdk_camera_model SOURCES test_camera_model.cpp LIBRARIES dvio::sdk ${OpenCV_LIBS})

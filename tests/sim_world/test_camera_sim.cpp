@@ -22,8 +22,8 @@ using dvio::sim::SurfaceMarker;
 
 constexpr double kDeg = 3.141592653589793 / 180.0;
 
-dvio::PinholeRadtan distortedCamera() {
-  dvio::PinholeRadtan c;  // 808 x 620, f = 400
+dvio::CameraModel distortedCamera() {
+  dvio::CameraModel c;  // 808 x 620, f = 400
   c.cx = 401.3;
   c.cy = 312.6;
   c.dist = {-0.08, 0.012, 4e-4, -3e-4};
@@ -89,7 +89,7 @@ std::pair<IceSurface, IceSurface> markedPair(IceSurfaceParams p, const std::vect
 }  // namespace
 
 TEST(CameraSimulator, ProjectedSurfacePointLandsWhereRendered) {
-  const dvio::PinholeRadtan cam = distortedCamera();
+  const dvio::CameraModel cam = distortedCamera();
   const dvio::Extrinsic ext = cameraInImu();
   const Quat q = tiltedPose();
   const Vec3 p(2.0, 1.0, 0.2);
@@ -141,7 +141,7 @@ TEST(CameraSimulator, LampModelOnKnownGeometry) {
   const IceSurface ice(ip);
   CameraSimParams cp;
   cp.image_noise = 0.0;
-  const dvio::PinholeRadtan cam = distortedCamera();
+  const dvio::CameraModel cam = distortedCamera();
   dvio::Extrinsic up;  // C = I, looking up
   const CameraSimulator sim(ice, cam, up, cp, 1);
   for (double z : {0.0, 0.7}) {
@@ -209,7 +209,7 @@ TEST(CameraSimulator, MotionBlurAveragesTheSubPoses) {
   IceSurfaceParams ip = quickIce();
   const Quat q = Quat::Identity();
   const Vec3 p0(1.0, 0.0, 0.0), p1(1.06, 0.0, 0.0);  // 6 cm during the exposure
-  const dvio::PinholeRadtan cam = distortedCamera();
+  const dvio::CameraModel cam = distortedCamera();
   const dvio::Extrinsic up;
   CameraSimParams cp;
   cp.image_noise = 0.0;
@@ -247,7 +247,7 @@ TEST(CameraSimulator, HoleIsDarkAndNoIceIsAmbient) {
   CameraSimParams cp;
   cp.image_noise = 0.0;
   const dvio::Extrinsic up;
-  const dvio::PinholeRadtan cam = distortedCamera();
+  const dvio::CameraModel cam = distortedCamera();
   const CameraSimulator sim(ice, cam, up, cp, 1);
   const cv::Mat img = sim.render(Quat::Identity(), Vec3(0, 0, 0), 1);
   // Principal point: straight up into the hole, water at 1.8 m.
@@ -295,7 +295,7 @@ TEST(CameraSimulator, ReportsExactlyTheLandmarksInView) {
   CameraSimParams cp;
   cp.pixel_noise = 0.0;
   cp.max_range = 2.5;  // clips the image corners from z = 0 (ice 1.5 m up)
-  const dvio::PinholeRadtan cam = distortedCamera();
+  const dvio::CameraModel cam = distortedCamera();
   const dvio::Extrinsic ext = cameraInImu();
   const CameraSimulator sim(ice, cam, ext, cp, 2);
   std::mt19937_64 rng(1);
@@ -330,7 +330,7 @@ TEST(CameraSimulator, OccludedLandmarksAreNotReported) {
   cp.pixel_noise = 0.0;
   cp.landmark_density = 20.0;
   cp.max_range = 4.0;
-  const dvio::PinholeRadtan cam = distortedCamera();
+  const dvio::CameraModel cam = distortedCamera();
   const dvio::Extrinsic up;
   const CameraSimulator sim(ice, cam, up, cp, 2);
   std::mt19937_64 rng(1);
@@ -367,7 +367,7 @@ TEST(CameraSimulator, PixelNoiseIsAppliedInPixels) {
   // (the paper's implementation applied it in normalized units, NOTES.md).
   CameraSimParams cp;
   cp.pixel_noise = 1.5;
-  dvio::PinholeRadtan cam = distortedCamera();
+  dvio::CameraModel cam = distortedCamera();
   cam.fx = 460.0;
   cam.fy = 350.0;
   const dvio::Extrinsic ext = cameraInImu();
@@ -428,7 +428,7 @@ TEST(CameraSimulator, InvalidParametersNameTheField) {
   } catch (const dvio::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("falloff"), std::string::npos) << e.what();
   }
-  dvio::PinholeRadtan bad = distortedCamera();
+  dvio::CameraModel bad = distortedCamera();
   bad.fx = 0.0;
   EXPECT_THROW(CameraSimulator(ice, bad, cameraInImu(), CameraSimParams{}, 1), dvio::InputError);
 }

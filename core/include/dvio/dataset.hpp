@@ -41,7 +41,7 @@ struct DatasetMeta {
   Extrinsic imu_T_dvl;       ///< ^I_D R, ^I p_D
   Extrinsic imu_T_cam;       ///< ^I_C R, ^I p_C
   Extrinsic dvl_T_pressure;  ///< ^D_P R, ^D p_P
-  PinholeRadtan camera;
+  CameraModel camera;
   DvlGeometry dvl;
   // Environment
   double water_density = 1000.0;  ///< kg/m^3

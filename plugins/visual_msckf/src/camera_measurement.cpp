@@ -34,4 +34,17 @@ bool projectWithJacobians(const ClonePose& clone, const CameraExtrinsic& ext, co
   return true;
 }
 
+bool projectPixelWithJacobians(const ClonePose& clone, const CameraExtrinsic& ext, const CameraModel& camera,
+                               const Vec3& p_G, ProjectionJacobians& out, double r_fold, double min_depth) {
+  if (!projectWithJacobians(clone, ext, p_G, out, min_depth)) return false;
+  if (!(out.z.norm() < r_fold)) return false;
+  // Chain rule: ∂px/∂x = ∂px/∂n · ∂n/∂x, with n = π(^C p_f) (Eq. 7).
+  Eigen::Matrix2d J;
+  out.z = camera.project(out.z, J);
+  out.H_clone = J * out.H_clone;
+  out.H_feature = J * out.H_feature;
+  out.H_extrinsic = J * out.H_extrinsic;
+  return true;
+}
+
 }  // namespace dvio::visual

@@ -23,7 +23,7 @@ double lap(Clock::time_point& t) {
 }
 }  // namespace
 
-KltFrontEnd::KltFrontEnd(const PinholeRadtan& camera, FrontEndOptions opt)
+KltFrontEnd::KltFrontEnd(const CameraModel& camera, FrontEndOptions opt)
     : opt_(std::move(opt)), cam_full_(camera), cam_(camera) {
   if (!(opt_.downsample > 0.0 && opt_.downsample <= 1.0))
     throw std::invalid_argument("downsample must be in (0, 1]");

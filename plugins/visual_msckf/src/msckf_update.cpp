@@ -28,7 +28,8 @@ const char* toString(FeatureVerdict v) {
   return "?";
 }
 
-MsckfUpdateBuilder::MsckfUpdateBuilder(Options o) : opt_(o), chi2_(o.chi2_percentile) {}
+MsckfUpdateBuilder::MsckfUpdateBuilder(Options o)
+    : opt_(std::move(o)), r_fold_(opt_.camera ? opt_.camera->foldRadius() : 0.0), chi2_(opt_.chi2_percentile) {}
 
 void MsckfUpdateBuilder::reset(const std::vector<ClonePose>& clones, const CameraExtrinsic& ext,
                                bool with_extrinsic, const Eigen::MatrixXd& P) {
@@ -64,16 +65,23 @@ bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObserv
   jac_.resize(obs.size());
   // Whitening: dividing row u by σ_u and row v by σ_v makes the noise the identity (the defect of
   // the published code was a pixel σ applied in normalized units).
-  const Eigen::Vector2d w(1.0 / opt_.sigma_u, 1.0 / opt_.sigma_v);
+  // With a lens model, pixel residuals: the pixel noise is isotropic there, not on the normalized
+  // plane (whose σ grows towards a fisheye's border as 1 / ∂px/∂n).
+  const CameraModel* cam = opt_.camera ? &*opt_.camera : nullptr;
+  const Eigen::Vector2d w = cam ? Eigen::Vector2d::Constant(1.0 / opt_.sigma_px)
+                                : Eigen::Vector2d(1.0 / opt_.sigma_u, 1.0 / opt_.sigma_v);
   ProjectionJacobians pj;
   for (size_t j = 0; j < obs.size(); ++j) {
     const SlotObservation& o = obs[j];
-    if (!projectWithJacobians(clones_[static_cast<size_t>(o.slot)], ext_, p_G, pj)) return false;
+    const ClonePose& clone = clones_[static_cast<size_t>(o.slot)];
+    if (cam ? !projectPixelWithJacobians(clone, ext_, *cam, p_G, pj, r_fold_)
+            : !projectWithJacobians(clone, ext_, p_G, pj))
+      return false;
     ObsJacobian& J = jac_[j];
     J.slot = o.slot;
     J.J_clone = w.asDiagonal() * pj.H_clone;
     J.J_ext = w.asDiagonal() * pj.H_extrinsic;
-    J.r = w.asDiagonal() * (o.uv - pj.z);
+    J.r = w.asDiagonal() * ((cam ? cam->project(o.uv) : o.uv) - pj.z);
     const int row = 2 * static_cast<int>(j);
     if (dense) {
       Hx.block<2, 6>(row, 6 * o.slot) = J.J_clone;

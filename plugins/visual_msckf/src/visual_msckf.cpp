@@ -44,7 +44,7 @@ PluginInfo VisualMsckf::info() const {
 void VisualMsckf::declare(ParamSchema& s) const {
   s.add("input", "auto", "measurement stream: camera images, features.csv tracks, or auto (the first to arrive)",
         {"auto", "camera", "features"});
-  s.add("sigma_px", 1.0, "px", "feature measurement noise, converted to normalized units with the focal length");
+  s.add("sigma_px", 1.0, "px", "feature measurement noise (pixel residuals through the camera model, camera.model)");
   s.add("max_clones", 11, "", "sliding window size when no clone-policy plugin is configured");
   s.add("min_observations", 3, "", "fewest clone observations of a feature for an update (2 when a plan uses 2 clones)");
   s.add("max_condition", 1e4, "", "triangulation: largest condition number of the linear normal matrix");
@@ -176,7 +176,7 @@ void VisualMsckf::lockInput(Input which, Kernel& kernel) {
   active_ = which;
   meta_ = kernel.meta();  // the dataset is open by the first measurement
   time_offset_ = meta_.time_offset_camera;
-  PinholeRadtan cam = meta_.camera;
+  CameraModel cam = meta_.camera;
   if (which == Input::Camera) {
     try {
       front_end_ = std::make_unique<KltFrontEnd>(meta_.camera, fe_opt_);
@@ -185,7 +185,10 @@ void VisualMsckf::lockInput(Input which, Kernel& kernel) {
     }
     cam = front_end_->trackingCamera();
   }
-  // The pixel noise is given at the tracking resolution; in normalized units it is σ_px / f.
+  // The pixel noise is given at the tracking resolution: the update takes pixel residuals through
+  // that camera's lens model (whose Jacobian carries the noise onto the normalized plane).
+  update_opt_.camera = cam;
+  update_opt_.sigma_px = sigma_px_;
   update_opt_.sigma_u = sigma_px_ / cam.fx;
   update_opt_.sigma_v = sigma_px_ / cam.fy;
   builder_ = std::make_unique<MsckfUpdateBuilder>(update_opt_);

@@ -7,10 +7,15 @@
 // so Eq. 8 reads ^C p_f = R_CtoIᵀ (R_ItoGᵀ (p_f - p_I) - p_CinI).  Every Jacobian below is for the
 // dvio error convention R = R̂ Exp(δθ) (right error, body frame) on both the clone orientation R_ItoG
 // and the extrinsic rotation R_CtoI, and additive errors on positions.
+//
+// With a lens model (dvio/camera_model.hpp) the measurement is the pixel, z_px = h(π(^C p_f)), and
+// its Jacobians are ∂h/∂n (CameraModel::project) times the normalized-plane ones: the pixel noise is
+// then the same everywhere in the image, which it is not on the normalized plane of a fisheye.
 #pragma once
 
 #include <Eigen/Core>
 
+#include "dvio/camera_model.hpp"
 #include "dvio/math.hpp"
 
 namespace dvio::visual {
@@ -58,6 +63,12 @@ struct ProjectionJacobians {
 /// case the perspective projection has no useful linearization.
 bool projectWithJacobians(const ClonePose& clone, const CameraExtrinsic& ext, const Vec3& p_G,
                           ProjectionJacobians& out, double min_depth = 1e-6);
+
+/// The same through the lens model: on return `out.z` is the pixel camera.project(π(^C p_f)) and
+/// every Jacobian is of that pixel.  False also when π(^C p_f) lies beyond `r_fold` (pass
+/// camera.foldRadius(), computed once), where the lens model has no unique inverse.
+bool projectPixelWithJacobians(const ClonePose& clone, const CameraExtrinsic& ext, const CameraModel& camera,
+                               const Vec3& p_G, ProjectionJacobians& out, double r_fold, double min_depth = 1e-6);
 
 /// Jacobian of the perspective projection π at a camera-frame point (Eq. 7).
 inline Mat23 projectionJacobian(const Vec3& p_C) {

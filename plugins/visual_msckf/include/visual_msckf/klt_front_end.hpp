@@ -74,11 +74,11 @@ struct FrontEndTimes {
 class KltFrontEnd {
  public:
   /// `camera` describes the input images (full resolution).
-  KltFrontEnd(const PinholeRadtan& camera, FrontEndOptions opt);
+  KltFrontEnd(const CameraModel& camera, FrontEndOptions opt);
 
   const FrontEndOptions& options() const { return opt_; }
   /// Intrinsics at the tracking resolution (camera.scaled(downsample)).
-  const PinholeRadtan& trackingCamera() const { return cam_; }
+  const CameraModel& trackingCamera() const { return cam_; }
 
   /// Tracks into `image` (8- or 16-bit, 1, 3 or 4 channels, the size of the camera).  Throws
   /// std::invalid_argument for an image it cannot use.
@@ -95,7 +95,7 @@ class KltFrontEnd {
   void detect(std::vector<TrackedPoint>& out);
 
   FrontEndOptions opt_;
-  PinholeRadtan cam_full_, cam_;
+  CameraModel cam_full_, cam_;
   double focal_ = 1.0;
   double min_distance_ = 8.0;  ///< opt_.min_distance_px clamped to [1, image diagonal]
   int mask_radius_ = 8;        ///< its rounded value, the radius of the exclusion discs

@@ -5,8 +5,11 @@
 // with 2n rows.  Projecting on the left nullspace N of H_f (Householder QR of H_f: Qᵀ H_f = [R; 0],
 // N = the last 2n-3 columns of Q) removes the feature error:
 //   Nᵀ r = Nᵀ H_x x̃ + Nᵀ n_C                                                (Eq. 10)
-// Every row is first whitened by the pixel noise converted to normalized units (σ_px / f_x for u,
-// σ_px / f_y for v), so the noise is the identity before and after the (orthogonal) projection.
+// With a camera model in the options the residual of each observation is in pixels (the measured
+// normalized point mapped back through the lens, minus the predicted pixel) and is whitened by σ_px;
+// without one it is on the normalized plane, whitened by σ_px converted with the focal length
+// (σ_px / f_x for u, σ_px / f_y for v), which is right only for a lens without distortion.  Either
+// way the noise is the identity before and after the (orthogonal) projection.
 // Each feature passes a chi-square test against its innovation covariance; the accepted features
 // are stacked and compressed (QR of the stacked Jacobian, or the equivalent square-root
 // information factor) into at most as many rows as state columns, handed to Kernel::update with R=I.
@@ -14,6 +17,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -58,6 +62,10 @@ struct FeatureStats {
 struct MsckfUpdateOptions {
   double sigma_u = 1.0 / 400.0;  ///< normalized-plane noise of u (σ_px / f_x)
   double sigma_v = 1.0 / 400.0;  ///< normalized-plane noise of v (σ_px / f_y)
+  /// Lens model of the measurements: when set, pixel residuals whitened by sigma_px (sigma_u and
+  /// sigma_v are then unused).
+  std::optional<CameraModel> camera;
+  double sigma_px = 1.0;  ///< pixel noise with `camera`
   double chi2_percentile = 0.95;
   double chi2_multiplier = 1.0;
   bool gate = true;
@@ -115,6 +123,7 @@ class MsckfUpdateBuilder {
   void ensureCapacity(int rows);
 
   Options opt_;
+  double r_fold_ = 0.0;  ///< opt_.camera's fold radius
   Chi2Table chi2_;
   std::vector<ClonePose> clones_;
   CameraExtrinsic ext_;

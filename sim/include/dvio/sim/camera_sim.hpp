@@ -36,7 +36,7 @@ class CameraSimulator {
  public:
   /// Keeps a copy of `ice` (cheap: its tables are shared).  Throws dvio::InputError naming the
   /// field when a parameter is out of range.
-  CameraSimulator(const IceSurface& ice, const PinholeRadtan& cam, const Extrinsic& imu_T_cam,
+  CameraSimulator(const IceSurface& ice, const CameraModel& cam, const Extrinsic& imu_T_cam,
                   const CameraSimParams& p, std::uint64_t seed);
 
   /// 8-bit grey image seen from the IMU pose (q_ItoG, p_G).  `blur_to` (optional) is the pose at
@@ -58,13 +58,13 @@ class CameraSimulator {
   /// Camera pose in G for an IMU pose: R_CtoG = R_ItoG R_CtoI, p_C = p_G + R_ItoG ^I p_C.
   void cameraPose(const Quat& q_ItoG, const Vec3& p_G, Mat3& R_CtoG, Vec3& p_CinG) const;
 
-  const PinholeRadtan& camera() const { return cam_; }
+  const CameraModel& camera() const { return cam_; }
   const CameraSimParams& params() const { return p_; }
 
  private:
   struct Tables;
   IceSurface ice_;
-  PinholeRadtan cam_;
+  CameraModel cam_;
   Extrinsic imu_T_cam_;
   CameraSimParams p_;
   std::uint64_t seed_;

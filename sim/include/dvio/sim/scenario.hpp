@@ -31,7 +31,7 @@ struct IceParams {
 
 struct CameraScenarioParams {
   std::string mode = "features";  ///< features | render | none
-  PinholeRadtan intrinsics;
+  CameraModel intrinsics;
   Extrinsic imu_T_cam;
   CameraSimParams sim;
   double time_offset = 0.0;      ///< t_d of the camera
@@ -65,6 +65,8 @@ struct ScenarioParams {
   PlanParams trajectory;
   PoseFileParams pose_file;       ///< used when pose_file.path is set (`dvio sim --trajectory`)
   double pose_file_ice_clearance = 1.5;  ///< m: ice mean above the pose file's mean height
+  /// s: longest stretch of a pose file without ice in view or DVL lock (`dvio sim --trajectory` check)
+  double pose_file_max_blind_time = 3.0;
   ImuSimParams imu;
   DvlSimParams dvl;
   PressureSimParams pressure;
