@@ -37,11 +37,39 @@ Vec2 project(const ClonePose& c, const CameraExtrinsic& e, const Vec3& p) {
   return pc.head<2>() / pc.z();
 }
 
+/// Central differences of a measurement function h(clone, ext, p_G) with respect to the clone error
+/// [δθ, δp], the feature position and the extrinsic error [δφ, δp_CinI] (R = R̂ Exp(δθ)).
+template <class H>
+void numericJacobians(const H& h_of, const Geometry& s, Mat26& num_clone, Mat23& num_f, Mat26& num_ext) {
+  const double h = 1e-6;
+  for (int i = 0; i < 3; ++i) {
+    const Vec3 e = Vec3::Unit(i) * h;
+    ClonePose a = s.clone, b = s.clone;
+    a.R_ItoG = s.clone.R_ItoG * expSO3(e);
+    b.R_ItoG = s.clone.R_ItoG * expSO3(-e);
+    num_clone.col(i) = (h_of(a, s.ext, s.p_G) - h_of(b, s.ext, s.p_G)) / (2 * h);
+    a = s.clone;
+    b = s.clone;
+    a.p_IinG += e;
+    b.p_IinG -= e;
+    num_clone.col(3 + i) = (h_of(a, s.ext, s.p_G) - h_of(b, s.ext, s.p_G)) / (2 * h);
+    num_f.col(i) = (h_of(s.clone, s.ext, s.p_G + e) - h_of(s.clone, s.ext, s.p_G - e)) / (2 * h);
+    CameraExtrinsic ea = s.ext, eb = s.ext;
+    ea.R_CtoI = s.ext.R_CtoI * expSO3(e);
+    eb.R_CtoI = s.ext.R_CtoI * expSO3(-e);
+    num_ext.col(i) = (h_of(s.clone, ea, s.p_G) - h_of(s.clone, eb, s.p_G)) / (2 * h);
+    ea = s.ext;
+    eb = s.ext;
+    ea.p_CinI += e;
+    eb.p_CinI -= e;
+    num_ext.col(3 + i) = (h_of(s.clone, ea, s.p_G) - h_of(s.clone, eb, s.p_G)) / (2 * h);
+  }
+}
+
 }  // namespace
 
 TEST(CameraJacobians, MatchCentralDifferences) {
   std::mt19937 rng(7);
-  const double h = 1e-6;
   for (int trial = 0; trial < 50; ++trial) {
     const Geometry s = randomSetup(rng);
     ProjectionJacobians J;
@@ -50,28 +78,7 @@ TEST(CameraJacobians, MatchCentralDifferences) {
 
     Mat26 num_clone, num_ext;
     Mat23 num_f;
-    for (int i = 0; i < 3; ++i) {
-      const Vec3 e = Vec3::Unit(i) * h;
-      ClonePose a = s.clone, b = s.clone;
-      a.R_ItoG = s.clone.R_ItoG * expSO3(e);
-      b.R_ItoG = s.clone.R_ItoG * expSO3(-e);
-      num_clone.col(i) = (project(a, s.ext, s.p_G) - project(b, s.ext, s.p_G)) / (2 * h);
-      a = s.clone;
-      b = s.clone;
-      a.p_IinG += e;
-      b.p_IinG -= e;
-      num_clone.col(3 + i) = (project(a, s.ext, s.p_G) - project(b, s.ext, s.p_G)) / (2 * h);
-      num_f.col(i) = (project(s.clone, s.ext, s.p_G + e) - project(s.clone, s.ext, s.p_G - e)) / (2 * h);
-      CameraExtrinsic ea = s.ext, eb = s.ext;
-      ea.R_CtoI = s.ext.R_CtoI * expSO3(e);
-      eb.R_CtoI = s.ext.R_CtoI * expSO3(-e);
-      num_ext.col(i) = (project(s.clone, ea, s.p_G) - project(s.clone, eb, s.p_G)) / (2 * h);
-      ea = s.ext;
-      eb = s.ext;
-      ea.p_CinI += e;
-      eb.p_CinI -= e;
-      num_ext.col(3 + i) = (project(s.clone, ea, s.p_G) - project(s.clone, eb, s.p_G)) / (2 * h);
-    }
+    numericJacobians(project, s, num_clone, num_f, num_ext);
     const double scale = 1.0 + J.H_clone.cwiseAbs().maxCoeff();
     EXPECT_LT((num_clone - J.H_clone).cwiseAbs().maxCoeff(), 1e-7 * scale) << "trial " << trial;
     EXPECT_LT((num_f - J.H_feature).cwiseAbs().maxCoeff(), 1e-7 * scale) << "trial " << trial;
@@ -133,7 +140,6 @@ TEST(CameraJacobians, PixelJacobiansMatchCentralDifferencesForEachLensModel) {
   // 1e-6 relative (issue 13's criterion for the camera models).
   for (const CameraModel& cam : lensModels()) {
     std::mt19937 rng(5);
-    const double h = 1e-6;
     const auto pixel = [&cam](const ClonePose& c, const CameraExtrinsic& e, const Vec3& p) {
       return cam.project(project(c, e, p));
     };
@@ -144,28 +150,7 @@ TEST(CameraJacobians, PixelJacobiansMatchCentralDifferencesForEachLensModel) {
       EXPECT_LT((J.z - pixel(s.clone, s.ext, s.p_G)).norm(), 1e-10);
       Mat26 num_clone, num_ext;
       Mat23 num_f;
-      for (int i = 0; i < 3; ++i) {
-        const Vec3 e = Vec3::Unit(i) * h;
-        ClonePose a = s.clone, b = s.clone;
-        a.R_ItoG = s.clone.R_ItoG * expSO3(e);
-        b.R_ItoG = s.clone.R_ItoG * expSO3(-e);
-        num_clone.col(i) = (pixel(a, s.ext, s.p_G) - pixel(b, s.ext, s.p_G)) / (2 * h);
-        a = s.clone;
-        b = s.clone;
-        a.p_IinG += e;
-        b.p_IinG -= e;
-        num_clone.col(3 + i) = (pixel(a, s.ext, s.p_G) - pixel(b, s.ext, s.p_G)) / (2 * h);
-        num_f.col(i) = (pixel(s.clone, s.ext, s.p_G + e) - pixel(s.clone, s.ext, s.p_G - e)) / (2 * h);
-        CameraExtrinsic ea = s.ext, eb = s.ext;
-        ea.R_CtoI = s.ext.R_CtoI * expSO3(e);
-        eb.R_CtoI = s.ext.R_CtoI * expSO3(-e);
-        num_ext.col(i) = (pixel(s.clone, ea, s.p_G) - pixel(s.clone, eb, s.p_G)) / (2 * h);
-        ea = s.ext;
-        eb = s.ext;
-        ea.p_CinI += e;
-        eb.p_CinI -= e;
-        num_ext.col(3 + i) = (pixel(s.clone, ea, s.p_G) - pixel(s.clone, eb, s.p_G)) / (2 * h);
-      }
+      numericJacobians(pixel, s, num_clone, num_f, num_ext);
       EXPECT_LT((num_clone - J.H_clone).norm(), 1e-6 * J.H_clone.norm()) << toString(cam.model) << " " << trial;
       EXPECT_LT((num_f - J.H_feature).norm(), 1e-6 * J.H_feature.norm()) << toString(cam.model) << " " << trial;
       EXPECT_LT((num_ext - J.H_extrinsic).norm(), 1e-6 * J.H_extrinsic.norm()) << toString(cam.model) << " " << trial;

@@ -133,6 +133,13 @@ TEST(DatasetIo, MetaRoundTripIsExact) {
   const DatasetMeta m = sampleMeta();
   writeMeta(dir + "/meta.yaml", m);
   expectSameMeta(m, readMeta(dir + "/meta.yaml"));
+  // The lens model goes through meta.yaml too (camera.model).
+  DatasetMeta fisheye = m;
+  fisheye.camera.model = DistortionModel::Equidistant;
+  writeMeta(dir + "/meta.yaml", fisheye);
+  EXPECT_EQ(readMeta(dir + "/meta.yaml").camera.model, DistortionModel::Equidistant);
+  EXPECT_EQ(m.camera.model, DistortionModel::Radtan);
+  EXPECT_EQ(readMeta(dir + "/meta.yaml").camera.dist, m.camera.dist);
 }
 
 TEST(DatasetIo, DirectoryRoundTripKeepsEveryField) {
@@ -318,6 +325,15 @@ TEST(DatasetIo, MalformedMetaNamesFileLineAndKey) {
   {
     const std::string f = meta("unknown", ok + "camera:\n  fx: 400\n  fz: 3\n");
     simtest::expectInputError([&] { readMeta(f); }, {"meta.yaml:8: unknown key 'camera.fz'"});
+  }
+  {
+    // camera.model: the two names; a misspelled one is an error naming the line and the choices.
+    EXPECT_EQ(readMeta(meta("equidistant", ok + "camera:\n  model: pinhole-equidistant\n")).camera.model,
+              DistortionModel::Equidistant);
+    EXPECT_EQ(readMeta(meta("radtan", ok + "camera:\n  model: pinhole-radtan\n")).camera.model, DistortionModel::Radtan);
+    const std::string f = meta("model", ok + "camera:\n  fx: 400\n  model: equidistant\n");
+    simtest::expectInputError([&] { readMeta(f); },
+                              {"meta.yaml:8:", "'camera.model'", "pinhole-radtan, pinhole-equidistant", "'equidistant'"});
   }
   {
     const std::string f = meta("unknown_top", ok + "x: 1\n");

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "dvio/sim/scenario.hpp"
+#include "dvio/sim/simulator.hpp"
 #include "sim_test_util.hpp"
 
 namespace dvio::sim {
@@ -100,6 +101,18 @@ TEST(Scenario, ResolveByNameOrPath) {
   EXPECT_EQ(resolveScenario(simtest::scenarioFile(), {}), simtest::scenarioFile());
   EXPECT_THROW(resolveScenario("nosuch", dirs), UsageError);
   EXPECT_THROW(resolveScenario("/tmp/nosuch.yaml", dirs), UsageError);
+}
+
+TEST(Scenario, CameraModelKeyReachesTheSimulatedCameraAndMeta) {
+  EXPECT_EQ(loadScenario(simtest::scenarioFile(), {}).camera.intrinsics.model, DistortionModel::Radtan);
+  ScenarioParams p = loadScenario(simtest::scenarioFile(), {"camera.model=pinhole-equidistant", "camera.mode=none"});
+  EXPECT_EQ(p.camera.intrinsics.model, DistortionModel::Equidistant);
+  p.duration = 5.0;
+  const Simulator s(p);
+  EXPECT_EQ(s.meta().camera.model, DistortionModel::Equidistant);
+  EXPECT_EQ(s.world().camera.camera().model, DistortionModel::Equidistant);
+  simtest::expectInputError([] { loadScenario(simtest::scenarioFile(), {"camera.model=fisheye"}); },
+                            {"camera.model", "pinhole-equidistant", "fisheye"});
 }
 
 }  // namespace

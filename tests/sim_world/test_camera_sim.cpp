@@ -363,8 +363,9 @@ TEST(CameraSimulator, OccludedLandmarksAreNotReported) {
 }
 
 TEST(CameraSimulator, PixelNoiseIsAppliedInPixels) {
-  // Different focal lengths per axis: the normalized noise must be sigma / fx in u, sigma / fy in v
-  // (the paper's implementation applied it in normalized units, NOTES.md).
+  // Different focal lengths per axis and a distorted lens: the noise is sigma on the pixel (the
+  // paper's implementation applied it in normalized units, NOTES.md), so the stored normalized
+  // point mapped back through the lens is off the true pixel by N(0, sigma²) per axis.
   CameraSimParams cp;
   cp.pixel_noise = 1.5;
   dvio::CameraModel cam = distortedCamera();
@@ -380,7 +381,9 @@ TEST(CameraSimulator, PixelNoiseIsAppliedInPixels) {
     const Vec3 p(-5.0 + 1.5 * k, 0.5, 0.0);
     for (const auto& f : sim.observe(tiltedPose(), p, rng)) {
       const Vec3 pc = pointInCamera(sim.landmarks()[static_cast<size_t>(f.id)], tiltedPose(), p, ext);
-      const double e[2] = {(f.u - pc.x() / pc.z()) * cam.fx, (f.v - pc.y() / pc.z()) * cam.fy};  // pixels
+      const Eigen::Vector2d d =
+          cam.project(Eigen::Vector2d(f.u, f.v)) - cam.project(Eigen::Vector2d(pc.x() / pc.z(), pc.y() / pc.z()));
+      const double e[2] = {d.x(), d.y()};  // pixels
       for (int a = 0; a < 2; ++a) {
         s[a] += e[a];
         s2[a] += e[a] * e[a];
