@@ -52,9 +52,14 @@ TEST(TrajectoryCheck, ClimbThroughTheIceIsNamedAtItsFirstTime) {
   const auto z = [](double t) { return t < 10.0 ? 0.0 : std::min(8.0, 0.5 * (t - 10.0)); };
   const Simulator s = simulatorFor(writePath("climb.tum", 40.0, 0.0, z));
   const auto problems = checkTrajectory(s);
-  ASSERT_FALSE(problems.empty());
-  const TrajectoryProblem& p = problems.front();
-  EXPECT_NE(p.message.find("above the ice underside"), std::string::npos) << p.message;
+  // The DVL and camera go blind on the way up (the DVL within its minimum range): reported too,
+  // earlier, in time order.
+  const TrajectoryProblem* found = nullptr;
+  for (const auto& q : problems)
+    if (q.message.find("above the ice underside") != std::string::npos) found = &q;
+  ASSERT_NE(found, nullptr);
+  const TrajectoryProblem& p = *found;
+  for (size_t i = 1; i < problems.size(); ++i) EXPECT_LE(problems[i - 1].t, problems[i].t);
   // The first pose above the ice: where z(t) crosses the ice height at that x (independent check
   // with the world's own ice model, to the checker's 0.05 s step).
   const IceSurface& ice = s.world().ice;
