@@ -7,7 +7,9 @@ PKGS=(g++ cmake ninja-build pkg-config
       # the real single-node Slurm test of `dvio sweep --emit slurm` (tests/matrix)
       slurm-wlm munge
       # libFuzzer targets (fuzz/, run for a bounded time by .ci/run)
-      clang-14 libfuzzer-14-dev libclang-rt-14-dev)
+      clang-14 libfuzzer-14-dev libclang-rt-14-dev
+      # reading saved evaluation results (eval/src/results_io.cpp)
+      nlohmann-json3-dev)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

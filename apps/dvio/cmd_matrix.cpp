@@ -16,6 +16,8 @@
 #include "dvio/error.hpp"
 #include "dvio/eval/evaluate.hpp"
 #include "dvio/eval/plot.hpp"
+#include "dvio/eval/results_io.hpp"
+#include "dvio/eval/rpe.hpp"
 #include "dvio/runtime/dataset_io.hpp"
 #include "dvio/runtime/trajectory_io.hpp"
 #include "matrix_baseline.hpp"
@@ -203,6 +205,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
         const fs::path dir = out / "runs" / fileSafe(names[ci]) / datasets[di].file;
         fs::create_directories(dir);
         for (const char* f : {"traj.tum", "run.json"}) fs::remove(dir / f);
+        fs::remove_all(dir / "eval");
         MatrixCell cell;
         cell.case_name = names[ci];
         cell.config = fs::absolute(o->configs[ci]).lexically_normal().string();
@@ -276,6 +279,10 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
         e.gt_name = gt.path;
         e.est_name = cell.trajectory;
         cell.ate = eval::evaluate(it->second, readTum(cell.trajectory), e);
+        cell.rpe = eval::computeRpe(*cell.ate);
+        // Kept per run for `dvio eval --compare` (docs/eval.md) before the per-pose data go.
+        eval::saveEvaluation((dir / "eval").string(), {cell.case_name, *cell.ate, cell.rpe});
+        cell.rpe->pairs.clear();
         // Per-pose errors are kept only where they are drawn (they are large on long runs).
         if (cell.dataset_label != plot_dataset) cell.ate->poses.clear();
       } catch (const Error& e) {
@@ -301,7 +308,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
     std::size_t n_failed = 0;
     for (const auto& cell : cells) n_failed += cell.verdict.ok ? 0 : 1;
     if (!g.quiet) {
-      std::cout << formatTableII(info, cells) << "\n";
+      std::cout << formatTableII(info, cells) << "\n" << formatRpeTableII(info, cells) << "\n";
       for (const auto& cell : cells)
         if (!cell.verdict.ok)
           std::cout << fmt::format("{} on {}: {}\n", cell.case_name, cell.dataset_label, cell.verdict.message);

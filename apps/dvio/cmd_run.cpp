@@ -45,8 +45,8 @@ struct RunOptions {
   std::vector<std::string> sets;
   bool no_eval = false;
   bool strict = false;
-  double align_window = 90.0;
-  std::string align = "se3";
+  double align_window = eval::kDefaultAlignWindow;    // one default with `dvio eval`
+  std::string align = eval::alignModeName(eval::kDefaultAlign);
   std::string nees_frame = "initial";
 };
 }  // namespace
@@ -62,8 +62,10 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--set", o->sets, "Override a config key: key.path=value (repeatable); value '~' removes the key");
   sub->add_option("--save-tracks", o->save_tracks, "Folder for images with the tracked features drawn");
   sub->add_option("--json", o->json, "Write the run summary and ATE as JSON to this file");
-  sub->add_option("--align", o->align, "Alignment for the ATE table")->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}));
-  sub->add_option("--align-window", o->align_window, "Alignment window from the start (s)");
+  sub->add_option("--align", o->align, "Alignment for the ATE table (as `dvio eval`; the table says which)")
+      ->check(CLI::IsMember(eval::alignModeNames()))
+      ->capture_default_str();
+  sub->add_option("--align-window", o->align_window, "Alignment window from the start (s)")->capture_default_str();
   sub->add_option("--nees-frame", o->nees_frame,
                   "Frame of the NEES: initial (the filter's own frame, anchored at the first pose) or alignment "
                   "(the ATE alignment)")

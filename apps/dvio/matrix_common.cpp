@@ -494,7 +494,7 @@ void addBatchOptions(CLI::App* sub, BatchOptions& o, const std::string& seeds_he
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_option("--align", o.align, "Alignment for the ATE (as `dvio run`)")
-      ->check(CLI::IsMember({"se3", "sim3", "posyaw", "none"}))
+      ->check(CLI::IsMember(eval::alignModeNames()))
       ->capture_default_str();
   sub->add_option("--align-window", o.align_window, "Alignment window from the start (s; the paper: 90)")
       ->check(CLI::NonNegativeNumber)

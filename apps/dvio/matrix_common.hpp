@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "dvio/eval/alignment.hpp"
+
 namespace CLI {
 class App;
 }
@@ -26,8 +28,8 @@ struct BatchOptions {
   std::string seeds, camera, scenario = "icewater";
   double duration = 0.0, timeout = 0.0;
   int jobs = 0;
-  std::string align = "se3";
-  double align_window = 90.0;
+  std::string align = eval::alignModeName(eval::kDefaultAlign);  // as `dvio run` and `dvio eval`
+  double align_window = eval::kDefaultAlignWindow;
 };
 
 /// Declares --data, --seeds, --duration, --camera, --scenario, --jobs, --timeout, --align and

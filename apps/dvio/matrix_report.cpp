@@ -91,12 +91,51 @@ std::string formatTableII(const MatrixInfo& info, const std::vector<MatrixCell>&
   return s;
 }
 
+std::string formatRpeTableII(const MatrixInfo& info, const std::vector<MatrixCell>& cells) {
+  struct RpeMetric {
+    const char* label;
+    double (*get)(const eval::RpeResult&);
+  };
+  static const RpeMetric metrics[] = {
+      {"translational drift (%), KITTI segments", [](const eval::RpeResult& r) { return r.kitti_trans_percent; }},
+      {"rotational drift (deg/100 m), KITTI segments",
+       [](const eval::RpeResult& r) { return r.kitti_rot_deg_per_100m; }},
+      {"RPE translation RMSE, 1 frame (m)", [](const eval::RpeResult& r) { return r.trans.rmse; }},
+      {"RPE rotation RMSE, 1 frame (deg)", [](const eval::RpeResult& r) { return r.rot.rmse; }},
+  };
+  std::string s = "| RPE |";
+  std::string rule = "|---|";
+  for (const auto& c : info.cases) {
+    s += " " + mdCell(c) + " |";
+    rule += "---:|";
+  }
+  s += "\n" + rule + "\n";
+  for (const auto& m : metrics) {
+    s += fmt::format("| {} |", m.label);
+    for (const auto& name : info.cases) {
+      std::vector<double> v;
+      for (const auto* c : cellsOf(cells, name))
+        if (c->verdict.ok && c->rpe && std::isfinite(m.get(*c->rpe))) v.push_back(m.get(*c->rpe));
+      const MeanStd ms = meanStd(v);
+      s += " " + (ms.n > 0 ? formatMeanStd(ms) : std::string("–")) + " |";
+    }
+    s += "\n";
+  }
+  return s;
+}
+
 std::string formatMatrixMarkdown(const MatrixInfo& info, const std::vector<MatrixCell>& cells) {
   std::string s = "# Case matrix: ATE RMSE per case (the paper's Table II)\n\n";
   s += info.datasets_line + "\n" + info.alignment_line + "\n";
   s += "Each cell is the mean ± sample standard deviation over the datasets on which the case ran; "
        "\"failed\" when it ran on none.\n\n";
   s += formatTableII(info, cells);
+  s += "\n## Relative pose error\n\n";
+  s += "Beside Table II: the drift per distance over ground-truth segments of 8 lengths chosen to fit the run "
+       "(KITTI's measure) and the RPE between consecutive poses; `dvio eval --rpe` on one run gives the segment "
+       "table (docs/eval.md). Each run's per-pose errors and figures are kept in runs/CASE/DATASET/eval/ for "
+       "`dvio eval --compare`.\n\n";
+  s += formatRpeTableII(info, cells);
   s += "\n## Runs\n\n";
   s += "| case | dataset | status | RMSE(X) | RMSE(Y) | RMSE(X-Y) | RMSE planar | run time (s) |\n";
   s += "|---|---|---|---:|---:|---:|---:|---:|\n";
@@ -123,7 +162,8 @@ const std::vector<std::string>& matrixCsvColumns() {
                                                 "max_3d_m",      "final_error_xy_m",
                                                 "path_length_m", "drift_percent",
                                                 "poses",         "run_seconds",
-                                                "trajectory",    "groundtruth"};
+                                                "trajectory",    "groundtruth",
+                                                "kitti_translation_percent", "kitti_rotation_deg_per_100m"};
   return cols;
 }
 
@@ -158,7 +198,9 @@ std::string formatMatrixCsv(const std::vector<MatrixCell>& cells) {
                                           a ? std::to_string(a->n_pairs) : "",
                                           csvNumber(c.run_seconds),
                                           c.trajectory,
-                                          c.groundtruth};
+                                          c.groundtruth,
+                                          csvNumber(a && c.rpe ? c.rpe->kitti_trans_percent : kNaN),
+                                          csvNumber(a && c.rpe ? c.rpe->kitti_rot_deg_per_100m : kNaN)};
     for (std::size_t i = 0; i < row.size(); ++i) s += (i ? "," : "") + csvField(row[i]);
     s += "\n";
   }

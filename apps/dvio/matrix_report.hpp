@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "dvio/eval/evaluate.hpp"
+#include "dvio/eval/rpe.hpp"
 #include "matrix_baseline.hpp"
 #include "matrix_common.hpp"
 
@@ -24,6 +25,7 @@ struct MatrixCell {
   RunVerdict verdict;
   double run_seconds = std::numeric_limits<double>::quiet_NaN();  ///< the estimator's wall time
   std::optional<eval::EvalResult> ate;  ///< when the run succeeded and the dataset has ground truth
+  std::optional<eval::RpeResult> rpe;   ///< with the ATE: RPE (1 frame) and the KITTI segment drift
   std::string eval_note;                ///< why there is no ATE although the run succeeded
 };
 
@@ -42,6 +44,9 @@ std::vector<CaseResult> caseResults(const MatrixInfo& info, const std::vector<Ma
 std::string formatMatrixMarkdown(const MatrixInfo& info, const std::vector<MatrixCell>& cells);
 /// The Table II part alone, as printed on stdout.
 std::string formatTableII(const MatrixInfo& info, const std::vector<MatrixCell>& cells);
+/// Beside Table II: the KITTI segment drift (translation %, rotation deg/100 m) and the 1-frame
+/// RPE per case, "mean ± std" over the datasets, in the same columns.
+std::string formatRpeTableII(const MatrixInfo& info, const std::vector<MatrixCell>& cells);
 /// table.csv: header + one row per case x dataset with every metric.
 std::string formatMatrixCsv(const std::vector<MatrixCell>& cells);
 /// Column names of table.csv, in order.

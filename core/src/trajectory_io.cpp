@@ -5,6 +5,7 @@
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +17,28 @@
 #include "dvio/error.hpp"
 
 namespace dvio {
+
+namespace {
+// The 8 fields of a TUM line into v; "" when they parse, else what is wrong with them (the field
+// by name: `nan`, `inf` and other non-finite values are read as numbers and then refused).
+std::string parseTumFields(const std::string& line, double v[8]) {
+  static const char* const kNames[8] = {"t", "x", "y", "z", "qx", "qy", "qz", "qw"};
+  std::istringstream ss(line);
+  std::string tok;
+  int k = 0;
+  for (; k < 8 && (ss >> tok); ++k) {
+    char* end = nullptr;
+    v[k] = std::strtod(tok.c_str(), &end);
+    if (end == tok.c_str() || *end != '\0')
+      return fmt::format("field {} ('{}') of 't x y z qx qy qz qw' is not a number: '{}'.", k + 1, kNames[k], tok);
+    if (!std::isfinite(v[k]))
+      return fmt::format("field {} ('{}') of 't x y z qx qy qz qw' is '{}', not a finite number.", k + 1, kNames[k],
+                         tok);
+  }
+  if (k < 8) return fmt::format("a TUM line needs 8 numbers 't x y z qx qy qz qw' but this one has {}.", k);
+  return "";
+}
+}  // namespace
 
 std::vector<StampedPose> readTum(const std::string& path) {
   std::ifstream in(path);
@@ -29,15 +52,9 @@ std::vector<StampedPose> readTum(const std::string& path) {
     if (i == std::string::npos || line[i] == '#') continue;
     for (char& c : line)
       if (c == ',') c = ' ';
-    std::istringstream ss(line);
     double v[8];
-    int k = 0;
-    while (k < 8 && (ss >> v[k])) ++k;
-    if (k < 8)
-      throw InputError(fmt::format("{}:{}: a TUM line needs 8 numbers 't x y z qx qy qz qw' but this one has {}.",
-                                   path, n, k));
-    for (double x : v)
-      if (!std::isfinite(x)) throw InputError(fmt::format("{}:{}: non-finite value in a TUM line.", path, n));
+    if (const std::string bad = parseTumFields(line, v); !bad.empty())
+      throw InputError(fmt::format("{}:{}: {}", path, n, bad));
     StampedPose p;
     p.t = v[0];
     p.p = Vec3(v[1], v[2], v[3]);

@@ -27,12 +27,16 @@ Vec3 mean(const std::vector<Vec3>& v) {
 
 }  // namespace
 
+const std::vector<std::string>& alignModeNames() {
+  static const std::vector<std::string> names = {"se3", "sim3", "posyaw", "origin", "scale", "none"};
+  return names;
+}
+
 AlignMode parseAlignMode(const std::string& name) {
-  if (name == "se3") return AlignMode::kSe3;
-  if (name == "sim3") return AlignMode::kSim3;
-  if (name == "posyaw") return AlignMode::kPosYaw;
-  if (name == "none") return AlignMode::kNone;
-  throw UsageError("unknown alignment '" + name + "' (expected se3, sim3, posyaw or none).");
+  for (AlignMode m : {AlignMode::kSe3, AlignMode::kSim3, AlignMode::kPosYaw, AlignMode::kOrigin, AlignMode::kScale,
+                      AlignMode::kNone})
+    if (name == alignModeName(m)) return m;
+  throw UsageError("unknown alignment '" + name + "' (expected se3, sim3, posyaw, origin, scale or none).");
 }
 
 const char* alignModeName(AlignMode mode) {
@@ -45,6 +49,10 @@ const char* alignModeName(AlignMode mode) {
       return "posyaw";
     case AlignMode::kNone:
       return "none";
+    case AlignMode::kOrigin:
+      return "origin";
+    case AlignMode::kScale:
+      return "scale";
   }
   return "?";
 }
@@ -53,21 +61,28 @@ int minimumAlignmentPoses(AlignMode mode) {
   switch (mode) {
     case AlignMode::kSe3:
     case AlignMode::kSim3:
+    case AlignMode::kScale:
       return 3;
     case AlignMode::kPosYaw:
       return 2;
+    case AlignMode::kOrigin:
+      return 1;
     case AlignMode::kNone:
       return 0;
   }
   return 0;
 }
 
-Similarity alignUmeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& gt, bool with_scale) {
+namespace {
+
+// Umeyama (1991) Eq. 34-43.  `check_rank`: refuse collinear points, whose rotation about their
+// line is free (the scale c = tr(D S) / σ_x² is determined even then, which `scale` uses).
+Similarity umeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& gt, bool with_scale, bool check_rank,
+                   const char* mode) {
   requireSameSize(est, gt);
   const std::size_t n = est.size();
-  if (n < 3)
-    throw InputError(fmt::format("{} alignment needs at least 3 poses but got {}.", with_scale ? "sim3" : "se3", n));
-  // Umeyama (1991) Eq. 34-42: means, variance of the source, cross-covariance Σ_xy.
+  if (n < 3) throw InputError(fmt::format("{} alignment needs at least 3 poses but got {}.", mode, n));
+  // Eq. 34-38: means, variance of the source, cross-covariance Σ_xy.
   const Vec3 mu_x = mean(est), mu_y = mean(gt);
   double var_x = 0.0;
   Mat3 sigma_xy = Mat3::Zero();
@@ -86,7 +101,7 @@ Similarity alignUmeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& g
   const Vec3 d = svd.singularValues();
   // rank(Σ_xy) >= 2 is Umeyama's condition for a unique rotation; collinear points leave the
   // rotation about their common line free.
-  if (d(1) <= 1e-9 * d(0))
+  if (check_rank && d(1) <= 1e-9 * d(0))
     throw InputError(fmt::format(
         "the {} positions used for alignment are collinear, so the rotation about their line is undetermined "
         "(use posyaw or a longer alignment window).",
@@ -101,6 +116,12 @@ Similarity alignUmeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& g
   T.s = with_scale ? d.dot(s_diag) / var_x : 1.0;  // Eq. 42: c = tr(D S) / σ_x²
   T.t = mu_y - T.s * T.R * mu_x;                   // Eq. 41
   return T;
+}
+
+}  // namespace
+
+Similarity alignUmeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& gt, bool with_scale) {
+  return umeyama(est, gt, with_scale, true, with_scale ? "sim3" : "se3");
 }
 
 Similarity alignPosYaw(const std::vector<Vec3>& est, const std::vector<Vec3>& gt) {
@@ -128,6 +149,14 @@ Similarity alignPosYaw(const std::vector<Vec3>& est, const std::vector<Vec3>& gt
   return T;
 }
 
+Similarity alignOrigin(const Vec3& p_est0, const Quat& q_est0, const Vec3& p_gt0, const Quat& q_gt0) {
+  // T = T_gt0 T_est0⁻¹: R = R_gt0 R_est0ᵀ, t = p_gt0 - R p_est0.
+  Similarity T;
+  T.R = (q_gt0 * q_est0.conjugate()).normalized().toRotationMatrix();
+  T.t = p_gt0 - T.R * p_est0;
+  return T;
+}
+
 Similarity align(AlignMode mode, const std::vector<Vec3>& est, const std::vector<Vec3>& gt) {
   switch (mode) {
     case AlignMode::kSe3:
@@ -136,6 +165,14 @@ Similarity align(AlignMode mode, const std::vector<Vec3>& est, const std::vector
       return alignUmeyama(est, gt, true);
     case AlignMode::kPosYaw:
       return alignPosYaw(est, gt);
+    case AlignMode::kScale: {
+      // evo's correct_only_scale: the Umeyama scale, applied about the estimate's own origin.
+      Similarity T;
+      T.s = umeyama(est, gt, true, false, "scale").s;
+      return T;
+    }
+    case AlignMode::kOrigin:
+      throw std::invalid_argument("align: origin alignment needs the first poses' orientations (alignOrigin).");
     case AlignMode::kNone:
       break;
   }

@@ -272,7 +272,8 @@ cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& tit
 }
 
 cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& ylabel,
-                       cv::Size size, double shade_t0, double shade_t1, const std::string& shade_label) {
+                       cv::Size size, double shade_t0, double shade_t1, const std::string& shade_label,
+                       const std::string& xlabel) {
   cv::Mat img(size, CV_8UC3, kWhite);
   double tmin = std::numeric_limits<double>::infinity(), tmax = -tmin, ymin = 0.0, ymax = 0.0;
   for (const auto& c : curves) {
@@ -323,7 +324,7 @@ cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& 
                     cv::FILLED);
     }
   }
-  drawAxes(img, ax, title, "time since start [s]", ylabel);
+  drawAxes(img, ax, title, xlabel, ylabel);
   for (std::size_t k = 0; k < curves.size(); ++k) {
     std::vector<cv::Point2d> px;
     px.reserve(lines[k].size());
@@ -335,6 +336,24 @@ cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& 
 }
 
 namespace {
+// The top view keeps equal scales, so its height follows the data's aspect ratio (a long
+// transect gets a short panel) within readable limits.
+int evalTopViewHeight(const std::vector<PlotTrack>& tracks, int width) {
+  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
+  for (const auto& tr : tracks)
+    for (const Vec3& p : tr.p) {
+      xmin = std::min(xmin, p.x());
+      xmax = std::max(xmax, p.x());
+      ymin = std::min(ymin, p.y());
+      ymax = std::max(ymax, p.y());
+    }
+  const cv::Rect box = plotBox({width, 0});
+  const double span = std::max({xmax - xmin, ymax - ymin, 1e-3});
+  const double aspect = (ymax - ymin + 0.12 * span) / (xmax - xmin + 0.12 * span);
+  const int chrome = 55 + 62;  // plotBox margins above and below
+  return std::clamp(static_cast<int>(std::lround(box.width * aspect)) + chrome, kTopViewMinHeight, kTopViewMaxHeight);
+}
+
 std::string baseName(const std::string& path) {
   const auto k = path.find_last_of('/');
   return k == std::string::npos ? path : path.substr(k + 1);
@@ -363,24 +382,9 @@ cv::Mat drawEvalFigure(const EvalResult& r) {
     how = fmt::format(
         "aligned with {} over {}", alignModeName(o.align),
         o.align_window > 0.0 ? fmt::format("the first {:g} s", o.align_window) : std::string("the whole run"));
-  // The top view keeps equal scales, so its height follows the data's aspect ratio (a long
-  // transect gets a short panel) within readable limits.
+  if (r.align_used == AlignMode::kOrigin) how = "aligned by the first pose";
   const int width = 1000;
-  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
-  for (const auto* tr : {&gt, &est})
-    for (const Vec3& p : tr->p) {
-      xmin = std::min(xmin, p.x());
-      xmax = std::max(xmax, p.x());
-      ymin = std::min(ymin, p.y());
-      ymax = std::max(ymax, p.y());
-    }
-  const cv::Rect box = plotBox({width, 0});
-  const double span = std::max({xmax - xmin, ymax - ymin, 1e-3});
-  const double aspect = (ymax - ymin + 0.12 * span) / (xmax - xmin + 0.12 * span);
-  const int chrome = 55 + 62;  // plotBox margins above and below
-  const int top_h =
-      std::clamp(static_cast<int>(std::lround(box.width * aspect)) + chrome, kTopViewMinHeight, kTopViewMaxHeight);
-  cv::Mat top = drawTopView({gt, est}, "Top view (x-y), estimate " + how, {width, top_h});
+  cv::Mat top = drawTopView({gt, est}, "Top view (x-y), estimate " + how, {width, evalTopViewHeight({gt, est}, width)});
   const bool shade = o.align != AlignMode::kNone && o.align_window > 0.0;
   cv::Mat bottom = drawTimeSeries(
       {err},
@@ -390,6 +394,142 @@ cv::Mat drawEvalFigure(const EvalResult& r) {
   cv::Mat fig;
   cv::vconcat(top, bottom, fig);
   return fig;
+}
+
+namespace {
+
+std::string howAligned(const EvalResult& r) {
+  const EvalOptions& o = r.options;
+  if (r.align_used == AlignMode::kNone) return "not aligned";
+  if (r.align_used == AlignMode::kOrigin) return "aligned by the first pose";
+  return fmt::format(
+      "aligned with {} over {}", alignModeName(r.align_used),
+      o.align_window > 0.0 ? fmt::format("the first {:g} s", o.align_window) : std::string("the whole run"));
+}
+
+void requireLabels(std::size_t n, const std::vector<std::string>& labels) {
+  if (n == 0 || labels.size() != n) throw std::invalid_argument("plot: one label per result, at least one result.");
+}
+
+}  // namespace
+
+cv::Mat drawEvalFigure(const std::vector<EvalResult>& results, const std::vector<std::string>& labels) {
+  requireLabels(results.size(), labels);
+  if (results.size() == 1) return drawEvalFigure(results.front());
+  // Ground truth over the estimate with the most associated poses (they share one ground truth).
+  const EvalResult* longest = &results.front();
+  for (const auto& r : results)
+    if (r.poses.size() > longest->poses.size()) longest = &r;
+  std::vector<PlotTrack> tracks{{"ground truth (" + baseName(results.front().options.gt_name) + ")", {}, kGtColor, 3}};
+  for (const auto& e : longest->poses) tracks.front().p.push_back(e.p_gt);
+  std::vector<PlotCurve> curves;
+  double shade_end = 0.0;
+  for (std::size_t k = 0; k < results.size(); ++k) {
+    const EvalResult& r = results[k];
+    PlotTrack t{labels[k], {}, seriesColor(k), 2};
+    PlotCurve c{labels[k], {}, {}, seriesColor(k)};
+    for (const PoseError& e : r.poses) {
+      t.p.push_back(e.p_est);
+      c.t.push_back(e.t - longest->t_first);
+      c.y.push_back(e.errorXY());
+      if (e.in_window && k == 0) shade_end = e.t - longest->t_first;
+    }
+    tracks.push_back(std::move(t));
+    curves.push_back(std::move(c));
+  }
+  const int width = 1000;
+  cv::Mat top = drawTopView(tracks, "Top view (x-y), estimates " + howAligned(results.front()),
+                            {width, evalTopViewHeight(tracks, width)});
+  const bool shade = results.front().align_used != AlignMode::kNone && results.front().options.align_window > 0.0;
+  cv::Mat bottom = drawTimeSeries(curves, "XY error sqrt(dx^2 + dy^2) over time", "XY error [m]",
+                                  {width, kErrorPanelHeight}, 0.0, shade ? shade_end : 0.0,
+                                  shade ? "alignment window (" + labels.front() + ")" : "");
+  cv::Mat fig;
+  cv::vconcat(top, bottom, fig);
+  return fig;
+}
+
+cv::Mat drawErrorOverDistance(const std::vector<EvalResult>& results, const std::vector<std::string>& labels) {
+  requireLabels(results.size(), labels);
+  std::vector<PlotCurve> curves;
+  for (std::size_t k = 0; k < results.size(); ++k) {
+    PlotCurve c{labels[k], {}, {}, seriesColor(k)};
+    for (const PoseError& e : results[k].poses) {
+      c.t.push_back(e.distance);
+      c.y.push_back(e.e_p.norm());
+    }
+    curves.push_back(std::move(c));
+  }
+  return drawTimeSeries(curves, "3D error over the distance travelled (ATE, " + howAligned(results.front()) + ")",
+                        "3D error [m]", {1000, 420}, 0.0, 0.0, "", "ground-truth distance travelled [m]");
+}
+
+cv::Mat drawAxisErrors(const std::vector<EvalResult>& results, const std::vector<std::string>& labels) {
+  requireLabels(results.size(), labels);
+  double t0 = results.front().t_first;
+  for (const auto& r : results) t0 = std::min(t0, r.t_first);
+  std::vector<cv::Mat> panels;
+  const char* axis[] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a) {
+    std::vector<PlotCurve> curves;
+    for (std::size_t k = 0; k < results.size(); ++k) {
+      PlotCurve c{labels[k], {}, {}, seriesColor(k)};
+      for (const PoseError& e : results[k].poses) {
+        c.t.push_back(e.t - t0);
+        c.y.push_back(e.e_p(a));
+      }
+      curves.push_back(std::move(c));
+    }
+    panels.push_back(drawTimeSeries(curves, fmt::format("{} error (estimate - ground truth) over time", axis[a]),
+                                    fmt::format("d{} [m]", axis[a]), {1000, 300}));
+  }
+  cv::Mat fig;
+  cv::vconcat(panels, fig);
+  return fig;
+}
+
+cv::Mat drawRpeSegments(const std::vector<RpeResult>& results, const std::vector<std::string>& labels) {
+  requireLabels(results.size(), labels);
+  std::vector<PlotCurve> trans, rot;
+  for (std::size_t k = 0; k < results.size(); ++k) {
+    PlotCurve t{labels[k], {}, {}, seriesColor(k)}, r{labels[k], {}, {}, seriesColor(k)};
+    for (const RpeSegment& s : results[k].segments)
+      if (s.n > 0) {
+        t.t.push_back(s.length);
+        t.y.push_back(s.trans_percent);
+        r.t.push_back(s.length);
+        r.y.push_back(s.rot_deg_per_100m);
+      }
+    trans.push_back(std::move(t));
+    rot.push_back(std::move(r));
+  }
+  cv::Mat top = drawTimeSeries(trans, "RPE over segments (KITTI): translational drift against segment length",
+                               "translation [%]", {1000, 360}, 0.0, 0.0, "", "segment length [m]");
+  cv::Mat bottom = drawTimeSeries(rot, "RPE over segments (KITTI): rotational drift against segment length",
+                                  "rotation [deg/100 m]", {1000, 360}, 0.0, 0.0, "", "segment length [m]");
+  cv::Mat fig;
+  cv::vconcat(top, bottom, fig);
+  return fig;
+}
+
+std::vector<std::string> writeEvalPlots(const std::string& path, const std::vector<EvalResult>& results,
+                                        const std::vector<std::string>& labels, const std::vector<RpeResult>& rpe) {
+  // FILE.png -> FILE_distance.png, ... beside it (evo's --save_plot names its figures the same way).
+  const auto dot = path.find_last_of('.');
+  const auto slash = path.find_last_of('/');
+  const bool has_ext = dot != std::string::npos && (slash == std::string::npos || dot > slash);
+  const std::string stem = has_ext ? path.substr(0, dot) : path, ext = has_ext ? path.substr(dot) : ".png";
+  std::vector<std::string> written{path};
+  writeImage(path, drawEvalFigure(results, labels));
+  written.push_back(stem + "_distance" + ext);
+  writeImage(written.back(), drawErrorOverDistance(results, labels));
+  written.push_back(stem + "_axes" + ext);
+  writeImage(written.back(), drawAxisErrors(results, labels));
+  if (!rpe.empty()) {
+    written.push_back(stem + "_rpe" + ext);
+    writeImage(written.back(), drawRpeSegments(rpe, labels));
+  }
+  return written;
 }
 
 void writeImage(const std::string& path, const cv::Mat& image) {

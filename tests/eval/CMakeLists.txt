@@ -1,6 +1,7 @@
 # Trajectory evaluation (dvio_eval, `dvio eval`): issue 3, item 5.
 dvio_add_test(test_eval
-  SOURCES test_alignment.cpp test_association.cpp test_metrics.cpp test_nees.cpp test_plot.cpp
+  SOURCES test_alignment.cpp test_association.cpp test_metrics.cpp test_nees.cpp test_plot.cpp test_rpe.cpp
+          test_results_io.cpp
   LIBRARIES dvio_eval)
 
 # Runs the built `dvio` binary (exit codes, stdout/stderr, --json, --plot).

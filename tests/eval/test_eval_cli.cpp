@@ -9,7 +9,9 @@
 #include <cstdlib>
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <fstream>
 #include <regex>
+#include <sstream>
 #include <string>
 
 #include "dvio/eval/evaluate.hpp"
@@ -57,10 +59,204 @@ TEST_F(EvalCli, PrintsTheTableAndMatchesTheLibrary) {
   EXPECT_NE(r.out.find("XY, paper"), std::string::npos) << r.out;
   // Same figures as the library on the files as written (6-decimal TUM).
   EvalOptions o;
+  o.align = AlignMode::kPosYaw;
   o.gt_name = path("gt.tum");
   o.est_name = path("est.tum");
   const EvalResult lib = evaluate(readTum(path("gt.tum")), readTum(path("est.tum")), o);
   EXPECT_EQ(r.out, formatTable(lib));
+}
+
+TEST_F(EvalCli, DefaultAlignmentIsTheOneOfDvioRunAndIsPrinted) {
+  const CliRun r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find(std::string("alignment: ") + alignModeName(kDefaultAlign) + " over the first 90 s"),
+            std::string::npos)
+      << r.out;
+  // `dvio run` offers the same default (its ATE table prints the same alignment line).
+  for (const char* cmd : {"run", "eval", "matrix", "sweep"}) {
+    const CliRun help = run(std::string(cmd) + " --help");
+    EXPECT_NE(help.out.find(std::string("--align TEXT:{se3,sim3,posyaw,origin,scale,none}=") +
+                            alignModeName(kDefaultAlign)),
+              std::string::npos)
+        << cmd << ":\n" << help.out;
+  }
+}
+
+// The value column(s) of the row whose label starts with `label` in a printed table.
+std::vector<std::string> rowValues(const std::string& table, const std::string& label) {
+  std::istringstream in(table);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto k = line.find(label);
+    if (k != 2) continue;
+    std::istringstream cells(line.substr(k + label.size()));
+    std::vector<std::string> out;
+    std::string c;
+    while (cells >> c) out.push_back(c);
+    if (!out.empty()) out.pop_back();  // the unit
+    return out;
+  }
+  return {};
+}
+
+// The tokens after the first one of the line whose first token is `first`.
+std::vector<std::string> tokensAfter(const std::string& table, const std::string& first) {
+  std::istringstream in(table);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream cells(line);
+    std::string c;
+    if (!(cells >> c) || c != first) continue;
+    std::vector<std::string> out;
+    while (cells >> c) out.push_back(c);
+    return out;
+  }
+  return {};
+}
+
+TEST_F(EvalCli, SeveralEstimatesGiveAColumnEachIdenticalToOneByOne) {
+  // A second estimate: the ground truth with a constant 1 cm/s velocity bias.
+  std::vector<StampedPose> b = gt_;
+  for (auto& p : b) p.p += Vec3(0.01, 0.0, 0.0) * p.t;
+  writeTum(path("b.tum"), b);
+  const std::string common = "eval --gt " + path("gt.tum") + " --rpe --delta 5 --delta_unit m";
+  const CliRun both = run(common + " --est " + path("est.tum") + " " + path("b.tum") + " --label A B");
+  ASSERT_EQ(both.code, 0) << both.err;
+  EXPECT_NE(both.out.find("ATE of 2 estimates against"), std::string::npos) << both.out;
+  EXPECT_NE(both.out.find("RPE of 2 estimates"), std::string::npos) << both.out;
+  const CliRun a = run(common + " --est " + path("est.tum"));
+  const CliRun bb = run(common + " --est " + path("b.tum"));
+  ASSERT_EQ(a.code, 0) << a.err;
+  ASSERT_EQ(bb.code, 0) << bb.err;
+  for (const char* row : {"RMSE X", "RMSE Y", "XY, paper: (RMSE X + RMSE Y) / 2", "RMSE 3D", "RMSE orientation",
+                          "final 3D error", "translation RMSE", "rotation max"}) {
+    const auto cols = rowValues(both.out, row);
+    const auto one = rowValues(a.out, row), two = rowValues(bb.out, row);
+    ASSERT_EQ(cols.size(), 2u) << row << "\n" << both.out;
+    ASSERT_EQ(one.size(), 1u) << row << "\n" << a.out;
+    ASSERT_EQ(two.size(), 1u) << row;
+    EXPECT_EQ(cols[0], one[0]) << row;
+    EXPECT_EQ(cols[1], two[0]) << row;
+  }
+  // The segment table's rows ("10", ..., "all"): segments, translation %, rotation for each.
+  for (const char* length : {"5", "40", "all"}) {
+    const auto cols = tokensAfter(both.out, length), one = tokensAfter(a.out, length),
+               two = tokensAfter(bb.out, length);
+    ASSERT_EQ(cols.size(), 6u) << length << "\n" << both.out;
+    ASSERT_EQ(one.size(), 3u) << length << "\n" << a.out;
+    EXPECT_EQ(std::vector<std::string>(cols.begin(), cols.begin() + 3), one) << length;
+    EXPECT_EQ(std::vector<std::string>(cols.begin() + 3, cols.end()), two) << length;
+  }
+  // JSON: a list whose entries are the single evaluations' objects with a label.
+  const CliRun j = run(common + " --est " + path("est.tum") + " " + path("b.tum") + " --label A B --json");
+  const CliRun ja = run(common + " --est " + path("est.tum") + " --json");
+  ASSERT_EQ(j.code, 0) << j.err;
+  std::string expected = ja.out;
+  expected.insert(4, "\"label\": \"A\",\n  ");
+  EXPECT_EQ(j.out.substr(2, expected.size()), expected);
+  // Labels must match the estimates; a missing --gt is a usage error.
+  EXPECT_EQ(run(common + " --est " + path("est.tum") + " " + path("b.tum") + " --label A").code, 2);
+  EXPECT_EQ(run("eval --est " + path("est.tum")).code, 2);
+}
+
+TEST_F(EvalCli, SaveThenCompareGivesTheFreshFigures) {
+  std::vector<StampedPose> b = gt_;
+  for (auto& p : b) p.p += Vec3(0.0, 0.004, 0.0) * p.t;
+  writeTum(path("b.tum"), b);
+  std::vector<PoseCovariance> cov;
+  for (const auto& p : est_) cov.push_back({p.t, 0.25 * Mat3::Identity(), 1e-3 * Mat3::Identity()});
+  writeCovarianceCsv(path("est.cov.csv"), cov);
+  std::vector<PoseCovariance> cov_b;
+  for (const auto& p : b) cov_b.push_back({p.t, 0.25 * Mat3::Identity(), 1e-3 * Mat3::Identity()});
+  writeCovarianceCsv(path("b.cov.csv"), cov_b);
+  const std::string args = "eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " " + path("b.tum") +
+                           " --cov " + path("est.cov.csv") + " " + path("b.cov.csv") + " --rpe --all_pairs";
+  const CliRun fresh = run(args + " --plot " + path("fresh.png"));
+  ASSERT_EQ(fresh.code, 0) << fresh.err;
+  const CliRun saved = run(args + " --save " + path("res"));
+  ASSERT_EQ(saved.code, 0) << saved.err;
+  for (const char* f : {"est/summary.json", "est/poses.csv", "est/rpe.csv", "b/summary.json"})
+    EXPECT_TRUE(fs::exists(path("res/") + f)) << f;
+  const CliRun cmp = run("eval --compare " + path("res/est") + " " + path("res/b") + " --plot " + path("cmp.png"));
+  ASSERT_EQ(cmp.code, 0) << cmp.err;
+  auto strip_plots = [](std::string s, const std::string& stem) {
+    for (const char* suffix : {".png", "_distance.png", "_axes.png", "_rpe.png"}) {
+      const std::string line = "  plot: " + stem + suffix + "\n";
+      const auto k = s.find(line);
+      if (k != std::string::npos) s.erase(k, line.size());
+    }
+    return s;
+  };
+  EXPECT_EQ(strip_plots(cmp.out, path("cmp")), strip_plots(fresh.out, path("fresh")));
+  // The whole folder works too (its sub-folders in name order: b, est).
+  const CliRun all = run("eval --compare " + path("res") + " --json");
+  ASSERT_EQ(all.code, 0) << all.err;
+  EXPECT_NE(all.out.find("\"label\": \"b\""), std::string::npos);
+  // The same plots, pixel for pixel.
+  for (const char* suffix : {".png", "_distance.png", "_axes.png", "_rpe.png"}) {
+    const cv::Mat x = cv::imread(path("fresh") + suffix), y = cv::imread(path("cmp") + suffix);
+    ASSERT_FALSE(x.empty()) << suffix;
+    ASSERT_EQ(x.size(), y.size()) << suffix;
+    EXPECT_EQ(cv::norm(x, y, cv::NORM_INF), 0.0) << suffix;
+  }
+  // Per-pose CSV: a row per associated pose with the NEES.
+  const std::string csv = dvio::test::slurp(path("res/est/poses.csv"));
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 2002);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "t,distance_m,gt_x,gt_y,gt_z,gt_qx,gt_qy,gt_qz,gt_qw,est_x,est_y,est_z,est_qx,est_qy,est_qz,est_qw,e_x_m,"
+            "e_y_m,e_z_m,e_3d_m,e_xy_m,e_rot_deg,in_window,nees_position,nees_orientation");
+  EXPECT_EQ(run("eval --compare " + path("nothing")).code, 1);
+}
+
+TEST_F(EvalCli, StaticTrajectoryWarnsAndGivesNoDrift) {
+  // Standing still with 0.2 mm of motion-capture jitter (the EuRoC fixture's first seconds).
+  std::vector<StampedPose> still, est;
+  for (int i = 0; i < 100; ++i) {
+    StampedPose p;
+    p.t = 100.0 + 0.05 * i;
+    p.p = Vec3(0.88 + 2e-4 * std::sin(3.0 * i), 2.18 + 2e-4 * std::cos(2.0 * i), 0.95);
+    still.push_back(p);
+    p.p.x() += 0.003 * i;
+    est.push_back(p);
+  }
+  writeTum(path("still.tum"), still);
+  writeTum(path("still_est.tum"), est);
+  const CliRun r = run("eval --gt " + path("still.tum") + " --est " + path("still_est.tum") + " --rpe");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("warning:   the ground truth is static or nearly static"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("no drift percentage"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("alignment: origin (first pose onto the first ground-truth pose, instead of se3)"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(rowValues(r.out, "final drift (of 0.0 m travelled)"), std::vector<std::string>{"n/a"}) << r.out;
+  EXPECT_NE(r.out.find("no segment drift per metre"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("segment drift (KITTI"), std::string::npos) << r.out;
+  const CliRun j = run("eval --gt " + path("still.tum") + " --est " + path("still_est.tum") + " --json");
+  EXPECT_EQ(j.code, 0);
+  EXPECT_NE(j.out.find("\"drift_percent\": null"), std::string::npos) << j.out;
+  EXPECT_NE(j.out.find("\"static\": true"), std::string::npos) << j.out;
+}
+
+TEST_F(EvalCli, NanInATumLineNamesTheField) {
+  {
+    std::ofstream f(path("nan.tum"));
+    f << "# t x y z qx qy qz qw\n0 0 0 0 0 0 0 1\n0.1 nan 0 0 0 0 0 1\n";
+  }
+  const CliRun r = run("eval --gt " + path("gt.tum") + " --est " + path("nan.tum"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find(path("nan.tum") + ":3: field 2 ('x') of 't x y z qx qy qz qw' is 'nan', not a finite number."),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  {
+    std::ofstream f(path("word.tum"));
+    f << "0 0 0 0 0 0 0 1\n0.1 0 0 0 0 0 zero 1\n";
+  }
+  const CliRun w = run("eval --gt " + path("gt.tum") + " --est " + path("word.tum"));
+  EXPECT_EQ(w.code, 1);
+  EXPECT_NE(w.err.find(path("word.tum") + ":2: field 7 ('qz') of 't x y z qx qy qz qw' is not a number: 'zero'."),
+            std::string::npos)
+      << w.err;
 }
 
 TEST_F(EvalCli, JsonOnStdoutAndAPlot) {

@@ -241,15 +241,16 @@ TEST(Evaluate, WarnsWhenSe3IsFittedOnANearlyStraightWindow) {
   }
   for (AlignMode m : {AlignMode::kSe3, AlignMode::kSim3}) {
     const EvalResult r = evaluate(gt, gt, opts(m));
-    EXPECT_NE(r.warning.find("nearly a straight line"), std::string::npos) << r.warning;
+    ASSERT_EQ(r.warnings.size(), 1u);
+    EXPECT_NE(r.warnings.front().find("nearly a straight line"), std::string::npos) << r.warnings.front();
     EXPECT_NE(formatTable(r).find("warning:"), std::string::npos);
     EXPECT_NE(toJson(r).find("\"warning\": \"the ground truth"), std::string::npos);
   }
-  EXPECT_TRUE(evaluate(gt, gt, opts(AlignMode::kPosYaw)).warning.empty());
+  EXPECT_TRUE(evaluate(gt, gt, opts(AlignMode::kPosYaw)).warnings.empty());
   // The weaving test path (±3 m over 36 m) is well conditioned.
   const auto weave = makeTrajectory(200.0, 10.0);
   const EvalResult ok = evaluate(weave, weave, opts(AlignMode::kSe3));
-  EXPECT_TRUE(ok.warning.empty()) << ok.warning;
+  EXPECT_TRUE(ok.warnings.empty()) << ok.warnings.front();
   EXPECT_NE(toJson(ok).find("\"warning\": null"), std::string::npos);
 }
 

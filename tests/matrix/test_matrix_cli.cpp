@@ -141,8 +141,10 @@ TEST_F(MatrixCli, WritesAllFourFilesAndItsNumbersEqualDvioEval) {
     ASSERT_FALSE(img.empty()) << f;
     EXPECT_EQ(img.cols, 1200) << f;
   }
-  // The Table II part is printed on stdout too.
+  // The Table II part is printed on stdout too, and the RPE table beside it (in table.md too).
   EXPECT_NE(r.out.find("| RMSE(X) |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| translational drift (%), KITTI segments |"), std::string::npos) << r.out;
+  EXPECT_NE(slurp(dir_ / "m" / "table.md").find("## Relative pose error"), std::string::npos);
 
   const auto rows = readCsv(dir_ / "m" / "table.csv");
   ASSERT_EQ(rows.size(), configs.size() * 2);
@@ -162,6 +164,25 @@ TEST_F(MatrixCli, WritesAllFourFilesAndItsNumbersEqualDvioEval) {
       EXPECT_NEAR(a, b, 1e-8 * std::max(1.0, std::abs(b))) << row.at("case") << " " << row.at("dataset") << " " << k;
     }
     EXPECT_EQ(std::stoul(row.at("poses")), j["poses"]["associated"].as<unsigned long>());
+    // The run's evaluation is kept beside it: `dvio eval --compare` gives the same figures and
+    // the RPE / segment drift of `dvio eval --rpe` (issue 15).
+    const std::string saved = (fs::path(row.at("trajectory")).parent_path() / "eval").string();
+    const Result c = run("eval --compare " + saved + " --json");
+    ASSERT_EQ(c.code, 0) << c.err;
+    const YAML::Node cj = YAML::Load(c.out);
+    const Result fresh = run("eval --gt " + row.at("groundtruth") + " --est " + row.at("trajectory") +
+                             " --align se3 --align-window 90 --rpe --json");
+    ASSERT_EQ(fresh.code, 0) << fresh.err;
+    const YAML::Node fj = YAML::Load(fresh.out);
+    for (const char* k : {"rmse_x_m", "rmse_y_m", "xy_paper_m", "rmse_planar_m", "rmse_3d_m", "path_length_m"})
+      EXPECT_NEAR(cj[k].as<double>(), j[k].as<double>(), 1e-8 * std::max(1.0, std::abs(j[k].as<double>()))) << k;
+    const double kitti = fj["rpe"]["kitti_translation_percent"].IsNull()
+                             ? -1.0
+                             : fj["rpe"]["kitti_translation_percent"].as<double>();
+    const double kept =
+        cj["rpe"]["kitti_translation_percent"].IsNull() ? -1.0 : cj["rpe"]["kitti_translation_percent"].as<double>();
+    EXPECT_NEAR(kept, kitti, 1e-8 * std::max(1.0, std::abs(kitti)));
+    EXPECT_EQ(cj["rpe"]["pairs"].as<unsigned long>(), fj["rpe"]["pairs"].as<unsigned long>());
     ++evaluated;
   }
   EXPECT_GE(evaluated, 4);  // both fixture cases on both seeds at least

@@ -8,6 +8,8 @@
 // `posyaw` restricts R to a rotation about the global z axis (no scale): for a VIO the gravity
 // direction (roll, pitch) is observable, so only the 4 unobservable degrees of freedom (position
 // and yaw) may be fitted away (Zhang & Scaramuzza 2018, the paper's ATE reference).
+// `origin` puts the first estimated pose onto the first ground-truth pose (evo's --align_origin);
+// `scale` applies only the Umeyama scale (evo's --correct_scale without --align), for monocular runs.
 #pragma once
 
 #include <string>
@@ -22,12 +24,23 @@ enum class AlignMode {
   kSim3,    ///< rotation + translation + scale (Umeyama)
   kPosYaw,  ///< translation + rotation about the gravity (z) axis
   kNone,    ///< identity
+  kOrigin,  ///< the rigid transform that puts the first estimated pose on the first ground-truth pose
+  kScale,   ///< the Umeyama (sim3) scale alone, about the estimate's origin; no rotation or translation
 };
 
-/// "se3", "sim3", "posyaw", "none" -> mode; anything else throws dvio::UsageError.
+/// The one default of `dvio eval`, `dvio run`, `dvio matrix` and `dvio sweep` (issue 13 item 8):
+/// se3 over the first 90 s, the paper's Table II (Sec. V-B) and evo's `-a` on that window.
+inline constexpr AlignMode kDefaultAlign = AlignMode::kSe3;
+inline constexpr double kDefaultAlignWindow = 90.0;
+
+/// Every mode's name, for the command lines' choices.
+const std::vector<std::string>& alignModeNames();
+
+/// "se3", "sim3", "posyaw", "none", "origin", "scale" -> mode; anything else throws dvio::UsageError.
 AlignMode parseAlignMode(const std::string& name);
 const char* alignModeName(AlignMode mode);
-/// Fewest point pairs that determine the transform (3 for se3/sim3, 2 for posyaw, 0 for none).
+/// Fewest point pairs that determine the transform (3 for se3/sim3/scale, 2 for posyaw, 1 for
+/// origin, 0 for none).
 int minimumAlignmentPoses(AlignMode mode);
 
 /// A similarity transform x -> s R x + t applied to an estimated trajectory.
@@ -51,7 +64,11 @@ Similarity alignUmeyama(const std::vector<Vec3>& est, const std::vector<Vec3>& g
 /// Throws dvio::InputError with fewer than 2 pairs or no horizontal spread.
 Similarity alignPosYaw(const std::vector<Vec3>& est, const std::vector<Vec3>& gt);
 
-/// Dispatches on the mode (kNone returns the identity).
+/// The rigid transform T with T * est0 = gt0 (positions and orientations): evo's align_origin.
+Similarity alignOrigin(const Vec3& p_est0, const Quat& q_est0, const Vec3& p_gt0, const Quat& q_gt0);
+
+/// Dispatches on the positional modes (kNone returns the identity; kOrigin is alignOrigin's and
+/// throws std::invalid_argument here).
 Similarity align(AlignMode mode, const std::vector<Vec3>& est, const std::vector<Vec3>& gt);
 
 }  // namespace dvio::eval

@@ -32,10 +32,21 @@ NeesFrame parseNeesFrame(const std::string& name);
 const char* neesFrameName(NeesFrame frame);
 
 struct EvalOptions {
-  AlignMode align = AlignMode::kPosYaw;
+  AlignMode align = kDefaultAlign;
   NeesFrame nees_frame = NeesFrame::kInitialPose;
   /// Alignment fitted on the pairs with t - t_first <= align_window (s); 0 = the whole run.
-  double align_window = 90.0;
+  double align_window = kDefaultAlignWindow;
+  /// Below this distance (m) of the farthest ground-truth position from the first, a trajectory
+  /// (or the alignment window) counts as static or nearly static: no drift percentage, no KITTI
+  /// segments, and no rotation fitted to positions (the window then falls back to `origin`).  The
+  /// largest distance from the start, unlike the path length, does not grow with the ground
+  /// truth's own jitter (a motion-capture system at 200 Hz adds metres of "path" standing still).
+  double min_travel = 1.0;
+  /// Fewer poses than this in the alignment window give a warning (the fit rests on few points).
+  std::size_t few_alignment_poses = 10;
+  /// A step between consecutive associated poses longer than this many times their median step
+  /// is reported as a gap in the association.
+  double gap_factor = 10.0;
   AssociationOptions association;
   /// Largest |t_cov - t_est| for a covariance row to belong to an estimated pose (s).  The run
   /// writes both files at the same instants, so this only absorbs the printed precision.
@@ -56,6 +67,9 @@ struct PoseError {
   Vec3 e_p = Vec3::Zero();        ///< p_est - p_gt (global frame, m)
   double e_rot = 0.0;             ///< angle of R_gtᵀ R_est (rad)
   bool in_window = false;         ///< used to fit the alignment
+  double distance = 0.0;          ///< ground-truth distance travelled since the first associated pose (m)
+  double nees_p = std::numeric_limits<double>::quiet_NaN();  ///< NEES of this pose (when a covariance row matched)
+  double nees_r = std::numeric_limits<double>::quiet_NaN();
   double errorXY() const { return e_p.head<2>().norm(); }
 };
 
@@ -74,6 +88,8 @@ struct EvalResult {
   std::size_t n_pairs = 0;  ///< associated poses (all metrics are over these)
   std::size_t n_align = 0;  ///< pairs inside the alignment window
   double t_first = 0.0, t_last = 0.0;
+  /// The alignment actually applied: options.align, or kOrigin when the window is static.
+  AlignMode align_used = kDefaultAlign;
   Similarity alignment;
   std::vector<PoseError> poses;
 
@@ -85,14 +101,18 @@ struct EvalResult {
   double rmse_rot_deg = 0.0, max_rot_deg = 0.0;
   double final_error_3d = 0.0, final_error_xy = 0.0;
   double path_length = 0.0;  ///< ground-truth distance travelled over the associated poses (m)
-  double drift_percent = std::numeric_limits<double>::quiet_NaN();  ///< final_error_3d / path_length
+  double extent = 0.0;       ///< farthest ground-truth position from the first associated one (m)
+  bool is_static = false;    ///< extent < options.min_travel
+  /// final_error_3d / path_length; NaN when the trajectory is static.
+  double drift_percent = std::numeric_limits<double>::quiet_NaN();
 
   bool has_nees = false;
   NeesResult nees;
 
-  /// Non-fatal caveat about the figures (e.g. an se3/sim3 fit on a nearly straight window), empty
-  /// if none; the table and the JSON carry it.
-  std::string warning;
+  /// Non-fatal caveats about the figures (an se3/sim3 fit on a nearly straight window, a static
+  /// trajectory, few poses in the alignment window, gaps in the association), in that order; the
+  /// table and the JSON carry them.
+  std::vector<std::string> warnings;
 };
 
 /// Below this ratio of the second to the largest principal variance of the window's ground-truth
@@ -107,7 +127,19 @@ EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<Stampe
 
 /// Human-readable table: one labelled metric per line with its unit, columns aligned.
 std::string formatTable(const EvalResult& r);
+/// Several estimates against the same ground truth: one column per estimate, headed by `labels`
+/// (same length as `results`), the per-estimate association and alignment listed above.
+std::string formatTable(const std::vector<EvalResult>& results, const std::vector<std::string>& labels);
 /// The same figures as a JSON object (NaN -> null); keys carry the unit (e.g. "rmse_x_m").
-std::string toJson(const EvalResult& r);
+/// `digits` significant digits (9 on screen; 17 in saved results, which round-trip exactly).
+std::string toJson(const EvalResult& r, int digits = 9);
+/// "se3 over the first 90 s (900 poses): yaw ..., translation (...) m": the alignment used and
+/// its parameters, as the table prints it.
+std::string describeAlignment(const EvalResult& r);
+
+/// Helpers shared by the eval tables and JSON writers (rpe.cpp, results_io.cpp).
+std::string formatNumber(double v, int decimals);  ///< fixed decimals, "n/a" when not finite
+std::string jsonNumber(double v, int digits = 9);  ///< %.{digits}g, "null" when not finite
+std::string jsonString(const std::string& s);
 
 }  // namespace dvio::eval
