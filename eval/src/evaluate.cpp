@@ -175,9 +175,12 @@ EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<Stampe
         "--align-window is safer.",
         win_est.size(), options.align_window, alignModeName(r.align_used)));
   try {
-    r.alignment = r.align_used == AlignMode::kOrigin
-                      ? alignOrigin(pairs.front().est.p, pairs.front().est.q, pairs.front().gt.p, pairs.front().gt.q)
-                      : align(r.align_used, win_est, win_gt);
+    if (r.align_used != AlignMode::kOrigin)
+      r.alignment = align(r.align_used, win_est, win_gt);
+    else if (options.align == AlignMode::kPosYaw)  // keep posyaw's promise: no roll or pitch moved
+      r.alignment = initialFrame(pairs.front());
+    else
+      r.alignment = alignOrigin(pairs.front().est.p, pairs.front().est.q, pairs.front().gt.p, pairs.front().gt.q);
   } catch (const InputError& e) {
     throw InputError(options.est_name + ": " + e.what());
   }
@@ -263,6 +266,7 @@ std::string formatNumber(double v, int decimals) {
 
 std::string jsonNumber(double v, int digits) {
   if (!std::isfinite(v)) return "null";
+  if (digits <= 0) return fmt::format("{}", v);  // shortest round trip
   return fmt::format("{:.{}g}", v, digits);
 }
 
@@ -301,14 +305,17 @@ std::string describeAlignment(const EvalResult& r) {
   const Similarity& T = r.alignment;
   if (m == AlignMode::kScale)
     return fmt::format("scale over {} ({} poses): scale {:.5f} (no rotation or translation)", window, r.n_align, T.s);
+  const bool yaw_only = m == AlignMode::kPosYaw || (m == AlignMode::kOrigin && o.align == AlignMode::kPosYaw);
   std::string what =
       m == AlignMode::kOrigin
-          ? fmt::format("origin (first pose onto the first ground-truth pose{}): yaw {:.2f} deg",
+          ? fmt::format("origin ({}{}): yaw {:.2f} deg",
+                        yaw_only ? "yaw and position of the first pose onto the first ground-truth pose's"
+                                 : "first pose onto the first ground-truth pose",
                         o.align == AlignMode::kOrigin ? "" : fmt::format(", instead of {}", alignModeName(o.align)),
                         T.yaw() * kRadToDeg)
           : fmt::format("{} over {} ({} poses): yaw {:.2f} deg", alignModeName(m), window, r.n_align,
                         T.yaw() * kRadToDeg);
-  if (m != AlignMode::kPosYaw)
+  if (!yaw_only)
     what += fmt::format(", rotation {:.2f} deg", Eigen::AngleAxisd(T.R).angle() * kRadToDeg);
   what += fmt::format(", translation ({:.3f}, {:.3f}, {:.3f}) m", T.t.x(), T.t.y(), T.t.z());
   if (m == AlignMode::kSim3) what += fmt::format(", scale {:.5f}", T.s);

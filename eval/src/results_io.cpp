@@ -18,7 +18,7 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr int kDigits = 17;  // doubles round-trip exactly
+constexpr int kDigits = 0;  // the shortest text that reads back to the same double
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
 const std::vector<std::string> kPoseColumns = {
@@ -43,7 +43,8 @@ std::string header(const std::vector<std::string>& cols) {
   return s + "\n";
 }
 
-std::string g17(double v) { return std::isfinite(v) ? fmt::format("{:.17g}", v) : std::string(); }
+// The shortest text that reads back to the same double (fmt's default), "" when not finite.
+std::string exact(double v) { return std::isfinite(v) ? fmt::format("{}", v) : std::string(); }
 
 // The summary's JSON, parsed; errors name the file.
 json parseJson(const fs::path& path) {
@@ -223,14 +224,14 @@ void saveEvaluation(const std::string& dir_name, const SavedEvaluation& e) {
 
   std::string poses = header(kPoseColumns);
   for (const PoseError& p : e.ate.poses) {
-    std::string row = fmt::format("{},{}", g17(p.t), g17(p.distance));
-    for (const Vec3* v : {&p.p_gt}) row += fmt::format(",{},{},{}", g17(v->x()), g17(v->y()), g17(v->z()));
-    row += fmt::format(",{},{},{},{}", g17(p.q_gt.x()), g17(p.q_gt.y()), g17(p.q_gt.z()), g17(p.q_gt.w()));
-    row += fmt::format(",{},{},{}", g17(p.p_est.x()), g17(p.p_est.y()), g17(p.p_est.z()));
-    row += fmt::format(",{},{},{},{}", g17(p.q_est.x()), g17(p.q_est.y()), g17(p.q_est.z()), g17(p.q_est.w()));
-    row += fmt::format(",{},{},{},{},{},{},{},{},{}\n", g17(p.e_p.x()), g17(p.e_p.y()), g17(p.e_p.z()),
-                       g17(p.e_p.norm()), g17(p.errorXY()), g17(p.e_rot * kRadToDeg), p.in_window ? 1 : 0,
-                       g17(p.nees_p), g17(p.nees_r));
+    std::string row = fmt::format("{},{}", exact(p.t), exact(p.distance));
+    for (const Vec3* v : {&p.p_gt}) row += fmt::format(",{},{},{}", exact(v->x()), exact(v->y()), exact(v->z()));
+    row += fmt::format(",{},{},{},{}", exact(p.q_gt.x()), exact(p.q_gt.y()), exact(p.q_gt.z()), exact(p.q_gt.w()));
+    row += fmt::format(",{},{},{}", exact(p.p_est.x()), exact(p.p_est.y()), exact(p.p_est.z()));
+    row += fmt::format(",{},{},{},{}", exact(p.q_est.x()), exact(p.q_est.y()), exact(p.q_est.z()), exact(p.q_est.w()));
+    row += fmt::format(",{},{},{},{},{},{},{},{},{}\n", exact(p.e_p.x()), exact(p.e_p.y()), exact(p.e_p.z()),
+                       exact(p.e_p.norm()), exact(p.errorXY()), exact(p.e_rot * kRadToDeg), p.in_window ? 1 : 0,
+                       exact(p.nees_p), exact(p.nees_r));
     poses += row;
   }
   writeFile(dir / "poses.csv", poses);
@@ -239,8 +240,8 @@ void saveEvaluation(const std::string& dir_name, const SavedEvaluation& e) {
   if (e.rpe) {
     std::string pairs = header(kPairColumns);
     for (const RpePair& p : e.rpe->pairs)
-      pairs += fmt::format("{},{},{},{},{},{},{},{}\n", p.i, p.j, g17(p.t_i), g17(p.t_j), g17(p.distance_i),
-                           g17(p.length), g17(p.e_trans), g17(p.e_rot_deg));
+      pairs += fmt::format("{},{},{},{},{},{},{},{}\n", p.i, p.j, exact(p.t_i), exact(p.t_j), exact(p.distance_i),
+                           exact(p.length), exact(p.e_trans), exact(p.e_rot_deg));
     writeFile(rpe_csv, pairs);
   } else {
     fs::remove(rpe_csv, ec);  // a stale one from an earlier --rpe would contradict the summary

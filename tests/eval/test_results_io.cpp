@@ -142,6 +142,25 @@ TEST(Warnings, StaticTrajectoryHasNoDriftAndNoFittedRotation) {
   EXPECT_NE(table.find("final drift (of "), std::string::npos);
   EXPECT_NE(table.find("n/a %"), std::string::npos) << table;
   EXPECT_NE(toJson(r).find("\"drift_percent\": null"), std::string::npos);
+
+  // posyaw falls back to the first pose's yaw and position only: a roll error of the estimate
+  // (observable for a VIO) stays in the orientation error instead of being aligned away.
+  auto tilted = est;
+  for (auto& p : tilted) p.q = Quat(rotationFromRpy(0.02, 0.0, 0.3));
+  for (auto& p : gt) p.q = Quat(rotationFromRpy(0.0, 0.0, 0.1));
+  EvalOptions py;
+  py.align = AlignMode::kPosYaw;
+  const EvalResult y = evaluate(gt, tilted, py);
+  EXPECT_EQ(y.align_used, AlignMode::kOrigin);
+  EXPECT_NEAR(y.alignment.yaw(), -0.2, 1e-3);
+  EXPECT_NEAR(y.alignment.R(2, 2), 1.0, 1e-12);
+  EXPECT_NEAR(y.rmse_rot_deg, 0.02 * 180.0 / 3.14159265358979323846, 1e-2);
+  EXPECT_NE(formatTable(y).find("origin (yaw and position of the first pose onto the first ground-truth pose's, "
+                                "instead of posyaw)"),
+            std::string::npos)
+      << formatTable(y);
+  // A full origin alignment (se3's fallback) takes the roll away.
+  EXPECT_LT(evaluate(gt, tilted, {}).rmse_rot_deg, 1e-6);
 }
 
 TEST(Warnings, FewPosesAndGaps) {

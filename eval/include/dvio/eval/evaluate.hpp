@@ -131,7 +131,7 @@ std::string formatTable(const EvalResult& r);
 /// (same length as `results`), the per-estimate association and alignment listed above.
 std::string formatTable(const std::vector<EvalResult>& results, const std::vector<std::string>& labels);
 /// The same figures as a JSON object (NaN -> null); keys carry the unit (e.g. "rmse_x_m").
-/// `digits` significant digits (9 on screen; 17 in saved results, which round-trip exactly).
+/// `digits` significant digits (9 on screen); 0 = the shortest text that reads back exactly (saved results).
 std::string toJson(const EvalResult& r, int digits = 9);
 /// "se3 over the first 90 s (900 poses): yaw ..., translation (...) m": the alignment used and
 /// its parameters, as the table prints it.
@@ -139,7 +139,7 @@ std::string describeAlignment(const EvalResult& r);
 
 /// Helpers shared by the eval tables and JSON writers (rpe.cpp, results_io.cpp).
 std::string formatNumber(double v, int decimals);  ///< fixed decimals, "n/a" when not finite
-std::string jsonNumber(double v, int digits = 9);  ///< %.{digits}g, "null" when not finite
+std::string jsonNumber(double v, int digits = 9);  ///< %.{digits}g (0: shortest exact), "null" when not finite
 std::string jsonString(const std::string& s);
 
 }  // namespace dvio::eval

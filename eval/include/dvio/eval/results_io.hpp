@@ -1,7 +1,7 @@
 // Evaluation results on disk (issue 15, like evo's --save_results and evo_res): one folder per
 // estimate with
-//   summary.json  the ATE (and RPE) figures as `dvio eval --json` prints them, at 17 significant
-//                 digits so that they read back exactly, plus the label;
+//   summary.json  the ATE (and RPE) figures as `dvio eval --json` prints them, each number in the
+//                 shortest form that reads back exactly, plus the label;
 //   poses.csv     per associated pose: time, distance travelled, ground truth, aligned estimate,
 //                 error vector and norms, orientation error, in the alignment window, NEES;
 //   rpe.csv       per RPE pair (with --rpe): indices, times, distance, length, errors.
