@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(dvio VERSION 0.1.0 LANGUAGES CXX)
+project(dvio VERSION 1.0.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -76,6 +76,7 @@ include(DvioPlugin)
 dvio_subdir(sim)
 dvio_subdir(eval)
 dvio_subdir(plugins)
+dvio_subdir(sources)
 dvio_subdir(apps)
 # `cmake --install`: configs and the CMake package (find_package(dvio) -> dvio::sdk, dvio_add_plugin).
 include(DvioPackage)

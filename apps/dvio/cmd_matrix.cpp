@@ -93,13 +93,13 @@ GroundTruth groundTruthOf(const DatasetSpec& d, const fs::path& out) {
         g.error = p.string() + " does not exist";
       return g;
     }
-    const Dataset ds = openDataset(d.spec);
-    if (ds.groundtruth.empty()) {
+    const std::vector<StampedPose> gt = openSource(d.spec)->groundtruth();
+    if (gt.empty()) {
       g.error = "the dataset has no ground truth";
       return g;
     }
     const fs::path p = out / "groundtruth" / (d.file + ".tum");
-    writeTum(p.string(), ds.groundtruth);
+    writeTum(p.string(), gt);
     g.path = p.string();
   } catch (const std::exception& e) {
     g.error = e.what();

@@ -107,8 +107,7 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
         if (cov_file.isOpen()) cov_file.line(cl);
       });
       est.open(o->data);
-      source = est.dataset().source;
-      gt = est.dataset().groundtruth;
+      source = est.source().uri();
       const bool show = !g.quiet && isatty(STDOUT_FILENO);
       sum = est.run([&](double f) {
         if (show) {
@@ -117,6 +116,8 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
           std::fflush(stderr);
         }
       });
+      // Read after the run, and only for the ATE table: the run itself streams its input.
+      if (!o->no_eval) gt = est.source().groundtruth();
       // A failed run (diverged) keeps its trajectory up to the failure under the final name: the
       // run says so and exits 1 (docs/config.md).
       if (traj_file.isOpen()) traj_file.finish();

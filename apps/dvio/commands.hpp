@@ -28,6 +28,8 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g);
 Command addEvalCommand(CLI::App& app, GlobalOptions& g);
 Command addMatrixCommand(CLI::App& app, GlobalOptions& g);
 Command addSweepCommand(CLI::App& app, GlobalOptions& g);
+Command addInfoCommand(CLI::App& app, GlobalOptions& g);
+Command addConvertCommand(CLI::App& app, GlobalOptions& g);
 
 /// Registers in-process dataset schemes (synthetic:...) — defined with the simulator command.
 void registerBuiltinDatasetSchemes();

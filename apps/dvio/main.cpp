@@ -8,6 +8,7 @@
 
 #include "commands.hpp"
 #include "dvio/error.hpp"
+#include "dvio/sources/sources.hpp"
 #include "dvio/version.hpp"
 
 int main(int argc, char** argv) {
@@ -24,6 +25,8 @@ int main(int argc, char** argv) {
   commands.push_back(addEvalCommand(app, g));
   commands.push_back(addMatrixCommand(app, g));
   commands.push_back(addSweepCommand(app, g));
+  commands.push_back(addInfoCommand(app, g));
+  commands.push_back(addConvertCommand(app, g));
 
   try {
     app.parse(argc, argv);
@@ -32,6 +35,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   registerBuiltinDatasetSchemes();
+  dvio::sources::registerRecordingSources();  // bags, EuRoC folders, dvl_a50.jsonl
   try {
     for (auto& c : commands)
       if (c.sub && c.sub->parsed()) return c.run();

@@ -485,7 +485,8 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   RunConfig rc;
   rc.file = file;
   rc.root = root;
-  checkKeys(root, "", {"dataset", "plugin_path", "imu", "init", "filter", "plugins", "output"});
+  checkKeys(root, "", {"dataset", "plugin_path", "imu", "init", "filter", "plugins", "output", "topics"});
+  if (const ConfigNode* n = root.find("topics")) rc.topics = *n;  // checked by the source that reads it
   const fs::path dir = fs::absolute(file).parent_path();
 
   if (const ConfigNode* n = root.find("dataset")) rc.dataset = asString(*n, "dataset");

@@ -11,6 +11,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <functional>
+#include <tuple>
 #include <limits>
 #include <mutex>
 #include <opencv2/imgcodecs.hpp>
@@ -235,6 +238,10 @@ std::string percentDecode(const std::string& s, const std::string& uri) {
 
 // ==================================================================== meta.yaml
 
+namespace {
+DatasetMeta metaFromYaml(const YAML::Node& root, const std::string& path);
+}
+
 DatasetMeta readMeta(const std::string& path) {
   YAML::Node root;
   try {
@@ -244,10 +251,36 @@ DatasetMeta readMeta(const std::string& path) {
   } catch (const YAML::ParserException& e) {
     throw InputError(fmt::format("{}:{}: not valid YAML: {}.", path, e.mark.line + 1, e.msg));
   }
+  return metaFromYaml(root, path);
+}
+
+DatasetMeta parseMeta(const std::string& text, const std::string& origin) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw InputError(fmt::format("{}:{}: not valid YAML: {}.", origin, e.mark.line + 1, e.msg));
+  }
+  return metaFromYaml(root, origin);
+}
+
+namespace {
+DatasetMeta metaFromYaml(const YAML::Node& root, const std::string& path) {
   if (!root.IsMap()) throw InputError(path + ": meta.yaml should be a map of keys.");
   DatasetMeta m;
   MetaSection top(root, "", path);
   m.name = top.str("name", "");
+  {
+    const YAML::Node v = top.raw("time_origin_ns");
+    if (v && !v.IsNull()) {
+      try {
+        m.time_origin_ns = v.as<std::int64_t>();
+      } catch (const YAML::Exception&) {
+        throw InputError(fmt::format("{}: key 'time_origin_ns' should be an integer number of nanoseconds but is '{}'.",
+                                     top.where(v), v.IsScalar() ? v.Scalar() : std::string("not a scalar")));
+      }
+    }
+  }
   {
     MetaSection s = top.sub("rates", true);
     m.imu_rate = s.positive("imu", m.imu_rate, true);
@@ -358,14 +391,25 @@ DatasetMeta readMeta(const std::string& path) {
   top.finish();
   return m;
 }
+}  // namespace
 
 void writeMeta(const std::string& path, const DatasetMeta& m) {
+  const std::string text = metaYaml(m);
+  fmt::memory_buffer b;
+  b.append(text.data(), text.data() + text.size());
+  writeFile(path, b);
+}
+
+std::string metaYaml(const DatasetMeta& m) {
   fmt::memory_buffer b;
   auto out = std::back_inserter(b);
   fmt::format_to(out, "# dvio dataset description (docs/dataset.md).  SI units; angles in files are radians\n");
   fmt::format_to(out, "# except where a key ends in _deg.  A_T_B is the pose of frame B in frame A:\n");
   fmt::format_to(out, "# q = R_BtoA as a Hamilton quaternion [x, y, z, w], p = B's origin in A (m).\n");
   fmt::format_to(out, "name: {}\n", quoted(m.name));
+  if (m.time_origin_ns != 0)
+    fmt::format_to(out, "time_origin_ns: {}  # recording clock at t = 0 (ns): stamps are exact to the ns\n",
+                   m.time_origin_ns);
   fmt::format_to(out, "rates:  # Hz\n  imu: {}\n  dvl: {}\n  pressure: {}\n  camera: {}\n", m.imu_rate, m.dvl_rate,
                  m.pressure_rate, m.camera_rate);
   fmt::format_to(out, "extrinsics:\n  imu_T_dvl: {}\n  imu_T_cam: {}\n  dvl_T_pressure: {}\n", extrinsicYaml(m.imu_T_dvl),
@@ -393,120 +437,294 @@ void writeMeta(const std::string& path, const DatasetMeta& m) {
     fmt::format_to(out, "extra:\n");
     for (const auto& [k, v] : m.extra) fmt::format_to(out, "  {}: {}\n", quoted(k), quoted(v));
   }
-  writeFile(path, b);
+  return fmt::to_string(b);
 }
 
-// ==================================================================== directory reader
+// ==================================================================== directory source
 
-Dataset readDatasetDirectory(const std::string& dir, const std::vector<MeasurementReader>& extra_readers) {
-  if (!fs::is_directory(dir)) throw InputError(dir + ": not a dataset directory.");
-  auto file = [&](const std::string& name) { return (fs::path(dir) / name).string(); };
-  auto exists = [&](const std::string& name) { return fs::is_regular_file(fs::path(dir) / name); };
+namespace {
 
-  Dataset ds;
-  ds.source = dir;
-  ds.directory = dir;
-  ds.meta = readMeta(file("meta.yaml"));
+std::mutex& folderMutex() {
+  static std::mutex m;
+  return m;
+}
+std::vector<FolderStream>& folderStreams() {
+  static std::vector<FolderStream> f;
+  return f;
+}
+
+/// Base of the CSV stream readers: the file, its CsvReader and the origin of the current row.
+struct CsvStream {
+  CsvStream(const std::string& path, const std::vector<std::string>& cols)
+      : file(std::make_shared<const std::string>(path)), r(path, cols) {}
+  Origin origin(long line) const { return Origin{file, line}; }
+  std::shared_ptr<const std::string> file;
+  CsvReader r;
   std::vector<double> v;
-  const double nan = std::numeric_limits<double>::quiet_NaN();
+  double prev = std::numeric_limits<double>::quiet_NaN();
+};
 
-  {  // imu.csv (required)
-    CsvReader r(file("imu.csv"), {"t", "wx", "wy", "wz", "ax", "ay", "az"});
-    double prev = nan;
-    while (r.next(v)) {
-      checkTime(r, v[0], prev, false);
-      checkFinite(r, v, 1, 7);
-      ds.imu.push_back({v[0], Vec3(v[1], v[2], v[3]), Vec3(v[4], v[5], v[6])});
-    }
+class ImuCsvReader final : public ImuReader {
+ public:
+  explicit ImuCsvReader(const std::string& path) : c_(path, {"t", "wx", "wy", "wz", "ax", "ay", "az"}) {}
+  bool next(ImuSample& s) override {
+    if (!c_.r.next(c_.v)) return false;
+    const auto& v = c_.v;
+    checkTime(c_.r, v[0], c_.prev, false);
+    checkFinite(c_.r, v, 1, 7);
+    s = {v[0], Vec3(v[1], v[2], v[3]), Vec3(v[4], v[5], v[6])};
+    line_ = c_.r.line();
+    return true;
   }
-  if (exists("dvl.csv")) {
-    CsvReader r(file("dvl.csv"), {"t", "vx", "vy", "vz", "valid"});
-    auto& out = ds.streams[mtype::kDvl];
-    double prev = nan;
-    while (r.next(v)) {
-      checkTime(r, v[0], prev, false);
-      if (!(v[4] == 0.0 || v[4] == 1.0)) throw r.error(4, fmt::format("should be 0 or 1 but is {}.", r.field(4)));
-      const bool valid = v[4] == 1.0;
-      if (valid) checkFinite(r, v, 1, 4);
-      out.push_back(std::make_shared<DvlVelocity>(v[0], Vec3(v[1], v[2], v[3]), valid));
-    }
+  Origin origin() const override { return c_.origin(line_); }
+
+ private:
+  CsvStream c_;
+  long line_ = 0;
+};
+
+/// One row, one measurement: `make` checks the row and builds it.
+class RowCsvReader final : public StreamReader {
+ public:
+  using Make = std::function<MeasurementPtr(const CsvReader&, const std::vector<double>&)>;
+  RowCsvReader(const std::string& path, const std::vector<std::string>& cols, Make make, int string_col = -1)
+      : c_(path, cols), make_(std::move(make)) {
+    if (string_col >= 0) c_.r.setStringColumn(static_cast<size_t>(string_col));
   }
-  if (exists("dvl_beams.csv")) {
-    CsvReader r(file("dvl_beams.csv"), {"t", "r1", "r2", "r3", "r4"});
-    auto& out = ds.streams[mtype::kDvlBeams];
-    double prev = nan;
-    while (r.next(v)) {
-      checkTime(r, v[0], prev, false);
-      std::array<double, 4> range{};
-      for (size_t i = 0; i < 4; ++i) {
-        // Empty or nan: no return.  A return must be a positive finite range.
-        if (std::isinf(v[i + 1]) || (std::isfinite(v[i + 1]) && v[i + 1] <= 0.0))
-          throw r.error(i + 1, fmt::format("should be a positive range, empty or nan but is {}.", r.field(i + 1)));
-        range[i] = v[i + 1];
-      }
-      out.push_back(std::make_shared<DvlBeamRanges>(v[0], range));
-    }
+  MeasurementPtr next() override {
+    if (!c_.r.next(c_.v)) return nullptr;
+    checkTime(c_.r, c_.v[0], c_.prev, false);
+    line_ = c_.r.line();
+    return make_(c_.r, c_.v);
   }
-  if (exists("pressure.csv")) {
-    CsvReader r(file("pressure.csv"), {"t", "pressure"});
-    auto& out = ds.streams[mtype::kPressure];
-    double prev = nan;
-    while (r.next(v)) {
-      checkTime(r, v[0], prev, false);
-      checkFinite(r, v, 1, 2);
-      out.push_back(std::make_shared<PressureReading>(v[0], v[1]));
-    }
-  }
-  if (exists("camera.csv")) {
-    CsvReader r(file("camera.csv"), {"t", "file"});
-    r.setStringColumn(1);
-    auto& out = ds.streams[mtype::kCamera];
-    double prev = nan;
-    while (r.next(v)) {
-      checkTime(r, v[0], prev, false);
-      const std::string rel = r.field(1);
-      if (rel.empty()) throw r.error(1, "is empty (expected an image path relative to the folder).");
-      const std::string full = file(rel);
-      out.push_back(std::make_shared<CameraFrame>(v[0], rel, [full]() { return cv::imread(full, cv::IMREAD_GRAYSCALE); }));
-    }
-  }
-  if (exists("features.csv")) {
-    CsvReader r(file("features.csv"), {"t", "id", "u", "v"});
-    auto& out = ds.streams[mtype::kFeatures];
-    double prev = nan, cur_t = nan;
+  Origin origin() const override { return c_.origin(line_); }
+
+ private:
+  CsvStream c_;
+  Make make_;
+  long line_ = 0;
+};
+
+/// features.csv: the rows sharing a stamp make one FeatureFrame (one row of look-ahead).
+class FeaturesCsvReader final : public StreamReader {
+ public:
+  explicit FeaturesCsvReader(const std::string& path) : c_(path, {"t", "id", "u", "v"}) { advance(); }
+  MeasurementPtr next() override {
+    if (!have_) return nullptr;
+    const double t = c_.v[0];
+    line_ = c_.r.line();
     std::vector<FeatureObservation> obs;
-    auto flush = [&]() {
-      if (!obs.empty()) out.push_back(std::make_shared<FeatureFrame>(cur_t, std::move(obs)));
-      obs.clear();
-    };
-    while (r.next(v)) {
-      checkTime(r, v[0], prev, true);
-      if (!(std::isfinite(v[1]) && v[1] == std::floor(v[1]) && std::abs(v[1]) < 9.0e15))
-        throw r.error(1, fmt::format("should be an integer feature id but is {}.", r.field(1)));
-      checkFinite(r, v, 2, 4);
-      if (v[0] != cur_t) {
-        flush();
-        cur_t = v[0];
-      }
-      obs.push_back({static_cast<long>(v[1]), v[2], v[3]});
+    while (have_ && c_.v[0] == t) {
+      obs.push_back({static_cast<long>(c_.v[1]), c_.v[2], c_.v[3]});
+      advance();
     }
-    flush();
+    return std::make_shared<FeatureFrame>(t, std::move(obs));
   }
-  if (exists("groundtruth.tum")) ds.groundtruth = readTum(file("groundtruth.tum"));
+  Origin origin() const override { return c_.origin(line_); }
 
-  for (const MeasurementReader& rd : extra_readers) {
-    if (!exists(rd.file)) {
-      if (rd.required)
-        throw InputError(fmt::format("{}: the file is missing (stream '{}' needs it).", file(rd.file), rd.type));
-      ds.streams[rd.type];  // an empty stream
+ private:
+  void advance() {
+    have_ = c_.r.next(c_.v);
+    if (!have_) return;
+    const auto& v = c_.v;
+    checkTime(c_.r, v[0], c_.prev, true);
+    if (!(std::isfinite(v[1]) && v[1] == std::floor(v[1]) && std::abs(v[1]) < 9.0e15))
+      throw c_.r.error(1, fmt::format("should be an integer feature id but is {}.", c_.r.field(1)));
+    checkFinite(c_.r, v, 2, 4);
+  }
+  CsvStream c_;
+  bool have_ = false;
+  long line_ = 0;
+};
+
+/// First field of the first and last data rows of a CSV file, without reading it through.
+std::pair<double, double> csvSpan(const std::string& path) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return {nan, nan};
+  auto firstField = [&](const std::string& line) {
+    char* end = nullptr;
+    const double t = std::strtod(line.c_str(), &end);
+    return end != line.c_str() && (*end == ',' || *end == '\0' || *end == '\r') ? t : nan;
+  };
+  auto data = [](const std::string& l) {
+    const size_t i = l.find_first_not_of(" \t\r");
+    return i != std::string::npos && l[i] != '#';
+  };
+  std::string line;
+  bool header = false;
+  double first = nan;
+  while (std::getline(in, line)) {
+    if (!data(line)) continue;
+    if (!header) {
+      header = true;
       continue;
     }
-    std::vector<MeasurementPtr> ms = rd.read(file(rd.file), ds.meta);
-    auto& out = ds.streams[rd.type];
-    out.insert(out.end(), ms.begin(), ms.end());
-    std::stable_sort(out.begin(), out.end(), [](const MeasurementPtr& a, const MeasurementPtr& b) { return a->t < b->t; });
+    first = firstField(line);
+    break;
   }
-  return ds;
+  if (std::isnan(first)) return {nan, nan};
+  in.clear();
+  in.seekg(0, std::ios::end);
+  const std::streamoff size = in.tellg();
+  const std::streamoff from = std::max<std::streamoff>(0, size - 16384);
+  in.seekg(from);
+  std::string tail(static_cast<size_t>(size - from), '\0');
+  in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
+  double last = nan;
+  size_t e = tail.size();
+  while (e > 0) {
+    const size_t b = tail.rfind('\n', e - 1);
+    const size_t s0 = b == std::string::npos ? 0 : b + 1;
+    const std::string l = tail.substr(s0, e - s0);
+    if (data(l)) {
+      last = firstField(l);
+      break;
+    }
+    if (b == std::string::npos) break;
+    e = b;
+  }
+  return {first, last};
+}
+
+struct StandardFile {
+  const char* file;
+  const std::string* type;
+};
+const StandardFile kStandardFiles[] = {{"dvl.csv", &mtype::kDvl},
+                                       {"dvl_beams.csv", &mtype::kDvlBeams},
+                                       {"pressure.csv", &mtype::kPressure},
+                                       {"camera.csv", &mtype::kCamera},
+                                       {"features.csv", &mtype::kFeatures}};
+
+class DirectorySource final : public Source {
+ public:
+  explicit DirectorySource(const std::string& dir) : dir_(dir) {
+    if (!fs::is_directory(dir)) throw InputError(dir + ": not a dataset directory.");
+    meta_ = readMeta(file("meta.yaml"));
+    {
+      std::lock_guard<std::mutex> lk(folderMutex());
+      folder_ = folderStreams();
+    }
+    // Which file provides each stream: a standard CSV or a registered file (dvl_a50.jsonl).
+    for (const auto& sf : kStandardFiles)
+      if (exists(sf.file)) provider_[*sf.type] = {sf.file, nullptr};
+    for (const FolderStream& f : folder_) {
+      if (!exists(f.file)) continue;
+      for (const std::string& t : f.types) {
+        auto it = provider_.find(t);
+        if (it != provider_.end())
+          throw InputError(fmt::format("{}: both {} and {} provide the '{}' stream; keep one of them.", dir_,
+                                       it->second.first, f.file, t));
+        provider_[t] = {f.file, &f};
+      }
+    }
+  }
+  std::string kind() const override { return "dataset folder"; }
+  const std::string& uri() const override { return dir_; }
+  const DatasetMeta& meta() const override { return meta_; }
+  std::string directory() const override { return dir_; }
+
+  std::vector<StreamInfo> streams() const override {
+    std::vector<StreamInfo> out;
+    auto add = [&](const std::string& type, const std::string& name, const std::string& format) {
+      StreamInfo s;
+      s.type = type;
+      s.where = file(name);
+      s.format = format;
+      if (format == "csv") std::tie(s.first, s.last) = csvSpan(s.where);
+      out.push_back(s);
+    };
+    add(kImuStream, "imu.csv", "csv");
+    for (const auto& sf : kStandardFiles) {
+      auto it = provider_.find(*sf.type);
+      if (it != provider_.end() && !it->second.second) add(*sf.type, sf.file, "csv");
+    }
+    for (const auto& [type, p] : provider_)
+      if (p.second) add(type, p.first, p.second->format);
+    return out;
+  }
+
+  ImuReaderPtr openImu() const override { return std::make_unique<ImuCsvReader>(file("imu.csv")); }
+
+  StreamReaderPtr openStream(const std::string& type) const override {
+    auto it = provider_.find(type);
+    if (it == provider_.end()) return nullptr;
+    const std::string path = file(it->second.first);
+    if (it->second.second) return it->second.second->open(path, meta_, type);
+    if (type == mtype::kDvl)
+      return std::make_unique<RowCsvReader>(path, std::vector<std::string>{"t", "vx", "vy", "vz", "valid"},
+                                            [](const CsvReader& r, const std::vector<double>& v) -> MeasurementPtr {
+                                              if (!(v[4] == 0.0 || v[4] == 1.0))
+                                                throw r.error(4, fmt::format("should be 0 or 1 but is {}.", r.field(4)));
+                                              const bool valid = v[4] == 1.0;
+                                              if (valid) checkFinite(r, v, 1, 4);
+                                              return std::make_shared<DvlVelocity>(v[0], Vec3(v[1], v[2], v[3]), valid);
+                                            });
+    if (type == mtype::kDvlBeams)
+      return std::make_unique<RowCsvReader>(
+          path, std::vector<std::string>{"t", "r1", "r2", "r3", "r4"},
+          [](const CsvReader& r, const std::vector<double>& v) -> MeasurementPtr {
+            std::array<double, 4> range{};
+            for (size_t i = 0; i < 4; ++i) {
+              // Empty or nan: no return.  A return must be a positive finite range.
+              if (std::isinf(v[i + 1]) || (std::isfinite(v[i + 1]) && v[i + 1] <= 0.0))
+                throw r.error(i + 1, fmt::format("should be a positive range, empty or nan but is {}.", r.field(i + 1)));
+              range[i] = v[i + 1];
+            }
+            return std::make_shared<DvlBeamRanges>(v[0], range);
+          });
+    if (type == mtype::kPressure)
+      return std::make_unique<RowCsvReader>(path, std::vector<std::string>{"t", "pressure"},
+                                            [](const CsvReader& r, const std::vector<double>& v) -> MeasurementPtr {
+                                              checkFinite(r, v, 1, 2);
+                                              return std::make_shared<PressureReading>(v[0], v[1]);
+                                            });
+    if (type == mtype::kCamera) {
+      const std::string dir = dir_;
+      return std::make_unique<RowCsvReader>(
+          path, std::vector<std::string>{"t", "file"},
+          [dir](const CsvReader& r, const std::vector<double>& v) -> MeasurementPtr {
+            const std::string rel = r.field(1);
+            if (rel.empty()) throw r.error(1, "is empty (expected an image path relative to the folder).");
+            const std::string full = (fs::path(dir) / rel).string();
+            return std::make_shared<CameraFrame>(v[0], rel, [full]() { return cv::imread(full, cv::IMREAD_GRAYSCALE); });
+          },
+          1);
+    }
+    if (type == mtype::kFeatures) return std::make_unique<FeaturesCsvReader>(path);
+    return nullptr;
+  }
+
+  std::vector<StampedPose> groundtruth() const override {
+    return exists("groundtruth.tum") ? readTum(file("groundtruth.tum")) : std::vector<StampedPose>{};
+  }
+
+ private:
+  std::string file(const std::string& name) const { return (fs::path(dir_) / name).string(); }
+  bool exists(const std::string& name) const { return fs::is_regular_file(fs::path(dir_) / name); }
+  std::string dir_;
+  DatasetMeta meta_;
+  std::vector<FolderStream> folder_;
+  std::map<std::string, std::pair<std::string, const FolderStream*>> provider_;
+};
+
+}  // namespace
+
+void registerFolderStream(const FolderStream& f) {
+  std::lock_guard<std::mutex> lk(folderMutex());
+  for (auto& x : folderStreams())
+    if (x.file == f.file) {
+      x = f;
+      return;
+    }
+  folderStreams().push_back(f);
+}
+
+SourcePtr directorySource(const std::string& dir) { return std::make_unique<DirectorySource>(dir); }
+
+Dataset readDatasetDirectory(const std::string& dir, const std::vector<MeasurementReader>& extra_readers) {
+  return readAll(DirectorySource(dir), extra_readers);
 }
 
 // ==================================================================== directory writer
@@ -683,8 +901,10 @@ DatasetUri parseDatasetUri(const std::string& uri) {
 }
 
 Dataset openDataset(const std::string& uri_or_dir, const std::vector<MeasurementReader>& extra_readers) {
-  std::error_code ec;
-  if (fs::is_directory(uri_or_dir, ec)) return readDatasetDirectory(uri_or_dir, extra_readers);
+  return readAll(*openSource(uri_or_dir), extra_readers);
+}
+
+Dataset generateDataset(const std::string& uri_or_dir) {
   const size_t colon = uri_or_dir.find(':');
   const bool scheme_like =
       colon != std::string::npos && colon >= 2 &&

@@ -89,34 +89,55 @@ Estimator::~Estimator() {
   if (auto* sl = dynamic_cast<StderrLogger*>(&log_)) sl->setClock(nullptr);
   // Measurements and plugin objects die before the loader unloads the libraries (member order).
   subs_.clear();
-  dataset_.reset();
+  imu_.reset();
+  source_.reset();
 }
+
+namespace {
+/// IMU history the kernel keeps behind the state (s): Kernel::imuAt and the initializer's windows
+/// look back at most this far; what is older is released, so memory does not grow with the run.
+constexpr double kImuHistory = 60.0;
+}  // namespace
 
 void Estimator::open(const std::string& uri_or_dir) {
   const std::string src = uri_or_dir.empty() ? cfg_.dataset : uri_or_dir;
-  open(openDataset(src));
+  SourceOptions so;
+  so.topics = cfg_.topics.isNull() ? nullptr : &cfg_.topics;
+  open(openSource(src, so));
 }
 
 void Estimator::open(Dataset ds) {
-  dataset_ = std::make_unique<Dataset>(std::move(ds));
-  if (dataset_->imu.size() < 2)
-    throw InputError(fmt::format("{}: the dataset has no IMU samples (imu.csv).", dataset_->source));
+  if (ds.imu.size() < 2) throw InputError(fmt::format("{}: the dataset has no IMU samples (imu.csv).", ds.source));
   // Before the run (docs/reliability.md): one clock for every stream, and plausible IMU data.
-  checkDatasetTimes(*dataset_);
-  imu_guard_ = guardImu(dataset_->imu, cfg_.imu_limits, cfg_.filter.stop_on_imu_gap,
-                        dataset_->directory.empty() ? std::string("the IMU stream")
-                                                    : (fs::path(dataset_->directory) / "imu.csv").string(),
+  // These checks look at the whole recording, so for now every source is read into memory first
+  // (open(SourcePtr)); the streams themselves are still read through the source interface.
+  checkDatasetTimes(ds);
+  imu_guard_ = guardImu(ds.imu, cfg_.imu_limits, cfg_.filter.stop_on_imu_gap,
+                        ds.directory.empty() ? std::string("the IMU stream")
+                                             : (fs::path(ds.directory) / "imu.csv").string(),
                         log_);
-  if (dataset_->imu.size() < 2)
-    throw InputError(fmt::format("{}: no plausible IMU samples (imu.csv).", dataset_->source));
-  ImuNoise noise = dataset_->meta.imu_noise;
+  if (ds.imu.size() < 2) throw InputError(fmt::format("{}: no plausible IMU samples (imu.csv).", ds.source));
+  openChecked(memorySource(std::make_shared<const Dataset>(std::move(ds))));
+}
+
+void Estimator::open(SourcePtr source) { open(readAll(*source)); }
+
+void Estimator::openChecked(SourcePtr source) {
+  subs_.clear();
+  imu_.reset();
+  source_ = std::move(source);
+  imu_ = std::make_unique<ImuBuffer>(source_->openImu(), kImuHistory);
+  ImuSample probe;
+  if (!imu_->get(1, probe))
+    throw InputError(fmt::format("{}: the dataset has no IMU samples (imu.csv).", source_->uri()));
+  ImuNoise noise = source_->meta().imu_noise;
   if (cfg_.imu_given.count("gyro_noise")) noise.gyro_noise = cfg_.imu.gyro_noise;
   if (cfg_.imu_given.count("accel_noise")) noise.accel_noise = cfg_.imu.accel_noise;
   if (cfg_.imu_given.count("gyro_walk")) noise.gyro_walk = cfg_.imu.gyro_walk;
   if (cfg_.imu_given.count("accel_walk")) noise.accel_walk = cfg_.imu.accel_walk;
-  gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : dataset_->meta.gravity;
+  gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : source_->meta().gravity;
   filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
-  filter_->setImu(&dataset_->imu);
+  filter_->setImu(imu_.get());
   if (auto* sl = dynamic_cast<StderrLogger*>(&log_)) sl->setClock(&filter_->state().time);
   // Rebuilt here, while the plugin libraries are loaded: an exception thrown by a plugin's
   // configure() or reader has its destructor in that library, which is unloaded (with this
@@ -140,24 +161,23 @@ void Estimator::configurePlugins() {
   if (init_plugin_) init_plugin_->configure(init_params_, *this);
   for (size_t i = 0; i < plugins_.size(); ++i) plugins_[i]->configure(params_[i], *this);
   configuring_ = false;
-  // Plugin-defined files are read now that their readers are known.
+  // Plugin-defined streams are opened per subscription (bindSubscriptions), now that their
+  // readers are known; a required one that no source provides is an error here.
   for (const auto& r : readers_) {
-    if (dataset_->streams.count(r.type) && !dataset_->streams[r.type].empty()) continue;
-    if (dataset_->directory.empty()) {
-      if (r.required)
-        throw InputError(fmt::format("{}: an in-process dataset has no '{}' stream (file {}) that a plugin needs.",
-                                     dataset_->source, r.type, r.file));
-      continue;
-    }
-    const fs::path p = fs::path(dataset_->directory) / r.file;
-    if (!fs::exists(p)) {
-      if (r.required) throw InputError(fmt::format("{}: file not found (needed for measurement type '{}').", p.string(), r.type));
-      continue;
-    }
-    auto ms = r.read(p.string(), dataset_->meta);
-    std::stable_sort(ms.begin(), ms.end(), [](const MeasurementPtr& a, const MeasurementPtr& b) { return a->t < b->t; });
-    dataset_->streams[r.type] = std::move(ms);
+    if (!r.required || source_->has(r.type)) continue;
+    if (source_->directory().empty())
+      throw InputError(fmt::format("{}: an in-process dataset has no '{}' stream (file {}) that a plugin needs.",
+                                   source_->uri(), r.type, r.file));
+    const fs::path p = fs::path(source_->directory()) / r.file;
+    if (!fs::exists(p)) throw InputError(fmt::format("{}: file not found (needed for measurement type '{}').", p.string(), r.type));
   }
+}
+
+StreamReaderPtr Estimator::openSubscribedStream(const std::string& type) {
+  if (StreamReaderPtr r = source_->openStream(type)) return r;
+  for (const auto& rd : readers_)
+    if (rd.type == type) return openPluginStream(*source_, rd);
+  return nullptr;
 }
 
 void Estimator::bindSubscriptions() {
@@ -166,37 +186,37 @@ void Estimator::bindSubscriptions() {
     Subscription s;
     s.plugin = plugin;
     s.type = type;
-    auto it = dataset_->streams.find(type);
-    static const std::vector<MeasurementPtr> empty;
-    s.stream = it == dataset_->streams.end() ? &empty : &it->second;
-    if (s.stream->empty()) {
+    s.reader = openSubscribedStream(type);
+    // Bounded look-ahead: the first 50 measurements, for the gap threshold below.
+    while (s.ahead.size() < 50 && s.pull()) {
+    }
+    subs_.push_back(std::move(s));
+  }
+  for (auto& s : subs_) {
+    if (s.ahead.empty()) {
       // A warning only when nothing at all reaches the plugin: a plugin that takes either of two
       // inputs (the visual MSCKF: images or simulated tracks) subscribes to both.
       bool any = false;
-      for (const auto& [other, other_type] : pending_subs_) {
-        if (other != plugin) continue;
-        auto o = dataset_->streams.find(other_type);
-        any = any || (o != dataset_->streams.end() && !o->second.empty());
-      }
-      log_.log(any ? LogLevel::Info : LogLevel::Warn, plugin->instanceName(),
-               any ? fmt::format("the dataset has no '{}' measurements", type)
-                   : fmt::format("the dataset has no '{}' measurements; this plugin will receive nothing", type));
+      for (const auto& o : subs_)
+        if (o.plugin == s.plugin && !o.ahead.empty()) any = true;
+      log_.log(any ? LogLevel::Info : LogLevel::Warn, s.plugin->instanceName(),
+               any ? fmt::format("the dataset has no '{}' measurements", s.type)
+                   : fmt::format("the dataset has no '{}' measurements; this plugin will receive nothing", s.type));
     }
     // A silence longer than 10 nominal periods (at least 1 s) is reported as a dropout.
-    if (s.stream->size() > 2) {
+    if (s.ahead.size() > 2) {
       std::vector<double> dts;
-      for (size_t i = 1; i < std::min<size_t>(s.stream->size(), 50); ++i)
-        dts.push_back((*s.stream)[i]->t - (*s.stream)[i - 1]->t);
+      for (size_t i = 1; i < s.ahead.size(); ++i) dts.push_back(s.ahead[i].first->t - s.ahead[i - 1].first->t);
       s.gap_threshold = silenceThreshold(dts);
     }
-    subs_.push_back(s);
   }
 }
 
 // ------------------------------------------------------------------ Kernel services
 ImuReading Estimator::imuAt(double t) const {
   size_t c = 0;
-  const ImuSample s = ImuPropagator::interpolate(dataset_->imu, t, c);
+  imu_->fill(t);
+  const ImuSample s = ImuPropagator::interpolate(imu_->samples(), t, c);
   return ImuReading{t, s.w, s.a};
 }
 
@@ -228,25 +248,31 @@ bool Estimator::initialize(RunSummary& sum) {
   if (!init_plugin_)
     throw InputError(fmt::format("{}: no initializer configured (add 'init: {{ type: dvl_imu_init }}').", cfg_.file));
   Initializer* init = init_plugin_->asInitializer();
-  const auto& imu = dataset_->imu;
   std::vector<Subscription*> isubs;
   for (auto& s : subs_)
     if (s.plugin == init_plugin_.get()) isubs.push_back(&s);
   size_t i = 0;
+  ImuSample sample;
   std::optional<InitialState> st;
   while (!st) {
     Subscription* next = nullptr;
-    for (auto* s : isubs)
-      if (s->cursor < s->stream->size() && (!next || (*s->stream)[s->cursor]->t < (*next->stream)[next->cursor]->t))
+    double next_t = 0.0;
+    for (auto* s : isubs) {
+      const MeasurementPtr* h = s->head();
+      if (h && (!next || (*h)->t < next_t)) {
         next = s;
-    const bool imu_left = i < imu.size();
+        next_t = (*h)->t;
+      }
+    }
+    const bool imu_left = imu_->get(i, sample);
     if (!imu_left && !next) break;
-    if (imu_left && (!next || imu[i].t <= (*next->stream)[next->cursor]->t)) {
-      init->addImu(imu[i]);
-      filter_->state().time = imu[i].t;
+    if (imu_left && (!next || sample.t <= next_t)) {
+      init->addImu(sample);
+      filter_->state().time = sample.t;
+      imu_->release(sample.t);
       ++i;
     } else {
-      const auto& m = (*next->stream)[next->cursor++];
+      const MeasurementPtr m = next->pop();
       filter_->state().time = m->t;
       init_plugin_->onMeasurement(*m, *this);
       ++sum.streams[next->plugin->instanceName() + "/" + next->type].processed;
@@ -255,7 +281,7 @@ bool Estimator::initialize(RunSummary& sum) {
   }
   if (!st) {
     sum.ok = false;
-    sum.fail_time = imu.back().t;
+    sum.fail_time = imu_->lastTime();
     sum.failure = "the initializer never produced an initial state (data too short or never static/moving enough)";
     return false;
   }
@@ -287,11 +313,15 @@ void Estimator::record(RunSummary& sum) {
 }
 
 RunSummary Estimator::run(const std::function<void(double)>& progress) {
-  if (!dataset_) open();
+  if (!source_) open();
   const auto wall0 = std::chrono::steady_clock::now();
   RunSummary sum;
-  const auto& imu = dataset_->imu;
-  const double t_begin = imu.front().t, t_end = imu.back().t;
+  // The IMU's span, for the progress fraction only: the loop itself ends where the IMU ends.
+  const std::optional<StreamInfo> imu_info = source_->info(kImuStream);
+  ImuSample first;
+  imu_->get(0, first);
+  const double t_begin = first.t;
+  const double t_end = imu_info && std::isfinite(imu_info->last) ? imu_info->last : t_begin;
   try {
     if (!initialize(sum)) {
       sum.end_time = filter_->state().time;
@@ -307,15 +337,15 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
     long out_steps = 0;  // next_out = t0 + k dt: advances even where t0 + dt rounds to t0 (3e13 s)
     std::set<std::string> warned_late;
     double next_progress = 0.0;
-    const Measurement* last_frame_recorded = nullptr;
 
     for (auto& s : subs_) {
       if (s.plugin == init_plugin_.get()) {
-        s.cursor = s.stream->size();  // the initializer is done
+        s.finish();  // the initializer is done
         continue;
       }
-      while (s.cursor < s.stream->size() && s.plugin->processingTime(*(*s.stream)[s.cursor]) < t0) {
-        ++s.cursor;
+      while (const MeasurementPtr* h = s.head()) {
+        if (s.plugin->processingTime(**h) >= t0) break;
+        s.pop();
         ++sum.streams[s.plugin->instanceName() + "/" + s.type].before_init;
       }
     }
@@ -324,24 +354,25 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
       Subscription* next = nullptr;
       double next_t = 0.0;
       for (auto& s : subs_) {
-        if (s.cursor >= s.stream->size()) continue;
-        const double pt = s.plugin->processingTime(*(*s.stream)[s.cursor]);
+        const MeasurementPtr* h = s.head();
+        if (!h) continue;
+        const double pt = s.plugin->processingTime(**h);
         if (!next || pt < next_t) {
           next = &s;
           next_t = pt;
         }
       }
-      const double horizon = next ? std::min(next_t, t_end) : t_end;
+      // "t <= the last IMU stamp" is imu_->covers(t): the IMU is read ahead only as far as needed.
       if (!frame_output) {
-        while (next_out <= horizon) {
+        while ((!next || next_out <= next_t) && imu_->covers(next_out)) {
           filter_->propagateTo(next_out);
           filter_->checkHealth("propagation");
           record(sum);
           next_out = t0 + static_cast<double>(++out_steps) * out_dt;
         }
       }
-      if (!next || next_t > t_end) break;
-      const MeasurementPtr& m = (*next->stream)[next->cursor++];
+      if (!next || !imu_->covers(next_t)) break;
+      const MeasurementPtr m = next->pop();
       auto& st = sum.streams[next->plugin->instanceName() + "/" + next->type];
       ++st.received;
       // Dropout report: a stream silent for longer than its gap threshold.
@@ -366,10 +397,9 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
       next->plugin->onMeasurement(*m, *this);
       ++st.processed;
       filter_->checkHealth(fmt::format("'{}' from {}", next->type, next->plugin->instanceName()));
-      if (frame_output && (m->type == mtype::kCamera || m->type == mtype::kFeatures) && m.get() != last_frame_recorded) {
-        last_frame_recorded = m.get();
-        record(sum);
-      }
+      // One pose per frame: a frame reaching two subscribers is recorded once (record() keeps one
+      // pose per state time).
+      if (frame_output && (m->type == mtype::kCamera || m->type == mtype::kFeatures)) record(sum);
       if (progress && t_end > t_begin) {
         const double f = (filter_->state().time - t_begin) / (t_end - t_begin);
         if (f >= next_progress) {
@@ -378,7 +408,9 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
         }
       }
     }
-    filter_->propagateTo(t_end);
+    // The tail after the last measurement (short: the output loop above walks the IMU otherwise).
+    imu_->fillToEnd();
+    filter_->propagateTo(imu_->lastTime());
     filter_->checkHealth("propagation");
     record(sum);
     for (auto& p : plugins_) p->finish(*this);

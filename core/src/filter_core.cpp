@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <Eigen/Cholesky>
+#include <algorithm>
 #include <cmath>
 
 #include "dvio/error.hpp"
@@ -22,14 +23,20 @@ void FilterCore::initialize(double t, const Quat& q, const Vec3& p, const Vec3& 
   state_.imu.ba->setValue(ba);
   state_.mutableCovariance().topLeftCorner<15, 15>() = P0;
   if (imu_) {
+    imu_->fill(t);
     cursor_ = 0;
-    ImuPropagator::interpolate(*imu_, t, cursor_);
+    ImuPropagator::interpolate(imu_->samples(), t, cursor_);
   }
 }
 
 void FilterCore::propagateTo(double t) {
   if (!imu_ || t <= state_.time) return;
-  prop_.propagate(state_, *imu_, t, cursor_);
+  // The window holds every sample from before state.time to the first at or after t, so the
+  // propagation is the same as over the whole recording.
+  imu_->fill(t);
+  prop_.propagate(state_, imu_->samples(), t, cursor_);
+  const size_t gone = imu_->release(state_.time);
+  cursor_ -= std::min(cursor_, gone);
 }
 
 UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H,

@@ -59,13 +59,17 @@ class HeadingPlugin final : public dvio::Plugin {
       throw p.invalid("chi2_multiplier", "must be positive, or negative for filter.chi2_multiplier (got " +
                                              std::to_string(options_.chi2_multiplier) + ")");
 
-    // The new measurement type: the kernel calls the reader on <dataset>/heading.csv after every
-    // plugin is configured, and dispatches the rows to the subscribers of "heading" in time order.
+    // The new measurement type: after every plugin is configured the kernel opens a streaming
+    // reader on heading.csv in the source's folder (a dataset folder, an EuRoC folder, a bag's
+    // folder) and dispatches the rows to the subscribers of "heading" in time order, reading the
+    // file as it goes.
     dvio::MeasurementReader reader;
     reader.type = heading::kType;
     reader.file = heading::kFile;
     reader.required = p.get<bool>("required");
-    reader.read = [](const std::string& path, const dvio::DatasetMeta&) { return heading::readHeadingCsv(path); };
+    reader.open = [](const std::string& path, const dvio::DatasetMeta&) -> dvio::StreamReaderPtr {
+      return std::make_unique<heading::HeadingCsvReader>(path);
+    };
     k.registerReader(reader);
     k.subscribe(*this, heading::kType);
 

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "dvio/csv.hpp"
+#include "dvio/dataset.hpp"
 #include "dvio/error.hpp"
 #include "dvio/math.hpp"
 #include "dvio/measurement.hpp"
@@ -90,25 +91,41 @@ inline HeadingUpdate headingUpdate(const dvio::Mat3& R_ItoG, double z, double ya
   return u;
 }
 
-/// Reads heading.csv (header `t,yaw`; s, rad).  Every error names the file, the line and the field.
-inline std::vector<dvio::MeasurementPtr> readHeadingCsv(const std::string& path) {
-  dvio::CsvReader csv(path, {"t", "yaw"});
-  std::vector<dvio::MeasurementPtr> out;
-  std::vector<double> row;
-  double previous_t = -std::numeric_limits<double>::infinity();
-  while (csv.next(row)) {
-    const double t = row[0], yaw = row[1];
-    if (!std::isfinite(t)) throw csv.error(0, "must be a finite time in seconds, got '" + csv.field(0) + "'.");
-    if (!(t > previous_t))
-      throw csv.error(0, "must increase from row to row, but " + csv.field(0) + " s does not follow the previous row.");
+/// Reads heading.csv (header `t,yaw`; s, rad) row by row, as the kernel asks for the next
+/// measurement: a run never holds the whole file.  Every error names the file, the line and the field.
+class HeadingCsvReader final : public dvio::StreamReader {
+ public:
+  explicit HeadingCsvReader(const std::string& path)
+      : file_(std::make_shared<const std::string>(path)), csv_(path, {"t", "yaw"}) {}
+
+  dvio::MeasurementPtr next() override {
+    if (!csv_.next(row_)) return nullptr;
+    const double t = row_[0], yaw = row_[1];
+    if (!std::isfinite(t)) throw csv_.error(0, "must be a finite time in seconds, got '" + csv_.field(0) + "'.");
+    if (!(t > previous_t_))
+      throw csv_.error(0, "must increase from row to row, but " + csv_.field(0) + " s does not follow the previous row.");
     if (!std::isfinite(yaw))
-      throw csv.error(1, "must be a finite angle in radians, got '" + csv.field(1) + "'.");
+      throw csv_.error(1, "must be a finite angle in radians, got '" + csv_.field(1) + "'.");
     // A yaw beyond one turn is almost surely written in degrees.
     if (std::abs(yaw) > 2.0 * kPi + 1e-9)
-      throw csv.error(1, "is " + csv.field(1) + ", outside [-2 pi, 2 pi]: heading.csv holds radians, not degrees.");
-    out.push_back(std::make_shared<HeadingMeasurement>(t, yaw));
-    previous_t = t;
+      throw csv_.error(1, "is " + csv_.field(1) + ", outside [-2 pi, 2 pi]: heading.csv holds radians, not degrees.");
+    previous_t_ = t;
+    return std::make_shared<HeadingMeasurement>(t, yaw);
   }
+  dvio::Origin origin() const override { return dvio::Origin{file_, csv_.line()}; }
+
+ private:
+  std::shared_ptr<const std::string> file_;
+  dvio::CsvReader csv_;
+  std::vector<double> row_;
+  double previous_t_ = -std::numeric_limits<double>::infinity();
+};
+
+/// The whole file at once (tests): the same checks as HeadingCsvReader.
+inline std::vector<dvio::MeasurementPtr> readHeadingCsv(const std::string& path) {
+  HeadingCsvReader reader(path);
+  std::vector<dvio::MeasurementPtr> out;
+  while (dvio::MeasurementPtr m = reader.next()) out.push_back(std::move(m));
   return out;
 }
 

@@ -1,10 +1,13 @@
-// Dataset description (meta.yaml) and the in-memory dataset that both the directory reader and the
-// in-process simulator produce.  See docs/dataset.md for the file format.
+// Dataset description (meta.yaml), the per-stream readers a source is made of, and the in-memory
+// dataset that the in-process simulator produces.  See docs/dataset.md for the formats.
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dvio/camera_model.hpp"
@@ -35,6 +38,10 @@ struct DvlGeometry {
 
 struct DatasetMeta {
   std::string name;
+  /// Recording clock of t = 0, in ns: a measurement at t (s) was stamped time_origin_ns + t·1e9.
+  /// Recordings stamped in ns since 1970 (EuRoC, ROS bags) keep their stamps exact this way,
+  /// since a double of ~1.7e9 s resolves only ~0.2 µs.  0 for simulated data.
+  std::int64_t time_origin_ns = 0;
   // Nominal rates (Hz)
   double imu_rate = 100.0, dvl_rate = 4.0, pressure_rate = 2.0, camera_rate = 15.0;
   // Extrinsics (child in parent)
@@ -59,6 +66,55 @@ struct DatasetMeta {
   std::map<std::string, std::string> extra;
 };
 
+/// Where a measurement came from: the file (or bag and topic) and, where the format has lines (CSV,
+/// JSON lines), the 1-based line.  Cheap to copy (the name is shared), so a reader hands one out
+/// with every measurement; error messages and the kernel's reports print it as "file:line".
+struct Origin {
+  std::shared_ptr<const std::string> file;  ///< null: in-process data
+  long line = 0;                            ///< 0: the format has no lines
+  std::string str() const {
+    if (!file) return "in-process data";
+    return line > 0 ? *file + ":" + std::to_string(line) : *file;
+  }
+};
+
+/// One stream of a source, read lazily in time order: a dataset file, a bag topic, an in-memory
+/// vector.  The kernel merges one reader per subscription with bounded look-ahead, so a reader
+/// keeps only what its format needs (a row, a chunk), never the whole stream.
+class DVIO_VISIBLE StreamReader {
+ public:
+  virtual ~StreamReader() = default;
+  /// The next measurement (stamps do not decrease), or nullptr at the end of the stream.  Bad
+  /// input: an InputError naming the file, line and field.
+  virtual MeasurementPtr next() = 0;
+  /// Origin of the measurement the last next() returned.
+  virtual Origin origin() const { return {}; }
+};
+using StreamReaderPtr = std::unique_ptr<StreamReader>;
+
+/// A StreamReader over measurements already in memory (a whole-file reader's result, a simulated
+/// stream).  `keep` holds whatever owns them.
+class VectorStreamReader final : public StreamReader {
+ public:
+  VectorStreamReader(const std::vector<MeasurementPtr>* v, std::shared_ptr<const void> keep, Origin origin = {})
+      : v_(v), keep_(std::move(keep)), origin_(std::move(origin)) {}
+  explicit VectorStreamReader(std::vector<MeasurementPtr> v, Origin origin = {})
+      : own_(std::make_shared<std::vector<MeasurementPtr>>(std::move(v))), origin_(std::move(origin)) {
+    v_ = own_.get();
+  }
+  MeasurementPtr next() override { return i_ < v_->size() ? (*v_)[i_++] : nullptr; }
+  Origin origin() const override { return origin_; }
+
+ private:
+  const std::vector<MeasurementPtr>* v_ = nullptr;
+  std::shared_ptr<const void> keep_;
+  std::shared_ptr<std::vector<MeasurementPtr>> own_;
+  Origin origin_;
+  size_t i_ = 0;
+};
+
+/// A whole run in memory: what the simulator produces and what `dvio convert` writes.  The
+/// kernel does not need one: it reads a Source (runtime/source.hpp) stream by stream.
 struct Dataset {
   std::string source;     ///< directory path or synthetic URI
   std::string directory;  ///< folder holding the files (empty for in-process data)

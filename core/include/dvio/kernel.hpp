@@ -19,11 +19,17 @@ namespace dvio {
 
 class Plugin;
 
-/// Reader for a measurement file in a dataset folder, registered by the plugin that defines the type.
+/// Reader for a measurement file, registered by the plugin that defines the type.  The kernel
+/// looks for `file` in the folder of any source that has one (a dataset folder, an EuRoC folder,
+/// the folder of a bag), and takes the stream from the source itself when it carries `type`.
 struct MeasurementReader {
   std::string type;      ///< stream name the measurements carry
-  std::string file;      ///< file name in the dataset folder, e.g. "heading.csv"
+  std::string file;      ///< file name in the source's folder, e.g. "heading.csv"
   bool required = true;  ///< missing file: error (true) or an empty stream (false)
+  /// Streaming reader (preferred): opened once per subscription, read lazily in time order, so a
+  /// run's memory does not grow with the file.
+  std::function<StreamReaderPtr(const std::string& path, const DatasetMeta& meta)> open;
+  /// Whole-file reader, used when `open` is empty: the kernel sorts the result by time.
   std::function<std::vector<MeasurementPtr>(const std::string& path, const DatasetMeta& meta)> read;
 };
 
@@ -42,7 +48,9 @@ struct UpdateResult {
   double threshold = 0.0;  ///< gate value it was compared with
 };
 
-/// IMU reading (raw, not bias-corrected) at any time inside the loaded data, linearly interpolated.
+/// IMU reading (raw, not bias-corrected), linearly interpolated.  The kernel keeps a bounded window
+/// of IMU samples (the last minute before the state time and what it has read ahead), so ask for
+/// times near the state time.
 struct ImuReading {
   double t = 0.0;
   Vec3 w = Vec3::Zero();

@@ -45,8 +45,14 @@ struct ImuSample {
 class DVIO_VISIBLE DvlVelocity final : public Measurement {
  public:
   DvlVelocity(double t, const Vec3& v, bool valid) : Measurement(t, mtype::kDvl), v(v), valid(valid) {}
+  DvlVelocity(double t, const Vec3& v, bool valid, const Mat3& cov)
+      : Measurement(t, mtype::kDvl), v(v), valid(valid), cov(cov) {}
   Vec3 v;
   bool valid;
+  /// Covariance of v, (m/s)², when the DVL reports one (Water Linked, TwistWithCovariance); all
+  /// zero when it does not (dvl.csv), and the plugin's configured sigma applies.
+  Mat3 cov = Mat3::Zero();
+  bool hasCovariance() const { return (cov.array() != 0.0).any(); }
 };
 
 /// dvl_beams.csv row: range along each of the 4 beams, NaN where the beam had no return.

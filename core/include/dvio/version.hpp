@@ -2,12 +2,12 @@
 // the loader refuses a plugin whose major differs from the host's.
 #pragma once
 
-#define DVIO_VERSION_MAJOR 0
-#define DVIO_VERSION_MINOR 1
+#define DVIO_VERSION_MAJOR 1
+#define DVIO_VERSION_MINOR 0
 #define DVIO_VERSION_PATCH 0
-#define DVIO_VERSION_STRING "0.1.0"
+#define DVIO_VERSION_STRING "1.0.0"
 
 // Bump on any change to an SDK class layout or virtual table.
 #ifndef DVIO_SDK_ABI_MAJOR
-#define DVIO_SDK_ABI_MAJOR 1
+#define DVIO_SDK_ABI_MAJOR 2
 #endif

@@ -110,6 +110,9 @@ struct RunConfig {
   FilterOptions filter;
   std::vector<PluginInstanceConfig> plugins;
   OutputOptions output;
+  /// `topics:` (docs/config.md): which topic of a recording feeds which stream; read by the source
+  /// kinds that need it (ROS bags), Null when absent.
+  ConfigNode topics;
   ConfigNode root;  ///< merged tree, for printing
   /// Parameters given on the command line for every plugin that declares them (e.g.
   /// `--save-tracks DIR` -> save_tracks_dir); a plugin's own section wins.

@@ -9,14 +9,33 @@
 
 #include "dvio/dataset.hpp"
 #include "dvio/kernel.hpp"
+#include "dvio/runtime/source.hpp"
 
 namespace dvio {
 
 /// meta.yaml <-> DatasetMeta.  Unknown keys and wrong types are InputErrors with file and line.
 DatasetMeta readMeta(const std::string& path);
 void writeMeta(const std::string& path, const DatasetMeta& meta);
+/// The same for a text (a bag's /dvio/meta); errors name `origin`.
+DatasetMeta parseMeta(const std::string& text, const std::string& origin);
+std::string metaYaml(const DatasetMeta& meta);
 
-/// Reads every standard file present in `dir` (imu.csv is required) plus the files of
+/// The dataset folder as a streaming source: meta.yaml is read now, every stream file lazily, row
+/// by row (imu.csv is required; a missing one is an error when the IMU is opened).
+SourcePtr directorySource(const std::string& dir);
+
+/// A file of a dataset folder read by code outside the kernel (sources/: `dvl_a50.jsonl`, the
+/// Water Linked DVL log), providing one or more streams.  A stream provided by two files present
+/// in one folder is an error naming both.
+struct FolderStream {
+  std::string file;                ///< e.g. "dvl_a50.jsonl"
+  std::vector<std::string> types;  ///< streams it provides, e.g. {"dvl", "dvl_beams"}
+  std::string format;              ///< for `dvio info`, e.g. "Water Linked JSON lines"
+  std::function<StreamReaderPtr(const std::string& path, const DatasetMeta& meta, const std::string& type)> open;
+};
+void registerFolderStream(const FolderStream& stream);
+
+/// Reads every stream of the folder into memory (directorySource + readAll) plus the files of
 /// `extra_readers` (plugin-defined measurement types).
 Dataset readDatasetDirectory(const std::string& dir, const std::vector<MeasurementReader>& extra_readers = {});
 
@@ -51,7 +70,10 @@ using DatasetGenerator =
     std::function<Dataset(const std::string& what, const std::map<std::string, std::string>& query)>;
 void registerDatasetScheme(const std::string& scheme, DatasetGenerator generator);
 
-/// Opens a dataset directory or a registered `scheme:what?k=v&...` URI.
+/// Runs the registered in-process scheme of a `scheme:what?k=v&...` URI (openSource's fallback).
+Dataset generateDataset(const std::string& uri);
+
+/// Reads a whole source (openSource: a dataset folder, a recording, a scheme URI) into memory.
 Dataset openDataset(const std::string& uri_or_dir, const std::vector<MeasurementReader>& extra_readers = {});
 
 }  // namespace dvio

@@ -3,6 +3,7 @@
 // plugins subscribed to its type.  It implements the dvio::Kernel services plugins call.
 #pragma once
 
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -16,6 +17,7 @@
 #include "dvio/runtime/filter_core.hpp"
 #include "dvio/runtime/imu_guard.hpp"
 #include "dvio/runtime/plugin_loader.hpp"
+#include "dvio/runtime/source.hpp"
 #include "dvio/runtime/trajectory_io.hpp"
 
 namespace dvio {
@@ -63,10 +65,13 @@ class Estimator final : public Kernel {
   Estimator(const RunConfig& cfg, Logger& log);
   ~Estimator() override;
 
-  /// Opens cfg.dataset (or `uri_or_dir` when not empty) and configures the plugins.
+  /// Opens cfg.dataset (or `uri_or_dir` when not empty) as a streaming source (openSource, with
+  /// the config's `topics:` section) and configures the plugins.
   void open(const std::string& uri_or_dir = "");
   /// Uses an in-memory dataset instead (tests).
   void open(Dataset ds);
+  /// Uses an opened source (read into memory first for the pre-run checks, docs/reliability.md).
+  void open(SourcePtr source);
 
   /// Runs to the end of the data.  A RunError (divergence, non-finite state) ends the run with
   /// summary.ok = false; what was estimated until then is kept.
@@ -75,13 +80,14 @@ class Estimator final : public Kernel {
   /// InputError it throws (a failed write) ends the run with that error.
   void setPoseSink(std::function<void(const StampedPose&, const PoseCovariance&)> sink) { pose_sink_ = std::move(sink); }
 
-  const Dataset& dataset() const { return *dataset_; }
+  /// The source being read (after open()).
+  const Source& source() const { return *source_; }
   FilterCore& filter() { return *filter_; }
   const std::vector<std::shared_ptr<Plugin>>& plugins() const { return plugins_; }
 
   // ---- Kernel
   const State& state() const override { return filter_->state(); }
-  const DatasetMeta& meta() const override { return dataset_->meta; }
+  const DatasetMeta& meta() const override { return source_->meta(); }
   const InitialState* initialState() const override { return initialized_ ? &init_state_ : nullptr; }
   double gravity() const override { return gravity_; }
   Logger& logger() override { return log_; }
@@ -98,19 +104,46 @@ class Estimator final : public Kernel {
   void report(const std::string& who, const std::string& key, double value) override;
 
  private:
+  /// One plugin's view of one stream: its own reader and a bounded look-ahead (the first
+  /// measurements, for the gap threshold; later one at a time).
   struct Subscription {
     Plugin* plugin = nullptr;
     std::string type;
-    const std::vector<MeasurementPtr>* stream = nullptr;
-    size_t cursor = 0;
+    StreamReaderPtr reader;
+    std::deque<std::pair<MeasurementPtr, Origin>> ahead;
+    bool ended = false;
+    /// The next measurement (nullptr at the end of the stream).
+    const MeasurementPtr* head() {
+      if (ahead.empty() && !ended) pull();
+      return ahead.empty() ? nullptr : &ahead.front().first;
+    }
+    bool pull() {
+      if (ended || !reader) return ended = true, false;
+      MeasurementPtr m = reader->next();
+      if (!m) return ended = true, false;
+      ahead.emplace_back(std::move(m), reader->origin());
+      return true;
+    }
+    MeasurementPtr pop() {
+      MeasurementPtr m = std::move(ahead.front().first);
+      ahead.pop_front();
+      return m;
+    }
+    void finish() {
+      ahead.clear();
+      reader.reset();
+      ended = true;
+    }
     double last_t = -1e300;
     double gap_threshold = 1.0;
     bool warned_late = false;
     bool in_gap = false;
   };
 
+  void openChecked(SourcePtr source);
   void configurePlugins();
   void bindSubscriptions();
+  StreamReaderPtr openSubscribedStream(const std::string& type);
   bool initialize(RunSummary& sum);
   void record(RunSummary& sum);
 
@@ -121,7 +154,8 @@ class Estimator final : public Kernel {
   PluginLoader loader_;
   std::vector<std::shared_ptr<Plugin>> plugins_;
   std::shared_ptr<Plugin> init_plugin_;
-  std::unique_ptr<Dataset> dataset_;
+  SourcePtr source_;
+  std::unique_ptr<ImuBuffer> imu_;
   std::vector<Params> params_;
   Params init_params_;
   std::vector<MeasurementReader> readers_;

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 #include "dvio/runtime/chi2.hpp"
 #include "dvio/runtime/config.hpp"
 #include "dvio/runtime/propagator.hpp"
+#include "dvio/runtime/source.hpp"
 
 namespace dvio {
 
@@ -76,9 +78,17 @@ class FilterCore {
   void initialize(double t, const Quat& q, const Vec3& p, const Vec3& v, const Vec3& bg, const Vec3& ba,
                   const Eigen::Matrix<double, 15, 15>& P0);
 
-  /// IMU buffer used by propagateTo (time-sorted; must outlive the filter's use of it).
-  void setImu(const std::vector<ImuSample>* imu) {
+  /// IMU window used by propagateTo (must outlive the filter's use of it); propagateTo reads it
+  /// ahead to the target time and releases what lies more than its history behind the state.
+  void setImu(ImuBuffer* imu) {
     imu_ = imu;
+    owned_imu_.reset();
+    cursor_ = 0;
+  }
+  /// A time-sorted vector in memory (benchmarks, tests); it must outlive the filter's use of it.
+  void setImu(const std::vector<ImuSample>* imu) {
+    owned_imu_ = std::make_unique<ImuBuffer>(vectorImuReader(imu), 1e300);
+    imu_ = owned_imu_.get();
     cursor_ = 0;
   }
   void propagateTo(double t);
@@ -100,7 +110,8 @@ class FilterCore {
   ImuPropagator prop_;
   FilterOptions opt_;
   Chi2Gate chi2_;
-  const std::vector<ImuSample>* imu_ = nullptr;
+  ImuBuffer* imu_ = nullptr;
+  std::unique_ptr<ImuBuffer> owned_imu_;
   size_t cursor_ = 0;
   std::map<std::string, UpdateStats> stats_;
   long clone_counter_ = 0;
