@@ -33,6 +33,8 @@ for m in 5 20 80; do
   [ -f "$d/features.csv" ] || "$dvio" sim --scenario "$long" --duration $((m * 60)) --camera features -q --out "$d"
 done
 
+[ "${DATA_ONLY:-0}" = 1 ] && exit 0  # DATA_ONLY=1: only write the data sets
+
 echo "## peak RSS of case 1 (dvio run configs/case01.yaml --no-eval), taskset -c 0, min of 2 runs"
 for m in 5 20 80; do
   d="$work/features_${m}min"

@@ -254,7 +254,7 @@ TEST(DatasetIo, PluginReadersAddStreams) {
   EXPECT_EQ(ds.streams.at("heading")[0]->t, 0.1);  // time-sorted
   MeasurementReader missing = rd;
   missing.file = "absent.csv";
-  simtest::expectInputError([&] { readDatasetDirectory(dir, {missing}); }, {"absent.csv", "missing", "heading"});
+  simtest::expectInputError([&] { readDatasetDirectory(dir, {missing}); }, {"absent.csv", "not found", "heading"});
   missing.required = false;
   EXPECT_TRUE(readDatasetDirectory(dir, {missing}).streams.at("heading").empty());
 }

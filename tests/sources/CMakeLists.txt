@@ -1,4 +1,4 @@
-dvio_add_test(test_sources SOURCES test_sources.cpp LIBRARIES dvio_sources)
+dvio_add_test(test_sources SOURCES test_sources.cpp LIBRARIES dvio_sources fmt::fmt)
 target_include_directories(test_sources PRIVATE ${PROJECT_SOURCE_DIR}/sources/src)
 dvio_add_test(test_source_interface SOURCES test_source_interface.cpp LIBRARIES dvio_core)
 if(TARGET dvio)

@@ -10,6 +10,7 @@
 
 #include "dvio/error.hpp"
 #include "dvio/runtime/dataset_io.hpp"
+#include "dvio/runtime/propagator.hpp"
 #include "dvio/runtime/source.hpp"
 
 namespace fs = std::filesystem;

@@ -2,6 +2,7 @@
 // the Water Linked and Nortek drivers' messages (written here from their published .msg
 // definitions), bag round trips with lz4 / bz2 / no compression, and bad bags.  Unit tests: they
 // run under ASan+UBSan in CI too.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -459,7 +460,9 @@ TEST_F(Bag, RoundTripWithLz4Bz2AndNoCompressionKeepsEveryValue) {
     for (size_t i = 0; i < 8; ++i) {
       EXPECT_EQ(at<DvlVelocity>(b, mtype::kDvl, i).t, at<DvlVelocity>(a, mtype::kDvl, i).t);
       EXPECT_EQ(at<DvlVelocity>(b, mtype::kDvl, i).valid, i != 3);
-      if (i != 3) EXPECT_EQ(at<DvlVelocity>(b, mtype::kDvl, i).v, at<DvlVelocity>(a, mtype::kDvl, i).v);
+      if (i != 3) {
+        EXPECT_EQ(at<DvlVelocity>(b, mtype::kDvl, i).v, at<DvlVelocity>(a, mtype::kDvl, i).v);
+      }
       const auto& rb = at<DvlBeamRanges>(b, mtype::kDvlBeams, i);
       EXPECT_EQ(rb.range[0], 1.5 + static_cast<double>(i));
       EXPECT_TRUE(std::isnan(rb.range[2]));

@@ -75,7 +75,9 @@ TEST_F(SourcesCli, FolderToBagAndBackRunsToIdenticalTrajectories) {
     expectSameTrajectory(folder, runCase(c, path("lz4.bag"), c + "_lz4"), c + " lz4 bag");
     expectSameTrajectory(folder, runCase(c, path("bz2.bag"), c + "_bz2"), c + " bz2 bag");
     expectSameTrajectory(folder, runCase(c, path("back"), c + "_back"), c + " folder from the bag");
-    if (c == "case06") EXPECT_EQ(runCase(c, path("lz4.bag"), c + "_lz4b"), folder);  // ns-exact stamps: bit for bit
+    if (c == "case06") {
+      EXPECT_EQ(runCase(c, path("lz4.bag"), c + "_lz4b"), folder);  // ns-exact stamps: bit for bit
+    }
   }
 }
 
