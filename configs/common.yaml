@@ -4,9 +4,9 @@
 # The embedded default: the synthetic under-ice scenario (PRODUCT.md §6), generated in process.
 dataset: synthetic:icewater?seed=1
 
-# IMU noise densities of the paper's field configuration (GLRC unit, NOTES.md); meta.yaml of a
-# dataset gives the same figures, the config states them so that a sweep can vary them.
-imu: { gyro_noise: 8.0e-5, accel_noise: 4.2e-4, gyro_walk: 5.3e-6, accel_walk: 2.9e-5 }
+# IMU noise densities: the dataset's own (meta.yaml `noise:`; the simulated data carry the paper's
+# GLRC figures, NOTES.md).  A config that must override them sets `imu:` (e.g. `--set
+# imu.gyro_noise=2e-4` in a sweep); the run summary prints each figure and where it came from.
 
 # Initialization (issue 4): static window when the vehicle starts at rest, DVL-aided alignment
 # from a moving start; the method used and its time are logged.

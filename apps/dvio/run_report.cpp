@@ -55,6 +55,7 @@ std::string formatRunReport(const std::string& config, const std::string& source
   s += fmt::format("  status        : {}\n", runStatus(sum));
   for (const auto& w : healthWarnings(sum)) s += fmt::format("  warning       : {}\n", w);
   if (!sum.init_method.empty()) s += fmt::format("  initialized   : t = {:.2f} s ({} method)\n", sum.init_time, sum.init_method);
+  for (const auto& line : sum.setup) s += fmt::format("  setup         : {}\n", line);
   const double span = sum.end_time - sum.init_time;
   s += fmt::format("  data          : {:.1f} s in {:.2f} s wall ({:.0f}x real time)\n", span, sum.wall_seconds,
                    sum.wall_seconds > 0 ? span / sum.wall_seconds : 0.0);

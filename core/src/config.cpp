@@ -508,7 +508,7 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
     auto get = [&](const char* k, double& dst) {
       if (const ConfigNode* c = n->find(k)) {
         dst = kernelNumber(*c, std::string("imu.") + k);
-        rc.imu_given[k] = true;
+        rc.imu_given[k] = c->where();
       }
     };
     get("gyro_noise", rc.imu.gyro_noise);

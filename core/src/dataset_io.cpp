@@ -35,8 +35,9 @@ constexpr double kPi = 3.14159265358979323846;
 /// One map of meta.yaml: remembers the keys it was asked for; finish() rejects any other key.
 class MetaSection {
  public:
-  MetaSection(const YAML::Node& n, std::string path, const std::string& file)
-      : n_(n), path_(std::move(path)), file_(&file) {
+  MetaSection(const YAML::Node& n, std::string path, const std::string& file,
+              std::map<std::string, std::string>* given = nullptr)
+      : n_(n), path_(std::move(path)), file_(&file), given_(given) {
     if (n_ && !n_.IsNull() && !n_.IsMap())
       throw InputError(fmt::format("{}: '{}' should be a map of keys.", where(n_), path_));
   }
@@ -50,7 +51,9 @@ class MetaSection {
     known_.insert(k);
     if (!n_ || !n_.IsMap()) return YAML::Node();
     const YAML::Node& cn = n_;  // const lookup: never inserts the key
-    return cn[k];
+    YAML::Node v = cn[k];
+    if (given_ && v && !v.IsNull()) (*given_)[keyPath(k)] = where(v);
+    return v;
   }
   bool present() const { return n_ && n_.IsMap(); }
   [[noreturn]] void missing(const std::string& k) const {
@@ -99,7 +102,7 @@ class MetaSection {
   MetaSection sub(const std::string& k, bool required = false) {
     const YAML::Node v = raw(k);
     if (required && (!v || v.IsNull())) missing(k);
-    return MetaSection(v, keyPath(k), *file_);
+    return MetaSection(v, keyPath(k), *file_, given_);
   }
   void finish() const {
     if (!present()) return;
@@ -132,6 +135,7 @@ class MetaSection {
   YAML::Node n_;
   std::string path_;
   const std::string* file_;
+  std::map<std::string, std::string>* given_;
   std::set<std::string> known_;
 };
 
@@ -246,7 +250,7 @@ DatasetMeta readMeta(const std::string& path) {
   }
   if (!root.IsMap()) throw InputError(path + ": meta.yaml should be a map of keys.");
   DatasetMeta m;
-  MetaSection top(root, "", path);
+  MetaSection top(root, "", path, &m.given);
   m.name = top.str("name", "");
   {
     MetaSection s = top.sub("rates", true);
@@ -257,10 +261,13 @@ DatasetMeta readMeta(const std::string& path) {
     s.finish();
   }
   {
-    MetaSection s = top.sub("extrinsics", true);
-    m.imu_T_dvl = readExtrinsic(s.sub("imu_T_dvl", true));
-    m.imu_T_cam = readExtrinsic(s.sub("imu_T_cam", true));
-    m.dvl_T_pressure = readExtrinsic(s.sub("dvl_T_pressure", true));
+    // Each extrinsic is required only when its sensor's data are present (requireCalibration).
+    MetaSection s = top.sub("extrinsics");
+    for (auto [key, dst] : {std::pair{"imu_T_dvl", &m.imu_T_dvl}, std::pair{"imu_T_cam", &m.imu_T_cam},
+                            std::pair{"dvl_T_pressure", &m.dvl_T_pressure}}) {
+      const YAML::Node e = s.raw(key);
+      if (e && !e.IsNull()) *dst = readExtrinsic(s.sub(key));
+    }
     s.finish();
   }
   {
@@ -506,7 +513,38 @@ Dataset readDatasetDirectory(const std::string& dir, const std::vector<Measureme
     out.insert(out.end(), ms.begin(), ms.end());
     std::stable_sort(out.begin(), out.end(), [](const MeasurementPtr& a, const MeasurementPtr& b) { return a->t < b->t; });
   }
+  requireCalibration(ds, file("meta.yaml"));
   return ds;
+}
+
+void requireCalibration(const Dataset& ds, const std::string& meta_file) {
+  auto has = [&](const std::string& type) {
+    const auto it = ds.streams.find(type);
+    return it != ds.streams.end() && !it->second.empty();
+  };
+  // Where the section sits in the file, for the message (the whole file when it has none).
+  auto where = [&](const std::string& section) {
+    const auto it = ds.meta.given.find(section);
+    return it != ds.meta.given.end() ? it->second : meta_file;
+  };
+  auto need = [&](const std::string& key, const std::string& section, const std::string& why) {
+    if (!ds.meta.given.count(key))
+      throw InputError(fmt::format("{}: required key '{}' is missing ({}).", where(section), key, why));
+  };
+  const bool dvl = has(mtype::kDvl) || has(mtype::kDvlBeams), pressure = has(mtype::kPressure);
+  const bool camera = has(mtype::kCamera) || has(mtype::kFeatures);
+  const std::string dvl_why = has(mtype::kDvl) ? "the dataset has DVL velocities" : "the dataset has DVL ranges";
+  if (dvl) need("extrinsics.imu_T_dvl", "extrinsics", dvl_why);
+  // The pressure sensor's position is given in the DVL frame (the paper's rig), hence both.
+  if (pressure) {
+    need("extrinsics.imu_T_dvl", "extrinsics", "the dataset has pressure readings, located through the DVL frame");
+    need("extrinsics.dvl_T_pressure", "extrinsics", "the dataset has pressure readings");
+  }
+  if (camera) {
+    const std::string why = has(mtype::kCamera) ? "the dataset has camera images" : "the dataset has feature tracks";
+    need("extrinsics.imu_T_cam", "extrinsics", why);
+    for (const char* k : {"width", "height", "fx", "fy", "cx", "cy"}) need(std::string("camera.") + k, "camera", why);
+  }
 }
 
 // ==================================================================== directory writer

@@ -109,11 +109,7 @@ void Estimator::open(Dataset ds) {
                         log_);
   if (dataset_->imu.size() < 2)
     throw InputError(fmt::format("{}: no plausible IMU samples (imu.csv).", dataset_->source));
-  ImuNoise noise = dataset_->meta.imu_noise;
-  if (cfg_.imu_given.count("gyro_noise")) noise.gyro_noise = cfg_.imu.gyro_noise;
-  if (cfg_.imu_given.count("accel_noise")) noise.accel_noise = cfg_.imu.accel_noise;
-  if (cfg_.imu_given.count("gyro_walk")) noise.gyro_walk = cfg_.imu.gyro_walk;
-  if (cfg_.imu_given.count("accel_walk")) noise.accel_walk = cfg_.imu.accel_walk;
+  const ImuNoise noise = resolveImuNoise();
   gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : dataset_->meta.gravity;
   filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
   filter_->setImu(&dataset_->imu);
@@ -133,6 +129,43 @@ void Estimator::open(Dataset ds) {
     throw Error(fmt::format("a plugin failed while being configured: {}", e.what()));
   }
   bindSubscriptions();
+}
+
+ImuNoise Estimator::resolveImuNoise() {
+  // The config's `imu:` where it sets a figure, else the dataset's (meta.yaml `noise:`; a source
+  // that records no keys, like the simulator, gives all of them), else the built-in default.
+  ImuNoise noise = dataset_->meta.imu_noise;
+  const auto& given = dataset_->meta.given;
+  struct Figure {
+    const char* key;
+    double ImuNoise::*value;
+    const char* unit;
+  };
+  for (const Figure& f : {Figure{"gyro_noise", &ImuNoise::gyro_noise, "rad/s/sqrt(Hz)"},
+                          Figure{"accel_noise", &ImuNoise::accel_noise, "m/s^2/sqrt(Hz)"},
+                          Figure{"gyro_walk", &ImuNoise::gyro_walk, "rad/s^2/sqrt(Hz)"},
+                          Figure{"accel_walk", &ImuNoise::accel_walk, "m/s^3/sqrt(Hz)"}}) {
+    std::string from;
+    if (const auto c = cfg_.imu_given.find(f.key); c != cfg_.imu_given.end()) {
+      noise.*f.value = cfg_.imu.*f.value;
+      from = "config " + c->second;
+    } else if (const auto g = given.find(std::string("noise.") + f.key); g != given.end()) {
+      from = "dataset " + g->second;
+    } else if (given.empty()) {
+      from = "dataset " + dataset_->source;
+    } else {
+      from = fmt::format("built-in default: the dataset does not give noise.{}", f.key);
+      log_.log(LogLevel::Warn, "kernel", fmt::format("imu.{}: {}; set it in meta.yaml or the config's imu:", f.key, from));
+    }
+    if (!(noise.*f.value > 0.0))
+      log_.log(LogLevel::Warn, "kernel",
+               fmt::format("imu.{} is 0 ({}): the filter takes the IMU for perfect; set the config's imu.{}", f.key,
+                           from, f.key));
+    setup_.push_back(fmt::format("imu.{} = {:g} {} ({})", f.key, noise.*f.value, f.unit, from));
+  }
+  // Plugins read the run's figures from meta().imu_noise (the initializer's static test scales with them).
+  dataset_->meta.imu_noise = noise;
+  return noise;
 }
 
 void Estimator::configurePlugins() {
@@ -163,6 +196,7 @@ void Estimator::configurePlugins() {
 void Estimator::bindSubscriptions() {
   subs_.clear();
   for (const auto& [plugin, type] : pending_subs_) {
+    if (plugin == init_plugin_.get() && !caseUses(type)) continue;  // initializerStreams() says so
     Subscription s;
     s.plugin = plugin;
     s.type = type;
@@ -191,6 +225,29 @@ void Estimator::bindSubscriptions() {
     }
     subs_.push_back(s);
   }
+}
+
+bool Estimator::caseUses(const std::string& type) const {
+  // The initializer takes only the streams of the sensors the case includes (those a sensor
+  // plugin subscribes to), so that an IMU + camera case stays one even on a dataset with a DVL.
+  for (const auto& [plugin, t] : pending_subs_)
+    if (plugin != init_plugin_.get() && t == type) return true;
+  return false;
+}
+
+std::string Estimator::initializerStreams(const RunSummary& sum) const {
+  std::string used = "imu", ignored;
+  for (const auto& [plugin, type] : pending_subs_) {
+    if (plugin != init_plugin_.get()) continue;
+    if (!caseUses(type)) {
+      ignored += (ignored.empty() ? "" : ", ") + type;
+      continue;
+    }
+    const auto it = sum.streams.find(plugin->instanceName() + "/" + type);
+    used += fmt::format(", {} ({} used)", type, it == sum.streams.end() ? 0L : it->second.processed);
+  }
+  return "initializer streams: " + used +
+         (ignored.empty() ? "" : "; ignored: " + ignored + " (no sensor plugin of this case uses them)");
 }
 
 // ------------------------------------------------------------------ Kernel services
@@ -253,7 +310,10 @@ bool Estimator::initialize(RunSummary& sum) {
     }
     st = init->tryInitialize();
   }
+  setup_.push_back(initializerStreams(sum));
+  sum.setup = setup_;
   if (!st) {
+    init_plugin_->finish(*this);  // its reason, and what to set
     sum.ok = false;
     sum.fail_time = imu.back().t;
     sum.failure = "the initializer never produced an initial state (data too short or never static/moving enough)";

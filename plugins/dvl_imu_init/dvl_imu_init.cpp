@@ -15,6 +15,7 @@
 #include "dvio/kernel.hpp"
 #include "dvio/param_geometry.hpp"
 #include "dvio/plugin.hpp"
+#include "dvio/standstill.hpp"
 #include "dvl_imu_init_core.hpp"
 
 namespace {
@@ -82,8 +83,12 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.add("static_window", 2.0, "s", "window of the motion test and of the static alignment");
     s.add("dvl_window", 20.0, "s", "window of the DVL-aided alignment");
     s.add("min_dvl_samples", 12, "", "usable DVL samples the DVL-aided alignment needs in its window");
-    s.add("static_gyro_std", 0.005, "rad/s", "motion test: largest per-axis gyro standard deviation of a static window");
-    s.add("static_accel_std", 0.02, "m/s^2", "motion test: largest per-axis accelerometer standard deviation");
+    s.add("static_block", 0.2, "s",
+          "motion test: block length; block means average vibration out but keep vehicle motion (dvio/standstill.hpp)");
+    s.add("static_percentile", 0.999, "",
+          "motion test: per-axis quantile of the block scatter a still IMU stays below");
+    s.add("static_accel_allowance", std::vector<double>{}, "m/s^2",
+          "motion test: slow specific-force change that does not matter; empty: sigma_roll_pitch * g");
     s.add("static_dvl_speed", 0.1, "m/s", "motion test: largest |mean DVL velocity| of a static window");
     s.add("static_dvl_accel", 0.05, "m/s^2",
           "motion test: largest |slope of the DVL velocity| of a static window (or its 99% noise bound if larger)");
@@ -142,8 +147,14 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     if (min_dvl_ < 4)
       throw p.invalid("min_dvl_samples",
                       "must be at least 4, the DVL-aided fit has 9 unknowns (got " + std::to_string(min_dvl_) + ")");
-    static_gyro_std_ = p.positive("static_gyro_std");
-    static_accel_std_ = p.positive("static_accel_std");
+    dvio::StandstillOptions so;
+    so.block = p.positive("static_block");
+    so.percentile = p.get<double>("static_percentile");
+    if (!(so.percentile > 0.5 && so.percentile < 1.0))
+      throw p.invalid("static_percentile", "must be between 0.5 and 1 (got " + fmtNum(so.percentile, 4) + ")");
+    if (!(3.0 * so.block <= static_window_))
+      throw p.invalid("static_block", "must fit 3 times into static_window (" + fmtNum(static_window_, 2) + " s), got " +
+                                          fmtNum(so.block, 3) + " s");
     static_dvl_speed_ = p.positive("static_dvl_speed");
     static_dvl_accel_ = p.positive("static_dvl_accel");
     rho_g_ = meta.water_density * meta.gravity;
@@ -178,6 +189,18 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     sig_bg_ = p.positive("sigma_bg");
     sig_ba_ = p.positive("sigma_ba");
     correlate_ = p.get<bool>("correlate_tilt_accel_bias");
+    // The static test (dvio/standstill.hpp) scales with this IMU's noise figures (the run's, as
+    // the kernel resolved them: config imu: or meta.yaml noise:) and with the vibration it
+    // measures; what it tolerates beyond them is what the initial covariance admits anyway.
+    const auto al = p.get<std::vector<double>>("static_accel_allowance");
+    if (al.size() > 1) throw p.invalid("static_accel_allowance", "needs one number (m/s^2) or an empty list");
+    if (al.size() == 1) p.positiveList("static_accel_allowance");
+    so.accel_allowance = al.empty() ? sig_rp_ * k.gravity() : al[0];
+    so.force_sigma = sig_ba_;
+    so.gravity = k.gravity();
+    so.gyro_noise = meta.imu_noise.gyro_noise;
+    so.accel_noise = meta.imu_noise.accel_noise;
+    standstill_ = dvio::StandstillTest(so);
 
     k.subscribe(*this, dvio::mtype::kDvl);
     k.subscribe(*this, dvio::mtype::kPressure);
@@ -199,6 +222,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
           d->valid && d->v.allFinite() && d->v.cwiseAbs().maxCoeff() <= dvl_max_speed_) {
         dvl_.push(s);
         ++dvl_new_;
+        ++dvl_seen_;
       }
     } else if (const auto* pr = dynamic_cast<const dvio::PressureReading*>(&m)) {
       if (std::isfinite(pr->pascal) && pr->pascal > 0.0) pressure_.push({pr->t + pressure_td_, pr->pascal});
@@ -215,15 +239,21 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     const std::size_t j0 = dvl_.lowerBound(t_end - static_window_);
     const di::MotionStats ms =
         di::motionStats(imu_.data() + i0, n_static, dvl_.data() + j0, dvl_.size() - j0, opt_.dvl_sigma.maxCoeff());
-    const bool moving = ms.gyro_std > static_gyro_std_ || ms.accel_std > static_accel_std_ ||
-                        (ms.dvl_count > 0 && ms.dvl_speed > static_dvl_speed_) ||
+    ss_ = standstill_(imu_.data() + i0, n_static);
+    const bool moving = !ss_.still(gravity_) || (ms.dvl_count > 0 && ms.dvl_speed > static_dvl_speed_) ||
                         ms.dvl_accel > std::max(static_dvl_accel_, ms.dvl_accel_noise);
+    last_ms_ = ms;
 
     if (!moving && mode_ != Mode::DvlAided) return initStatic(i0, ms);
-    if (mode_ == Mode::Static) {
+    // No DVL sample in a whole static window: there is no DVL (in the data, or in this case's
+    // sensors), and the initializer does not wait for one.
+    const bool no_dvl = dvl_seen_ == 0;
+    if (mode_ == Mode::Static || (mode_ == Mode::Auto && no_dvl)) {
       if (!warned_) {
         warned_ = true;
-        log(dvio::LogLevel::Warn, "mode static: waiting for a static window (" + motionText(ms) + ")");
+        log(dvio::LogLevel::Warn, std::string(mode_ == Mode::Static ? "mode static" : "no DVL samples") +
+                                      ": cannot start until a window is static; this one is not (" + motionText(ms) +
+                                      "). " + whatToSet());
       }
       return std::nullopt;
     }
@@ -244,7 +274,11 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   }
 
   void finish(dvio::Kernel& k) override {
-    if (!done_) log(dvio::LogLevel::Warn, "never initialized: no usable window found");
+    if (!done_)
+      log(dvio::LogLevel::Warn, "never initialized: no window was static" +
+                                    std::string(dvl_seen_ == 0 ? " and there is no DVL for the DVL-aided alignment"
+                                                                : " and no DVL-aided alignment succeeded") +
+                                    " (last window: " + motionText(last_ms_) + "). " + whatToSet());
     (void)k;
   }
 
@@ -386,9 +420,19 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   }
 
   std::string motionText(const di::MotionStats& ms) const {
-    return "gyro std " + fmtNum(ms.gyro_std, 4) + " rad/s, accel std " + fmtNum(ms.accel_std, 3) + " m/s^2, DVL " +
+    return "block scatter " + fmtNum(ss_.accel_ratio, 2) + " of " + fmtNum(ss_.threshold, 2) + ", |f| " +
+           fmtNum(ss_.force_norm, 3) + " m/s^2 vs g " + fmtNum(gravity_, 3) + " +- " + fmtNum(ss_.force_tolerance, 3) +
+           ", vibration " + fmtNum(ss_.accel_vibration, 3) + " m/s^2 " + fmtNum(ss_.gyro_vibration, 4) +
+           " rad/s rms, DVL " +
            (ms.dvl_count > 0 ? fmtNum(ms.dvl_speed, 3) + " m/s, " + fmtNum(ms.dvl_accel, 3) + " m/s^2"
                              : std::string("none"));
+  }
+  /// What a user can set when the vehicle was in fact still (docs/config.md, init).
+  std::string whatToSet() const {
+    return "If the vehicle was still, check the IMU noise figures (meta.yaml noise:, or the config's imu:), or "
+           "allow more slow motion with init.static_accel_allowance (now " +
+           fmtNum(standstill_.options().accel_allowance, 3) + " m/s^2) or a higher init.static_percentile; " +
+           "with a DVL in the data, add its plugin to the case for the DVL-aided alignment";
   }
   static std::string attitudeText(const dvio::InitialState& s) {
     const Eigen::Vector2d rp = di::rollPitchOf(s.q_ItoG.toRotationMatrix());
@@ -406,7 +450,11 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   Mode mode_ = Mode::Auto;
   double static_window_ = 2.0, dvl_window_ = 20.0;
   int min_dvl_ = 12;
-  double static_gyro_std_ = 0.005, static_accel_std_ = 0.02, static_dvl_speed_ = 0.1, static_dvl_accel_ = 0.05;
+  double static_dvl_speed_ = 0.1, static_dvl_accel_ = 0.05;
+  dvio::StandstillTest standstill_;
+  dvio::StandstillStats ss_;
+  di::MotionStats last_ms_;
+  long dvl_seen_ = 0;
   double gravity_tol_ = 0.02, rho_g_ = 1000.0 * 9.80733, static_velocity_sigma_ = 0.001;
   double gyro_noise_ = 8.0e-5;
   double dvl_max_speed_ = 5.0, gravity_ = 9.80733, dvl_td_ = 0.0, pressure_td_ = 0.0;

@@ -22,3 +22,6 @@ add_dependencies(test_core_loader dvio_testplugin_sensor dvio_testplugin_badabi 
                  dvio_testplugin_nothing dvio_testplugin_throwing)
 dvio_add_test(test_core_event_loop SOURCES test_event_loop.cpp LIBRARIES dvio_core)
 add_dependencies(test_core_event_loop dvio_testplugin_sensor dvio_testplugin_init)
+# Issue 13 items 2-3: meta.yaml calibration only for sensors with data; IMU noise from the data.
+dvio_add_test(test_core_sensor_setup SOURCES test_sensor_setup.cpp LIBRARIES dvio_core)
+add_dependencies(test_core_sensor_setup dvio_testplugin_sensor dvio_testplugin_init)

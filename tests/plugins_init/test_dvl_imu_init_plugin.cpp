@@ -3,6 +3,7 @@
 // initial state it returns (roll/pitch, gyro bias, GLOBAL velocity, pressure reference, covariance).
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <optional>
 
 #include "analytic_motion.hpp"
@@ -180,7 +181,7 @@ TEST(DvlImuInitPlugin, ForcedModes) {
     auto lp = configured(k, {{"mode", std::string("static")}});
     const Feed f = run(*lp.plugin, k, drivingVehicle(), 25.0, 3);
     EXPECT_FALSE(f.result);
-    EXPECT_TRUE(k.logger_.contains("waiting for a static window"));
+    EXPECT_TRUE(k.logger_.contains("mode static: cannot start until a window is static"));
   }
   {  // dvl_aided mode on a hovering start
     TestKernel k;
@@ -193,6 +194,60 @@ TEST(DvlImuInitPlugin, ForcedModes) {
     EXPECT_NEAR(f.result->t, 10.0, 0.3);
     EXPECT_LT(tiltErrorDeg(f.result->q_ItoG.toRotationMatrix(), m.R0), 0.1);
   }
+}
+
+/// IMU only (no DVL, no pressure), 100 Hz, with white noise and an optional two-tone vibration of
+/// amplitude `vib` (m/s^2; a tenth of it in rad/s on the gyro), until a state comes or t_end.
+Feed runImuOnly(dvio::Plugin& p, const AnalyticMotion& m, double t_end, unsigned seed, double vib = 0.0) {
+  NoiseGen noise(seed);
+  dvio::Initializer* init = p.asInitializer();
+  Feed f;
+  for (int i = 0; 0.01 * i <= t_end; ++i) {
+    const double t = 0.01 * i;
+    dvio::ImuSample s = m.imu(t);
+    s.w += noise.vec(8e-4);
+    s.a += noise.vec(4.2e-3);
+    const double v1 = std::sin(2 * 3.14159265358979 * 31.7 * t), v2 = std::sin(2 * 3.14159265358979 * 43.1 * t + 1);
+    s.a += vib * Vec3(v1, v2, 0.5 * (v1 + v2));
+    s.w += 0.1 * vib * Vec3(v2, v1, 0.5 * (v1 - v2));
+    init->addImu(s);
+    f.called_until = t;
+    if ((f.result = init->tryInitialize())) break;
+  }
+  return f;
+}
+
+TEST(DvlImuInitPlugin, AVibratingStillStartIsStatic) {
+  // 0.5 m/s^2 and 0.05 rad/s of vibration: 100 times the sample noise; the old absolute thresholds
+  // (0.02 m/s^2, 0.005 rad/s per-axis std) never passed it.
+  TestKernel k;
+  configureMeta(k);
+  auto lp = configured(k, {});
+  const AnalyticMotion m = hoveringVehicle();
+  const Feed f = runImuOnly(*lp.plugin, m, 10.0, 11, 0.5);
+  ASSERT_TRUE(f.result);
+  EXPECT_EQ(f.result->method, "static");
+  EXPECT_NEAR(f.result->t, 2.0, 0.011);
+  EXPECT_LT(tiltErrorDeg(f.result->q_ItoG.toRotationMatrix(), m.R0), 0.3);
+  EXPECT_TRUE(k.logger_.contains("vibration"));
+}
+
+TEST(DvlImuInitPlugin, WithoutADvlItNeverWaitsForOneAndSaysOnceWhy) {
+  TestKernel k;
+  configureMeta(k);
+  auto lp = configured(k, {});
+  // Manoeuvring (surge of 1.9 m/s^2 amplitude, period 2.5 s): no window is static.
+  AnalyticMotion m = drivingVehicle();
+  m.px = {0.3, 2.5, 0.0};
+  const Feed f = runImuOnly(*lp.plugin, m, 30.0, 12);
+  EXPECT_FALSE(f.result);
+  int said = 0;
+  for (const auto& l : k.logger_.lines) said += l.second.find("no DVL samples") != std::string::npos ? 1 : 0;
+  EXPECT_EQ(said, 1);
+  EXPECT_FALSE(k.logger_.contains("window for the DVL-aided alignment"));
+  EXPECT_TRUE(k.logger_.contains("init.static_accel_allowance"));  // what to set
+  lp.plugin->finish(k);
+  EXPECT_TRUE(k.logger_.contains("never initialized: no window was static and there is no DVL"));
 }
 
 TEST(DvlImuInitPlugin, RejectsBadParameters) {
@@ -214,6 +269,9 @@ TEST(DvlImuInitPlugin, RejectsBadParameters) {
   expectError({{"p_ID", std::vector<double>{1.0, 2.0}}}, "p_ID");
   expectError({{"R_DtoI", std::vector<double>{0.0, 0.0, 0.0, 0.0}}}, "R_DtoI");
   expectError({{"dvl_sigma", std::vector<double>{0.05, 0.0, 0.05}}}, "dvl_sigma");
+  expectError({{"static_block", 1.0}}, "static_block");  // 3 blocks must fit into the 2 s window
+  expectError({{"static_percentile", 1.0}}, "static_percentile");
+  expectError({{"static_accel_allowance", std::vector<double>{-0.1}}}, "static_accel_allowance");
 }
 
 }  // namespace

@@ -48,7 +48,7 @@ struct DatasetMeta {
   double gravity = 9.80733;       ///< m/s^2
   double atmosphere_pa = 101325.0;
   // Noise figures of the sensors (as simulated or from data sheets)
-  ImuNoise imu_noise;
+  ImuNoise imu_noise;  ///< in a run (Kernel::meta()): the figures the filter uses (config imu: wins)
   double dvl_velocity_sigma = 0.05;  ///< m/s per axis of the solved velocity
   double dvl_range_sigma = 0.02;     ///< m
   double pressure_sigma = 20.0;      ///< Pa
@@ -57,6 +57,10 @@ struct DatasetMeta {
   double time_offset_dvl = 0.0, time_offset_camera = 0.0, time_offset_pressure = 0.0;
   /// Free-form keys under `extra:` in meta.yaml, for third-party sensors.
   std::map<std::string, std::string> extra;
+  /// Keys the description set, as "section.key" -> where ("meta.yaml:LINE", or the source's name):
+  /// a key not listed took its default.  Lets the run say where a figure came from and ask for a
+  /// sensor's calibration only when its data are present (docs/dataset.md §2).
+  std::map<std::string, std::string> given;
 };
 
 struct Dataset {

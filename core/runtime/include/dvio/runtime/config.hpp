@@ -105,7 +105,7 @@ struct RunConfig {
   std::vector<std::string> plugin_path;  ///< absolute
   ImuNoise imu;
   ImuLimits imu_limits;
-  std::map<std::string, bool> imu_given;  ///< which imu keys the config set (others from meta.yaml)
+  std::map<std::string, std::string> imu_given;  ///< imu keys the config set -> where (others from meta.yaml)
   PluginInstanceConfig init;  ///< the initializer (type empty: none)
   FilterOptions filter;
   std::vector<PluginInstanceConfig> plugins;

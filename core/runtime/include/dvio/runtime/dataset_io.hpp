@@ -19,6 +19,11 @@ void writeMeta(const std::string& path, const DatasetMeta& meta);
 /// Reads every standard file present in `dir` (imu.csv is required) plus the files of
 /// `extra_readers` (plugin-defined measurement types).
 Dataset readDatasetDirectory(const std::string& dir, const std::vector<MeasurementReader>& extra_readers = {});
+/// The calibration of every sensor whose data are present must have been given in the description
+/// (DatasetMeta::given): extrinsics of the DVL (dvl, dvl_beams), of the pressure sensor (pressure:
+/// imu_T_dvl and dvl_T_pressure) and of the camera with its intrinsics (camera, features).  A
+/// missing one is an InputError naming `meta_file` (and its line when the section exists).
+void requireCalibration(const Dataset& ds, const std::string& meta_file);
 
 /// Writes meta.yaml and the CSV files of `ds` (camera images are the writer's business: camera.csv
 /// lists CameraFrame::path as given).  Streams of types the format does not define are not written;

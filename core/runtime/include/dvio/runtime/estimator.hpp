@@ -55,6 +55,8 @@ struct RunSummary {
   std::map<std::string, double> report;        ///< "<who>.<key>" -> value
   std::map<std::string, StreamStats> streams;  ///< "<instance>/<type>"
   std::map<std::string, UpdateStats> updates;
+  /// How the run was set up: each IMU noise figure and where it came from, the initializer's streams.
+  std::vector<std::string> setup;
 };
 
 class Estimator final : public Kernel {
@@ -111,6 +113,9 @@ class Estimator final : public Kernel {
 
   void configurePlugins();
   void bindSubscriptions();
+  ImuNoise resolveImuNoise();
+  bool caseUses(const std::string& type) const;
+  std::string initializerStreams(const RunSummary& sum) const;
   bool initialize(RunSummary& sum);
   void record(RunSummary& sum);
 
@@ -133,6 +138,7 @@ class Estimator final : public Kernel {
   std::map<std::string, double> report_;
   std::function<void(const StampedPose&, const PoseCovariance&)> pose_sink_;
   ImuGuardStats imu_guard_;
+  std::vector<std::string> setup_;
   InitialState init_state_;
   bool initialized_ = false;
   bool configuring_ = false;
