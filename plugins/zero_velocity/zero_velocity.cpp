@@ -19,7 +19,6 @@
 #include <cmath>
 #include <deque>
 #include <map>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -37,14 +36,6 @@ namespace {
 using dvio::Mat3;
 using dvio::Vec3;
 namespace zv = dvio::zupt;
-
-std::string fmtNum(double v, int prec = 3) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
 
 class ZeroVelocityPlugin final : public dvio::Plugin {
  public:
@@ -84,7 +75,8 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     dvio::StandstillOptions so;
     so.block = p.positive("block");
     if (!(3.0 * so.block <= window_))
-      throw p.invalid("block", "must fit 3 times into window (" + fmtNum(window_, 2) + " s), got " + fmtNum(so.block, 3));
+      throw p.invalid("block", "must fit 3 times into window (" + dvio::Params::show(window_) + " s), got " +
+                                   dvio::Params::show(so.block));
     so.percentile = p.fraction("percentile");
     so.accel_allowance = p.nonNegative("accel_allowance");
     so.force_sigma = p.positive("force_sigma");
