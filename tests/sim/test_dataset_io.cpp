@@ -348,8 +348,11 @@ TEST(DatasetIo, MalformedMetaNamesFileLineAndKey) {
     simtest::expectInputError([&] { readMeta(f); }, {"meta.yaml:3:", "'extrinsics.imu_T_dvl.q'", "unit quaternion"});
   }
   {
+    // Extrinsics are required only for sensors with data (tests/core/test_sensor_setup.cpp).
     const std::string f = meta("missing", "rates: {imu: 100}\n");
-    simtest::expectInputError([&] { readMeta(f); }, {"meta.yaml", "required key 'extrinsics'"});
+    EXPECT_NO_THROW(readMeta(f));
+    const std::string g = meta("no_rates", "extrinsics: {}\n");
+    simtest::expectInputError([&] { readMeta(g); }, {"meta.yaml", "required key 'rates'"});
   }
   {
     const std::string f = meta("p_len", "rates: {imu: 100}\nextrinsics:\n  imu_T_dvl: {p: [0, 0], q: [0, 0, 0, 1]}\n");
