@@ -114,8 +114,9 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.range("static_window", 0.1, 60.0);
     s.range("dvl_window", 1.0, 600.0);
     s.range("min_dvl_samples", 4.0, 1e5);
-    s.range("static_gyro_std", 1e-6, 1.0);
-    s.range("static_accel_std", 1e-5, 10.0);
+    s.range("static_block", 0.01, 20.0);
+    s.range("static_percentile", 0.5, 0.999999);
+    s.range("static_accel_allowance", 0.0, 10.0);
     s.range("static_dvl_speed", 0.0001, 5.0);
     s.range("static_dvl_accel", 0.0001, 10.0);
     s.range("static_velocity_sigma", 1e-6, 1.0);

@@ -64,6 +64,20 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     s.add("max_corners", 150, "", "images: corners tracked for the disparity (own KLT, not the visual plugin's)");
     s.add("min_corner_distance", 12.0, "px", "images: minimum distance between corners");
     s.add("time_offset", 0.0, "s", "camera t_d (t_IMU = t_C + t_d) for camera/features; when not given, meta.yaml");
+    // Physically sensible ranges (issue 17); values outside are file:line errors.
+    s.range("window", 0.05, 60.0);
+    s.range("block", 0.01, 20.0);
+    s.range("percentile", 0.5, 0.999999);
+    s.range("accel_allowance", 0.0, 10.0);
+    s.range("force_sigma", 1e-5, 10.0);
+    s.range("sigma_v", 1e-5, 1.0);
+    s.range("max_disparity", 0.0, 100.0);
+    s.range("pixel_sigma", 0.0, 100.0);
+    s.range("min_features", 3.0, 10000.0);
+    s.range("disparity_baseline", 0.01, 10.0);
+    s.range("max_corners", 3.0, 10000.0);
+    s.range("min_corner_distance", 1.0, 500.0);
+    s.range("time_offset", -60.0, 60.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
