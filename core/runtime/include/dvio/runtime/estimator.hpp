@@ -57,6 +57,8 @@ struct RunSummary {
   std::map<std::string, double> report;        ///< "<who>.<key>" -> value
   std::map<std::string, StreamStats> streams;  ///< "<instance>/<type>"
   std::map<std::string, UpdateStats> updates;
+  /// How the run was set up: each IMU noise figure and where it came from, the initializer's streams.
+  std::vector<std::string> setup;
 };
 
 class Estimator final : public Kernel {
@@ -87,7 +89,7 @@ class Estimator final : public Kernel {
 
   // ---- Kernel
   const State& state() const override { return filter_->state(); }
-  const DatasetMeta& meta() const override { return source_->meta(); }
+  const DatasetMeta& meta() const override { return meta_; }
   const InitialState* initialState() const override { return initialized_ ? &init_state_ : nullptr; }
   double gravity() const override { return gravity_; }
   Logger& logger() override { return log_; }
@@ -144,6 +146,9 @@ class Estimator final : public Kernel {
   void configurePlugins();
   void bindSubscriptions();
   StreamReaderPtr openSubscribedStream(const std::string& type);
+  ImuNoise resolveImuNoise();
+  bool caseUses(const std::string& type) const;
+  std::string initializerStreams(const RunSummary& sum) const;
   bool initialize(RunSummary& sum);
   void record(RunSummary& sum);
 
@@ -155,6 +160,7 @@ class Estimator final : public Kernel {
   std::vector<std::shared_ptr<Plugin>> plugins_;
   std::shared_ptr<Plugin> init_plugin_;
   SourcePtr source_;
+  DatasetMeta meta_;  ///< the source's, with the run's IMU noise figures (resolveImuNoise)
   std::unique_ptr<ImuBuffer> imu_;
   std::vector<Params> params_;
   Params init_params_;
@@ -167,6 +173,7 @@ class Estimator final : public Kernel {
   std::map<std::string, double> report_;
   std::function<void(const StampedPose&, const PoseCovariance&)> pose_sink_;
   ImuGuardStats imu_guard_;
+  std::vector<std::string> setup_;
   InitialState init_state_;
   bool initialized_ = false;
   bool configuring_ = false;
