@@ -355,7 +355,7 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
   bool imu_update_ = true, was_still_ = false;
   dvio::StandstillTest standstill_;
   Mat3 R_CtoI_ = Mat3::Identity();
-  dvio::PinholeRadtan camera_;
+  dvio::CameraModel camera_;
   std::map<int, double> chi2_;
   // IMU window
   std::vector<dvio::ImuSample> window_buf_;

@@ -35,21 +35,28 @@ std::vector<Vec3> gridRays(const CameraModel& cam) {
 
 /// Longest-gap tracker: the first stretch of `false` samples longer than max_gap.
 struct GapTracker {
+  explicit GapTracker(double max_gap) : max_gap(max_gap) {}
   double max_gap;
-  std::optional<double> start;  ///< start of the current gap
-  std::optional<double> found;  ///< start of the first gap longer than max_gap
+  bool in_gap = false;        ///< a gap is open
+  double start = 0.0;         ///< start of the current gap (when in_gap)
+  bool has_found = false;     ///< a gap longer than max_gap was seen
+  double found = 0.0;         ///< start of the first such gap (when has_found)
   double found_length = 0.0;
   /// Samples in time order; `last` closes a gap still open at the end.
   void sample(double t, bool ok, bool last) {
-    if (found) return;
-    if (!ok && !start) start = t;
-    if (start && (ok || last)) {
-      const double len = t - *start;
+    if (has_found) return;
+    if (!ok && !in_gap) {
+      in_gap = true;
+      start = t;
+    }
+    if (in_gap && (ok || last)) {
+      const double len = t - start;
       if (len > max_gap) {
-        found = *start;
+        has_found = true;
+        found = start;
         found_length = len;
       }
-      start.reset();
+      in_gap = false;
     }
   }
 };
@@ -111,13 +118,13 @@ std::vector<TrajectoryProblem> checkTrajectory(const Simulator& s, const Traject
         }
       }
       gap.sample(t, sees, t >= te);
-      if (gap.found || t >= te) break;
+      if (gap.has_found || t >= te) break;
     }
-    if (gap.found)
-      out.push_back({*gap.found, fmt::format("from {} the camera sees no ice within its max_range of {} m for "
+    if (gap.has_found)
+      out.push_back({gap.found, fmt::format("from {} the camera sees no ice within its max_range of {} m for "
                                              "{:.1f} s (more than {} s): the path leaves the water or the optical axis "
                                              "(+z of imu_T_cam) does not point up at the ice (docs/dataset.md §4.2).",
-                                             when(traj, *gap.found), max_range, gap.found_length,
+                                             when(traj, gap.found), max_range, gap.found_length,
                                              o.max_blind_time)});
   }
 
@@ -131,14 +138,14 @@ std::vector<TrajectoryProblem> checkTrajectory(const Simulator& s, const Traject
       const double t = std::min(static_cast<double>(k) * dt, te);
       const bool lock = dvl.measure(traj.state(t), rng).valid;
       gap.sample(t, lock, t >= te);
-      if (gap.found || t >= te) break;
+      if (gap.has_found || t >= te) break;
     }
-    if (gap.found)
-      out.push_back({*gap.found, fmt::format("from {} the DVL gets no return from the ice (fewer than 3 of 4 beams "
+    if (gap.has_found)
+      out.push_back({gap.found, fmt::format("from {} the DVL gets no return from the ice (fewer than 3 of 4 beams "
                                              "within [{}, {}] m) for {:.1f} s (more than {} s): the path leaves the "
                                              "water or the boresight (+z of imu_T_dvl) does not point up at the ice "
                                              "(docs/dataset.md §4.2).",
-                                             when(traj, *gap.found), p.dvl.min_range, p.dvl.max_range, gap.found_length,
+                                             when(traj, gap.found), p.dvl.min_range, p.dvl.max_range, gap.found_length,
                                              o.max_blind_time)});
   }
   std::sort(out.begin(), out.end(), [](const TrajectoryProblem& a, const TrajectoryProblem& b) { return a.t < b.t; });
