@@ -149,14 +149,19 @@ int child(const std::string& config, const std::string& data, int cores, const s
   const RunSummary s = est.run();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const double cpu = processCpuSeconds() - cpu0;
-  const Dataset& ds = est.dataset();
+  const Source& src = est.source();
+  const std::optional<StreamInfo> imu_span = src.info(kImuStream);
   // A run that stopped early covers the data up to its stop.
-  const double data_s = (s.ok ? ds.imu.back().t : s.fail_time) - ds.imu.front().t;
+  const bool spanned = imu_span && std::isfinite(imu_span->first) && std::isfinite(imu_span->last);
+  const double t_first = spanned ? imu_span->first : (s.trajectory.empty() ? 0.0 : s.trajectory.front().t);
+  const double t_last = spanned ? imu_span->last : (s.trajectory.empty() ? 0.0 : s.trajectory.back().t);
+  const double data_s = (s.ok ? t_last : s.fail_time) - t_first;
   std::cout << fmt::format("ok {}\nwall_s {:.6f}\ncpu_s {:.6f}\ndata_s {:.6f}\n", s.ok ? 1 : 0, wall, cpu, data_s);
   if (!s.ok) std::cout << fmt::format("failure {:.2f} s: {}\n", s.fail_time, s.failure);
   for (const auto& [k, v] : s.report) std::cout << fmt::format("{} {:.9g}\n", k, v);
-  if (!ds.groundtruth.empty() && s.trajectory.size() > 2) {
-    const eval::EvalResult r = eval::evaluate(ds.groundtruth, s.trajectory);
+  const std::vector<StampedPose> gt = src.groundtruth();
+  if (!gt.empty() && s.trajectory.size() > 2) {
+    const eval::EvalResult r = eval::evaluate(gt, s.trajectory);
     std::cout << fmt::format("xy_rmse {:.6f}\nplanar_rmse {:.6f}\n", r.xy_paper, r.rmse_planar);
   }
   return 0;

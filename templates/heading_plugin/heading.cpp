@@ -24,12 +24,6 @@ class HeadingPlugin final : public dvio::Plugin {
   dvio::PluginInfo info() const override {
     return {"heading", "1.0.0", "AHRS/compass yaw update from heading.csv (t, yaw in rad); the SDK template",
             {dvio::Role::SensorUpdate}};
-    // Physically sensible ranges (issue 17); values outside are file:line errors.
-    s.range("sigma", 1e-6, 3.2);
-    s.range("yaw_offset", -6.3, 6.3);
-    s.range("time_offset", -60.0, 60.0);
-    s.range("chi2_percentile", -1.0, 0.999999999);
-    s.range("chi2_multiplier", -1.0, 1000.0);
   }
 
   void declare(dvio::ParamSchema& s) const override {
@@ -40,6 +34,12 @@ class HeadingPlugin final : public dvio::Plugin {
     s.add("chi2_percentile", -1.0, "", "gate percentile in (0, 1), e.g. 0.95; negative: filter.chi2_percentile");
     s.add("chi2_multiplier", -1.0, "", "gate threshold = multiplier * quantile; negative: filter.chi2_multiplier");
     s.add("required", true, "heading.csv must be in the dataset folder (false: an empty stream when it is not)");
+    // Physically sensible ranges (issue 17); values outside are file:line errors.
+    s.range("sigma", 1e-6, 3.2);
+    s.range("yaw_offset", -6.3, 6.3);
+    s.range("time_offset", -60.0, 60.0);
+    s.range("chi2_percentile", -1.0, 0.999999999);
+    s.range("chi2_multiplier", -1.0, 1000.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
