@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <new>
 #include <optional>
 #include <set>
 
@@ -17,6 +18,30 @@
 namespace fs = std::filesystem;
 
 namespace dvio {
+
+namespace {
+/// An exception thrown inside a plugin has its vtable and destructor in the plugin's library.  If
+/// it escapes the estimator, the libraries are unloaded while the stack unwinds, and the caller's
+/// handler ends in a call into unmapped code.  So every entry point that runs plugin code re-throws
+/// a copy made here, while the libraries are still loaded.
+[[noreturn]] void rethrowFromHost() {
+  try {
+    throw;
+  } catch (const RunError& e) {
+    throw RunError(e.time, std::string(e.reason));
+  } catch (const UsageError& e) {
+    throw UsageError(std::string(e.what()));
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()));
+  } catch (const Error& e) {
+    throw Error(std::string(e.what()));
+  } catch (const std::bad_alloc&) {
+    throw std::bad_alloc();
+  } catch (const std::exception& e) {
+    throw Error(std::string(e.what()));
+  }
+}
+}  // namespace
 
 // ------------------------------------------------------------------ logging
 LogLevel parseLogLevel(const std::string& s) {
@@ -39,6 +64,14 @@ void StderrLogger::log(LogLevel level, const std::string& who, const std::string
 
 // ------------------------------------------------------------------ construction
 Estimator::Estimator(const RunConfig& cfg, Logger& log) : cfg_(cfg), log_(log), loader_(cfg.plugin_path) {
+  try {
+    construct();
+  } catch (...) {
+    rethrowFromHost();
+  }
+}
+
+void Estimator::construct() {
   std::set<std::string> names;
   // A plugin that cannot be loaded is named where the config asks for it.
   auto create = [&](const std::string& type, const ConfigNode& where) {
@@ -100,13 +133,25 @@ constexpr double kImuHistory = 60.0;
 }  // namespace
 
 void Estimator::open(const std::string& uri_or_dir) {
-  const std::string src = uri_or_dir.empty() ? cfg_.dataset : uri_or_dir;
-  SourceOptions so;
-  so.topics = cfg_.topics.isNull() ? nullptr : &cfg_.topics;
-  open(openSource(src, so));
+  try {
+    const std::string src = uri_or_dir.empty() ? cfg_.dataset : uri_or_dir;
+    SourceOptions so;
+    so.topics = cfg_.topics.isNull() ? nullptr : &cfg_.topics;
+    open(openSource(src, so));
+  } catch (...) {
+    rethrowFromHost();
+  }
 }
 
 void Estimator::open(Dataset ds) {
+  try {
+    openDataset(std::move(ds));
+  } catch (...) {
+    rethrowFromHost();
+  }
+}
+
+void Estimator::openDataset(Dataset ds) {
   if (ds.imu.size() < 2) throw InputError(fmt::format("{}: the dataset has no IMU samples (imu.csv).", ds.source));
   // Before the run (docs/reliability.md): one clock for every stream, and plausible IMU data.
   // These checks look at the whole recording, so for now every source is read into memory first
@@ -120,7 +165,13 @@ void Estimator::open(Dataset ds) {
   openChecked(memorySource(std::make_shared<const Dataset>(std::move(ds))));
 }
 
-void Estimator::open(SourcePtr source) { open(readAll(*source)); }
+void Estimator::open(SourcePtr source) {
+  try {
+    openDataset(readAll(*source));
+  } catch (...) {
+    rethrowFromHost();
+  }
+}
 
 void Estimator::openChecked(SourcePtr source) {
   subs_.clear();
@@ -226,7 +277,9 @@ void Estimator::subscribe(Plugin& who, const std::string& type) {
 }
 
 void Estimator::registerReader(const MeasurementReader& reader) {
-  if (!reader.read) throw Error(fmt::format("reader for '{}' has no read function", reader.type));
+  // A reader streams (open) or reads the whole file (read); openPluginStream prefers open.
+  if (!reader.open && !reader.read)
+    throw Error(fmt::format("reader for '{}' has neither an open nor a read function", reader.type));
   for (const auto& r : readers_)
     if (r.type == reader.type) return;  // two instances of one plugin share the reader
   readers_.push_back(reader);

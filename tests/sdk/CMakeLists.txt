@@ -21,7 +21,8 @@ foreach(name test_sdk_setup test_sdk_install)
     DVIO_CXX_COMPILER="${CMAKE_CXX_COMPILER}"
     DVIO_CXX_LAUNCHER="${CMAKE_CXX_COMPILER_LAUNCHER}"
     DVIO_INSTALL_LIBDIR="${CMAKE_INSTALL_LIBDIR}"
-    DVIO_PROJECT_VERSION="${PROJECT_VERSION}")
+    DVIO_PROJECT_VERSION="${PROJECT_VERSION}"
+    DVIO_SOVERSION="${PROJECT_VERSION_MAJOR}")
 endforeach()
 # `cmake --install` copies every installable target: they must all be built first.
 if(TARGET dvio)

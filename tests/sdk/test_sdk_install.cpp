@@ -97,7 +97,8 @@ TEST(SdkInstalledLayout, HoldsBinaryLibrarySdkHeadersPluginsConfigsAndPackage) {
   const fs::path lib = w.prefix / DVIO_INSTALL_LIBDIR;
   EXPECT_TRUE(fs::is_regular_file(w.dvio()));
   EXPECT_TRUE(fs::exists(lib / "libdvio_core.so"));
-  EXPECT_TRUE(fs::exists(lib / "libdvio_core.so.0"));
+  // The soname carries the major version (core/CMakeLists.txt SOVERSION).
+  EXPECT_TRUE(fs::exists(lib / ("libdvio_core.so." DVIO_SOVERSION)));
   EXPECT_TRUE(fs::is_regular_file(lib / ("libdvio_core.so." DVIO_PROJECT_VERSION)));
   for (const char* f : {"dvioConfig.cmake", "dvioConfigVersion.cmake", "dvioTargets.cmake", "DvioPlugin.cmake"})
     EXPECT_TRUE(fs::is_regular_file(lib / "cmake" / "dvio" / f)) << f;
@@ -133,8 +134,8 @@ TEST(SdkInstalledLayout, BinaryFindsTheInstalledLibraryThroughItsRunpath) {
   const Result ldd = run({"ldd", w.dvio().string()}, "ldd");
   ASSERT_EQ(ldd.status, 0) << ldd.describe();
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(ldd.out, m, std::regex("libdvio_core\\.so\\.0 => (\\S+)"))) << ldd.describe();
-  EXPECT_TRUE(fs::equivalent(fs::path(m[1].str()), w.prefix / DVIO_INSTALL_LIBDIR / "libdvio_core.so.0")) << ldd.out;
+  ASSERT_TRUE(std::regex_search(ldd.out, m, std::regex("libdvio_core\\.so\\." DVIO_SOVERSION " => (\\S+)"))) << ldd.describe();
+  EXPECT_TRUE(fs::equivalent(fs::path(m[1].str()), w.prefix / DVIO_INSTALL_LIBDIR / ("libdvio_core.so." DVIO_SOVERSION))) << ldd.out;
 }
 
 // ---------------------------------------------------------------------------------- the package
@@ -230,7 +231,7 @@ TEST(SdkPlugins, ListsTheThirdPartyPluginWithRoleVersionAndParameters) {
   EXPECT_NE(d.out.find("heading 1.0.0"), std::string::npos) << d.out;
   EXPECT_NE(d.out.find("roles: sensor-update"), std::string::npos) << d.out;
   EXPECT_NE(d.out.find("library: " + (consumer / "dvio_heading.so").string()), std::string::npos) << d.out;
-  EXPECT_TRUE(std::regex_search(d.out, std::regex("\\n\\s+sigma\\s+double\\s+0\\.01\\s+rad\\s+yaw noise"))) << d.out;
+  EXPECT_TRUE(std::regex_search(d.out, std::regex("\\n\\s+sigma\\s+double\\s+0\\.01\\s+rad\\s+\\[1e-06, 3\\.2\\]\\s+yaw noise"))) << d.out;
   for (const char* key : {"yaw_offset", "time_offset", "gate", "chi2_percentile", "chi2_multiplier", "required"})
     EXPECT_TRUE(std::regex_search(d.out, std::regex(std::string("\\n\\s+") + key + "\\s"))) << key << "\n" << d.out;
 }

@@ -104,6 +104,8 @@ class Estimator final : public Kernel {
   void report(const std::string& who, const std::string& key, double value) override;
 
  private:
+  void construct();              ///< the constructor's body (plugin loading), see rethrowFromHost
+  void openDataset(Dataset ds);  ///< open(Dataset)'s body
   /// One plugin's view of one stream: its own reader and a bounded look-ahead (the first
   /// measurements, for the gap threshold; later one at a time).
   struct Subscription {
