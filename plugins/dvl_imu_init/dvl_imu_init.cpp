@@ -198,6 +198,9 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     if (al.size() == 1) p.positiveList("static_accel_allowance");
     so.accel_allowance = al.empty() ? sig_rp_ * k.gravity() : al[0];
     so.force_sigma = sig_ba_;
+    // The static alignment takes the window's mean rate as the gyro bias: a rate that changes by
+    // more than the bias prior admits is motion (a roll or pitch starting, a turn slowing down).
+    so.rate_allowance = sig_bg_;
     so.gravity = k.gravity();
     so.gyro_noise = meta.imu_noise.gyro_noise;
     so.accel_noise = meta.imu_noise.accel_noise;
@@ -421,7 +424,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   }
 
   std::string motionText(const di::MotionStats& ms) const {
-    return "block scatter " + fmtNum(ss_.accel_ratio, 2) + " of " + fmtNum(ss_.threshold, 2) + ", |f| " +
+    return "block scatter " + fmtNum(ss_.accel_ratio, 2) + " (accel), " + fmtNum(ss_.gyro_ratio, 2) + " (gyro) of " +
+           fmtNum(ss_.threshold, 2) + ", |f| " +
            fmtNum(ss_.force_norm, 3) + " m/s^2 vs g " + fmtNum(gravity_, 3) + " +- " + fmtNum(ss_.force_tolerance, 3) +
            ", vibration " + fmtNum(ss_.accel_vibration, 3) + " m/s^2 " + fmtNum(ss_.gyro_vibration, 4) +
            " rad/s rms, DVL " +

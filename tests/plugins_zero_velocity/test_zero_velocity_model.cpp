@@ -232,7 +232,8 @@ TEST(Standstill, EurocFixtureStillOnTheFloorMovingInFlight) {
   // 3.5 s is still, despite rotor vibration of up to 0.8 m/s².
   for (double from = 0.0; from <= 1.5 + 1e-9; from += 0.25) {
     const dvio::StandstillStats st = verdict(from, 2.0);
-    EXPECT_TRUE(st.still(ds.meta.gravity)) << "window at " << from << " s: ratio " << st.accel_ratio << " of "
+    EXPECT_TRUE(st.still(ds.meta.gravity)) << "window at " << from << " s: ratio " << st.accel_ratio << ", gyro "
+                                           << st.gyro_ratio << " of "
                                            << st.threshold << ", |f| " << st.force_norm;
   }
   // In flight (ground truth: moving from 5.5 s on) most 2 s windows are moving; the MAV's slow
@@ -241,6 +242,40 @@ TEST(Standstill, EurocFixtureStillOnTheFloorMovingInFlight) {
   for (double from = 10.0; from < 140.0; from += 2.0, ++n) moving += verdict(from, 2.0).still(ds.meta.gravity) ? 0 : 1;
   std::cout << "EuRoC flight: " << moving << " of " << n << " 2 s windows moving\n";
   EXPECT_GE(static_cast<double>(moving) / n, 0.75) << moving << " of " << n;
+
+  // The initializer also tests the gyro's block means (rate allowance = its gyro-bias prior,
+  // 5e-4 rad/s): the window it starts from (0-2 s) is still.  (Later floor windows are marginal,
+  // ratio up to 4.2 of 3.3: the rotors' vibration, aliased by the 200 Hz sampling, does not average
+  // down as white noise over a block.)
+  dvio::StandstillOptions oi = o;
+  oi.rate_allowance = 5e-4;
+  dvio::StandstillTest init_test(oi);
+  {
+    std::size_t b = 0;
+    while (b < ds.imu.size() && ds.imu[b].t < t0 + 2.0) ++b;
+    const dvio::StandstillStats st = init_test(ds.imu.data(), b);
+    EXPECT_TRUE(st.still(ds.meta.gravity)) << "gyro ratio " << st.gyro_ratio << " of " << st.threshold;
+    EXPECT_GT(st.gyro_ratio, 0.0);
+  }
+}
+
+TEST(Standstill, ARateThatChangesIsMovingForTheInitializerButNotForZeroVelocity) {
+  // A 3 deg roll wobble (period 2 s): the gyro-compensated specific force stays put, the rate swings
+  // by 0.16 rad/s.  A vehicle rocking in place has no velocity (zero-velocity updates apply), but
+  // the static alignment, which takes the window's mean rate as the gyro bias, must not start
+  // from it (DvlE2E: the calibration manoeuvre's start took 0.005 rad/s of roll rate as bias).
+  ImuSim m;
+  m.wobble = 3.0 * kPi / 180.0;
+  dvio::StandstillOptions zv = optionsFor(m), init = optionsFor(m);
+  init.rate_allowance = 5e-4;
+  EXPECT_GE(stillFraction(m, 100, zv), 0.97);
+  EXPECT_LE(stillFraction(m, 100, init), 0.02);
+  // A still IMU (with a large bias) passes both.
+  ImuSim still;
+  still.bg = Vec3(-0.002, 0.02, 0.08);
+  dvio::StandstillOptions init_still = optionsFor(still);
+  init_still.rate_allowance = 5e-4;
+  EXPECT_GE(stillFraction(still, 200, init_still), 0.97);
 }
 
 }  // namespace

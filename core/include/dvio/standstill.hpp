@@ -21,6 +21,11 @@
 //   ratio = S² / pred  ~  χ²(M − 1) / (M − 1) for a still IMU; "still" needs every axis below the
 //           `percentile` quantile of that distribution.
 //
+// The gyro's block means get the same test (S_w² against σ_g²/τ + its vibration excess / n + r²,
+// r the rate allowance): a still vehicle's rate is its constant bias, so a rate that changes from
+// block to block is motion, however well the compensation above carries the tilt it causes.  (The
+// static alignment takes the mean rate as the gyro bias, so r is what its prior admits.)
+//
 // and the mean specific force must have the magnitude of gravity,
 //
 //   | |m̄| − g |  ≤  k sqrt(σ_f² + σ_m²),   σ_m² = max_axis pred / M (the noise of m̄),
@@ -35,6 +40,7 @@
 #include <boost/math/distributions/chi_squared.hpp>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 
 #include "dvio/math.hpp"
 #include "dvio/measurement.hpp"
@@ -45,6 +51,10 @@ struct StandstillOptions {
   double block = 0.2;             ///< s, block length τ: longer than vibration periods, shorter than motions
   double percentile = 0.999;      ///< per axis: quantile of χ²(M−1)/(M−1) the scatter ratio must stay below
   double accel_allowance = 0.05;  ///< m/s², a: low-frequency specific-force change that does not matter
+  /// rad/s, r: low-frequency rate change that does not matter; infinite (the default): rates are
+  /// not tested, for a vehicle that rocks in place has no velocity (the zero-velocity updater); the
+  /// static alignment sets its gyro-bias prior.
+  double rate_allowance = std::numeric_limits<double>::infinity();
   double force_sigma = 0.02;      ///< m/s², σ_f: accelerometer bias/scale allowance on |m̄| − g
   double force_k = 3.0;           ///< k of the magnitude test
   double gravity = 9.80733;       ///< m/s²
@@ -57,13 +67,14 @@ struct StandstillStats {
   int blocks = 0;                 ///< M
   double threshold = 0.0;         ///< χ²_q(M−1)/(M−1)
   double accel_ratio = 0.0;       ///< max over axes of S²/pred (compensated specific force)
+  double gyro_ratio = 0.0;        ///< max over axes of S_w²/pred_w (angular rate)
   double force_norm = 0.0;        ///< |m̄|
   double force_tolerance = 0.0;   ///< k sqrt(σ_f² + σ_m²)
   Vec3 mean_rate = Vec3::Zero();  ///< mean gyro rate over the window
   double rate_sigma = 0.0;        ///< predicted sigma of that mean (noise + vibration), largest axis
   double accel_vibration = 0.0;   ///< m/s² rms inside the blocks beyond the noise figure, largest axis
   double gyro_vibration = 0.0;    ///< rad/s rms, same
-  bool scatterOk() const { return ok && accel_ratio <= threshold; }
+  bool scatterOk() const { return ok && accel_ratio <= threshold && gyro_ratio <= threshold; }
   bool forceOk(double gravity) const { return ok && std::abs(force_norm - gravity) <= force_tolerance; }
   bool still(double gravity) const { return scatterOk() && forceOk(gravity); }
 };
@@ -100,6 +111,7 @@ inline StandstillStats standstillStats(const ImuSample* imu, std::size_t n, cons
   constexpr int kMaxBlocks = 256;
   const int Mu = std::min(M, kMaxBlocks);
   Vec3 c[kMaxBlocks];
+  Vec3 cw[kMaxBlocks];  // block mean rates
   Mat3 R = Mat3::Identity();  // rotation of the block start into the first block's frame
   for (int j = 0; j < Mu; ++j) {
     const std::size_t b0 = first + static_cast<std::size_t>(j) * nb;
@@ -118,19 +130,28 @@ inline StandstillStats standstillStats(const ImuSample* imu, std::size_t n, cons
     const Vec3 dtheta = (mw - mw_all) * tau;
     const Mat3 R_mid = R * expSO3(0.5 * dtheta);
     c[j] = R_mid * ma;
+    cw[j] = mw;
     sum_c += c[j];
     R = R * expSO3(dtheta);
   }
   const double Md = static_cast<double>(Mu);
   const Vec3 mean_c = sum_c / Md;
   Vec3 scatter = Vec3::Zero();
-  for (int j = 0; j < Mu; ++j) scatter += (c[j] - mean_c).cwiseAbs2();
+  Vec3 mean_w = Vec3::Zero();
+  for (int j = 0; j < Mu; ++j) mean_w += cw[j];
+  mean_w /= Md;
+  Vec3 scatter_w = Vec3::Zero();
+  for (int j = 0; j < Mu; ++j) {
+    scatter += (c[j] - mean_c).cwiseAbs2();
+    scatter_w += (cw[j] - mean_w).cwiseAbs2();
+  }
   scatter /= (Md - 1.0);
+  scatter_w /= (Md - 1.0);
   within_a /= Md * (nbd - 1.0);
   within_w /= Md * (nbd - 1.0);
   const double tau_b = nbd / fs;
   const double va = o.accel_noise * o.accel_noise, vg = o.gyro_noise * o.gyro_noise;
-  double ratio = 0.0, pred_max = 0.0, vib_a = 0.0, vib_g = 0.0, pred_w_max = 0.0;
+  double ratio = 0.0, ratio_w = 0.0, pred_max = 0.0, vib_a = 0.0, vib_g = 0.0, pred_w_max = 0.0;
   for (int k = 0; k < 3; ++k) {
     const double excess_a = std::max(within_a(k) - va * fs, 0.0);
     const double excess_w = std::max(within_w(k) - vg * fs, 0.0);
@@ -140,13 +161,18 @@ inline StandstillStats standstillStats(const ImuSample* imu, std::size_t n, cons
     const double r = pred > 0.0 ? scatter(k) / pred : (scatter(k) > 0.0 ? 1e300 : 0.0);
     ratio = std::max(ratio, r);
     pred_max = std::max(pred_max, noise_pred);
-    pred_w_max = std::max(pred_w_max, vg / tau_b + excess_w / nbd);
+    const double noise_pred_w = vg / tau_b + excess_w / nbd;
+    const double pred_w = noise_pred_w + o.rate_allowance * o.rate_allowance;
+    if (std::isfinite(pred_w))
+      ratio_w = std::max(ratio_w, pred_w > 0.0 ? scatter_w(k) / pred_w : (scatter_w(k) > 0.0 ? 1e300 : 0.0));
+    pred_w_max = std::max(pred_w_max, noise_pred_w);
     vib_a = std::max(vib_a, std::sqrt(excess_a));
     vib_g = std::max(vib_g, std::sqrt(excess_w));
   }
   st.ok = true;
   st.blocks = Mu;
   st.accel_ratio = ratio;
+  st.gyro_ratio = ratio_w;
   st.force_norm = mean_c.norm();
   st.force_tolerance = o.force_k * std::sqrt(o.force_sigma * o.force_sigma + pred_max / Md);
   st.mean_rate = mw_all;
