@@ -106,6 +106,8 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
         if (traj_file.isOpen()) traj_file.line(tumLine(p));
         if (cov_file.isOpen()) cov_file.line(cl);
       });
+      // Without an evaluation nothing needs the poses after the run: they stream to the files.
+      est.setKeepTrajectory(!o->no_eval);
       est.open(o->data);
       source = est.source().uri();
       const bool show = !g.quiet && isatty(STDOUT_FILENO);

@@ -59,7 +59,7 @@ std::string formatRunReport(const std::string& config, const std::string& source
   const double span = sum.end_time - sum.init_time;
   s += fmt::format("  data          : {:.1f} s in {:.2f} s wall ({:.0f}x real time)\n", span, sum.wall_seconds,
                    sum.wall_seconds > 0 ? span / sum.wall_seconds : 0.0);
-  s += fmt::format("  poses written : {}{}\n", sum.trajectory.size(), traj.empty() ? "" : " -> " + traj);
+  s += fmt::format("  poses written : {}{}\n", sum.poses, traj.empty() ? "" : " -> " + traj);
   for (const auto& [k, st] : sum.streams)
     s += fmt::format("  stream {:<22}: {} processed, {} late, {} before init, {} gaps\n", k, st.processed,
                      st.dropped_late, st.before_init, st.gaps);

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <new>
 #include <optional>
 #include <set>
@@ -153,24 +154,23 @@ void Estimator::open(Dataset ds) {
 
 void Estimator::openDataset(Dataset ds) {
   if (ds.imu.size() < 2) throw InputError(fmt::format("{}: the dataset has no IMU samples (imu.csv).", ds.source));
-  // Before the run (docs/reliability.md): one clock for every stream, and plausible IMU data.
-  // These checks look at the whole recording, so for now every source is read into memory first
-  // (open(SourcePtr)); the streams themselves are still read through the source interface.
-  checkDatasetTimes(ds);
-  imu_guard_ = guardImu(ds.imu, cfg_.imu_limits, cfg_.filter.stop_on_imu_gap,
-                        ds.directory.empty() ? std::string("the IMU stream")
-                                             : (fs::path(ds.directory) / "imu.csv").string(),
-                        log_);
-  if (ds.imu.size() < 2) throw InputError(fmt::format("{}: no plausible IMU samples (imu.csv).", ds.source));
-  openChecked(memorySource(std::make_shared<const Dataset>(std::move(ds))));
+  openSourceChecked(memorySource(std::make_shared<const Dataset>(std::move(ds))));
 }
 
 void Estimator::open(SourcePtr source) {
   try {
-    openDataset(readAll(*source));
+    openSourceChecked(std::move(source));
   } catch (...) {
     rethrowFromHost();
   }
+}
+
+void Estimator::openSourceChecked(SourcePtr source) {
+  // Before the run (docs/reliability.md): one clock for every stream, from the spans the source
+  // knows without reading through; the IMU's plausibility and gaps are judged as it streams
+  // (guardedImuReader), so memory stays flat in the run's length.
+  checkSourceTimes(*source);
+  openChecked(std::move(source));
 }
 
 void Estimator::openChecked(SourcePtr source) {
@@ -178,10 +178,15 @@ void Estimator::openChecked(SourcePtr source) {
   imu_.reset();
   source_ = std::move(source);
   meta_ = source_->meta();
-  imu_ = std::make_unique<ImuBuffer>(source_->openImu(), kImuHistory);
+  imu_guard_ = ImuGuardStats{};
+  const std::optional<StreamInfo> imu_info = source_->info(kImuStream);
+  const std::string imu_name = imu_info ? streamName(*source_, *imu_info) : std::string("the IMU stream");
+  imu_ = std::make_unique<ImuBuffer>(
+      guardedImuReader(source_->openImu(), cfg_.imu_limits, cfg_.filter.stop_on_imu_gap, imu_name, log_, &imu_guard_),
+      kImuHistory);
   ImuSample probe;
   if (!imu_->get(1, probe))
-    throw InputError(fmt::format("{}: the dataset has no IMU samples (imu.csv).", source_->uri()));
+    throw InputError(fmt::format("{}: no plausible IMU samples ({}).", source_->uri(), imu_name));
   const ImuNoise noise = resolveImuNoise();
   gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : source_->meta().gravity;
   filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
@@ -412,17 +417,19 @@ void Estimator::record(RunSummary& sum) {
   const State& s = filter_->state();
   // Within 1 us of the last pose is the same pose: TUM files carry microseconds, and readers
   // (dvio eval, evo) require increasing stamps.
-  if (!sum.trajectory.empty() && s.time <= sum.trajectory.back().t + 1e-6) return;
+  if (s.time <= last_pose_t_ + 1e-6) return;
+  last_pose_t_ = s.time;
+  ++sum.poses;
   StampedPose p;
   p.t = s.time;
   p.p = s.imu.p->value();
   p.q = s.imu.q->quat();
-  sum.trajectory.push_back(p);
+  if (keep_trajectory_) sum.trajectory.push_back(p);
   PoseCovariance c;
   c.t = s.time;
   c.P_rot = s.covariance().block<3, 3>(0, 0);
   c.P_pos = s.covariance().block<3, 3>(3, 3);
-  sum.covariances.push_back(c);
+  if (keep_trajectory_) sum.covariances.push_back(c);
   if (pose_sink_) pose_sink_(p, c);
 }
 
@@ -430,6 +437,7 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
   if (!source_) open();
   const auto wall0 = std::chrono::steady_clock::now();
   RunSummary sum;
+  last_pose_t_ = -std::numeric_limits<double>::infinity();
   // The IMU's span, for the progress fraction only: the loop itself ends where the IMU ends.
   const std::optional<StreamInfo> imu_info = source_->info(kImuStream);
   ImuSample first;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <limits>
 
 #include "dvio/error.hpp"
 #include "dvio/runtime/time_sanity.hpp"
@@ -21,43 +22,121 @@ const char* implausible(const ImuSample& s, const ImuLimits& l) {
 }
 }  // namespace
 
+namespace {
+
+class GuardedImuReader final : public ImuReader {
+ public:
+  GuardedImuReader(ImuReaderPtr inner, const ImuLimits& limits, bool stop_on_gap, std::string file, Logger& log,
+                   ImuGuardStats* stats)
+      : inner_(std::move(inner)), limits_(limits), stop_(stop_on_gap), file_(std::move(file)), log_(log), st_(stats) {}
+  ~GuardedImuReader() override { summarize(); }
+
+  bool next(ImuSample& s) override {
+    if (!primed_) prime();
+    if (head_ < ahead_.size()) {
+      s = ahead_[head_].s;
+      origin_ = ahead_[head_].o;
+      ++head_;
+      if (head_ == ahead_.size()) {
+        ahead_.clear();
+        ahead_.shrink_to_fit();
+        head_ = 0;
+      }
+    } else if (readPlausible(s)) {
+      origin_ = inner_->origin();
+    } else {
+      summarize();
+      return false;
+    }
+    checkGap(s);
+    return true;
+  }
+  Origin origin() const override { return origin_; }
+
+ private:
+  struct Ahead {
+    ImuSample s;
+    Origin o;
+  };
+  /// Next plausible sample of the inner reader; the implausible ones are named and counted.
+  bool readPlausible(ImuSample& s) {
+    while (inner_->next(s)) {
+      ++row_;
+      const char* why = implausible(s, limits_);
+      if (!why) return true;
+      ++st_->rejected;
+      if (st_->rejected <= kNamedRejections)
+        log_.log(LogLevel::Warn, "imu",
+                 fmt::format("{}, data row {}: sample at t = {:.6f} s rejected: {} (range {:g} rad/s, {:g} m/s^2 per "
+                             "axis; config imu.gyro_range, imu.accel_range)",
+                             file_, row_, s.t, why, limits_.gyro_range, limits_.accel_range));
+    }
+    return false;
+  }
+  /// The nominal period from the first steps (the one dropout rule: 10 periods, silenceThreshold,
+  /// without the 1 s floor of the slower streams).
+  void prime() {
+    primed_ = true;
+    ahead_.reserve(kAhead);
+    ImuSample s;
+    while (ahead_.size() < kAhead && readPlausible(s)) ahead_.push_back({s, inner_->origin()});
+    if (ahead_.size() < 3) return;  // too short to judge gaps
+    std::vector<double> dts;
+    for (size_t i = 1; i < ahead_.size(); ++i) dts.push_back(ahead_[i].s.t - ahead_[i - 1].s.t);
+    threshold_ = silenceThreshold(dts, 10.0, 0.0);
+  }
+  void checkGap(const ImuSample& s) {
+    const double dt = s.t - last_t_;
+    last_t_ = s.t;
+    if (!(threshold_ > 0.0) || !(dt > threshold_)) return;
+    ++st_->gaps;
+    st_->longest_gap = std::max(st_->longest_gap, dt);
+    const double period = threshold_ / 10.0;
+    const std::string msg = fmt::format("{}: the IMU is silent from t = {:.6f} s to t = {:.6f} s ({:.3f} s, {:.0f} "
+                                        "periods of {:.4g} s)",
+                                        file_, s.t - dt, s.t, dt, dt / period, period);
+    if (stop_) throw InputError(msg + "; the run stops (filter.imu_gap: stop).");
+    log_.log(LogLevel::Warn, "imu", msg + "; the filter propagates across it on the IMU's noise model");
+  }
+  void summarize() {
+    if (summarized_ || st_->rejected <= kNamedRejections) return;
+    summarized_ = true;
+    log_.log(LogLevel::Warn, "imu", fmt::format("{}: {} implausible samples rejected in all", file_, st_->rejected));
+  }
+
+  static constexpr size_t kAhead = 51;
+  ImuReaderPtr inner_;
+  ImuLimits limits_;
+  bool stop_;
+  std::string file_;
+  Logger& log_;
+  ImuGuardStats* st_;
+  std::vector<Ahead> ahead_;
+  size_t head_ = 0;
+  bool primed_ = false, summarized_ = false;
+  long row_ = 0;
+  double threshold_ = 0.0;
+  double last_t_ = std::numeric_limits<double>::quiet_NaN();
+  Origin origin_;
+};
+
+}  // namespace
+
+ImuReaderPtr guardedImuReader(ImuReaderPtr inner, const ImuLimits& limits, bool stop_on_gap, std::string file,
+                              Logger& log, ImuGuardStats* stats) {
+  return std::make_unique<GuardedImuReader>(std::move(inner), limits, stop_on_gap, std::move(file), log, stats);
+}
+
 ImuGuardStats guardImu(std::vector<ImuSample>& imu, const ImuLimits& limits, bool stop_on_gap,
                        const std::string& file, Logger& log) {
   ImuGuardStats st;
-  // Rejection, in place (one pass, no allocation).
-  size_t kept = 0;
-  for (size_t i = 0; i < imu.size(); ++i) {
-    if (const char* why = implausible(imu[i], limits)) {
-      ++st.rejected;
-      if (st.rejected <= kNamedRejections)
-        log.log(LogLevel::Warn, "imu",
-                fmt::format("{}, data row {}: sample at t = {:.6f} s rejected: {} (range {:g} rad/s, {:g} m/s^2 per "
-                            "axis; config imu.gyro_range, imu.accel_range)",
-                            file, i + 1, imu[i].t, why, limits.gyro_range, limits.accel_range));
-      continue;
-    }
-    imu[kept++] = imu[i];
-  }
-  imu.resize(kept);
-  if (st.rejected > kNamedRejections)
-    log.log(LogLevel::Warn, "imu", fmt::format("{}: {} implausible samples rejected in all", file, st.rejected));
-
-  // Gaps: the one dropout rule (10 nominal periods), without the 1 s floor of the slower streams.
-  if (imu.size() < 3) return st;
-  std::vector<double> dts;
-  for (size_t i = 1; i < imu.size() && dts.size() < 50; ++i) dts.push_back(imu[i].t - imu[i - 1].t);
-  const double threshold = silenceThreshold(dts, 10.0, 0.0);
-  const double period = threshold / 10.0;
-  for (size_t i = 1; i < imu.size(); ++i) {
-    const double dt = imu[i].t - imu[i - 1].t;
-    if (!(dt > threshold)) continue;
-    ++st.gaps;
-    st.longest_gap = std::max(st.longest_gap, dt);
-    const std::string msg = fmt::format("{}: the IMU is silent from t = {:.6f} s to t = {:.6f} s ({:.3f} s, {:.0f} "
-                                        "periods of {:.4g} s)",
-                                        file, imu[i - 1].t, imu[i].t, dt, dt / period, period);
-    if (stop_on_gap) throw InputError(msg + "; the run stops (filter.imu_gap: stop).");
-    log.log(LogLevel::Warn, "imu", msg + "; the filter propagates across it on the IMU's noise model");
+  {
+    GuardedImuReader r(vectorImuReader(&imu, nullptr), limits, stop_on_gap, file, log, &st);
+    std::vector<ImuSample> kept;
+    kept.reserve(imu.size());
+    ImuSample s;
+    while (r.next(s)) kept.push_back(s);
+    imu.swap(kept);
   }
   return st;
 }

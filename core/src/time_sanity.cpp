@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "dvio/error.hpp"
+#include "dvio/runtime/source.hpp"
 
 namespace dvio {
 
@@ -55,16 +56,34 @@ void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& othe
   }
 }
 
-void checkDatasetTimes(const Dataset& ds) {
-  auto name = [&](const std::string& type) {
-    return ds.directory.empty() ? "the '" + type + "' stream" : (std::filesystem::path(ds.directory) / (type + ".csv")).string();
-  };
-  if (ds.imu.empty()) return;
-  const StreamSpan imu{name("imu"), ds.imu.front().t, ds.imu.back().t, static_cast<long>(ds.imu.size())};
+std::string streamName(const Source& src, const StreamInfo& info) {
+  if (info.where != "memory" && !info.where.empty()) return info.where;
+  if (!src.directory().empty()) return (std::filesystem::path(src.directory()) / (info.type + ".csv")).string();
+  return "the '" + info.type + "' stream";
+}
+
+void checkSourceTimes(const Source& src) {
+  const std::vector<StreamInfo> infos = src.streams();
+  const auto imu_it = std::find_if(infos.begin(), infos.end(), [](const StreamInfo& i) { return i.type == kImuStream; });
+  if (imu_it == infos.end()) return;
+  const StreamSpan imu{streamName(src, *imu_it), imu_it->first, imu_it->last, imu_it->count};
   std::vector<StreamSpan> others;
-  for (const auto& [type, ms] : ds.streams)
-    if (!ms.empty()) others.push_back({name(type), ms.front()->t, ms.back()->t, static_cast<long>(ms.size())});
-  checkStreamTimes(imu, others, ds.meta.imu_rate > 0.0 ? 1.0 / ds.meta.imu_rate : 0.0);
+  for (const StreamInfo& i : infos)
+    if (i.type != kImuStream) others.push_back({streamName(src, i), i.first, i.last, i.count});
+  double period = src.meta().imu_rate > 0.0 ? 1.0 / src.meta().imu_rate : 0.0;
+  if (!(period > 0.0) && std::isfinite(imu.t0)) {
+    // The median step of the first samples: a bounded read (the span alone needs the count).
+    const ImuReaderPtr r = src.openImu();
+    std::vector<double> dts;
+    ImuSample a, b;
+    if (r && r->next(a))
+      while (dts.size() < 50 && r->next(b)) {
+        dts.push_back(b.t - a.t);
+        a = b;
+      }
+    if (!dts.empty()) period = silenceThreshold(dts, 1.0, 0.0);
+  }
+  checkStreamTimes(imu, others, period);
 }
 
 double silenceThreshold(std::vector<double> dts, double periods, double floor) {

@@ -25,3 +25,5 @@ add_dependencies(test_core_event_loop dvio_testplugin_sensor dvio_testplugin_ini
 # Issue 13 items 2-3: meta.yaml calibration only for sensors with data; IMU noise from the data.
 dvio_add_test(test_core_sensor_setup SOURCES test_sensor_setup.cpp LIBRARIES dvio_core)
 add_dependencies(test_core_sensor_setup dvio_testplugin_sensor dvio_testplugin_init)
+# Issue 17 item 3 on the streaming sources: the IMU guard as it streams.
+dvio_add_test(test_core_imu_guard SOURCES test_imu_guard.cpp LIBRARIES dvio_core)

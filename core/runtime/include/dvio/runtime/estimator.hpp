@@ -5,6 +5,7 @@
 
 #include <deque>
 #include <functional>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -52,8 +53,11 @@ struct RunSummary {
   std::string init_method;
   double init_time = 0.0, end_time = 0.0;
   double wall_seconds = 0.0;
+  /// Every pose and its covariance, unless the estimator was told not to keep them
+  /// (setKeepTrajectory(false): a pose sink streams them out and memory stays flat).
   std::vector<StampedPose> trajectory;
   std::vector<PoseCovariance> covariances;
+  long poses = 0;  ///< poses recorded (kept or not)
   std::map<std::string, double> report;        ///< "<who>.<key>" -> value
   std::map<std::string, StreamStats> streams;  ///< "<instance>/<type>"
   std::map<std::string, UpdateStats> updates;
@@ -72,7 +76,7 @@ class Estimator final : public Kernel {
   void open(const std::string& uri_or_dir = "");
   /// Uses an in-memory dataset instead (tests).
   void open(Dataset ds);
-  /// Uses an opened source (read into memory first for the pre-run checks, docs/reliability.md).
+  /// Uses an opened source, streamed (the pre-run checks use what it knows without reading through).
   void open(SourcePtr source);
 
   /// Runs to the end of the data.  A RunError (divergence, non-finite state) ends the run with
@@ -81,6 +85,9 @@ class Estimator final : public Kernel {
   /// Called with every pose as it is recorded (streamed output, docs/reliability.md); an
   /// InputError it throws (a failed write) ends the run with that error.
   void setPoseSink(std::function<void(const StampedPose&, const PoseCovariance&)> sink) { pose_sink_ = std::move(sink); }
+  /// Whether RunSummary keeps every pose (default true; a run that streams its poses to files and
+  /// evaluates nothing sets false, so its memory does not grow with the run, docs/performance.md).
+  void setKeepTrajectory(bool keep) { keep_trajectory_ = keep; }
 
   /// The source being read (after open()).
   const Source& source() const { return *source_; }
@@ -108,6 +115,7 @@ class Estimator final : public Kernel {
  private:
   void construct();              ///< the constructor's body (plugin loading), see rethrowFromHost
   void openDataset(Dataset ds);  ///< open(Dataset)'s body
+  void openSourceChecked(SourcePtr source);  ///< the pre-run checks, then openChecked
   /// One plugin's view of one stream: its own reader and a bounded look-ahead (the first
   /// measurements, for the gap threshold; later one at a time).
   struct Subscription {
@@ -175,6 +183,8 @@ class Estimator final : public Kernel {
   std::map<std::string, double> report_;
   std::function<void(const StampedPose&, const PoseCovariance&)> pose_sink_;
   ImuGuardStats imu_guard_;
+  bool keep_trajectory_ = true;
+  double last_pose_t_ = -std::numeric_limits<double>::infinity();
   std::vector<std::string> setup_;
   InitialState init_state_;
   bool initialized_ = false;

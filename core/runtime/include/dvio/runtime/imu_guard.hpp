@@ -11,6 +11,7 @@
 #include "dvio/log.hpp"
 #include "dvio/measurement.hpp"
 #include "dvio/runtime/config.hpp"
+#include "dvio/runtime/source.hpp"
 
 namespace dvio {
 
@@ -20,9 +21,16 @@ struct ImuGuardStats {
   double longest_gap = 0.0;  ///< s
 };
 
-/// Removes the implausible samples of `imu` (time-sorted) in place and reports them and the gaps
-/// to `log`; `file` names the IMU file in the messages ("imu.csv" or the stream of in-process
-/// data), whose data rows are counted from 1.  InputError at the first gap when `stop_on_gap`.
+/// The guard on a streamed IMU: an ImuReader that passes on the plausible samples of `inner`,
+/// reports the implausible ones and the gaps to `log` as they are read, and counts them in
+/// `stats` (which must outlive it).  `file` names the IMU file in the messages ("imu.csv" or the
+/// stream of in-process data), whose data rows are counted from 1.  The gap threshold needs the
+/// nominal period: the first 51 plausible samples are read ahead (bounded memory).  InputError
+/// at the first gap when `stop_on_gap`.
+ImuReaderPtr guardedImuReader(ImuReaderPtr inner, const ImuLimits& limits, bool stop_on_gap, std::string file,
+                              Logger& log, ImuGuardStats* stats);
+
+/// The same guard on samples in memory: removes the implausible ones in place.
 ImuGuardStats guardImu(std::vector<ImuSample>& imu, const ImuLimits& limits, bool stop_on_gap,
                        const std::string& file, Logger& log);
 

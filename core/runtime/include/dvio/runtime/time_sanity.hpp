@@ -23,8 +23,17 @@ struct StreamSpan {
 /// 0: from its span and count).
 void checkStreamTimes(const StreamSpan& imu, const std::vector<StreamSpan>& others, double imu_period = 0.0);
 
-/// checkStreamTimes on a dataset: its IMU and every stream, named by their files.
-void checkDatasetTimes(const Dataset& ds);
+class Source;
+struct StreamInfo;
+
+/// How messages name a source's stream: its file or topic, or the file it was read from for an
+/// in-memory copy of a dataset folder, or "the '<type>' stream" for in-process data.
+std::string streamName(const Source& src, const StreamInfo& info);
+
+/// checkStreamTimes on a source, from what it knows without reading its streams through (the
+/// spans of StreamInfo) and the IMU's period (meta.yaml imu_rate, else the median step of its
+/// first samples).  Streams whose spans are unknown are not judged.
+void checkSourceTimes(const Source& src);
 
 /// The silence after which a stream counts as dropped out: `periods` times its nominal period
 /// (the median of the steps `dts` between its first stamps), and at least `floor` seconds.  One
