@@ -339,18 +339,17 @@ class EurocSource final : public Source {
     c.cy = in[3];
     const YAML::Node dm = y["distortion_model"];
     const std::string dist = dm ? dm.as<std::string>("") : std::string("radial-tangential");
-    if (dist == "radial-tangential" || dist == "radtan" || dist == "none") {
-      if (dist != "none") {
-        const std::vector<double> d = numbers(y, f, "distortion_coefficients", 4);
-        for (size_t i = 0; i < 4; ++i) c.dist[i] = d[i];
-      }
-    } else if (dist == "equidistant") {
-      throw InputError(fmt::format(
-          "{}: distortion_model 'equidistant' (fisheye) is not supported by this dvio: its camera model is "
-          "pinhole with radial-tangential distortion; recalibrate with 'radial-tangential'.",
-          where(f, dm)));
+    // Kalibr's names (camera_model pinhole): radial-tangential / radtan and equidistant, each with
+    // four coefficients; "none" is an undistorted pinhole (radtan with zeros).
+    if (dist == "none") {
+      c.model = DistortionModel::Radtan;
+    } else if (const std::optional<DistortionModel> m = cameraModelFromKalibr(dist)) {
+      c.model = *m;
+      const std::vector<double> d = numbers(y, f, "distortion_coefficients", 4);
+      for (size_t i = 0; i < 4; ++i) c.dist[i] = d[i];
     } else {
-      throw InputError(fmt::format("{}: distortion_model '{}' is not one of radial-tangential, equidistant.",
+      throw InputError(fmt::format("{}: distortion_model '{}' is not one of radial-tangential, radtan, equidistant, "
+                                   "none.",
                                    where(f, dm), dist));
     }
     meta_.camera_rate = number(y, f, "rate_hz", meta_.camera_rate, false);

@@ -2,6 +2,6 @@ dvio_add_test(test_sources SOURCES test_sources.cpp LIBRARIES dvio_sources fmt::
 target_include_directories(test_sources PRIVATE ${PROJECT_SOURCE_DIR}/sources/src)
 dvio_add_test(test_source_interface SOURCES test_source_interface.cpp LIBRARIES dvio_core)
 if(TARGET dvio)
-  dvio_add_test(test_sources_cli SOURCES test_sources_cli.cpp LABEL e2e)
+  dvio_add_test(test_sources_cli SOURCES test_sources_cli.cpp LIBRARIES dvio_sources LABEL e2e)
   add_dependencies(test_sources_cli dvio)
 endif()

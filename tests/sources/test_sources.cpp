@@ -131,7 +131,7 @@ TEST_F(Euroc, FixtureReadsWithExactStampsIntrinsicsAndTBS) {
   EXPECT_EQ(openSource(kEuroc + "/mav0")->meta().time_origin_ns, origin);
 }
 
-TEST_F(Euroc, EquidistantAndBadFilesAreOneSentenceErrors) {
+TEST_F(Euroc, KalibrModelsMapAndBadFilesAreOneSentenceErrors) {
   const fs::path d = scratch("euroc_bad");
   writeText(d / "mav0/imu0/data.csv", "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n1000,0,0,0,0,0,9.8\n2000,0,0,0,0,0,9.8\n");
   writeText(d / "mav0/cam0/data.csv", "#timestamp [ns],filename\n1000,a.png\n");
@@ -140,12 +140,23 @@ TEST_F(Euroc, EquidistantAndBadFilesAreOneSentenceErrors) {
       "0.0, 0.0, 1.0]\nrate_hz: 20\nresolution: [640, 480]\ncamera_model: pinhole\nintrinsics: [400, 400, 320, "
       "240]\ndistortion_model: equidistant\ndistortion_coefficients: [0.1, 0.01, 0.0, 0.0]\n";
   writeText(d / "mav0/cam0/sensor.yaml", cam_yaml);
-  expectInputError([&] { sources::openEuroc(d.string()); }, {"sensor.yaml:10:", "equidistant"});
+  // Kalibr's equidistant (fisheye) model maps to pinhole-equidistant with its four coefficients.
+  {
+    SourcePtr eq = sources::openEuroc(d.string());
+    EXPECT_EQ(eq->meta().camera.model, dvio::DistortionModel::Equidistant);
+    EXPECT_EQ(eq->meta().camera.dist[0], 0.1);
+    EXPECT_EQ(eq->meta().camera.dist[1], 0.01);
+  }
+  std::string fov = cam_yaml;
+  fov.replace(fov.find("equidistant"), 11, "fov");
+  writeText(d / "mav0/cam0/sensor.yaml", fov);
+  expectInputError([&] { sources::openEuroc(d.string()); }, {"sensor.yaml:10:", "'fov'", "equidistant"});
   std::string ok = cam_yaml;
   ok.replace(ok.find("equidistant"), 11, "radial-tangential");
   writeText(d / "mav0/cam0/sensor.yaml", ok);
   SourcePtr src = sources::openEuroc(d.string());
   EXPECT_EQ(src->meta().camera.fx, 400.0);
+  EXPECT_EQ(src->meta().camera.model, dvio::DistortionModel::Radtan);
   writeText(d / "mav0/imu0/data.csv", "#timestamp [ns],w_x,w_y,w_z,a_x,a_y,a_z\n1000,0,0,0,0,0,9.8\n900,0,0,0,0,0,x\n");
   expectInputError([&] { readAll(*sources::openEuroc(d.string())); }, {"imu0/data.csv:3:", "must increase"});
   fs::remove_all(d);

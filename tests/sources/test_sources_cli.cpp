@@ -5,7 +5,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <iostream>
 #include <sstream>
+#include <vector>
+
+#include "dvio/runtime/source.hpp"
+#include "dvio/sources/sources.hpp"
 
 #include "cli_test_fixture.hpp"
 
@@ -102,6 +109,59 @@ TEST_F(SourcesCli, BadBagsExitWith1NamingTheFile) {
   EXPECT_NE(r.err.find("topic '/imu' is a sensor_msgs/Imu, which has no adapter to stream 'dvl'"), std::string::npos)
       << r.err;
   EXPECT_EQ(run("convert " + path("ds") + " --to bag --out " + path("nobag.txt")).code, 2);
+}
+
+// Issue 13's check, exactly as a user types it: the real EuRoC fixture through the ASL reader, the
+// default case configs, no --set.  (The fixture's images end at 4.7 s, before take-off; the 140 s
+// of flight after them are IMU only, where any VIO drifts away: the run ends "failed" there, long
+// after what is checked here.)
+TEST_F(SourcesCli, EurocFixtureStartsStaticWithinTwoSecondsAndCase11HoldsStill) {
+  const std::string fixture = DVIO_SOURCE_DIR "/../shared/data/euroc-v1-01-micro";
+  if (!std::filesystem::exists(fixture)) GTEST_SKIP() << fixture << " is absent (the shared EuRoC fixture)";
+  auto firstPoses = [](const std::string& tum, double until) {
+    std::vector<std::vector<double>> rows;
+    std::istringstream in(tum);
+    std::string l;
+    while (std::getline(in, l)) {
+      if (l.empty() || l[0] == '#') continue;
+      std::istringstream f(l);
+      std::vector<double> r(8);
+      for (double& v : r) f >> v;
+      if (r[0] <= until) rows.push_back(r);
+    }
+    return rows;
+  };
+  const auto r8 = run("run " DVIO_SOURCE_DIR "/configs/case08.yaml --data " + fixture + " --out " + path("c8.tum"));
+  EXPECT_NE(r8.out.find("initialized   : t = 2.00 s (static method)"), std::string::npos) << r8.out << r8.err;
+  const auto p8 = firstPoses(dvio::test::slurp(path("c8.tum")), 4.7);
+  ASSERT_GT(p8.size(), 10u);
+  EXPECT_NEAR(p8.front()[0], 2.0, 1e-6);
+  // Roll and pitch of the first pose against the fixture's ground truth (the IMU's gravity
+  // direction, in the IMU frame), compared as the angle between the two.
+  const dvio::SourcePtr src = dvio::sources::openEuroc(fixture);
+  const std::vector<dvio::StampedPose> gt = src->groundtruth();
+  ASSERT_FALSE(gt.empty());
+  const auto g = std::min_element(gt.begin(), gt.end(), [&](const dvio::StampedPose& a, const dvio::StampedPose& b) {
+    return std::abs(a.t - p8.front()[0]) < std::abs(b.t - p8.front()[0]);
+  });
+  ASSERT_LT(std::abs(g->t - p8.front()[0]), 0.03);
+  const Eigen::Quaterniond q(p8.front()[7], p8.front()[4], p8.front()[5], p8.front()[6]);
+  const Eigen::Vector3d up_est = q.toRotationMatrix().transpose() * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d up_gt = g->q.toRotationMatrix().transpose() * Eigen::Vector3d::UnitZ();
+  const double tilt_deg = std::acos(std::clamp(up_est.dot(up_gt), -1.0, 1.0)) * 180.0 / M_PI;
+  std::cout << "EuRoC case 8: static init at 2.00 s, tilt error " << tilt_deg << " deg\n";
+  EXPECT_LT(tilt_deg, 1.5);
+
+  // Case 11 (case 8 + zero-velocity updates): the position moves less than 2 cm while on the floor.
+  const auto r11 = run("run " DVIO_SOURCE_DIR "/configs/case11.yaml --data " + fixture + " --out " + path("c11.tum"));
+  EXPECT_NE(r11.out.find("initialized   : t = 2.00 s (static method)"), std::string::npos) << r11.out << r11.err;
+  const auto p11 = firstPoses(dvio::test::slurp(path("c11.tum")), 4.7);
+  ASSERT_GT(p11.size(), 10u);
+  double moved = 0.0;
+  for (const auto& p : p11)
+    moved = std::max(moved, std::hypot(p[1] - p11.front()[1], p[2] - p11.front()[2], p[3] - p11.front()[3]));
+  std::cout << "EuRoC case 11: moved " << moved * 1000.0 << " mm on the floor (2.0-4.7 s)\n";
+  EXPECT_LT(moved, 0.02);
 }
 
 }  // namespace
