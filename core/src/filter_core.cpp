@@ -34,7 +34,13 @@ void FilterCore::propagateTo(double t) {
   // The window holds every sample from before state.time to the first at or after t, so the
   // propagation is the same as over the whole recording.
   imu_->fill(t);
-  prop_.propagate(state_, imu_->samples(), t, cursor_);
+  if (!(prop_.gapModel().nominal_period > 0.0) && imu_->samples().size() >= 3) {
+    // The nominal period from the first intervals (the gap report's rule, imu_guard.cpp).
+    ImuGapModel m = prop_.gapModel();
+    m.nominal_period = ImuPropagator::nominalPeriod(imu_->samples());
+    prop_.setGapModel(m);
+  }
+  imu_gap_time_ += prop_.propagate(state_, imu_->samples(), t, cursor_);
   const size_t gone = imu_->release(state_.time);
   cursor_ -= std::min(cursor_, gone);
 }

@@ -28,7 +28,7 @@ inline Deriv dynamics(const Eigen::Vector4d& qwxyz, const Vec3& v, const Vec3& w
 }  // namespace
 
 ImuNavState ImuPropagator::step(const ImuNavState& x, const Vec3& w0_raw, const Vec3& a0_raw, const Vec3& w1_raw,
-                                const Vec3& a1_raw, double dt, Mat15* Phi, Mat15* Qd) const {
+                                const Vec3& a1_raw, double dt, Mat15* Phi, Mat15* Qd, const ImuNoise& noise) const {
   const Vec3 w0 = w0_raw - x.bg, w1 = w1_raw - x.bg;
   const Vec3 a0 = a0_raw - x.ba, a1 = a1_raw - x.ba;
   const Vec3 wm = 0.5 * (w0 + w1), am = 0.5 * (a0 + a1);
@@ -74,8 +74,8 @@ ImuNavState ImuPropagator::step(const ImuNavState& x, const Vec3& w0_raw, const 
 
     if (Qd) {
       // Qd ≈ ½ (Φ G Qc Gᵀ Φᵀ + G Qc Gᵀ) dt (trapezoid), G Qc Gᵀ block-diagonal since R Rᵀ = I.
-      const double sg2 = noise_.gyro_noise * noise_.gyro_noise, sa2 = noise_.accel_noise * noise_.accel_noise;
-      const double sbg2 = noise_.gyro_walk * noise_.gyro_walk, sba2 = noise_.accel_walk * noise_.accel_walk;
+      const double sg2 = noise.gyro_noise * noise.gyro_noise, sa2 = noise.accel_noise * noise.accel_noise;
+      const double sbg2 = noise.gyro_walk * noise.gyro_walk, sba2 = noise.accel_walk * noise.accel_walk;
       Mat15 GQG = Mat15::Zero();
       GQG.block<3, 3>(0, 0) = sg2 * I;
       GQG.block<3, 3>(6, 6) = sa2 * I;
@@ -116,8 +116,23 @@ ImuSample ImuPropagator::interpolate(const std::vector<ImuSample>& imu, double t
   return s;
 }
 
-void ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor) const {
-  if (t <= state.time) return;
+ImuNoise ImuPropagator::gapNoise() const {
+  ImuNoise n = noise_;
+  n.gyro_noise = std::hypot(noise_.gyro_noise, gap_.gyro_density);
+  n.accel_noise = std::hypot(noise_.accel_noise, gap_.accel_density);
+  return n;
+}
+
+double ImuPropagator::nominalPeriod(const std::vector<ImuSample>& imu) {
+  std::vector<double> dts;
+  for (size_t i = 1; i < imu.size() && dts.size() < 50; ++i) dts.push_back(imu[i].t - imu[i - 1].t);
+  if (dts.empty()) return 0.0;
+  std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
+  return dts[dts.size() / 2];
+}
+
+double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor) const {
+  if (t <= state.time) return 0.0;
   ImuNavState x;
   x.q = state.imu.q->quat();
   x.p = state.imu.p->value();
@@ -126,6 +141,13 @@ void ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, d
   x.ba = state.imu.ba->value();
 
   Mat15 PhiTot = Mat15::Identity(), QTot = Mat15::Zero(), Phi, Qd;
+  auto accumulate = [&] {
+    PhiTot = Phi * PhiTot;
+    QTot = Phi * QTot * Phi.transpose() + Qd;
+  };
+  const double gap_threshold = gap_.threshold();
+  const ImuNoise gap_noise = gapNoise();
+  double in_gap = 0.0;
   size_t c = cursor;
   ImuSample s0 = interpolate(imu, state.time, c);
   // Step through every sample strictly inside (state.time, t), then to t itself.
@@ -140,10 +162,28 @@ void ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, d
       s1 = imu[k];
     }
     const double dt = s1.t - s0.t;
-    if (dt > 0.0) {
+    // [s0, s1] lies between the samples k-1 and k: inside a gap when they are too far apart.
+    const bool gap = k >= 1 && k < imu.size() && imu[k].t - imu[k - 1].t > gap_threshold;
+    if (dt > 0.0 && gap) {
+      // Sub-steps of at most the nominal period (bounded: at most 1e5 per call), readings
+      // interpolated between s0 and s1, on the gap model's noise.
+      const double n_real = std::min(1e5, std::ceil(dt / gap_.nominal_period));
+      const int n = std::max(1, static_cast<int>(n_real));
+      ImuSample a = s0;
+      for (int i = 1; i <= n; ++i) {
+        const double l = static_cast<double>(i) / n;
+        ImuSample b;
+        b.t = i == n ? s1.t : s0.t + l * dt;
+        b.w = (1.0 - l) * s0.w + l * s1.w;
+        b.a = (1.0 - l) * s0.a + l * s1.a;
+        x = step(x, a.w, a.a, b.w, b.a, b.t - a.t, &Phi, &Qd, gap_noise);
+        accumulate();
+        a = b;
+      }
+      in_gap += dt;
+    } else if (dt > 0.0) {
       x = step(x, s0.w, s0.a, s1.w, s1.a, dt, &Phi, &Qd);
-      PhiTot = Phi * PhiTot;
-      QTot = Phi * QTot * Phi.transpose() + Qd;
+      accumulate();
     }
     s0 = s1;
     if (last) break;
@@ -166,6 +206,7 @@ void ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, d
   }
   P.topLeftCorner<15, 15>() = 0.5 * (P.topLeftCorner<15, 15>() + P.topLeftCorner<15, 15>().transpose()).eval();
   state.time = t;
+  return in_gap;
 }
 
 }  // namespace dvio

@@ -6,6 +6,7 @@
 #include <random>
 
 #include "analytic_motion.hpp"
+#include "dvio/runtime/filter_core.hpp"
 #include "dvio/runtime/propagator.hpp"
 
 using namespace dvio;
@@ -144,4 +145,135 @@ TEST(Propagation, InterpolatesToTimesBetweenSamples) {
   EXPECT_NEAR(s.a.x(), -1.25, 1e-15);
   size_t c2 = 0;
   EXPECT_NEAR(ImuPropagator::interpolate(imu, 0.5, c2).w.y(), 1.0, 1e-15);
+}
+
+// ------------------------------------------------------------------ IMU gaps (docs/reliability.md)
+namespace {
+
+/// A level vehicle at rest turning about the vertical at `yaw_rate`, sampled at 100 Hz over
+/// [0, 20] s with the samples strictly inside (5, 15) s removed: a 10 s gap.
+std::vector<ImuSample> restingWithGap(double g, double yaw_rate) {
+  std::vector<ImuSample> imu;
+  for (int i = 0; i <= 2000; ++i) {
+    const double t = i * 0.01;
+    if (t > 5.0 + 1e-9 && t < 15.0 - 1e-9) continue;
+    imu.push_back({t, Vec3(0.0, 0.0, yaw_rate), Vec3(0.0, 0.0, g)});
+  }
+  return imu;
+}
+
+ImuGapModel gapModel(double period) {
+  ImuGapModel m;
+  m.nominal_period = period;
+  return m;
+}
+
+}  // namespace
+
+TEST(PropagationGap, CovarianceAcrossAGapIsTheGapModelsRandomWalk) {
+  // At rest with the body z axis up the error dynamics decouple (R = I, a = (0, 0, g)):
+  //   δθ̇ = -n_g,  δv̇x = g δθy - n_ax,  δv̇y = -g δθx - n_ay,  δv̇z = -n_az,
+  // so from P = 0 over T with white noise of densities q_g, q_a:
+  //   Var θ = q_g² T,  Var vz = q_a² T,  Var vx = Var vy = q_a² T + g² q_g² T³/3.
+  const double g = 9.80733, T = 10.0;
+  const auto imu = restingWithGap(g, 0.0);
+  ImuNoise noise;
+  noise.gyro_noise = 1e-4;
+  noise.accel_noise = 1e-3;
+  noise.gyro_walk = 1e-12;
+  noise.accel_walk = 1e-12;
+  ImuPropagator prop(noise, g);
+  prop.setGapModel(gapModel(0.01));
+  const ImuNoise q = prop.gapNoise();
+  EXPECT_DOUBLE_EQ(q.gyro_noise, std::hypot(1e-4, prop.gapModel().gyro_density));
+  EXPECT_DOUBLE_EQ(q.accel_noise, std::hypot(1e-3, prop.gapModel().accel_density));
+  State s;
+  s.time = 5.0;
+  s.mutableCovariance().setZero();
+  size_t cursor = 0;
+  // Across the gap in uneven pieces, as the measurements that arrive during it drive it.
+  double gap_time = 0.0;
+  for (double t = 5.0; t < 15.0;) {
+    t = std::min(15.0, t + 0.237);
+    gap_time += prop.propagate(s, imu, t, cursor);
+  }
+  EXPECT_NEAR(gap_time, T, 1e-9);
+  const Eigen::MatrixXd& P = s.covariance();
+  const double qg2 = q.gyro_noise * q.gyro_noise, qa2 = q.accel_noise * q.accel_noise;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(P(i, i) / (qg2 * T), 1.0, 1e-3) << "attitude " << i;
+  const double vh = qa2 * T + g * g * qg2 * T * T * T / 3.0;
+  EXPECT_NEAR(P(6, 6) / vh, 1.0, 5e-3);
+  EXPECT_NEAR(P(7, 7) / vh, 1.0, 5e-3);
+  EXPECT_NEAR(P(8, 8) / (qa2 * T), 1.0, 1e-3);
+  // With the default densities a 10 s gap is a few degrees of attitude and metres per second
+  // of velocity: enough that updates after it are weighed, not gated out.
+  EXPECT_GT(std::sqrt(P(0, 0)) * 180.0 / M_PI, 5.0);
+  EXPECT_GT(std::sqrt(P(6, 6)), 1.0);
+  // The mean is that of the readings (at rest: it stays at rest).
+  EXPECT_LT(s.imu.v->value().norm(), 1e-9);
+  EXPECT_LT(s.imu.p->value().norm(), 1e-9);
+}
+
+TEST(PropagationGap, WithoutANominalPeriodAGapHasOnlyTheImuNoise) {
+  // The former behaviour (and the model's off switch): Var θ = n_g² T, thousands of times less.
+  const double g = 9.80733, T = 10.0;
+  const auto imu = restingWithGap(g, 0.0);
+  ImuNoise noise;
+  noise.gyro_noise = 1e-4;
+  noise.gyro_walk = 1e-12;  // no bias-walk share in the attitude
+  ImuPropagator prop(noise, g);
+  State s;
+  s.time = 5.0;
+  s.mutableCovariance().setZero();
+  size_t cursor = 0;
+  EXPECT_EQ(prop.propagate(s, imu, 15.0, cursor), 0.0);
+  EXPECT_NEAR(s.covariance()(0, 0) / (1e-8 * T), 1.0, 1e-3);
+}
+
+TEST(PropagationGap, AShortStepIsNoGapAndTheMeanAcrossAGapFollowsTheReadings) {
+  const double g = 9.80733;
+  // Samples 0.05 s apart (5 nominal periods) are not a gap: the same covariance as without a model.
+  std::vector<ImuSample> sparse;
+  for (int i = 0; i <= 40; ++i) sparse.push_back({i * 0.05, Vec3(0.01, -0.02, 0.03), Vec3(0.1, 0.0, g)});
+  ImuPropagator with(ImuNoise{}, g), without(ImuNoise{}, g);
+  with.setGapModel(gapModel(0.01));
+  State a, b;
+  size_t ca = 0, cb = 0;
+  EXPECT_EQ(with.propagate(a, sparse, 2.0, ca), 0.0);
+  without.propagate(b, sparse, 2.0, cb);
+  EXPECT_EQ(a.covariance(), b.covariance());
+  EXPECT_EQ(a.imu.p->value(), b.imu.p->value());
+
+  // A constant yaw rate across the gap: the heading after it is exactly Exp(ω T) (the readings
+  // that bound the gap agree), in sub-steps of the nominal period.
+  const double rate = 0.1;
+  const auto imu = restingWithGap(g, rate);
+  ImuPropagator prop(ImuNoise{}, g);
+  prop.setGapModel(gapModel(0.01));
+  State s;
+  size_t cursor = 0;
+  prop.propagate(s, imu, 20.0, cursor);
+  const double yaw = logQuat(s.imu.q->quat()).z();
+  EXPECT_NEAR(yaw, rate * 20.0, 1e-9);
+  EXPECT_LT(s.imu.v->value().norm(), 1e-9);
+}
+
+TEST(PropagationGap, FilterTakesTheNominalPeriodFromTheImuAndCountsGapTime) {
+  const double g = 9.80733;
+  const auto imu = restingWithGap(g, 0.0);
+  FilterOptions opt;
+  FilterCore f(ImuNoise{}, g, opt);
+  f.setImu(&imu);
+  f.initialize(1.0, Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(),
+               1e-6 * Mat15::Identity());
+  for (double t = 1.0; t < 20.0;) {
+    t = std::min(20.0, t + 0.25);
+    f.propagateTo(t);
+    f.checkHealth("propagation");
+  }
+  EXPECT_NEAR(f.imuGapModel().nominal_period, 0.01, 1e-12);
+  EXPECT_NEAR(f.imuGapTime(), 10.0, 1e-9);
+  // Attitude sigma after the gap: the model's random walk, about d_g √T.
+  const double d = f.imuGapModel().gyro_density;
+  EXPECT_NEAR(std::sqrt(f.state().covariance()(0, 0)), d * std::sqrt(10.0), 0.01 * d * std::sqrt(10.0));
 }

@@ -93,6 +93,13 @@ class FilterCore {
   }
   void propagateTo(double t);
 
+  /// How propagation bridges IMU gaps (ImuGapModel).  Without a nominal period (the default
+  /// model) propagateTo takes the median of the first sample intervals it sees.
+  void setImuGapModel(const ImuGapModel& m) { prop_.setGapModel(m); }
+  const ImuGapModel& imuGapModel() const { return prop_.gapModel(); }
+  /// Time propagated across IMU gaps so far (s).
+  double imuGapTime() const { return imu_gap_time_; }
+
   UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
                       const Eigen::MatrixXd& R, const UpdateOptions& options);
   PoseVarPtr cloneCurrent();
@@ -113,6 +120,7 @@ class FilterCore {
   ImuBuffer* imu_ = nullptr;
   std::unique_ptr<ImuBuffer> owned_imu_;
   size_t cursor_ = 0;
+  double imu_gap_time_ = 0.0;
   std::map<std::string, UpdateStats> stats_;
   long clone_counter_ = 0;
 };
