@@ -281,7 +281,10 @@ TEST_F(Robust, ImplausibleImuDataIsCaughtWhereItEnters) {
   ASSERT_TRUE(rmse0 > 0 && rmse1 > 0) << base.out << sp.out;
   EXPECT_LT(std::abs(rmse1 - rmse0), 0.1 * rmse0) << "clean " << rmse0 << " m, with the spike " << rmse1 << " m";
 
-  // 10 s of IMU rows removed: reported with the file, line and span.
+  // 10 s of IMU rows removed (30 .. 40 s of the 60 s survey): reported with the file and span,
+  // and bridged on the gap model (ImuGapModel): the DVL and pressure updates during and after
+  // the gap are weighed against the covariance the gap implies, so the run ends as well as the
+  // clean one, and its covariance after the gap is not over-confident.
   const std::string gap = simulate("gap", 60);
   {
     std::ifstream in(gap + "/imu.csv");
@@ -293,9 +296,52 @@ TEST_F(Robust, ImplausibleImuDataIsCaughtWhereItEnters) {
     in.close();
     std::ofstream(gap + "/imu.csv") << out;
   }
-  expectCatalogued("imu-gap", run("run " + c + " --no-eval --data " + gap + " --out " + path("gap.tum")));
+  const Result g = run("run " + c + " --data " + gap + " --out " + path("gap.tum") + " --cov " + path("gap.cov.csv"));
+  expectCatalogued("imu-gap", g);
+  const double rmse2 = rmse3d(g.out);
+  ASSERT_TRUE(rmse2 > 0) << g.out;
+  EXPECT_LT(std::abs(rmse2 - rmse0), 0.1 * rmse0) << "clean " << rmse0 << " m, with the 10 s gap " << rmse2 << " m";
+  // The NEES of every pose from the gap's end to the end of the run (per-pose figures of
+  // `dvio eval --save`, the filter's own frame): a consistent filter gives a mean of 3 per pose
+  // for position and for orientation; over-confidence after the gap would give tens or hundreds
+  // (the former one-step propagation: 870 and 517 before it diverged).  The bound is the
+  // chi-square 95 % point of 3 degrees of freedom, 7.81, for the mean.
+  const Result ev = run("eval --gt " + gap + "/groundtruth.tum --est " + path("gap.tum") + " --cov " +
+                        path("gap.cov.csv") + " --save " + path("gap_eval"));
+  ASSERT_EQ(ev.code, 0) << ev.err;
+  {
+    std::ifstream in(path("gap_eval/poses.csv"));
+    std::string line;
+    ASSERT_TRUE(std::getline(in, line));
+    std::vector<std::string> cols;
+    {
+      std::stringstream ss(line);
+      for (std::string f; std::getline(ss, f, ',');) cols.push_back(f);
+    }
+    const auto col = [&](const std::string& name) {
+      return static_cast<size_t>(std::find(cols.begin(), cols.end(), name) - cols.begin());
+    };
+    const size_t it = col("t"), ip = col("nees_position"), io = col("nees_orientation");
+    ASSERT_LT(std::max(ip, io), cols.size()) << line;
+    double sp = 0.0, so = 0.0;
+    int n = 0;
+    while (std::getline(in, line)) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+      if (f.size() != cols.size() || std::stod(f[it]) < 40.0) continue;
+      sp += std::stod(f[ip]);
+      so += std::stod(f[io]);
+      ++n;
+    }
+    ASSERT_GT(n, 150) << "poses after the gap";
+    EXPECT_LT(sp / n, 7.81) << "mean position NEES after the gap over " << n << " poses";
+    EXPECT_LT(so / n, 7.81) << "mean orientation NEES after the gap over " << n << " poses";
+  }
   expectCatalogued("imu-gap-stop",
-                   run("run " + c + " --no-eval --data " + gap + " --out " + path("gap.tum") + " --set filter.imu_gap=stop"));
+                   run("run " + c + " --no-eval --data " + gap + " --out " + path("gap_stop.tum") +
+                       " --set filter.imu_gap=stop"));
+  EXPECT_FALSE(fs::exists(path("gap_stop.tum"))) << "a stopped run leaves no trajectory under the final name";
 }
 
 TEST_F(Robust, StreamsOnAnotherClockAreErrorsBeforeTheRun) {
