@@ -1,7 +1,11 @@
 # Fuzz targets (issue 17).  With -DDVIO_FUZZ=ON (clang, libfuzzer-14-dev) they are libFuzzer
 # programs that .ci/run runs for a bounded time from corpus/; in the ordinary build they replay
 # corpus/ and regressions/ (every input that ever crashed or hung) under ctest.
+# csv, meta, config: the kernel's readers; bag, json: the recording sources (sources/, dvio_sources).
 set(DVIO_FUZZ_TARGETS csv meta config)
+if(TARGET dvio_sources)
+  list(APPEND DVIO_FUZZ_TARGETS bag json)
+endif()
 foreach(t IN LISTS DVIO_FUZZ_TARGETS)
   if(DVIO_FUZZ)
     add_executable(fuzz_${t} fuzz_${t}.cpp)
@@ -15,3 +19,16 @@ foreach(t IN LISTS DVIO_FUZZ_TARGETS)
   endif()
   target_link_libraries(fuzz_${t} PRIVATE dvio::core dvio_warnings)
 endforeach()
+foreach(t bag json)
+  if(TARGET fuzz_${t})
+    target_link_libraries(fuzz_${t} PRIVATE dvio_sources)
+  endif()
+endforeach()
+# fuzz_bag_seed IN.bag OUT: a bag's messages in fuzz_bag's input form (how corpus/bag/ was made).
+if(TARGET dvio_sources AND NOT DVIO_FUZZ)
+  find_package(RosbagStorage REQUIRED)
+  add_executable(fuzz_bag_seed fuzz_bag_seed.cpp)
+  target_link_libraries(fuzz_bag_seed PRIVATE RosbagStorage::RosbagStorage dvio_warnings)
+  get_target_property(_rbs_inc RosbagStorage::RosbagStorage INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(fuzz_bag_seed SYSTEM PRIVATE ${_rbs_inc})
+endif()

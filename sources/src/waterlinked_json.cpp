@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "dvio/error.hpp"
@@ -88,8 +89,13 @@ class WaterLinkedJsonReader final : public StreamReader {
     const auto tov = j.find("time_of_validity");
     if (tov == j.end() || !tov->is_number_integer())
       fail("field 'time_of_validity' (µs since 1970) is missing or not an integer");
-    const std::int64_t ns = tov->get<std::int64_t>() * 1000;
-    const double t = static_cast<double>(ns - origin_ns_) / 1e9;
+    // In ns relative to the origin without overflow (fuzz_json: a stamp of -9e15 µs was undefined
+    // behaviour): 1970 .. 2262, the span of int64 nanoseconds.
+    const std::int64_t us = tov->get<std::int64_t>();
+    std::int64_t rel = 0;
+    if (us < 0 || us > std::numeric_limits<std::int64_t>::max() / 1000 || __builtin_sub_overflow(us * 1000, origin_ns_, &rel))
+      fail(fmt::format("field 'time_of_validity' is {} µs, outside 1970 .. 2262 (µs since 1970)", us));
+    const double t = static_cast<double>(rel) / 1e9;
     if (have_prev_ && t <= prev_t_)
       fail(fmt::format("field 'time_of_validity' must increase ({} µs after {} µs)", tov->get<std::int64_t>(),
                        prev_us_));
