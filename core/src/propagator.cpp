@@ -116,10 +116,12 @@ ImuSample ImuPropagator::interpolate(const std::vector<ImuSample>& imu, double t
   return s;
 }
 
-ImuNoise ImuPropagator::gapNoise() const {
+ImuNoise ImuPropagator::gapNoise(double gap) const {
+  const double tc = 2.0 * gap_.correlation_time;
+  const double f = tc > 0.0 ? std::sqrt(std::min(1.0, std::max(0.0, gap) / tc)) : 1.0;
   ImuNoise n = noise_;
-  n.gyro_noise = std::hypot(noise_.gyro_noise, gap_.gyro_density);
-  n.accel_noise = std::hypot(noise_.accel_noise, gap_.accel_density);
+  n.gyro_noise = std::hypot(noise_.gyro_noise, f * gap_.gyro_density);
+  n.accel_noise = std::hypot(noise_.accel_noise, f * gap_.accel_density);
   return n;
 }
 
@@ -146,7 +148,6 @@ double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu,
     QTot = Phi * QTot * Phi.transpose() + Qd;
   };
   const double gap_threshold = gap_.threshold();
-  const ImuNoise gap_noise = gapNoise();
   double in_gap = 0.0;
   size_t c = cursor;
   ImuSample s0 = interpolate(imu, state.time, c);
@@ -166,7 +167,8 @@ double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu,
     const bool gap = k >= 1 && k < imu.size() && imu[k].t - imu[k - 1].t > gap_threshold;
     if (dt > 0.0 && gap) {
       // Sub-steps of at most the nominal period (bounded: at most 1e5 per call), readings
-      // interpolated between s0 and s1, on the gap model's noise.
+      // interpolated between s0 and s1, on the gap model's noise for this gap's length.
+      const ImuNoise gap_noise = gapNoise(imu[k].t - imu[k - 1].t);
       const double n_real = std::min(1e5, std::ceil(dt / gap_.nominal_period));
       const int n = std::max(1, static_cast<int>(n_real));
       ImuSample a = s0;

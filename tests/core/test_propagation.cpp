@@ -184,7 +184,7 @@ TEST(PropagationGap, CovarianceAcrossAGapIsTheGapModelsRandomWalk) {
   noise.accel_walk = 1e-12;
   ImuPropagator prop(noise, g);
   prop.setGapModel(gapModel(0.01));
-  const ImuNoise q = prop.gapNoise();
+  const ImuNoise q = prop.gapNoise(T);  // T > 2 τ: the full densities
   EXPECT_DOUBLE_EQ(q.gyro_noise, std::hypot(1e-4, prop.gapModel().gyro_density));
   EXPECT_DOUBLE_EQ(q.accel_noise, std::hypot(1e-3, prop.gapModel().accel_density));
   State s;
@@ -212,6 +212,35 @@ TEST(PropagationGap, CovarianceAcrossAGapIsTheGapModelsRandomWalk) {
   // The mean is that of the readings (at rest: it stays at rest).
   EXPECT_LT(s.imu.v->value().norm(), 1e-9);
   EXPECT_LT(s.imu.p->value().norm(), 1e-9);
+}
+
+TEST(PropagationGap, AShortGapCostsTheHeldDeviationNotTheLongGapRandomWalk) {
+  // A 0.2 s dropout (20 periods, a gap): the density is scaled by sqrt(T / 2τ), so the attitude
+  // sigma is σ_g T with σ_g = d_g / √(2τ) (0.03 rad/s for the defaults), not d_g √T.
+  const double g = 9.80733, T = 0.2;
+  std::vector<ImuSample> imu;
+  for (int i = 0; i <= 200; ++i) {
+    const double t = i * 0.01;
+    if (t > 1.0 + 1e-9 && t < 1.0 + T - 1e-9) continue;
+    imu.push_back({t, Vec3::Zero(), Vec3(0.0, 0.0, g)});
+  }
+  ImuNoise noise;
+  noise.gyro_noise = 1e-6;
+  noise.gyro_walk = 1e-12;
+  ImuPropagator prop(noise, g);
+  prop.setGapModel(gapModel(0.01));
+  const ImuGapModel& m = prop.gapModel();
+  State s;
+  s.time = imu[100].t;  // the sample that opens the gap
+  s.mutableCovariance().setZero();
+  size_t cursor = 0;
+  EXPECT_NEAR(prop.propagate(s, imu, imu[101].t, cursor), T, 1e-9);
+  const double sigma_rate = m.gyro_density / std::sqrt(2.0 * m.correlation_time);
+  EXPECT_NEAR(std::sqrt(s.covariance()(0, 0)) / (sigma_rate * T), 1.0, 1e-3);
+  EXPECT_LT(std::sqrt(s.covariance()(0, 0)), 0.5 * m.gyro_density * std::sqrt(T));
+  // At and beyond 2τ the full density.
+  EXPECT_DOUBLE_EQ(prop.gapNoise(2.0 * m.correlation_time).gyro_noise, std::hypot(1e-6, m.gyro_density));
+  EXPECT_DOUBLE_EQ(prop.gapNoise(100.0).accel_noise, std::hypot(noise.accel_noise, m.accel_density));
 }
 
 TEST(PropagationGap, WithoutANominalPeriodAGapHasOnlyTheImuNoise) {

@@ -24,12 +24,15 @@ struct ImuNavState {
 /// `periods` nominal IMU periods (the rule of the gap report, imu_guard.hpp).  Across it the
 /// readings are interpolated linearly between the samples that bound it (as between any two
 /// samples), in sub-steps no longer than the nominal period, and the vehicle's unseen motion is
-/// modelled as white noise on the missing readings: the continuous gyro and accelerometer noise
-/// densities become sqrt(n² + d²) with d = gyro_density, accel_density over the gap.  Integrated
-/// through the error dynamics this is a random walk of the attitude (σθ = d_g √T), of the
-/// velocity (d_a √T) and, through the attitude, the gravity leak g·d_g·√(T³/3) into the velocity,
-/// so that the first updates after (and during) the gap are weighed against the covariance the
-/// gap implies instead of being gated out (docs/reliability.md, "IMU gaps").
+/// modelled as noise on the missing readings: the continuous gyro and accelerometer noise
+/// densities become sqrt(n² + d²·min(1, T / (2 τ))) over a gap of length T, with d =
+/// gyro_density, accel_density and τ = correlation_time.  That is the two regimes of a deviation
+/// of standard deviation σ = d / √(2 τ) and correlation time τ: for T ≥ 2 τ a random walk of the
+/// attitude (σθ = d_g √T), of the velocity (d_a √T) and, through the attitude, the gravity leak
+/// g·d_g·√(T³/3) into the velocity; for a short gap the error of a held deviation, σθ = σ_g T,
+/// so a 50 ms dropout costs 0.09° and not the 0.8° of the long-gap density.  The first updates
+/// after (and during) the gap are then weighed against the covariance the gap implies instead
+/// of being gated out (docs/reliability.md, "IMU gaps").
 struct ImuGapModel {
   double nominal_period = 0.0;  ///< s; 0 or negative: unknown, gaps are not treated specially
   double periods = 10.0;        ///< a step longer than periods × nominal_period is a gap
@@ -39,6 +42,8 @@ struct ImuGapModel {
   double gyro_density = 0.06;
   /// Unseen specific force (beyond the attitude's gravity leak), m/s²/√Hz: 0.05 m/s² over 2 s.
   double accel_density = 0.1;
+  /// τ, s: how long the unseen deviation of the readings stays alike.
+  double correlation_time = 2.0;
   /// The gap threshold in seconds (infinite when the nominal period is unknown).
   double threshold() const { return nominal_period > 0.0 ? periods * nominal_period : 1e300; }
 };
@@ -67,8 +72,9 @@ class ImuPropagator {
   /// IMU gaps (s) during this propagation (0 without a gap; see ImuGapModel).
   double propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor) const;
 
-  /// The IMU noise widened by the gap model (what propagate uses across a gap).
-  ImuNoise gapNoise() const;
+  /// The IMU noise widened by the gap model for a gap of `gap` seconds (what propagate uses
+  /// across it).
+  ImuNoise gapNoise(double gap) const;
 
   /// Median of the first (up to 50) sample intervals of `imu`: the nominal period (0 when fewer
   /// than 2 samples).
