@@ -79,10 +79,10 @@ double processCpuSeconds() {
 std::string scenarioDir() { return std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"; }
 
 /// The rendered dataset: generated on first use, then reused (a marker file says it is complete).
-void ensureRenderedDataset(const std::string& dir, int duration, int jobs, int png_compression) {
+void ensureRenderedDataset(const std::string& dir, int duration, int jobs, int png_compression, int seed) {
   const fs::path marker = fs::path(dir) / ".bench_image_run_complete";
   const std::string stamp =
-      fmt::format("icewater seed=1 duration={} camera=render png_compression={}\n", duration, png_compression);
+      fmt::format("icewater seed={} duration={} camera=render png_compression={}\n", seed, duration, png_compression);
   {
     std::ifstream in(marker);
     std::stringstream got;
@@ -94,7 +94,7 @@ void ensureRenderedDataset(const std::string& dir, int duration, int jobs, int p
   fs::remove(marker);
   const sim::Simulator simulator(sim::loadScenario(
       sim::resolveScenario("icewater", {scenarioDir()}),
-      {"seed=1", "duration=" + std::to_string(duration), "camera.mode=render"}));
+      {"seed=" + std::to_string(seed), "duration=" + std::to_string(duration), "camera.mode=render"}));
   sim::GenerateOptions go;
   go.image_paths = true;
   const Dataset ds = simulator.generate(go);
@@ -178,9 +178,16 @@ int frontEndOnly(const std::string& data, int frames, const std::vector<std::str
     const double v = eq == std::string::npos ? std::nan("") : std::stod(kv.substr(eq + 1));
     if (k == "fb_levels") o.fb_levels = static_cast<int>(v);
     else if (k == "klt_iterations") o.klt_iterations = static_cast<int>(v);
+    else if (k == "klt_window") o.klt_window = static_cast<int>(v);
+    else if (k == "klt_levels") o.klt_levels = static_cast<int>(v);
+    else if (k == "klt_epsilon") o.klt_epsilon = v;
     else if (k == "detect_min_missing") o.detect_min_missing = static_cast<int>(v);
+    else if (k == "fast_threshold") o.fast_threshold = static_cast<int>(v);
     else if (k == "clahe") o.clahe = v != 0.0;
-    else throw UsageError("--fe: unknown key '" + k + "' (fb_levels, klt_iterations, detect_min_missing, clahe)");
+    else
+      throw UsageError("--fe: unknown key '" + k +
+                       "' (fb_levels, klt_iterations, klt_window, klt_levels, klt_epsilon, detect_min_missing, "
+                       "fast_threshold, clahe)");
   }
   const Dataset ds = readDatasetDirectory(data);
   visual::KltFrontEnd fe(ds.meta.camera, o);
@@ -189,6 +196,7 @@ int frontEndOnly(const std::string& data, int frames, const std::vector<std::str
   double checksum = 0.0;
   long tracked = 0;
   const int n = std::min<int>(frames, static_cast<int>(cams.size()));
+  const double cpu0 = processCpuSeconds();
   for (int i = 0; i < n; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     const cv::Mat img = static_cast<const CameraFrame&>(*cams[static_cast<size_t>(i)]).image();
@@ -202,8 +210,10 @@ int frontEndOnly(const std::string& data, int frames, const std::vector<std::str
     t[4] += ft.ransac;
     t[5] += ft.detect;
   }
-  std::cout << fmt::format("front end on {} frames: {:.1f} features per frame, checksum {:.6f}\n", n,
-                           static_cast<double>(tracked) / n, checksum);
+  const double cpu = processCpuSeconds() - cpu0;
+  std::cout << fmt::format("front end on {} frames: {:.1f} features per frame, checksum {:.6f}; {:.3f} ms CPU per "
+                           "frame (decode included)\n",
+                           n, static_cast<double>(tracked) / n, checksum, 1e3 * cpu / n);
   const char* names[] = {"decode", "clahe", "pyramid", "track", "ransac", "detect"};
   for (int k = 0; k < 6; ++k) std::cout << fmt::format("  {:<8} {:8.3f} ms per frame\n", names[k], 1e3 * t[k] / n);
   return 0;
@@ -309,7 +319,7 @@ void printRun(const std::string& label, const RunResult& r) {
 int main(int argc, char** argv) {
   CLI::App app{"Whole-run benchmark of the image path (docs/performance.md)."};
   std::string data;
-  int duration = 120, repeat = 3, png_compression = 0;
+  int duration = 120, repeat = 3, png_compression = 0, seed = 1;
   std::vector<std::string> cases = {"case01", "case08"};
   std::vector<int> core_counts = {1, 2};
   bool features_table = false, no_render = false;
@@ -323,6 +333,8 @@ int main(int argc, char** argv) {
   double child_features = 0.0;
   app.add_option("--data", data, "rendered dataset folder (generated there when missing)");
   app.add_option("--duration", duration, "seconds of the icewater scenario to render (>= 120)")->check(CLI::Range(120, 1200));
+  app.add_option("--seed", seed, "seed of the rendered icewater scenario (the features table uses seed 1)")
+      ->check(CLI::Range(1, 1000000));
   app.add_option("--png-compression", png_compression, "zlib level of the rendered PNGs (0: stored)")
       ->check(CLI::Range(0, 9));
   app.add_option("--repeat", repeat, "runs per configuration; the fastest is reported")->check(CLI::Range(1, 50));
@@ -341,9 +353,11 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (data.empty())
-      data = fmt::format("{}/image_run/icewater_render_{}s_png{}", DVIO_BENCH_TMP, duration, png_compression);
+      data = seed == 1 ? fmt::format("{}/image_run/icewater_render_{}s_png{}", DVIO_BENCH_TMP, duration, png_compression)
+                       : fmt::format("{}/image_run/icewater_render_{}s_png{}_seed{}", DVIO_BENCH_TMP, duration,
+                                     png_compression, seed);
     if (front_end_frames > 0) {
-      ensureRenderedDataset(data, duration, 2, png_compression);
+      ensureRenderedDataset(data, duration, 2, png_compression, seed);
       return frontEndOnly(data, front_end_frames, fe_sets);
     }
     if (is_child) return child(child_config, data, child_cores, sets, child_features, duration);
@@ -354,10 +368,10 @@ int main(int argc, char** argv) {
       common.push_back(s);
     }
     if (!no_render) {
-      ensureRenderedDataset(data, duration, 2, png_compression);
-      std::cout << fmt::format("image path, whole runs: {} ({} s of icewater seed 1, rendered 808x620 PNG, zlib level {}); "
+      ensureRenderedDataset(data, duration, 2, png_compression, seed);
+      std::cout << fmt::format("image path, whole runs: {} ({} s of icewater seed {}, rendered 808x620 PNG, zlib level {}); "
                                "best of {} runs each; times in ms\n",
-                               data, duration, png_compression, repeat);
+                               data, duration, seed, png_compression, repeat);
       for (const auto& c : cases)
         for (int cores : core_counts) {
           std::vector<std::string> args = {"--config", c, "--data", data, "--child-cores", std::to_string(cores)};

@@ -8,6 +8,7 @@ add_library(dvio_visual_msckf_core STATIC
   src/triangulation.cpp
   src/msckf_update.cpp
   src/feature_database.cpp
+  src/clahe.cpp
   src/klt_front_end.cpp
   src/track_drawing.cpp
   src/visual_msckf.cpp)

@@ -5,7 +5,7 @@ dvio_add_test(test_visual_msckf_math
   SOURCES test_camera_jacobians.cpp test_triangulation.cpp test_msckf_update.cpp
   LIBRARIES dvio_visual_msckf_core)
 dvio_add_test(test_visual_front_end
-  SOURCES test_front_end.cpp
+  SOURCES test_front_end.cpp test_clahe.cpp
   LIBRARIES dvio_visual_msckf_core)
 dvio_add_test(test_visual_msckf_pipeline
   SOURCES test_pipeline.cpp

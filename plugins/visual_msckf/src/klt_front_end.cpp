@@ -30,7 +30,7 @@ KltFrontEnd::KltFrontEnd(const CameraModel& camera, FrontEndOptions opt)
   if (opt_.downsample != 1.0) cam_ = camera.scaled(opt_.downsample);
   focal_ = 0.5 * (cam_.fx + cam_.fy);
   if (opt_.clahe)
-    clahe_ = cv::createCLAHE(opt_.clahe_clip, cv::Size(opt_.clahe_tiles, opt_.clahe_tiles));
+    clahe_ = std::make_unique<Clahe>(opt_.clahe_clip, opt_.clahe_tiles, opt_.clahe_tiles);
   if (opt_.detector != "fast" && opt_.detector != "shi_tomasi")
     throw std::invalid_argument("detector must be 'fast' or 'shi_tomasi'");
   // Any min_distance_px is usable (issue 17): a distance beyond the image diagonal excludes the
@@ -94,12 +94,12 @@ const std::vector<TrackedPoint>& KltFrontEnd::process(const cv::Mat& image) {
     p1_ = p0_;  // initial guess: no motion
     const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, opt_.klt_iterations,
                                 opt_.klt_epsilon);
-    cv::calcOpticalFlowPyrLK(pyr_prev_, pyr_cur_, p0_, p1_, st1_, err_, win, opt_.klt_levels, crit,
+    cv::calcOpticalFlowPyrLK(pyr_prev_, pyr_cur_, p0_, p1_, st1_, cv::noArray(), win, opt_.klt_levels, crit,
                              cv::OPTFLOW_USE_INITIAL_FLOW);
     // Forward-backward check: track back and require landing near the start.
     pb_ = p0_;
     const int fb_levels = opt_.fb_levels < 0 ? opt_.klt_levels : std::min(opt_.fb_levels, opt_.klt_levels);
-    cv::calcOpticalFlowPyrLK(pyr_cur_, pyr_prev_, p1_, pb_, st2_, err_, win, fb_levels, crit,
+    cv::calcOpticalFlowPyrLK(pyr_cur_, pyr_prev_, p1_, pb_, st2_, cv::noArray(), win, fb_levels, crit,
                              cv::OPTFLOW_USE_INITIAL_FLOW);
     std::vector<int> idx;
     idx.reserve(n);

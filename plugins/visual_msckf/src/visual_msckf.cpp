@@ -76,12 +76,12 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.add("detect_min_missing", 20, "",
         "detect new features only when at least this many are missing from max_features (1: every frame)");
   s.add("min_distance_px", 8.0, "px", "minimum distance between features");
-  s.add("klt_window", 15, "px", "KLT window side");
+  s.add("klt_window", 16, "px", "KLT window side (a multiple of 8 is fastest: OpenCV's KLT vectorizes 8 columns)");
   s.add("klt_levels", 3, "", "KLT pyramid levels above the base image");
   s.add("klt_iterations", 10, "", "KLT iterations per level");
   s.add("klt_epsilon", 0.01, "px", "KLT convergence threshold");
   s.add("fb_threshold_px", 1.0, "px", "forward-backward check: largest distance back to the start");
-  s.add("fb_levels", -1, "", "pyramid levels above the base of the backward track (-1: klt_levels)");
+  s.add("fb_levels", 1, "", "pyramid levels above the base of the backward track (-1: klt_levels)");
   s.add("ransac_threshold_px", 1.0, "px", "fundamental-matrix RANSAC threshold");
   s.add("ransac_confidence", 0.999, "", "fundamental-matrix RANSAC confidence");
   // Physically sensible ranges (issue 17); values outside are file:line errors.

@@ -7,12 +7,14 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
 #include "dvio/camera_model.hpp"
+#include "visual_msckf/clahe.hpp"
 
 namespace dvio::visual {
 
@@ -32,15 +34,19 @@ struct FrontEndOptions {
   /// tracker skips detection the same way.  The first frame always detects.
   int detect_min_missing = 20;
   double min_distance_px = 8.0;
-  int klt_window = 15;            ///< square window side, px
+  /// Square window side, px.  16, not the published 15: OpenCV's KLT processes a window row eight
+  /// pixels at a time and the remainder one by one, so 15 columns cost about as much as 23 and 16
+  /// is ~30 % cheaper than 15 (issue 16, docs/performance.md); XY accuracy is the same or better.
+  int klt_window = 16;
   int klt_levels = 3;             ///< pyramid levels above the base (OpenCV maxLevel)
   int klt_iterations = 10;
   double klt_epsilon = 0.01;
   double fb_threshold_px = 1.0;   ///< forward-backward: max distance back to the start, px
   /// Pyramid levels above the base of the backward track (-1: klt_levels).  It starts at the
   /// forward track's origin, so for a track that passes the check the answer is within
-  /// fb_threshold_px of the start and the coarse levels add little.
-  int fb_levels = -1;
+  /// fb_threshold_px of the start and the coarse levels add little (issue 16: 1 is ~13 % cheaper
+  /// than the full pyramid, with the same tracks on the benchmark's first frames).
+  int fb_levels = 1;
   double ransac_threshold_px = 1.0;  ///< epipolar distance, px (converted with the focal length)
   double ransac_confidence = 0.999;
 };
@@ -99,7 +105,7 @@ class KltFrontEnd {
   double focal_ = 1.0;
   double min_distance_ = 8.0;  ///< opt_.min_distance_px clamped to [1, image diagonal]
   int mask_radius_ = 8;        ///< its rounded value, the radius of the exclusion discs
-  cv::Ptr<cv::CLAHE> clahe_;
+  std::unique_ptr<Clahe> clahe_;  ///< byte for byte cv::CLAHE, vectorized (clahe.hpp)
   cv::Mat gray_, scaled_, img_, mask_, allowed_;
   std::vector<cv::Mat> pyr_prev_, pyr_cur_;
   std::vector<TrackedPoint> points_;
@@ -109,7 +115,6 @@ class KltFrontEnd {
   // scratch reused between frames
   std::vector<cv::Point2f> p0_, p1_, pb_;
   std::vector<uchar> st1_, st2_;
-  std::vector<float> err_;
   std::vector<cv::KeyPoint> kps_;
 };
 

@@ -1,0 +1,148 @@
+#include "visual_msckf/clahe.hpp"
+
+#include <algorithm>
+#include <opencv2/core/hal/intrin.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+namespace dvio::visual {
+
+Clahe::Clahe(double clip_limit, int tiles_x, int tiles_y) : clip_(clip_limit), tiles_x_(tiles_x), tiles_y_(tiles_y) {
+  if (tiles_x_ < 1 || tiles_y_ < 1) throw std::invalid_argument("CLAHE needs at least one tile per axis");
+}
+
+void Clahe::apply(const cv::Mat& src, cv::Mat& dst) {
+  if (src.type() != CV_8UC1) throw std::invalid_argument("CLAHE takes 8-bit single-channel images");
+  const int W = src.cols, H = src.rows, tx = tiles_x_, ty = tiles_y_;
+  if (W < tx || H < ty) throw std::invalid_argument("the image is smaller than the CLAHE tile grid");
+
+  // Tiles as OpenCV lays them out: an image that does not divide into the tiles is extended (for
+  // the histograms only) by tiles - size % tiles on *both* axes, reflected.
+  const cv::Mat* lut_src = &src;
+  if (W % tx != 0 || H % ty != 0) {
+    cv::copyMakeBorder(src, ext_, 0, ty - H % ty, 0, tx - W % tx, cv::BORDER_REFLECT_101);
+    lut_src = &ext_;
+  }
+  const int tw = lut_src->cols / tx, th = lut_src->rows / ty;
+  const int tile_area = tw * th;
+  const float lut_scale = 255.0f / static_cast<float>(tile_area);
+  int clip = 0;
+  if (clip_ > 0.0) clip = std::max(1, static_cast<int>(clip_ * tile_area / 256));
+
+  // Histograms, clipping with redistribution, cumulative LUTs (CLAHE_CalcLut_Body).
+  lut_.resize(static_cast<size_t>(tx) * static_cast<size_t>(ty) * 256);
+  std::vector<int> hist(static_cast<size_t>(tx) * 256);
+  for (int j = 0; j < ty; ++j) {
+    std::fill(hist.begin(), hist.end(), 0);
+    for (int y = j * th; y < (j + 1) * th; ++y) {
+      const std::uint8_t* row = lut_src->ptr<std::uint8_t>(y);
+      for (int i = 0; i < tx; ++i) {
+        int* h = &hist[static_cast<size_t>(i) * 256];
+        const std::uint8_t* p = row + i * tw;
+        for (int x = 0; x < tw; ++x) ++h[p[x]];
+      }
+    }
+    for (int i = 0; i < tx; ++i) {
+      int* h = &hist[static_cast<size_t>(i) * 256];
+      if (clip > 0) {
+        int clipped = 0;
+        for (int k = 0; k < 256; ++k)
+          if (h[k] > clip) {
+            clipped += h[k] - clip;
+            h[k] = clip;
+          }
+        const int batch = clipped / 256;
+        int residual = clipped - batch * 256;
+        for (int k = 0; k < 256; ++k) h[k] += batch;
+        if (residual != 0) {
+          const int step = std::max(256 / residual, 1);
+          for (int k = 0; k < 256 && residual > 0; k += step, --residual) ++h[k];
+        }
+      }
+      std::uint8_t* lut = &lut_[(static_cast<size_t>(j) * static_cast<size_t>(tx) + static_cast<size_t>(i)) * 256];
+      int sum = 0;
+      for (int k = 0; k < 256; ++k) {
+        sum += h[k];
+        lut[k] = cv::saturate_cast<std::uint8_t>(static_cast<float>(sum) * lut_scale);
+      }
+    }
+  }
+
+  // Per column: the pair of tiles it blends (pair p: tiles p-1 and p, clamped to the grid) and its
+  // weights, exactly as CLAHE_Interpolation_Body computes them.
+  if (cols_ != W || tile_w_ != tw) {
+    x_pair_.resize(static_cast<size_t>(W));
+    xa_.resize(static_cast<size_t>(W));
+    xa1_.resize(static_cast<size_t>(W));
+    const float inv_tw = 1.0f / static_cast<float>(tw);
+    for (int x = 0; x < W; ++x) {
+      const float txf = static_cast<float>(x) * inv_tw - 0.5f;
+      const int t1 = cvFloor(txf);
+      xa_[static_cast<size_t>(x)] = txf - static_cast<float>(t1);
+      xa1_[static_cast<size_t>(x)] = 1.0f - xa_[static_cast<size_t>(x)];
+      x_pair_[static_cast<size_t>(x)] = (std::min(t1 + 1, tx)) * 256;  // t1 >= -1
+    }
+    cols_ = W;
+    tile_w_ = tw;
+  }
+  // The four LUT values a pixel blends, packed in one word per (tile row pair, tile column pair,
+  // grey level): one table lookup per pixel instead of four.
+  const int px = tx + 1;
+  quad_.resize(static_cast<size_t>(ty + 1) * static_cast<size_t>(px) * 256);
+  for (int q = 0; q <= ty; ++q) {
+    const int r1 = std::max(q - 1, 0), r2 = std::min(q, ty - 1);
+    for (int p = 0; p <= tx; ++p) {
+      const int c1 = std::max(p - 1, 0), c2 = std::min(p, tx - 1);
+      const std::uint8_t* l11 = &lut_[(static_cast<size_t>(r1) * static_cast<size_t>(tx) + static_cast<size_t>(c1)) * 256];
+      const std::uint8_t* l12 = &lut_[(static_cast<size_t>(r1) * static_cast<size_t>(tx) + static_cast<size_t>(c2)) * 256];
+      const std::uint8_t* l21 = &lut_[(static_cast<size_t>(r2) * static_cast<size_t>(tx) + static_cast<size_t>(c1)) * 256];
+      const std::uint8_t* l22 = &lut_[(static_cast<size_t>(r2) * static_cast<size_t>(tx) + static_cast<size_t>(c2)) * 256];
+      std::uint32_t* out = &quad_[(static_cast<size_t>(q) * static_cast<size_t>(px) + static_cast<size_t>(p)) * 256];
+      for (int k = 0; k < 256; ++k)
+        out[k] = static_cast<std::uint32_t>(l11[k]) | static_cast<std::uint32_t>(l12[k]) << 8 |
+                 static_cast<std::uint32_t>(l21[k]) << 16 | static_cast<std::uint32_t>(l22[k]) << 24;
+    }
+  }
+
+  // Bilinear blend of the four tiles' LUTs (CLAHE_Interpolation_Body, same float expression).
+  if (dst.rows != H || dst.cols != W || dst.type() != CV_8UC1) dst.create(H, W, CV_8UC1);
+  const float inv_th = 1.0f / static_cast<float>(th);
+  for (int y = 0; y < H; ++y) {
+    const float tyf = static_cast<float>(y) * inv_th - 0.5f;
+    const int t1 = cvFloor(tyf);
+    const float ya = tyf - static_cast<float>(t1), ya1 = 1.0f - ya;
+    const std::uint32_t* qrow = &quad_[static_cast<size_t>(std::min(t1 + 1, ty)) * static_cast<size_t>(px) * 256];
+    const std::uint8_t* s = src.ptr<std::uint8_t>(y);
+    std::uint8_t* d = dst.ptr<std::uint8_t>(y);
+    const int* xp = x_pair_.data();
+    const float* wa = xa_.data();
+    const float* wa1 = xa1_.data();
+    int x = 0;
+#if CV_SIMD128
+    const cv::v_uint32x4 mask = cv::v_setall_u32(0xFFu);
+    const cv::v_float32x4 vya = cv::v_setall_f32(ya), vya1 = cv::v_setall_f32(ya1);
+    const auto blend4 = [&](int x0) {
+      const cv::v_uint32x4 q(qrow[xp[x0] + s[x0]], qrow[xp[x0 + 1] + s[x0 + 1]], qrow[xp[x0 + 2] + s[x0 + 2]],
+                             qrow[xp[x0 + 3] + s[x0 + 3]]);
+      const cv::v_float32x4 l11 = cv::v_cvt_f32(cv::v_reinterpret_as_s32(q & mask));
+      const cv::v_float32x4 l12 = cv::v_cvt_f32(cv::v_reinterpret_as_s32((q >> 8) & mask));
+      const cv::v_float32x4 l21 = cv::v_cvt_f32(cv::v_reinterpret_as_s32((q >> 16) & mask));
+      const cv::v_float32x4 l22 = cv::v_cvt_f32(cv::v_reinterpret_as_s32(q >> 24));
+      const cv::v_float32x4 a1 = cv::v_load(wa1 + x0), a = cv::v_load(wa + x0);
+      // (l11 * xa1 + l12 * xa) * ya1 + (l21 * xa1 + l22 * xa) * ya, unfused, as OpenCV evaluates it.
+      const cv::v_float32x4 top = l11 * a1 + l12 * a, bot = l21 * a1 + l22 * a;
+      return cv::v_round(top * vya1 + bot * vya);
+    };
+    for (; x + 8 <= W; x += 8) cv::v_pack_u_store(d + x, cv::v_pack(blend4(x), blend4(x + 4)));
+#endif
+    for (; x < W; ++x) {
+      const std::uint32_t q = qrow[xp[x] + s[x]];
+      const float l11 = static_cast<float>(q & 0xFFu), l12 = static_cast<float>((q >> 8) & 0xFFu);
+      const float l21 = static_cast<float>((q >> 16) & 0xFFu), l22 = static_cast<float>(q >> 24);
+      const float res = (l11 * wa1[x] + l12 * wa[x]) * ya1 + (l21 * wa1[x] + l22 * wa[x]) * ya;
+      d[x] = cv::saturate_cast<std::uint8_t>(res);
+    }
+  }
+}
+
+}  // namespace dvio::visual
