@@ -4,6 +4,8 @@
 //   ninja -C BUILD bench_sim_render && BUILD/bench/bench_sim_render
 #include <benchmark/benchmark.h>
 
+#include <time.h>
+
 #include <opencv2/core.hpp>
 
 #include "dvio/sim/camera_sim.hpp"
@@ -29,8 +31,14 @@ dvio::CameraModel camera() {
   return c;
 }
 
-const CameraSimulator& simulator(int blur_samples = 0) {
+const CameraSimulator& simulator(int blur_samples = 0, bool scalar_shading = false) {
   static const CameraSimulator plain(ice(), camera(), dvio::Extrinsic{}, CameraSimParams{}, 1);
+  static const CameraSimulator scalar(ice(), camera(), dvio::Extrinsic{}, [] {
+    CameraSimParams p;
+    p.scalar_shading = true;  // the one-pixel reference loop (the same image)
+    return p;
+  }(), 1);
+  if (scalar_shading) return scalar;
   static const CameraSimulator blurred(ice(), camera(), dvio::Extrinsic{}, [] {
     CameraSimParams p;
     p.blur_samples = 4;
@@ -49,7 +57,7 @@ void BM_Render(benchmark::State& state) {
   const int threads = static_cast<int>(state.range(0));
   const int saved = cv::getNumThreads();
   cv::setNumThreads(threads);
-  const CameraSimulator& sim = simulator();
+  const CameraSimulator& sim = simulator(0, state.range(1) != 0);
   int k = 0;
   for (auto _ : state) {
     Quat q;
@@ -61,7 +69,53 @@ void BM_Render(benchmark::State& state) {
   cv::setNumThreads(saved);
   state.counters["px/s"] = benchmark::Counter(808.0 * 620.0 * state.iterations(), benchmark::Counter::kIsRate);
 }
-BENCHMARK(BM_Render)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Args: threads, scalar shading (1: the one-pixel reference loop, for the lever's measured effect).
+BENCHMARK(BM_Render)
+    ->Args({1, 0})
+    ->Args({2, 0})
+    ->Args({1, 1})
+    ->ArgNames({"threads", "scalar"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MeasureProcessCPUTime();
+
+/// The four-pixel shading lever against the one-pixel reference loop, alternating frame by frame on
+/// one thread so that both see the same machine load; counters: thread CPU ms per frame of each.
+void BM_RenderShadingAB(benchmark::State& state) {
+  const int saved = cv::getNumThreads();
+  cv::setNumThreads(1);
+  const CameraSimulator& vec = simulator(0, false);
+  const CameraSimulator& ref = simulator(0, true);
+  const auto cpu = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  };
+  double t_vec = 0.0, t_ref = 0.0;
+  int k = 0;
+  for (auto _ : state) {
+    Quat q;
+    Vec3 p;
+    pose(k % 400, q, p);
+    // Alternate which goes first (the second finds the raster's cache lines warm).
+    const CameraSimulator& first = k % 2 == 0 ? vec : ref;
+    const CameraSimulator& second = k % 2 == 0 ? ref : vec;
+    const double c0 = cpu();
+    cv::Mat a = first.render(q, p, static_cast<std::uint64_t>(k));
+    const double c1 = cpu();
+    cv::Mat b = second.render(q, p, static_cast<std::uint64_t>(k));
+    const double c2 = cpu();
+    (k % 2 == 0 ? t_vec : t_ref) += c1 - c0;
+    (k % 2 == 0 ? t_ref : t_vec) += c2 - c1;
+    benchmark::DoNotOptimize(a.data);
+    benchmark::DoNotOptimize(b.data);
+    ++k;
+  }
+  cv::setNumThreads(saved);
+  state.counters["vector_ms"] = 1e3 * t_vec / static_cast<double>(state.iterations());
+  state.counters["scalar_ms"] = 1e3 * t_ref / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_RenderShadingAB)->Unit(benchmark::kMillisecond);
 
 void BM_RenderMotionBlur4(benchmark::State& state) {
   cv::setNumThreads(1);

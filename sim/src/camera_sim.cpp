@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <opencv2/core/hal/intrin.hpp>
 #include <string>
 
 #include "dvio/error.hpp"
@@ -419,6 +420,25 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
   const float cell_tex = static_cast<float>(R.cell * S.inv_texel);
   const float sigma = static_cast<float>(p_.image_noise), ambient = static_cast<float>(p_.ambient);
   const bool special = !holes.empty() || !markers.empty();
+  const bool vector_shading = !p_.scalar_shading;
+  // In a frame that sees a hole or a marker, the four-pixel loop shades pixels whose hits lie
+  // outside every hole's and marker's box (raster cells, with a margin of two cells against
+  // float rounding): there the reference loop's hole and marker terms change nothing (no hole,
+  // marker coverage 0).  Other pixels are shaded one at a time.
+  struct RasterBox {
+    float x0, y0, x1, y1;
+  };
+  std::vector<RasterBox> special_boxes;
+  for (const Hole* h : holes) {
+    const double hx = h->half_x, hy = h->round ? h->half_x : h->half_y;
+    special_boxes.push_back({static_cast<float>((h->x - hx - R.x0) / R.cell - 2.0), static_cast<float>((h->y - hy - R.y0) / R.cell - 2.0),
+                             static_cast<float>((h->x + hx - R.x0) / R.cell + 2.0), static_cast<float>((h->y + hy - R.y0) / R.cell + 2.0)});
+  }
+  for (const SurfaceMarker* m : markers) {
+    const double r = m->radius + std::max(m->edge, 1e-9);
+    special_boxes.push_back({static_cast<float>((m->x - r - R.x0) / R.cell - 2.0), static_cast<float>((m->y - r - R.y0) / R.cell - 2.0),
+                             static_cast<float>((m->x + r - R.x0) / R.cell + 2.0), static_cast<float>((m->y + r - R.y0) / R.cell + 2.0)});
+  }
   const int n_blocks = (H + kBlockRows - 1) / kBlockRows;
 
   // Blocks of rows are independent (and fixed, so the image does not depend on the thread count).
@@ -430,7 +450,7 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
   const auto lampRange = [&](float range) { return lamp_num / (1.0f + fall_rref2 * range * range); };
   cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& blocks) {
     const size_t n_sub_z = R.hb.empty() ? 0 : poses.size();
-    std::vector<float> acc(static_cast<size_t>(W));
+    std::vector<float> acc(static_cast<size_t>(W)), noise(static_cast<size_t>(W));
     // Anchor rows above (top) and below (bot) the current row, and the row's interpolation (mid).
     std::vector<AnchorHit> top(static_cast<size_t>(n_cols) * n_sub_z), bot(top.size()), mid(static_cast<size_t>(n_cols));
     std::vector<int> top_row(n_sub_z), bot_row(n_sub_z);
@@ -540,6 +560,57 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
             // Lamp: range spreading (interpolated L) and off-axis fall-off (CameraSimulator::lamp).
             acc[static_cast<size_t>(u)] += alb * lamp_angle[u] * h.L;
           };
+          // Four pixels of a segment at once: the same float operations, in the same order, per lane
+          // (lane k's hit is the anchor's plus k sequential steps, as the scalar loop adds them).
+          const auto shade4 = [&](int u0, const AnchorHit& h0, const AnchorHit& dh) __attribute__((always_inline)) -> bool {
+            // (Vectors are built from registers, not through memory: four narrow stores and a wide
+            // load stall on store forwarding.)
+            const auto steps = [](float x0, float d) {
+              const float x1 = x0 + d, x2 = x1 + d, x3 = x2 + d;
+              return cv::v_float32x4(x0, x1, x2, x3);
+            };
+            const cv::v_float32x4 X = steps(h0.X, dh.X), Y = steps(h0.Y, dh.Y), B = steps(h0.b, dh.b), L = steps(h0.L, dh.L);
+            if (special) {
+              const float x_lo = cv::v_reduce_min(X), x_hi = cv::v_reduce_max(X), y_lo = cv::v_reduce_min(Y), y_hi = cv::v_reduce_max(Y);
+              for (const RasterBox& b : special_boxes)
+                if (!(x_hi < b.x0 || x_lo > b.x1 || y_hi < b.y0 || y_lo > b.y1)) return false;
+            }
+            const cv::v_float32x4 tu = cv::v_setall_f32(fu0) + X * cv::v_setall_f32(cell_tex);
+            const cv::v_float32x4 tv = cv::v_setall_f32(fv0) + Y * cv::v_setall_f32(cell_tex);
+            // fastFloor: truncate, minus one where that rounded up.
+            cv::v_int32x4 iu = cv::v_trunc(tu), iv = cv::v_trunc(tv);
+            iu += cv::v_reinterpret_as_s32(tu < cv::v_cvt_f32(iu));
+            iv += cv::v_reinterpret_as_s32(tv < cv::v_cvt_f32(iv));
+            const cv::v_float32x4 fa = tu - cv::v_cvt_f32(iu), fb = tv - cv::v_cvt_f32(iv);
+            alignas(16) int ii[4], jj[4];
+            cv::v_store_aligned(ii, iu);
+            cv::v_store_aligned(jj, iv);
+            const std::uint8_t* tex = S.texture.data();
+            const int tmask = S.tex_mask;
+            const size_t tn = static_cast<size_t>(S.tex_n);
+            struct Texels {
+              int t00, t10, t01, t11;
+            };
+            const auto texels = [&](int k) {
+              const int i0 = ii[k] & tmask, i1 = (ii[k] + 1) & tmask;
+              const std::uint8_t* r0 = tex + static_cast<size_t>(jj[k] & tmask) * tn;
+              const std::uint8_t* r1 = tex + static_cast<size_t>((jj[k] + 1) & tmask) * tn;
+              return Texels{r0[i0], r0[i1], r1[i0], r1[i1]};
+            };
+            const Texels q0 = texels(0), q1 = texels(1), q2 = texels(2), q3 = texels(3);
+            const cv::v_float32x4 f00 = cv::v_cvt_f32(cv::v_int32x4(q0.t00, q1.t00, q2.t00, q3.t00));
+            const cv::v_float32x4 f10 = cv::v_cvt_f32(cv::v_int32x4(q0.t10, q1.t10, q2.t10, q3.t10));
+            const cv::v_float32x4 f01 = cv::v_cvt_f32(cv::v_int32x4(q0.t01, q1.t01, q2.t01, q3.t01));
+            const cv::v_float32x4 f11 = cv::v_cvt_f32(cv::v_int32x4(q0.t11, q1.t11, q2.t11, q3.t11));
+            const cv::v_float32x4 top = f00 + fa * (f10 - f00), bot = f01 + fa * (f11 - f01);
+            const cv::v_float32x4 texv = (top + fb * (bot - top)) * cv::v_setall_f32(1.0f / 255.0f);
+            const cv::v_float32x4 alb = cv::v_min(texv * B, cv::v_setall_f32(1.0f));
+            const cv::v_float32x4 add = alb * cv::v_load(lamp_angle + u0) * L;
+            const cv::v_float32x4 lit = cv::v_load(rzs + u0) != cv::v_setzero_f32();
+            float* a4 = &acc[static_cast<size_t>(u0)];
+            cv::v_store(a4, cv::v_load(a4) + (add & lit));
+            return true;
+          };
           for (int a = 0; a + 1 < n_cols; ++a) {
             const AnchorHit &h0 = mid[static_cast<size_t>(a)], &h1 = mid[static_cast<size_t>(a) + 1];
             const int u0 = anchorColumn(a), u1 = anchorColumn(a + 1);
@@ -549,7 +620,18 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
               const AnchorHit dh{(h1.X - h0.X) * inv, (h1.Y - h0.Y) * inv, (h1.t - h0.t) * inv,
                                  (h1.b - h0.b) * inv, (h1.L - h0.L) * inv, true};
               AnchorHit h = h0;
-              for (int u = u0; u < u_end; ++u) {
+              int u = u0;
+              if (vector_shading && u_end - u0 >= 4 && shade4(u0, h0, dh)) {
+                for (int k = 0; k < 4; ++k) {  // the state after four pixels, for the rest
+                  h.X += dh.X;
+                  h.Y += dh.Y;
+                  h.t += dh.t;
+                  h.b += dh.b;
+                  h.L += dh.L;
+                }
+                u = u0 + 4;
+              }
+              for (; u < u_end; ++u) {
                 if (rzs[u] != 0.0f) shade(u, h);
                 h.X += dh.X;
                 h.Y += dh.Y;
@@ -571,7 +653,30 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
         // per sample, five samples per hash) and the 8-bit output.
         std::uint8_t* out = img.ptr<std::uint8_t>(v);
         const std::uint64_t row_key = detail::mix64(frame_key + static_cast<std::uint64_t>(v) * 0x9e3779b97f4a7c15ULL);
-        for (int u0 = 0; u0 < W; u0 += 5) {
+        int u_done = 0;
+        if (vector_shading && sigma > 0.0f) {
+          // The samples into a row buffer, then the sum, rounding and clamping eight pixels at a time
+          // (the same float operations as below: (ambient + acc) + sigma * n, + 0.5, truncated).
+          for (int u0 = 0; u0 < W; u0 += 5) {
+            std::uint64_t hsh = detail::mix64(row_key + static_cast<std::uint64_t>(u0));
+            for (int u = u0; u < std::min(W, u0 + 5); ++u) {
+              noise[static_cast<size_t>(u)] = T.normal_icdf[static_cast<size_t>(hsh & (Tables::kNoiseLevels - 1))];
+              hsh >>= Tables::kNoiseBits;
+            }
+          }
+          const cv::v_float32x4 vamb = cv::v_setall_f32(ambient), vsig = cv::v_setall_f32(sigma), half = cv::v_setall_f32(0.5f);
+          const auto grey4 = [&](int u) {
+            const cv::v_float32x4 val = (vamb + cv::v_load(&acc[static_cast<size_t>(u)])) + vsig * cv::v_load(&noise[static_cast<size_t>(u)]);
+            return cv::v_trunc(val + half);
+          };
+          for (; u_done + 8 <= W; u_done += 8) cv::v_pack_u_store(out + u_done, cv::v_pack(grey4(u_done), grey4(u_done + 4)));
+          for (int u = u_done; u < W; ++u) {
+            const float val = (ambient + acc[static_cast<size_t>(u)]) + sigma * noise[static_cast<size_t>(u)];
+            out[u] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(val + 0.5f), 0, 255));
+          }
+          u_done = W;
+        }
+        for (int u0 = u_done; u0 < W; u0 += 5) {
           std::uint64_t hsh = sigma > 0.0f ? detail::mix64(row_key + static_cast<std::uint64_t>(u0)) : 0;
           for (int u = u0; u < std::min(W, u0 + 5); ++u) {
             float val = ambient + acc[static_cast<size_t>(u)];

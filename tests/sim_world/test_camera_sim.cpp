@@ -435,3 +435,60 @@ TEST(CameraSimulator, InvalidParametersNameTheField) {
   bad.fx = 0.0;
   EXPECT_THROW(CameraSimulator(ice, bad, cameraInImu(), CameraSimParams{}, 1), dvio::InputError);
 }
+
+namespace {
+
+/// FNV-1a over the pixels.
+std::uint64_t imageHash(const cv::Mat& img) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (int v = 0; v < img.rows; ++v)
+    for (int u = 0; u < img.cols; ++u) h = (h ^ img.at<std::uint8_t>(v, u)) * 1099511628211ULL;
+  return h;
+}
+
+}  // namespace
+
+// The renderer shades four pixels at a time (issue 16: 13.8 -> under 10 ms a frame on one thread).
+// It evaluates the same float expressions in the same order as the one-pixel reference loop, so
+// every image is the same byte for byte: rough and flat ice, distorted camera, holes and markers in
+// view, motion blur, frames looking away from the ice, the bench_sim_render camera.
+TEST(CameraSimulator, VectorizedShadingIsByteForByteTheScalarLoop) {
+  IceSurfaceParams ip = quickIce();
+  ip.holes = IceSurface::transectHoles(0.0, 0.0, 12.0);
+  ip.markers = {SurfaceMarker{3.0, 0.5, 0.08, 0.01, 1.0}, SurfaceMarker{6.0, -0.4, 0.05, 0.01, 0.0}};
+  IceSurfaceParams flat = quickIce();
+  flat.roughness_amplitude = 0.0;
+  flat.undulation_amplitude = 0.0;
+  dvio::CameraModel pinhole;  // 808 x 620, no distortion
+  std::uint64_t all = 1469598103934665603ULL;
+  int frames = 0;
+  for (const IceSurfaceParams& p : {ip, flat}) {
+    const IceSurface ice(p);
+    for (const dvio::CameraModel& cam : {distortedCamera(), pinhole}) {
+      CameraSimParams fast, ref;
+      ref.scalar_shading = true;
+      CameraSimParams fast_blur = fast, ref_blur = ref;
+      fast_blur.blur_samples = ref_blur.blur_samples = 3;
+      const CameraSimulator a(ice, cam, cameraInImu(), fast, 7), b(ice, cam, cameraInImu(), ref, 7);
+      const CameraSimulator ab(ice, cam, cameraInImu(), fast_blur, 7), bb(ice, cam, cameraInImu(), ref_blur, 7);
+      for (int k = 0; k < 12; ++k) {
+        const Quat q(dvio::rotationFromRpy((k % 3 - 1) * 6.0 * kDeg, (k % 4 - 1.5) * 4.0 * kDeg, k * 31.0 * kDeg));
+        const Vec3 pos(-1.0 + 1.1 * k, 0.4 * std::sin(k), 0.3 * std::cos(0.7 * k) - (k == 5 ? 1.2 : 0.0));
+        const cv::Mat fi = a.render(q, pos, static_cast<std::uint64_t>(k)), ri = b.render(q, pos, static_cast<std::uint64_t>(k));
+        ASSERT_EQ(cv::norm(fi, ri, cv::NORM_INF), 0.0) << "frame " << k << ": " << cv::countNonZero(fi != ri) << " pixels differ";
+        all = (all ^ imageHash(fi)) * 1099511628211ULL;
+        ++frames;
+        if (k % 4 == 0) {
+          const dvio::StampedPose end{0.0, pos + Vec3(0.02, 0.01, 0.0), Quat(q * Quat(Eigen::AngleAxisd(0.01, Vec3::UnitZ())))};
+          const cv::Mat fb = ab.render(q, pos, 3, &end), rb = bb.render(q, pos, 3, &end);
+          ASSERT_EQ(cv::norm(fb, rb, cv::NORM_INF), 0.0) << "blurred frame " << k;
+        }
+      }
+      // Looking down, away from the ice: ambient only, both ways.
+      const Quat down(Eigen::AngleAxisd(3.141592653589793, Vec3::UnitX()));
+      EXPECT_EQ(cv::norm(a.render(down, Vec3::Zero(), 1), b.render(down, Vec3::Zero(), 1), cv::NORM_INF), 0.0);
+    }
+  }
+  EXPECT_EQ(frames, 48);
+  EXPECT_NE(all, 1469598103934665603ULL);
+}

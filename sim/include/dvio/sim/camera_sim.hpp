@@ -30,6 +30,10 @@ struct CameraSimParams {
   // Features mode: the x/y extent of the ice covered with landmarks (the scenario's area).
   double landmark_x_min = -10.0, landmark_x_max = 60.0;
   double landmark_y_min = -10.0, landmark_y_max = 10.0;
+  /// Render mode: shade one pixel at a time (the reference loop) instead of four at a time.  The
+  /// two give the same image byte for byte (tests/sim_world: VectorizedShadingIsByteForByteTheScalarLoop);
+  /// not a scenario parameter.
+  bool scalar_shading = false;
 };
 
 class CameraSimulator {
