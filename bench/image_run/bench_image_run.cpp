@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -24,10 +25,13 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <mutex>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "dvio/error.hpp"
@@ -78,11 +82,85 @@ double processCpuSeconds() {
 
 std::string scenarioDir() { return std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"; }
 
+// ---- PNG without row filters ---------------------------------------------------------------------
+// libpng (under cv::imwrite) filters every row adaptively (on the rendered ice: the Average filter
+// on ~99 % of rows), and undoing that filter is a byte-serial loop in the decoder: ~1.5 ms of a
+// 808x620 frame's ~2.4 ms decode.  `--png-filter none` writes the same pixels as a valid 8-bit grey
+// PNG with filter type None on every row and stored (level 0) deflate blocks, which cv::imread
+// decodes with little more than the CRC and Adler-32 checks and a copy.
+
+std::uint32_t crc32(const std::uint8_t* p, size_t n, std::uint32_t c = 0xFFFFFFFFu) {
+  static const std::vector<std::uint32_t> table = [] {
+    std::vector<std::uint32_t> t(256);
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t v = i;
+      for (int k = 0; k < 8; ++k) v = (v & 1u) ? 0xEDB88320u ^ (v >> 1) : v >> 1;
+      t[i] = v;
+    }
+    return t;
+  }();
+  for (size_t i = 0; i < n; ++i) c = table[(c ^ p[i]) & 0xFFu] ^ (c >> 8);
+  return c;
+}
+
+void writeUnfilteredPng(const std::string& path, const cv::Mat& img) {
+  if (img.type() != CV_8UC1) throw std::runtime_error(path + ": only 8-bit grey images");
+  const auto be32 = [](std::vector<std::uint8_t>& v, std::uint32_t x) {
+    for (int s = 24; s >= 0; s -= 8) v.push_back(static_cast<std::uint8_t>(x >> s));
+  };
+  // zlib stream of stored blocks over the rows, each row prefixed by filter type 0.
+  std::vector<std::uint8_t> raw;
+  raw.reserve(static_cast<size_t>(img.rows) * static_cast<size_t>(img.cols + 1));
+  for (int y = 0; y < img.rows; ++y) {
+    raw.push_back(0);
+    raw.insert(raw.end(), img.ptr<std::uint8_t>(y), img.ptr<std::uint8_t>(y) + img.cols);
+  }
+  std::vector<std::uint8_t> z = {0x78, 0x01};
+  for (size_t off = 0; off < raw.size() || off == 0;) {
+    const size_t len = std::min<size_t>(65535, raw.size() - off);
+    const bool last = off + len == raw.size();
+    z.push_back(last ? 1 : 0);
+    z.push_back(static_cast<std::uint8_t>(len & 0xFF));
+    z.push_back(static_cast<std::uint8_t>(len >> 8));
+    z.push_back(static_cast<std::uint8_t>(~len & 0xFF));
+    z.push_back(static_cast<std::uint8_t>((~len >> 8) & 0xFF));
+    z.insert(z.end(), raw.begin() + static_cast<std::ptrdiff_t>(off), raw.begin() + static_cast<std::ptrdiff_t>(off + len));
+    off += len;
+    if (last) break;
+  }
+  std::uint32_t a = 1, b = 0;
+  for (std::uint8_t c : raw) {
+    a = (a + c) % 65521u;
+    b = (b + a) % 65521u;
+  }
+  be32(z, (b << 16) | a);
+  std::vector<std::uint8_t> out = {0x89, 'P', 'N', 'G', 0x0D, 0x0A, 0x1A, 0x0A};
+  const auto chunk = [&](const char* type, const std::vector<std::uint8_t>& data) {
+    be32(out, static_cast<std::uint32_t>(data.size()));
+    const size_t start = out.size();
+    out.insert(out.end(), type, type + 4);
+    out.insert(out.end(), data.begin(), data.end());
+    be32(out, crc32(out.data() + start, out.size() - start) ^ 0xFFFFFFFFu);
+  };
+  std::vector<std::uint8_t> ihdr;
+  be32(ihdr, static_cast<std::uint32_t>(img.cols));
+  be32(ihdr, static_cast<std::uint32_t>(img.rows));
+  ihdr.insert(ihdr.end(), {8, 0, 0, 0, 0});  // 8-bit grey, deflate, adaptive filtering method, no interlace
+  chunk("IHDR", ihdr);
+  chunk("IDAT", z);
+  chunk("IEND", {});
+  std::ofstream f(path, std::ios::binary);
+  f.write(reinterpret_cast<const char*>(out.data()), static_cast<std::streamsize>(out.size()));
+  if (!f) throw std::runtime_error(path + ": cannot write");
+}
+
 /// The rendered dataset: generated on first use, then reused (a marker file says it is complete).
-void ensureRenderedDataset(const std::string& dir, int duration, int jobs, int png_compression, int seed) {
+void ensureRenderedDataset(const std::string& dir, int duration, int jobs, int png_compression, int seed,
+                           bool unfiltered) {
   const fs::path marker = fs::path(dir) / ".bench_image_run_complete";
   const std::string stamp =
-      fmt::format("icewater seed={} duration={} camera=render png_compression={}\n", seed, duration, png_compression);
+      fmt::format("icewater seed={} duration={} camera=render png_compression={}{}\n", seed, duration, png_compression,
+                  unfiltered ? " png_filter=none" : "");
   {
     std::ifstream in(marker);
     std::stringstream got;
@@ -100,10 +178,39 @@ void ensureRenderedDataset(const std::string& dir, int duration, int jobs, int p
   const Dataset ds = simulator.generate(go);
   fs::create_directories(dir);
   DatasetWriteOptions o;
-  o.write_images = true;
+  o.write_images = !unfiltered;
   o.jobs = jobs;
   o.png_compression = png_compression;
   writeDatasetDirectory(ds, dir, o);
+  if (unfiltered) {
+    std::vector<const CameraFrame*> frames;
+    for (const auto& m : ds.streams.at(mtype::kCamera)) frames.push_back(static_cast<const CameraFrame*>(m.get()));
+    for (const CameraFrame* f : frames) fs::create_directories((fs::path(dir) / f->path).parent_path());
+    std::atomic<size_t> next{0};
+    std::string error;
+    std::mutex error_mutex;
+    const auto worker = [&] {
+      for (size_t i; (i = next++) < frames.size();) {
+        try {
+          writeUnfilteredPng((fs::path(dir) / frames[i]->path).string(), frames[i]->image());
+        } catch (const std::exception& e) {
+          std::lock_guard<std::mutex> lk(error_mutex);
+          error = e.what();
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int k = 0; k < std::max(1, jobs); ++k) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+    if (!error.empty()) throw std::runtime_error(error);
+    // The files decode to the rendered pixels (checked on a few frames).
+    for (size_t i = 0; i < frames.size(); i += std::max<size_t>(1, frames.size() / 7)) {
+      const cv::Mat back = cv::imread((fs::path(dir) / frames[i]->path).string(), cv::IMREAD_GRAYSCALE);
+      const cv::Mat want = frames[i]->image();
+      if (back.size() != want.size() || cv::norm(back, want, cv::NORM_INF) != 0.0)
+        throw std::runtime_error(frames[i]->path + ": the unfiltered PNG does not decode to the rendered image");
+    }
+  }
   std::ofstream(marker) << stamp;
   std::cerr << fmt::format("  done in {:.1f} s\n",
                            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -320,6 +427,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Whole-run benchmark of the image path (docs/performance.md)."};
   std::string data;
   int duration = 120, repeat = 3, png_compression = 0, seed = 1;
+  std::string png_filter = "adaptive";
   std::vector<std::string> cases = {"case01", "case08"};
   std::vector<int> core_counts = {1, 2};
   bool features_table = false, no_render = false;
@@ -335,6 +443,10 @@ int main(int argc, char** argv) {
   app.add_option("--duration", duration, "seconds of the icewater scenario to render (>= 120)")->check(CLI::Range(120, 1200));
   app.add_option("--seed", seed, "seed of the rendered icewater scenario (the features table uses seed 1)")
       ->check(CLI::Range(1, 1000000));
+  app.add_option("--png-filter", png_filter,
+                 "PNG row filters of the rendered frames: adaptive (libpng's choice, as dvio sim writes them) or "
+                 "none (same pixels, stored rows: a cheaper decode)")
+      ->check(CLI::IsMember({"adaptive", "none"}));
   app.add_option("--png-compression", png_compression, "zlib level of the rendered PNGs (0: stored)")
       ->check(CLI::Range(0, 9));
   app.add_option("--repeat", repeat, "runs per configuration; the fastest is reported")->check(CLI::Range(1, 50));
@@ -353,11 +465,10 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   try {
     if (data.empty())
-      data = seed == 1 ? fmt::format("{}/image_run/icewater_render_{}s_png{}", DVIO_BENCH_TMP, duration, png_compression)
-                       : fmt::format("{}/image_run/icewater_render_{}s_png{}_seed{}", DVIO_BENCH_TMP, duration,
-                                     png_compression, seed);
+      data = fmt::format("{}/image_run/icewater_render_{}s_png{}{}{}", DVIO_BENCH_TMP, duration, png_compression,
+                         seed == 1 ? "" : fmt::format("_seed{}", seed), png_filter == "none" ? "_nofilter" : "");
     if (front_end_frames > 0) {
-      ensureRenderedDataset(data, duration, 2, png_compression, seed);
+      ensureRenderedDataset(data, duration, 2, png_compression, seed, png_filter == "none");
       return frontEndOnly(data, front_end_frames, fe_sets);
     }
     if (is_child) return child(child_config, data, child_cores, sets, child_features, duration);
@@ -368,10 +479,10 @@ int main(int argc, char** argv) {
       common.push_back(s);
     }
     if (!no_render) {
-      ensureRenderedDataset(data, duration, 2, png_compression, seed);
-      std::cout << fmt::format("image path, whole runs: {} ({} s of icewater seed {}, rendered 808x620 PNG, zlib level {}); "
-                               "best of {} runs each; times in ms\n",
-                               data, duration, seed, png_compression, repeat);
+      ensureRenderedDataset(data, duration, 2, png_compression, seed, png_filter == "none");
+      std::cout << fmt::format("image path, whole runs: {} ({} s of icewater seed {}, rendered 808x620 PNG, zlib level {}, "
+                               "{} row filters); best of {} runs each; times in ms\n",
+                               data, duration, seed, png_compression, png_filter, repeat);
       for (const auto& c : cases)
         for (int cores : core_counts) {
           std::vector<std::string> args = {"--config", c, "--data", data, "--child-cores", std::to_string(cores)};

@@ -490,14 +490,94 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
           };
           // Anchor row at vv: from the anchor row `above` (a few mm away: 2 Newton steps), or along
           // the row itself (a block's first anchor row).
+          // Four anchors of such a row at once, each warm-started from the anchor above: castPixel
+          // with its two Newton steps (no early exit at tolerance 0), the same float operations per
+          // lane in the same order.
+          const auto cast4Above = [&](int a0, int vv, const AnchorHit* above, AnchorHit* out) {
+            using cv::v_float32x4;
+            using cv::v_int32x4;
+            const size_t r = static_cast<size_t>(vv) * static_cast<size_t>(W);
+            const auto at = [&](const std::vector<float>& tab, int k) { return tab[r + static_cast<size_t>(anchorColumn(a0 + k))]; };
+            const v_float32x4 cx(at(T.rx, 0), at(T.rx, 1), at(T.rx, 2), at(T.rx, 3));
+            const v_float32x4 cy(at(T.ry, 0), at(T.ry, 1), at(T.ry, 2), at(T.ry, 3));
+            const v_float32x4 cz(at(T.rz, 0), at(T.rz, 1), at(T.rz, 2), at(T.rz, 3));
+            const auto all = [](float x) { return cv::v_setall_f32(x); };
+            const v_float32x4 dz = all(pc.R[6]) * cx + all(pc.R[7]) * cy + all(pc.R[8]) * cz;
+            const v_float32x4 gx = (all(pc.R[0]) * cx + all(pc.R[1]) * cy + all(pc.R[2]) * cz) * all(inv_cell);
+            const v_float32x4 gy = (all(pc.R[3]) * cx + all(pc.R[4]) * cy + all(pc.R[5]) * cz) * all(inv_cell);
+            v_float32x4 t(above[a0].t, above[a0 + 1].t, above[a0 + 2].t, above[a0 + 3].t);
+            const v_int32x4 i_hi = cv::v_setall_s32(R.nx - 2), j_hi = cv::v_setall_s32(R.ny - 2), zero_i = cv::v_setzero_s32();
+            const v_float32x4 zero = cv::v_setzero_f32(), one = all(1.0f);
+            const float* hb = R.hb.data();
+            const size_t nx = static_cast<size_t>(R.nx);
+            alignas(16) int kk[4];
+            v_float32x4 wa = zero, wb = zero;
+            for (int it = 0; it < 2; ++it) {  // rasterNewton, four lanes
+              const v_float32x4 X = all(pc.ocx) + t * gx, Y = all(pc.ocy) + t * gy;
+              v_int32x4 i = cv::v_trunc(X), j = cv::v_trunc(Y);
+              i += cv::v_reinterpret_as_s32(X < cv::v_cvt_f32(i));
+              j += cv::v_reinterpret_as_s32(Y < cv::v_cvt_f32(j));
+              i = cv::v_max(cv::v_min(i, i_hi), zero_i);
+              j = cv::v_max(cv::v_min(j, j_hi), zero_i);
+              wa = cv::v_min(cv::v_max(X - cv::v_cvt_f32(i), zero), one);
+              wb = cv::v_min(cv::v_max(Y - cv::v_cvt_f32(j), zero), one);
+              alignas(16) int ii[4], jj[4];
+              cv::v_store_aligned(ii, i);
+              cv::v_store_aligned(jj, j);
+              float h00[4], h10[4], h01[4], h11[4];
+              for (int k = 0; k < 4; ++k) {
+                kk[k] = jj[k] * R.nx + ii[k];
+                const float* n = hb + 2 * static_cast<size_t>(kk[k]);
+                h00[k] = n[0];
+                h10[k] = n[2];
+                h01[k] = n[2 * nx];
+                h11[k] = n[2 * nx + 2];
+              }
+              const v_float32x4 H00(h00[0], h00[1], h00[2], h00[3]), H10(h10[0], h10[1], h10[2], h10[3]);
+              const v_float32x4 H01(h01[0], h01[1], h01[2], h01[3]), H11(h11[0], h11[1], h11[2], h11[3]);
+              const v_float32x4 hx0 = H10 - H00, hx1 = H11 - H01;
+              const v_float32x4 hb0 = H00 + wa * hx0, hb1 = H01 + wa * hx1;
+              const v_float32x4 hgt = hb0 + wb * (hb1 - hb0);
+              const v_float32x4 dhdX = hx0 + wb * (hx1 - hx0), dhdY = hb1 - hb0;
+              const v_float32x4 f = all(pc.oz) + t * dz - hgt;
+              const v_float32x4 fp = cv::v_max(dz - (dhdX * gx + dhdY * gy), all(0.1f) * dz);
+              t = t - f / fp;
+            }
+            alignas(16) float tt[4], ga[4], gb[4], gxs[4], gys[4], ok[4];
+            cv::v_store_aligned(tt, t);
+            cv::v_store_aligned(ga, wa);
+            cv::v_store_aligned(gb, wb);
+            cv::v_store_aligned(gxs, gx);
+            cv::v_store_aligned(gys, gy);
+            // castPixel's rejections: no ray, grazing or downward ray, behind or beyond the lamp.
+            const v_float32x4 valid = (cz != zero) & (dz > all(1e-3f)) & (t > zero) & (t <= all(max_range));
+            cv::v_store_aligned(ok, valid);
+            for (int k = 0; k < 4; ++k) {
+              AnchorHit& h = out[a0 + k];
+              h.valid = false;
+              const float tk = tt[k];
+              if (ok[k] == 0.0f || !(tk > 0.0f) || tk > max_range) continue;
+              const float* n0 = &R.hb[2 * static_cast<size_t>(kk[k])];
+              const float* n1 = n0 + 2 * nx;
+              const float br0 = n0[1] + ga[k] * (n0[3] - n0[1]), br1 = n1[1] + ga[k] * (n1[3] - n1[1]);
+              h = {pc.ocx + tk * gxs[k], pc.ocy + tk * gys[k], tk, br0 + gb[k] * (br1 - br0), lampRange(tk), true};
+            }
+          };
           const auto anchorRow = [&](int vv, const AnchorHit* above, AnchorHit* out) {
             float t_left = -1.0f;
-            for (int a = 0; a < n_cols; ++a) {
-              if (above != nullptr && above[a].valid)
-                castPixel(anchorColumn(a), vv, above[a].t, 2, 0.0f, out[a]);
-              else
-                castPixel(anchorColumn(a), vv, t_left, 12, 1e-6f, out[a]);
-              t_left = out[a].valid ? out[a].t : -1.0f;
+            for (int a = 0; a < n_cols;) {
+              if (vector_shading && above != nullptr && a + 4 <= n_cols && above[a].valid && above[a + 1].valid &&
+                  above[a + 2].valid && above[a + 3].valid) {
+                cast4Above(a, vv, above, out);
+                a += 4;
+              } else {
+                if (above != nullptr && above[a].valid)
+                  castPixel(anchorColumn(a), vv, above[a].t, 2, 0.0f, out[a]);
+                else
+                  castPixel(anchorColumn(a), vv, t_left, 12, 1e-6f, out[a]);
+                ++a;
+              }
+              t_left = out[a - 1].valid ? out[a - 1].t : -1.0f;
             }
           };
           if (v == v0) {
