@@ -1,6 +1,7 @@
 // Whole-run benchmark of the image path (issue 16; docs/performance.md "Image path, whole runs").
 //
-// Renders the icewater scenario once into a dataset folder of PNG images (reused by later runs),
+// Renders the icewater scenario once into a dataset folder of PNG images (reused by later runs;
+// stored, zlib level 0, and by default without row filters, which halves the decode: --png-filter),
 // then runs case 1 and case 8 on it from disk, as `dvio run` does (PNG decode included), on one
 // core and on two.  Each run is a child process (this program with --child) pinned to its cores,
 // so that its peak RSS is its own and the OpenCV thread pool matches the core count; the best
@@ -427,7 +428,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Whole-run benchmark of the image path (docs/performance.md)."};
   std::string data;
   int duration = 120, repeat = 3, png_compression = 0, seed = 1;
-  std::string png_filter = "adaptive";
+  std::string png_filter = "none";
   std::vector<std::string> cases = {"case01", "case08"};
   std::vector<int> core_counts = {1, 2};
   bool features_table = false, no_render = false;
@@ -444,8 +445,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "seed of the rendered icewater scenario (the features table uses seed 1)")
       ->check(CLI::Range(1, 1000000));
   app.add_option("--png-filter", png_filter,
-                 "PNG row filters of the rendered frames: adaptive (libpng's choice, as dvio sim writes them) or "
-                 "none (same pixels, stored rows: a cheaper decode)")
+                 "PNG row filters of the rendered frames: none (the default: same pixels, rows stored as they are, "
+                 "a cheaper decode) or adaptive (libpng's choice, as dvio sim writes them)")
       ->check(CLI::IsMember({"adaptive", "none"}));
   app.add_option("--png-compression", png_compression, "zlib level of the rendered PNGs (0: stored)")
       ->check(CLI::Range(0, 9));

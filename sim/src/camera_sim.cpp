@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <mutex>
 #include <opencv2/core/hal/intrin.hpp>
@@ -675,6 +676,12 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
               const int i0 = ii[k] & tmask, i1 = (ii[k] + 1) & tmask;
               const std::uint8_t* r0 = tex + static_cast<size_t>(jj[k] & tmask) * tn;
               const std::uint8_t* r1 = tex + static_cast<size_t>((jj[k] + 1) & tmask) * tn;
+              if (i0 != tmask) {  // the two texels of a row side by side (no wrap): one 16-bit load
+                std::uint16_t w0, w1;
+                std::memcpy(&w0, r0 + i0, 2);
+                std::memcpy(&w1, r1 + i0, 2);
+                return Texels{w0 & 0xFF, w0 >> 8, w1 & 0xFF, w1 >> 8};
+              }
               return Texels{r0[i0], r0[i1], r1[i0], r1[i1]};
             };
             const Texels q0 = texels(0), q1 = texels(1), q2 = texels(2), q3 = texels(3);
