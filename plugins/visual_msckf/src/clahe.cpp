@@ -31,19 +31,31 @@ void Clahe::apply(const cv::Mat& src, cv::Mat& dst) {
 
   // Histograms, clipping with redistribution, cumulative LUTs (CLAHE_CalcLut_Body).
   lut_.resize(static_cast<size_t>(tx) * static_cast<size_t>(ty) * 256);
-  std::vector<int> hist(static_cast<size_t>(tx) * 256);
+  // Four partial histograms per tile, summed afterwards: the dim raw image puts neighbouring pixels
+  // in the same bin, and one histogram would serialize on those increments.
+  hist_.resize(static_cast<size_t>(tx) * 256 * 4);
+  std::vector<int> sum_hist(256);
   for (int j = 0; j < ty; ++j) {
-    std::fill(hist.begin(), hist.end(), 0);
+    std::fill(hist_.begin(), hist_.end(), 0);
     for (int y = j * th; y < (j + 1) * th; ++y) {
       const std::uint8_t* row = lut_src->ptr<std::uint8_t>(y);
       for (int i = 0; i < tx; ++i) {
-        int* h = &hist[static_cast<size_t>(i) * 256];
+        int* h = &hist_[static_cast<size_t>(i) * 1024];
         const std::uint8_t* p = row + i * tw;
-        for (int x = 0; x < tw; ++x) ++h[p[x]];
+        int x = 0;
+        for (; x + 4 <= tw; x += 4) {
+          ++h[p[x]];
+          ++h[256 + p[x + 1]];
+          ++h[512 + p[x + 2]];
+          ++h[768 + p[x + 3]];
+        }
+        for (; x < tw; ++x) ++h[p[x]];
       }
     }
     for (int i = 0; i < tx; ++i) {
-      int* h = &hist[static_cast<size_t>(i) * 256];
+      const int* parts = &hist_[static_cast<size_t>(i) * 1024];
+      int* h = sum_hist.data();
+      for (int k = 0; k < 256; ++k) h[k] = parts[k] + parts[256 + k] + parts[512 + k] + parts[768 + k];
       if (clip > 0) {
         int clipped = 0;
         for (int k = 0; k < 256; ++k)

@@ -27,6 +27,7 @@ class Clahe {
   int tiles_x_, tiles_y_;
   cv::Mat ext_;                      ///< the image extended to a multiple of the tiles
   std::vector<std::uint8_t> lut_;    ///< tiles_y * tiles_x LUTs of 256 entries
+  std::vector<int> hist_;            ///< one tile row's histograms, four partial ones per tile
   std::vector<std::uint32_t> quad_;  ///< per (tile row, tile column) pair: 4 LUT values packed
   std::vector<int> x_pair_;          ///< per column: the tile-column pair index
   std::vector<float> xa_, xa1_;      ///< per column: interpolation weights
