@@ -43,7 +43,7 @@ cv::Mat opencvClahe(const cv::Mat& src, double clip, int tiles) {
 
 }  // namespace
 
-TEST(Clahe, MatchesOpenCvByteForByte) {
+TEST(FrontEndClahe, MatchesOpenCvByteForByte) {
   const int sizes[][2] = {{808, 620}, {640, 480}, {1616, 1240}, {752, 480}, {37, 23}, {101, 77}, {8, 8}, {333, 9}};
   const double clips[] = {10.0, 2.0, 40.0, 0.0};
   const int tiles[] = {8, 1, 3, 5};
@@ -68,7 +68,7 @@ TEST(Clahe, MatchesOpenCvByteForByte) {
   EXPECT_GT(compared, 100);
 }
 
-TEST(Clahe, ReusesTheObjectAcrossSizesAndWritesIntoARoi) {
+TEST(FrontEndClahe, ReusesTheObjectAcrossSizesAndWritesIntoARoi) {
   Clahe clahe(10.0, 8, 8);
   cv::Mat out;
   for (const auto& sz : {cv::Size(808, 620), cv::Size(400, 300), cv::Size(808, 620)}) {
@@ -91,7 +91,7 @@ TEST(Clahe, ReusesTheObjectAcrossSizesAndWritesIntoARoi) {
   EXPECT_EQ(cv::countNonZero(outside != 9), 0);
 }
 
-TEST(Clahe, RejectsWhatItCannotEqualize) {
+TEST(FrontEndClahe, RejectsWhatItCannotEqualize) {
   EXPECT_THROW(Clahe(10.0, 0, 8), std::invalid_argument);
   Clahe c(10.0, 8, 8);
   cv::Mat out;

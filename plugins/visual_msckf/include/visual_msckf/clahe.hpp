@@ -5,7 +5,7 @@
 // with BORDER_REFLECT_101 by `tiles - size % tiles` on each axis for the histograms, as OpenCV
 // does), the same clipping and redistribution, the same LUT rounding and the same float
 // interpolation evaluated in the same order, four pixels at a time with OpenCV's universal
-// intrinsics (tests/plugins_visual: Clahe.MatchesOpenCvByteForByte).
+// intrinsics (tests/plugins_visual: FrontEndClahe.MatchesOpenCvByteForByte).
 #pragma once
 
 #include <cstdint>
