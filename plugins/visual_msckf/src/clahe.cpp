@@ -1,6 +1,7 @@
 #include "visual_msckf/clahe.hpp"
 
 #include <algorithm>
+#include <cstring>
 #include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -94,6 +95,12 @@ void Clahe::apply(const cv::Mat& src, cv::Mat& dst) {
       xa1_[static_cast<size_t>(x)] = 1.0f - xa_[static_cast<size_t>(x)];
       x_pair_[static_cast<size_t>(x)] = (std::min(t1 + 1, tx)) * 256;  // t1 >= -1
     }
+    runs_.clear();
+    for (int x = 0; x < W; ++x)
+      if (runs_.empty() || runs_.back().pair != x_pair_[static_cast<size_t>(x)])
+        runs_.push_back({x, x + 1, x_pair_[static_cast<size_t>(x)]});
+      else
+        runs_.back().x1 = x + 1;
     cols_ = W;
     tile_w_ = tw;
   }
@@ -126,33 +133,37 @@ void Clahe::apply(const cv::Mat& src, cv::Mat& dst) {
     const std::uint32_t* qrow = &quad_[static_cast<size_t>(std::min(t1 + 1, ty)) * static_cast<size_t>(px) * 256];
     const std::uint8_t* s = src.ptr<std::uint8_t>(y);
     std::uint8_t* d = dst.ptr<std::uint8_t>(y);
-    const int* xp = x_pair_.data();
     const float* wa = xa_.data();
     const float* wa1 = xa1_.data();
-    int x = 0;
+    // Runs of columns that blend the same pair of tiles: one table per run.
+    for (const Run& run : runs_) {
+      const std::uint32_t* q = qrow + run.pair;
+      int x = run.x0;
 #if CV_SIMD128
-    const cv::v_uint32x4 mask = cv::v_setall_u32(0xFFu);
-    const cv::v_float32x4 vya = cv::v_setall_f32(ya), vya1 = cv::v_setall_f32(ya1);
-    const auto blend4 = [&](int x0) {
-      const cv::v_uint32x4 q(qrow[xp[x0] + s[x0]], qrow[xp[x0 + 1] + s[x0 + 1]], qrow[xp[x0 + 2] + s[x0 + 2]],
-                             qrow[xp[x0 + 3] + s[x0 + 3]]);
-      const cv::v_float32x4 l11 = cv::v_cvt_f32(cv::v_reinterpret_as_s32(q & mask));
-      const cv::v_float32x4 l12 = cv::v_cvt_f32(cv::v_reinterpret_as_s32((q >> 8) & mask));
-      const cv::v_float32x4 l21 = cv::v_cvt_f32(cv::v_reinterpret_as_s32((q >> 16) & mask));
-      const cv::v_float32x4 l22 = cv::v_cvt_f32(cv::v_reinterpret_as_s32(q >> 24));
-      const cv::v_float32x4 a1 = cv::v_load(wa1 + x0), a = cv::v_load(wa + x0);
-      // (l11 * xa1 + l12 * xa) * ya1 + (l21 * xa1 + l22 * xa) * ya, unfused, as OpenCV evaluates it.
-      const cv::v_float32x4 top = l11 * a1 + l12 * a, bot = l21 * a1 + l22 * a;
-      return cv::v_round(top * vya1 + bot * vya);
-    };
-    for (; x + 8 <= W; x += 8) cv::v_pack_u_store(d + x, cv::v_pack(blend4(x), blend4(x + 4)));
+      const cv::v_uint32x4 mask = cv::v_setall_u32(0xFFu);
+      const cv::v_float32x4 vya = cv::v_setall_f32(ya), vya1 = cv::v_setall_f32(ya1);
+      for (; x + 4 <= run.x1; x += 4) {
+        const cv::v_uint32x4 v(q[s[x]], q[s[x + 1]], q[s[x + 2]], q[s[x + 3]]);
+        const cv::v_float32x4 l11 = cv::v_cvt_f32(cv::v_reinterpret_as_s32(v & mask));
+        const cv::v_float32x4 l12 = cv::v_cvt_f32(cv::v_reinterpret_as_s32((v >> 8) & mask));
+        const cv::v_float32x4 l21 = cv::v_cvt_f32(cv::v_reinterpret_as_s32((v >> 16) & mask));
+        const cv::v_float32x4 l22 = cv::v_cvt_f32(cv::v_reinterpret_as_s32(v >> 24));
+        const cv::v_float32x4 a1 = cv::v_load(wa1 + x), a = cv::v_load(wa + x);
+        // (l11 * xa1 + l12 * xa) * ya1 + (l21 * xa1 + l22 * xa) * ya, unfused, as OpenCV evaluates it.
+        const cv::v_float32x4 top = l11 * a1 + l12 * a, bot = l21 * a1 + l22 * a;
+        const cv::v_int32x4 r = cv::v_round(top * vya1 + bot * vya);
+        const cv::v_int16x8 r16 = cv::v_pack(r, r);
+        const std::uint32_t four = cv::v_reinterpret_as_u32(cv::v_pack_u(r16, r16)).get0();
+        std::memcpy(d + x, &four, 4);
+      }
 #endif
-    for (; x < W; ++x) {
-      const std::uint32_t q = qrow[xp[x] + s[x]];
-      const float l11 = static_cast<float>(q & 0xFFu), l12 = static_cast<float>((q >> 8) & 0xFFu);
-      const float l21 = static_cast<float>((q >> 16) & 0xFFu), l22 = static_cast<float>(q >> 24);
-      const float res = (l11 * wa1[x] + l12 * wa[x]) * ya1 + (l21 * wa1[x] + l22 * wa[x]) * ya;
-      d[x] = cv::saturate_cast<std::uint8_t>(res);
+      for (; x < run.x1; ++x) {
+        const std::uint32_t v = q[s[x]];
+        const float l11 = static_cast<float>(v & 0xFFu), l12 = static_cast<float>((v >> 8) & 0xFFu);
+        const float l21 = static_cast<float>((v >> 16) & 0xFFu), l22 = static_cast<float>(v >> 24);
+        const float res = (l11 * wa1[x] + l12 * wa[x]) * ya1 + (l21 * wa1[x] + l22 * wa[x]) * ya;
+        d[x] = cv::saturate_cast<std::uint8_t>(res);
+      }
     }
   }
 }

@@ -29,7 +29,11 @@ class Clahe {
   std::vector<std::uint8_t> lut_;    ///< tiles_y * tiles_x LUTs of 256 entries
   std::vector<int> hist_;            ///< one tile row's histograms, four partial ones per tile
   std::vector<std::uint32_t> quad_;  ///< per (tile row, tile column) pair: 4 LUT values packed
-  std::vector<int> x_pair_;          ///< per column: the tile-column pair index
+  std::vector<int> x_pair_;          ///< per column: the tile-column pair's offset in a quad_ row
+  struct Run {
+    int x0, x1, pair;                ///< columns [x0, x1) blend tile-column pair `pair` (offset)
+  };
+  std::vector<Run> runs_;
   std::vector<float> xa_, xa1_;      ///< per column: interpolation weights
   int cols_ = -1;                    ///< image width the per-column tables were built for
   int tile_w_ = 0;
