@@ -6,8 +6,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <mutex>
+#include <opencv2/core/hal/intrin.hpp>
 #include <string>
 
 #include "dvio/error.hpp"
@@ -419,6 +421,25 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
   const float cell_tex = static_cast<float>(R.cell * S.inv_texel);
   const float sigma = static_cast<float>(p_.image_noise), ambient = static_cast<float>(p_.ambient);
   const bool special = !holes.empty() || !markers.empty();
+  const bool vector_shading = !p_.scalar_shading;
+  // In a frame that sees a hole or a marker, the four-pixel loop shades pixels whose hits lie
+  // outside every hole's and marker's box (raster cells, with a margin of two cells against
+  // float rounding): there the reference loop's hole and marker terms change nothing (no hole,
+  // marker coverage 0).  Other pixels are shaded one at a time.
+  struct RasterBox {
+    float x0, y0, x1, y1;
+  };
+  std::vector<RasterBox> special_boxes;
+  for (const Hole* h : holes) {
+    const double hx = h->half_x, hy = h->round ? h->half_x : h->half_y;
+    special_boxes.push_back({static_cast<float>((h->x - hx - R.x0) / R.cell - 2.0), static_cast<float>((h->y - hy - R.y0) / R.cell - 2.0),
+                             static_cast<float>((h->x + hx - R.x0) / R.cell + 2.0), static_cast<float>((h->y + hy - R.y0) / R.cell + 2.0)});
+  }
+  for (const SurfaceMarker* m : markers) {
+    const double r = m->radius + std::max(m->edge, 1e-9);
+    special_boxes.push_back({static_cast<float>((m->x - r - R.x0) / R.cell - 2.0), static_cast<float>((m->y - r - R.y0) / R.cell - 2.0),
+                             static_cast<float>((m->x + r - R.x0) / R.cell + 2.0), static_cast<float>((m->y + r - R.y0) / R.cell + 2.0)});
+  }
   const int n_blocks = (H + kBlockRows - 1) / kBlockRows;
 
   // Blocks of rows are independent (and fixed, so the image does not depend on the thread count).
@@ -430,7 +451,7 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
   const auto lampRange = [&](float range) { return lamp_num / (1.0f + fall_rref2 * range * range); };
   cv::parallel_for_(cv::Range(0, n_blocks), [&](const cv::Range& blocks) {
     const size_t n_sub_z = R.hb.empty() ? 0 : poses.size();
-    std::vector<float> acc(static_cast<size_t>(W));
+    std::vector<float> acc(static_cast<size_t>(W)), noise(static_cast<size_t>(W));
     // Anchor rows above (top) and below (bot) the current row, and the row's interpolation (mid).
     std::vector<AnchorHit> top(static_cast<size_t>(n_cols) * n_sub_z), bot(top.size()), mid(static_cast<size_t>(n_cols));
     std::vector<int> top_row(n_sub_z), bot_row(n_sub_z);
@@ -470,14 +491,94 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
           };
           // Anchor row at vv: from the anchor row `above` (a few mm away: 2 Newton steps), or along
           // the row itself (a block's first anchor row).
+          // Four anchors of such a row at once, each warm-started from the anchor above: castPixel
+          // with its two Newton steps (no early exit at tolerance 0), the same float operations per
+          // lane in the same order.
+          const auto cast4Above = [&](int a0, int vv, const AnchorHit* above, AnchorHit* out) {
+            using cv::v_float32x4;
+            using cv::v_int32x4;
+            const size_t r = static_cast<size_t>(vv) * static_cast<size_t>(W);
+            const auto at = [&](const std::vector<float>& tab, int k) { return tab[r + static_cast<size_t>(anchorColumn(a0 + k))]; };
+            const v_float32x4 cx(at(T.rx, 0), at(T.rx, 1), at(T.rx, 2), at(T.rx, 3));
+            const v_float32x4 cy(at(T.ry, 0), at(T.ry, 1), at(T.ry, 2), at(T.ry, 3));
+            const v_float32x4 cz(at(T.rz, 0), at(T.rz, 1), at(T.rz, 2), at(T.rz, 3));
+            const auto all = [](float x) { return cv::v_setall_f32(x); };
+            const v_float32x4 dz = all(pc.R[6]) * cx + all(pc.R[7]) * cy + all(pc.R[8]) * cz;
+            const v_float32x4 gx = (all(pc.R[0]) * cx + all(pc.R[1]) * cy + all(pc.R[2]) * cz) * all(inv_cell);
+            const v_float32x4 gy = (all(pc.R[3]) * cx + all(pc.R[4]) * cy + all(pc.R[5]) * cz) * all(inv_cell);
+            v_float32x4 t(above[a0].t, above[a0 + 1].t, above[a0 + 2].t, above[a0 + 3].t);
+            const v_int32x4 i_hi = cv::v_setall_s32(R.nx - 2), j_hi = cv::v_setall_s32(R.ny - 2), zero_i = cv::v_setzero_s32();
+            const v_float32x4 zero = cv::v_setzero_f32(), one = all(1.0f);
+            const float* hb = R.hb.data();
+            const size_t nx = static_cast<size_t>(R.nx);
+            alignas(16) int kk[4];
+            v_float32x4 wa = zero, wb = zero;
+            for (int it = 0; it < 2; ++it) {  // rasterNewton, four lanes
+              const v_float32x4 X = all(pc.ocx) + t * gx, Y = all(pc.ocy) + t * gy;
+              v_int32x4 i = cv::v_trunc(X), j = cv::v_trunc(Y);
+              i += cv::v_reinterpret_as_s32(X < cv::v_cvt_f32(i));
+              j += cv::v_reinterpret_as_s32(Y < cv::v_cvt_f32(j));
+              i = cv::v_max(cv::v_min(i, i_hi), zero_i);
+              j = cv::v_max(cv::v_min(j, j_hi), zero_i);
+              wa = cv::v_min(cv::v_max(X - cv::v_cvt_f32(i), zero), one);
+              wb = cv::v_min(cv::v_max(Y - cv::v_cvt_f32(j), zero), one);
+              alignas(16) int ii[4], jj[4];
+              cv::v_store_aligned(ii, i);
+              cv::v_store_aligned(jj, j);
+              float h00[4], h10[4], h01[4], h11[4];
+              for (int k = 0; k < 4; ++k) {
+                kk[k] = jj[k] * R.nx + ii[k];
+                const float* n = hb + 2 * static_cast<size_t>(kk[k]);
+                h00[k] = n[0];
+                h10[k] = n[2];
+                h01[k] = n[2 * nx];
+                h11[k] = n[2 * nx + 2];
+              }
+              const v_float32x4 H00(h00[0], h00[1], h00[2], h00[3]), H10(h10[0], h10[1], h10[2], h10[3]);
+              const v_float32x4 H01(h01[0], h01[1], h01[2], h01[3]), H11(h11[0], h11[1], h11[2], h11[3]);
+              const v_float32x4 hx0 = H10 - H00, hx1 = H11 - H01;
+              const v_float32x4 hb0 = H00 + wa * hx0, hb1 = H01 + wa * hx1;
+              const v_float32x4 hgt = hb0 + wb * (hb1 - hb0);
+              const v_float32x4 dhdX = hx0 + wb * (hx1 - hx0), dhdY = hb1 - hb0;
+              const v_float32x4 f = all(pc.oz) + t * dz - hgt;
+              const v_float32x4 fp = cv::v_max(dz - (dhdX * gx + dhdY * gy), all(0.1f) * dz);
+              t = t - f / fp;
+            }
+            alignas(16) float tt[4], ga[4], gb[4], gxs[4], gys[4], ok[4];
+            cv::v_store_aligned(tt, t);
+            cv::v_store_aligned(ga, wa);
+            cv::v_store_aligned(gb, wb);
+            cv::v_store_aligned(gxs, gx);
+            cv::v_store_aligned(gys, gy);
+            // castPixel's rejections: no ray, grazing or downward ray, behind or beyond the lamp.
+            const v_float32x4 valid = (cz != zero) & (dz > all(1e-3f)) & (t > zero) & (t <= all(max_range));
+            cv::v_store_aligned(ok, valid);
+            for (int k = 0; k < 4; ++k) {
+              AnchorHit& h = out[a0 + k];
+              h.valid = false;
+              const float tk = tt[k];
+              if (ok[k] == 0.0f || !(tk > 0.0f) || tk > max_range) continue;
+              const float* n0 = &R.hb[2 * static_cast<size_t>(kk[k])];
+              const float* n1 = n0 + 2 * nx;
+              const float br0 = n0[1] + ga[k] * (n0[3] - n0[1]), br1 = n1[1] + ga[k] * (n1[3] - n1[1]);
+              h = {pc.ocx + tk * gxs[k], pc.ocy + tk * gys[k], tk, br0 + gb[k] * (br1 - br0), lampRange(tk), true};
+            }
+          };
           const auto anchorRow = [&](int vv, const AnchorHit* above, AnchorHit* out) {
             float t_left = -1.0f;
-            for (int a = 0; a < n_cols; ++a) {
-              if (above != nullptr && above[a].valid)
-                castPixel(anchorColumn(a), vv, above[a].t, 2, 0.0f, out[a]);
-              else
-                castPixel(anchorColumn(a), vv, t_left, 12, 1e-6f, out[a]);
-              t_left = out[a].valid ? out[a].t : -1.0f;
+            for (int a = 0; a < n_cols;) {
+              if (vector_shading && above != nullptr && a + 4 <= n_cols && above[a].valid && above[a + 1].valid &&
+                  above[a + 2].valid && above[a + 3].valid) {
+                cast4Above(a, vv, above, out);
+                a += 4;
+              } else {
+                if (above != nullptr && above[a].valid)
+                  castPixel(anchorColumn(a), vv, above[a].t, 2, 0.0f, out[a]);
+                else
+                  castPixel(anchorColumn(a), vv, t_left, 12, 1e-6f, out[a]);
+                ++a;
+              }
+              t_left = out[a - 1].valid ? out[a - 1].t : -1.0f;
             }
           };
           if (v == v0) {
@@ -540,6 +641,63 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
             // Lamp: range spreading (interpolated L) and off-axis fall-off (CameraSimulator::lamp).
             acc[static_cast<size_t>(u)] += alb * lamp_angle[u] * h.L;
           };
+          // Four pixels of a segment at once: the same float operations, in the same order, per lane
+          // (lane k's hit is the anchor's plus k sequential steps, as the scalar loop adds them).
+          const auto shade4 = [&](int u0, const AnchorHit& h0, const AnchorHit& dh) __attribute__((always_inline)) -> bool {
+            // (Vectors are built from registers, not through memory: four narrow stores and a wide
+            // load stall on store forwarding.)
+            const auto steps = [](float x0, float d) {
+              const float x1 = x0 + d, x2 = x1 + d, x3 = x2 + d;
+              return cv::v_float32x4(x0, x1, x2, x3);
+            };
+            const cv::v_float32x4 X = steps(h0.X, dh.X), Y = steps(h0.Y, dh.Y), B = steps(h0.b, dh.b), L = steps(h0.L, dh.L);
+            if (special) {
+              const float x_lo = cv::v_reduce_min(X), x_hi = cv::v_reduce_max(X), y_lo = cv::v_reduce_min(Y), y_hi = cv::v_reduce_max(Y);
+              for (const RasterBox& b : special_boxes)
+                if (!(x_hi < b.x0 || x_lo > b.x1 || y_hi < b.y0 || y_lo > b.y1)) return false;
+            }
+            const cv::v_float32x4 tu = cv::v_setall_f32(fu0) + X * cv::v_setall_f32(cell_tex);
+            const cv::v_float32x4 tv = cv::v_setall_f32(fv0) + Y * cv::v_setall_f32(cell_tex);
+            // fastFloor: truncate, minus one where that rounded up.
+            cv::v_int32x4 iu = cv::v_trunc(tu), iv = cv::v_trunc(tv);
+            iu += cv::v_reinterpret_as_s32(tu < cv::v_cvt_f32(iu));
+            iv += cv::v_reinterpret_as_s32(tv < cv::v_cvt_f32(iv));
+            const cv::v_float32x4 fa = tu - cv::v_cvt_f32(iu), fb = tv - cv::v_cvt_f32(iv);
+            alignas(16) int ii[4], jj[4];
+            cv::v_store_aligned(ii, iu);
+            cv::v_store_aligned(jj, iv);
+            const std::uint8_t* tex = S.texture.data();
+            const int tmask = S.tex_mask;
+            const size_t tn = static_cast<size_t>(S.tex_n);
+            struct Texels {
+              int t00, t10, t01, t11;
+            };
+            const auto texels = [&](int k) {
+              const int i0 = ii[k] & tmask, i1 = (ii[k] + 1) & tmask;
+              const std::uint8_t* r0 = tex + static_cast<size_t>(jj[k] & tmask) * tn;
+              const std::uint8_t* r1 = tex + static_cast<size_t>((jj[k] + 1) & tmask) * tn;
+              if (i0 != tmask) {  // the two texels of a row side by side (no wrap): one 16-bit load
+                std::uint16_t w0, w1;
+                std::memcpy(&w0, r0 + i0, 2);
+                std::memcpy(&w1, r1 + i0, 2);
+                return Texels{w0 & 0xFF, w0 >> 8, w1 & 0xFF, w1 >> 8};
+              }
+              return Texels{r0[i0], r0[i1], r1[i0], r1[i1]};
+            };
+            const Texels q0 = texels(0), q1 = texels(1), q2 = texels(2), q3 = texels(3);
+            const cv::v_float32x4 f00 = cv::v_cvt_f32(cv::v_int32x4(q0.t00, q1.t00, q2.t00, q3.t00));
+            const cv::v_float32x4 f10 = cv::v_cvt_f32(cv::v_int32x4(q0.t10, q1.t10, q2.t10, q3.t10));
+            const cv::v_float32x4 f01 = cv::v_cvt_f32(cv::v_int32x4(q0.t01, q1.t01, q2.t01, q3.t01));
+            const cv::v_float32x4 f11 = cv::v_cvt_f32(cv::v_int32x4(q0.t11, q1.t11, q2.t11, q3.t11));
+            const cv::v_float32x4 top = f00 + fa * (f10 - f00), bot = f01 + fa * (f11 - f01);
+            const cv::v_float32x4 texv = (top + fb * (bot - top)) * cv::v_setall_f32(1.0f / 255.0f);
+            const cv::v_float32x4 alb = cv::v_min(texv * B, cv::v_setall_f32(1.0f));
+            const cv::v_float32x4 add = alb * cv::v_load(lamp_angle + u0) * L;
+            const cv::v_float32x4 lit = cv::v_load(rzs + u0) != cv::v_setzero_f32();
+            float* a4 = &acc[static_cast<size_t>(u0)];
+            cv::v_store(a4, cv::v_load(a4) + (add & lit));
+            return true;
+          };
           for (int a = 0; a + 1 < n_cols; ++a) {
             const AnchorHit &h0 = mid[static_cast<size_t>(a)], &h1 = mid[static_cast<size_t>(a) + 1];
             const int u0 = anchorColumn(a), u1 = anchorColumn(a + 1);
@@ -549,7 +707,18 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
               const AnchorHit dh{(h1.X - h0.X) * inv, (h1.Y - h0.Y) * inv, (h1.t - h0.t) * inv,
                                  (h1.b - h0.b) * inv, (h1.L - h0.L) * inv, true};
               AnchorHit h = h0;
-              for (int u = u0; u < u_end; ++u) {
+              int u = u0;
+              if (vector_shading && u_end - u0 >= 4 && shade4(u0, h0, dh)) {
+                for (int k = 0; k < 4; ++k) {  // the state after four pixels, for the rest
+                  h.X += dh.X;
+                  h.Y += dh.Y;
+                  h.t += dh.t;
+                  h.b += dh.b;
+                  h.L += dh.L;
+                }
+                u = u0 + 4;
+              }
+              for (; u < u_end; ++u) {
                 if (rzs[u] != 0.0f) shade(u, h);
                 h.X += dh.X;
                 h.Y += dh.Y;
@@ -571,7 +740,30 @@ cv::Mat CameraSimulator::render(const Quat& q_ItoG, const Vec3& p_G, std::uint64
         // per sample, five samples per hash) and the 8-bit output.
         std::uint8_t* out = img.ptr<std::uint8_t>(v);
         const std::uint64_t row_key = detail::mix64(frame_key + static_cast<std::uint64_t>(v) * 0x9e3779b97f4a7c15ULL);
-        for (int u0 = 0; u0 < W; u0 += 5) {
+        int u_done = 0;
+        if (vector_shading && sigma > 0.0f) {
+          // The samples into a row buffer, then the sum, rounding and clamping eight pixels at a time
+          // (the same float operations as below: (ambient + acc) + sigma * n, + 0.5, truncated).
+          for (int u0 = 0; u0 < W; u0 += 5) {
+            std::uint64_t hsh = detail::mix64(row_key + static_cast<std::uint64_t>(u0));
+            for (int u = u0; u < std::min(W, u0 + 5); ++u) {
+              noise[static_cast<size_t>(u)] = T.normal_icdf[static_cast<size_t>(hsh & (Tables::kNoiseLevels - 1))];
+              hsh >>= Tables::kNoiseBits;
+            }
+          }
+          const cv::v_float32x4 vamb = cv::v_setall_f32(ambient), vsig = cv::v_setall_f32(sigma), half = cv::v_setall_f32(0.5f);
+          const auto grey4 = [&](int u) {
+            const cv::v_float32x4 val = (vamb + cv::v_load(&acc[static_cast<size_t>(u)])) + vsig * cv::v_load(&noise[static_cast<size_t>(u)]);
+            return cv::v_trunc(val + half);
+          };
+          for (; u_done + 8 <= W; u_done += 8) cv::v_pack_u_store(out + u_done, cv::v_pack(grey4(u_done), grey4(u_done + 4)));
+          for (int u = u_done; u < W; ++u) {
+            const float val = (ambient + acc[static_cast<size_t>(u)]) + sigma * noise[static_cast<size_t>(u)];
+            out[u] = static_cast<std::uint8_t>(std::clamp(static_cast<int>(val + 0.5f), 0, 255));
+          }
+          u_done = W;
+        }
+        for (int u0 = u_done; u0 < W; u0 += 5) {
           std::uint64_t hsh = sigma > 0.0f ? detail::mix64(row_key + static_cast<std::uint64_t>(u0)) : 0;
           for (int u = u0; u < std::min(W, u0 + 5); ++u) {
             float val = ambient + acc[static_cast<size_t>(u)];
