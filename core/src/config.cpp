@@ -69,7 +69,11 @@ ConfigNode fromYaml(const YAML::Node& y, const std::string& file) {
     case YAML::NodeType::Map:
       n.kind = ConfigNode::Kind::Map;
       for (const auto& kv : y) {
-        const std::string key = kv.first.as<std::string>();
+        // YAML allows any node as a key ("[a, b]: 1", "? {x: 1}"); a config's keys are names.
+        if (!kv.first.IsScalar())
+          throw InputError(fmt::format("{}:{}: a key must be a name, not a {} (is a ':' missing or misplaced?).", file,
+                                       kv.first.Mark().line + 1, kv.first.IsSequence() ? "list" : "map"));
+        const std::string key = kv.first.Scalar();
         if (n.find(key))
           throw InputError(fmt::format("{}:{}: duplicate key '{}'.", file, kv.first.Mark().line + 1, key));
         ConfigNode child = fromYaml(kv.second, file);

@@ -87,6 +87,13 @@ TEST_F(ConfigTest, UnknownKeyNamesFileLineAndSuggestion) {
   EXPECT_NE(e2.find("did you mean 'dataset'"), std::string::npos) << e2;
 }
 
+TEST_F(ConfigTest, AListOrMapAsAKeyNamesFileAndLine) {
+  // YAML takes "[a, b]: 1" as a map with a list for a key (fuzz_config's yaml_bad_conversion).
+  const std::string c = write("case.yaml", "filter: {gravity: 9.8}\n[inc.yaml, case.yaml]: 1\n");
+  const std::string e = errorOf([&] { loadRunConfig(c, {}); });
+  EXPECT_NE(e.find("case.yaml:2: a key must be a name, not a list"), std::string::npos) << e;
+}
+
 TEST_F(ConfigTest, WrongTypeNamesFileLineAndKey) {
   const std::string c = write("case.yaml", "output:\n  rate: fast\n");
   const std::string e = errorOf([&] { loadRunConfig(c, {}); });
