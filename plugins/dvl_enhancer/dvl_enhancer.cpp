@@ -21,6 +21,7 @@
 #include <sstream>
 #include <string>
 
+#include "dvio/log.hpp"
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/plugin.hpp"
@@ -33,13 +34,7 @@ using dvio::Quat;
 using dvio::Vec3;
 namespace en = dvio::enhancer;
 
-std::string fmtNum(double v, int prec = 3) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
+using dvio::fmtNum;
 
 class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner {
  public:

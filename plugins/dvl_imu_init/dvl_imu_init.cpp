@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/log.hpp"
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/param_geometry.hpp"
@@ -27,13 +28,7 @@ namespace di = dvio::init;
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
-std::string fmtNum(double v, int prec = 3) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
+using dvio::fmtNum;
 std::string fmtVec(const Vec3& v, int prec = 4) {
   return "[" + fmtNum(v.x(), prec) + ", " + fmtNum(v.y(), prec) + ", " + fmtNum(v.z(), prec) + "]";
 }

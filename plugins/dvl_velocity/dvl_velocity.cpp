@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/log.hpp"
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/param_geometry.hpp"
@@ -21,13 +22,7 @@ using dvio::Vec3;
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::string fmtNum(double v, int prec = 3) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
+using dvio::fmtNum;
 
 class DvlVelocityPlugin final : public dvio::Plugin {
  public:

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "dvio/log.hpp"
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/plugin.hpp"
@@ -21,13 +22,7 @@ namespace {
 
 namespace kf = dvio::keyframe;
 
-std::string fmtNum(double v, int prec = 3) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
+using dvio::fmtNum;
 
 class KeyframePlugin final : public dvio::Plugin {
  public:

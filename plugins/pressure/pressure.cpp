@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/log.hpp"
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/param_geometry.hpp"
@@ -21,13 +22,7 @@ using dvio::Mat3;
 using dvio::Quat;
 using dvio::Vec3;
 
-std::string fmtNum(double v, int prec = 3) {
-  std::ostringstream s;
-  s.setf(std::ios::fixed);
-  s.precision(prec);
-  s << v;
-  return s.str();
-}
+using dvio::fmtNum;
 
 class PressurePlugin final : public dvio::Plugin {
  public:

@@ -1,6 +1,7 @@
 // Logging service handed to plugins by the kernel (messages carry the instance name and time).
 #pragma once
 
+#include <sstream>
 #include <string>
 
 #include "dvio/visibility.hpp"
@@ -16,5 +17,15 @@ class DVIO_VISIBLE Logger {
   virtual LogLevel level() const = 0;
   bool enabled(LogLevel l) const { return l >= level(); }
 };
+
+/// A number in fixed notation with `prec` decimals, for log lines and messages (the one
+/// formatter of plugins, which have no fmt).
+inline std::string fmtNum(double v, int prec = 3) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(prec);
+  s << v;
+  return s.str();
+}
 
 }  // namespace dvio
