@@ -508,8 +508,14 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   if (const ConfigNode* n = root.find("imu")) {
     if (!n->isMap()) throw InputError(fmt::format("{}: key 'imu' should be a map.", n->where()));
     checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk", "gyro_range", "accel_range"});
-    if (const ConfigNode* c = n->find("gyro_range")) rc.imu_limits.gyro_range = kernelNumber(*c, "imu.gyro_range");
-    if (const ConfigNode* c = n->find("accel_range")) rc.imu_limits.accel_range = kernelNumber(*c, "imu.accel_range");
+    if (const ConfigNode* c = n->find("gyro_range")) {
+      rc.imu_limits.gyro_range = kernelNumber(*c, "imu.gyro_range");
+      rc.imu_given["gyro_range"] = c->where();
+    }
+    if (const ConfigNode* c = n->find("accel_range")) {
+      rc.imu_limits.accel_range = kernelNumber(*c, "imu.accel_range");
+      rc.imu_given["accel_range"] = c->where();
+    }
     auto get = [&](const char* k, double& dst) {
       if (const ConfigNode* c = n->find(k)) {
         dst = kernelNumber(*c, std::string("imu.") + k);

@@ -377,6 +377,19 @@ DatasetMeta metaFromYaml(const YAML::Node& root, const std::string& path) {
     s.finish();
   }
   {
+    // The IMU's full scale (its data sheet): samples beyond it are rejected (docs/reliability.md).
+    MetaSection s = top.sub("limits");
+    auto lim = [&](const char* k) {
+      const double x = s.num(k, 0.0);
+      if (const YAML::Node v = s.raw(k); v && !v.IsNull() && !(x > 0.0))
+        throw InputError(fmt::format("{}: key 'limits.{}' must be positive.", s.where(v), k));
+      return x;
+    };
+    m.imu_gyro_range = lim("gyro_range");
+    m.imu_accel_range = lim("accel_range");
+    s.finish();
+  }
+  {
     MetaSection s = top.sub("time_offsets");
     m.time_offset_dvl = s.num("dvl", 0.0);
     m.time_offset_camera = s.num("camera", 0.0);
@@ -438,6 +451,11 @@ std::string metaYaml(const DatasetMeta& m) {
                  "  pressure_sigma: {}  # Pa\n  pixel_sigma: {}  # px\n",
                  m.imu_noise.gyro_noise, m.imu_noise.accel_noise, m.imu_noise.gyro_walk, m.imu_noise.accel_walk,
                  m.dvl_velocity_sigma, m.dvl_range_sigma, m.pressure_sigma, m.pixel_sigma);
+  if (m.imu_gyro_range > 0.0 || m.imu_accel_range > 0.0) {
+    fmt::format_to(out, "limits:  # IMU full scale per axis\n");
+    if (m.imu_gyro_range > 0.0) fmt::format_to(out, "  gyro_range: {}  # rad/s\n", m.imu_gyro_range);
+    if (m.imu_accel_range > 0.0) fmt::format_to(out, "  accel_range: {}  # m/s^2\n", m.imu_accel_range);
+  }
   fmt::format_to(out, "time_offsets:  # t_IMU = t_sensor + t_d (s)\n  dvl: {}\n  camera: {}\n  pressure: {}\n",
                  m.time_offset_dvl, m.time_offset_camera, m.time_offset_pressure);
   if (!m.extra.empty()) {

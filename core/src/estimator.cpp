@@ -179,15 +179,19 @@ void Estimator::openChecked(SourcePtr source) {
   source_ = std::move(source);
   meta_ = source_->meta();
   imu_guard_ = ImuGuardStats{};
+  setup_.clear();
+  std::vector<std::string> range_lines;
+  const ImuLimits limits = resolveImuLimits(range_lines);
   const std::optional<StreamInfo> imu_info = source_->info(kImuStream);
   const std::string imu_name = imu_info ? streamName(*source_, *imu_info) : std::string("the IMU stream");
   imu_ = std::make_unique<ImuBuffer>(
-      guardedImuReader(source_->openImu(), cfg_.imu_limits, cfg_.filter.stop_on_imu_gap, imu_name, log_, &imu_guard_),
+      guardedImuReader(source_->openImu(), limits, cfg_.filter.stop_on_imu_gap, imu_name, log_, &imu_guard_),
       kImuHistory);
   ImuSample probe;
   if (!imu_->get(1, probe))
     throw InputError(fmt::format("{}: no plausible IMU samples ({}).", source_->uri(), imu_name));
   const ImuNoise noise = resolveImuNoise();
+  setup_.insert(setup_.end(), range_lines.begin(), range_lines.end());
   gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : source_->meta().gravity;
   filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
   filter_->setImu(imu_.get());
@@ -244,6 +248,33 @@ ImuNoise Estimator::resolveImuNoise() {
   // Plugins read the run's figures from meta().imu_noise (the initializer's static test scales with them).
   meta_.imu_noise = noise;
   return noise;
+}
+
+ImuLimits Estimator::resolveImuLimits(std::vector<std::string>& lines) {
+  // The config's imu.gyro_range / imu.accel_range where set, else the dataset's meta.yaml limits:,
+  // else the built-in full scale of a typical MEMS unit (docs/reliability.md).
+  ImuLimits lim = cfg_.imu_limits;
+  struct Range {
+    const char* key;
+    double ImuLimits::*value;
+    double meta;
+    const char* unit;
+  };
+  for (const Range& r : {Range{"gyro_range", &ImuLimits::gyro_range, meta_.imu_gyro_range, "rad/s"},
+                         Range{"accel_range", &ImuLimits::accel_range, meta_.imu_accel_range, "m/s^2"}}) {
+    std::string from;
+    if (const auto c = cfg_.imu_given.find(r.key); c != cfg_.imu_given.end()) {
+      from = "config " + c->second;
+    } else if (r.meta > 0.0) {
+      lim.*r.value = r.meta;
+      const auto g = meta_.given.find(std::string("limits.") + r.key);
+      from = "dataset " + (g != meta_.given.end() ? g->second : source_->uri());
+    } else {
+      from = "built-in default, a typical MEMS unit's full scale";
+    }
+    lines.push_back(fmt::format("imu.{} = {:g} {} per axis ({})", r.key, lim.*r.value, r.unit, from));
+  }
+  return lim;
 }
 
 void Estimator::configurePlugins() {

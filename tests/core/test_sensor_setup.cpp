@@ -4,6 +4,7 @@
 // source).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -117,6 +118,36 @@ TEST_F(SensorSetup, TheImuNoiseIsTheMetasUnlessTheConfigSetsIt) {
   const auto from_config = setupOf("imu: { accel_noise: 5.0e-4 }\n");
   EXPECT_EQ(from_config[0], "imu.gyro_noise = 0.00017 rad/s/sqrt(Hz) (dataset " + meta + ":4)");
   EXPECT_EQ(from_config[1], "imu.accel_noise = 0.0005 m/s^2/sqrt(Hz) (config setup.yaml:3)");
+}
+
+TEST_F(SensorSetup, TheImuRangeIsTheMetasUnlessTheConfigSetsIt) {
+  // meta.yaml limits: (the IMU's data sheet) sets the full scale beyond which samples are rejected.
+  write("meta.yaml", std::string(kImuOnlyMeta) + "limits:\n  gyro_range: 5.0\n");
+  {
+    // 5 s of a still IMU at 100 Hz with one row (data row 3) at 6 rad/s: beyond this IMU's
+    // 5 rad/s, within the default 34.9 rad/s.
+    std::ofstream f(dir_ / "imu.csv");
+    f << "t,wx,wy,wz,ax,ay,az\n";
+    for (int i = 0; i <= 500; ++i) f << i * 0.01 << (i == 2 ? ",6.0" : ",0") << ",0,0,0,0,9.80733\n";
+  }
+  auto runWith = [&](const std::string& extra) {
+    StderrLogger log(LogLevel::Off);
+    Estimator est(testConfig(extra), log);
+    est.open(dir());
+    return est.run();
+  };
+  const std::string meta = (dir_ / "meta.yaml").string();
+  const RunSummary s = runWith("");
+  EXPECT_EQ(s.report.at("imu.rejected"), 1.0);
+  EXPECT_NE(std::find(s.setup.begin(), s.setup.end(), "imu.gyro_range = 5 rad/s per axis (dataset " + meta + ":9)"),
+            s.setup.end());
+  const RunSummary c = runWith("imu: { gyro_range: 10.0 }\n");
+  EXPECT_EQ(c.report.at("imu.rejected"), 0.0);
+  EXPECT_NE(std::find(c.setup.begin(), c.setup.end(), "imu.gyro_range = 10 rad/s per axis (config setup.yaml:3)"),
+            c.setup.end());
+  EXPECT_NE(std::find(c.setup.begin(), c.setup.end(),
+                      "imu.accel_range = 156.9 m/s^2 per axis (built-in default, a typical MEMS unit's full scale)"),
+            c.setup.end());
 }
 
 TEST(SensorSetupShipped, TheCaseConfigsDoNotOverrideTheImuNoise) {

@@ -60,6 +60,10 @@ struct DatasetMeta {
   double dvl_range_sigma = 0.02;     ///< m
   double pressure_sigma = 20.0;      ///< Pa
   double pixel_sigma = 1.0;          ///< px
+  /// IMU full scale per axis from meta.yaml `limits:` (0: not given; the config's imu.gyro_range /
+  /// imu.accel_range, else a typical MEMS data sheet's, docs/reliability.md).
+  double imu_gyro_range = 0.0;   ///< rad/s
+  double imu_accel_range = 0.0;  ///< m/s^2
   // Sensor clock offsets t_IMU = t_sensor + t_d (s); the filter may estimate them.
   double time_offset_dvl = 0.0, time_offset_camera = 0.0, time_offset_pressure = 0.0;
   /// Free-form keys under `extra:` in meta.yaml, for third-party sensors.

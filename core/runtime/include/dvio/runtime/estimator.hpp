@@ -116,6 +116,7 @@ class Estimator final : public Kernel {
   void construct();              ///< the constructor's body (plugin loading), see rethrowFromHost
   void openDataset(Dataset ds);  ///< open(Dataset)'s body
   void openSourceChecked(SourcePtr source);  ///< the pre-run checks, then openChecked
+  ImuLimits resolveImuLimits(std::vector<std::string>& lines);            ///< config imu.*_range, else meta.yaml limits:, else default
   /// One plugin's view of one stream: its own reader and a bounded look-ahead (the first
   /// measurements, for the gap threshold; later one at a time).
   struct Subscription {
