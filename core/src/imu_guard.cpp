@@ -127,18 +127,4 @@ ImuReaderPtr guardedImuReader(ImuReaderPtr inner, const ImuLimits& limits, bool 
   return std::make_unique<GuardedImuReader>(std::move(inner), limits, stop_on_gap, std::move(file), log, stats);
 }
 
-ImuGuardStats guardImu(std::vector<ImuSample>& imu, const ImuLimits& limits, bool stop_on_gap,
-                       const std::string& file, Logger& log) {
-  ImuGuardStats st;
-  {
-    GuardedImuReader r(vectorImuReader(&imu, nullptr), limits, stop_on_gap, file, log, &st);
-    std::vector<ImuSample> kept;
-    kept.reserve(imu.size());
-    ImuSample s;
-    while (r.next(s)) kept.push_back(s);
-    imu.swap(kept);
-  }
-  return st;
-}
-
 }  // namespace dvio

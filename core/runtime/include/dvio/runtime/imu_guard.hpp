@@ -30,8 +30,4 @@ struct ImuGuardStats {
 ImuReaderPtr guardedImuReader(ImuReaderPtr inner, const ImuLimits& limits, bool stop_on_gap, std::string file,
                               Logger& log, ImuGuardStats* stats);
 
-/// The same guard on samples in memory: removes the implausible ones in place.
-ImuGuardStats guardImu(std::vector<ImuSample>& imu, const ImuLimits& limits, bool stop_on_gap,
-                       const std::string& file, Logger& log);
-
 }  // namespace dvio
