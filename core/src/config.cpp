@@ -530,7 +530,8 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   if (const ConfigNode* n = root.find("filter")) {
     if (!n->isMap()) throw InputError(fmt::format("{}: key 'filter' should be a map.", n->where()));
     checkKeys(*n, "filter.",
-              {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity", "imu_gap"});
+              {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity", "imu_gap", "fej"});
+    if (const ConfigNode* c = n->find("fej")) rc.filter.fej = asBool(*c, "filter.fej");
     if (const ConfigNode* c = n->find("imu_gap")) {
       const std::string v = asString(*c, "filter.imu_gap");
       if (v != "report" && v != "stop")

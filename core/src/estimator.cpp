@@ -194,6 +194,8 @@ void Estimator::openChecked(SourcePtr source) {
   setup_.insert(setup_.end(), range_lines.begin(), range_lines.end());
   gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : source_->meta().gravity;
   filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
+  setup_.push_back(cfg_.filter.fej ? "filter.fej = true (Jacobians at the first estimates)"
+                                   : "filter.fej = false (Jacobians at the current estimate)");
   filter_->setImu(imu_.get());
   if (auto* sl = dynamic_cast<StderrLogger*>(&log_)) sl->setClock(&filter_->state().time);
   // Rebuilt here, while the plugin libraries are loaded: an exception thrown by a plugin's

@@ -11,7 +11,21 @@
 namespace dvio {
 
 FilterCore::FilterCore(const ImuNoise& noise, double gravity, const FilterOptions& opt)
-    : prop_(noise, gravity), opt_(opt) {}
+    : prop_(noise, gravity), opt_(opt) {
+  prop_.setFirstEstimateJacobians(opt_.fej);
+  // With FEJ the IMU orientation, position and velocity keep their first estimate between
+  // propagations (variable.hpp); its biases follow the current value.
+  for (const VariablePtr& v : {VariablePtr(state_.imu.q), VariablePtr(state_.imu.p), VariablePtr(state_.imu.v)})
+    v->setKeepsFirstEstimate(opt_.fej);
+}
+
+void FilterCore::resetImuFirstEstimates() {
+  state_.imu.q->resetFirstEstimate();
+  state_.imu.p->resetFirstEstimate();
+  state_.imu.v->resetFirstEstimate();
+  state_.imu.bg->resetFirstEstimate();
+  state_.imu.ba->resetFirstEstimate();
+}
 
 void FilterCore::initialize(double t, const Quat& q, const Vec3& p, const Vec3& v, const Vec3& bg, const Vec3& ba,
                             const Eigen::Matrix<double, 15, 15>& P0) {
@@ -22,6 +36,7 @@ void FilterCore::initialize(double t, const Quat& q, const Vec3& p, const Vec3& 
   state_.imu.bg->setValue(bg);
   state_.imu.ba->setValue(ba);
   state_.mutableCovariance().topLeftCorner<15, 15>() = P0;
+  for (const VariablePtr& var : state_.variables()) var->resetFirstEstimate();
   if (imu_) {
     imu_->fill(t);
     cursor_ = 0;
@@ -41,6 +56,8 @@ void FilterCore::propagateTo(double t) {
     prop_.setGapModel(m);
   }
   imu_gap_time_ += prop_.propagate(state_, imu_->samples(), t, cursor_);
+  // The propagated estimate is the IMU's first estimate at t: the updates at t linearize there.
+  resetImuFirstEstimates();
   const size_t gone = imu_->release(state_.time);
   cursor_ -= std::min(cursor_, gone);
 }
@@ -117,6 +134,10 @@ UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eige
       throw RunError(state_.time, fmt::format("covariance diagonal {} became {} after the update from {}", i,
                                               Pm(i, i), who));
   state_.boxplus(dx);
+  // Variables that do not keep a first estimate (all of them with filter.fej: false; calibration
+  // and biases with FEJ) are linearized at their new value from now on.
+  for (const VariablePtr& var : state_.variables())
+    if (!var->keepsFirstEstimate()) var->resetFirstEstimate();
   res.accepted = true;
   ++st.accepted;
   st.chi2_sum += res.chi2;
@@ -134,6 +155,9 @@ PoseVarPtr FilterCore::cloneCurrent() {
   Eigen::MatrixXd cross(n + 6, 6);
   cross.topRows(n) = P.leftCols(6);
   cross.bottomRows(6) = P.topLeftCorner(6, 6);
+  // The clone's first estimate is the IMU's (FEJ): the propagated pose at the clone's time.
+  c->setFirstEstimate(state_.imu.q->fejQuat(), state_.imu.p->fej());
+  c->setKeepsFirstEstimate(opt_.fej);
   state_.addVariable(c, cross);
   state_.insertClone(c);
   return c;
@@ -155,6 +179,7 @@ void FilterCore::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P
   const int n = state_.dim();
   Eigen::MatrixXd cross = Eigen::MatrixXd::Zero(n + v->size(), v->size());
   cross.bottomRows(v->size()) = P0;
+  v->resetFirstEstimate();
   state_.addVariable(v, cross);
   state_.insertCalibration(v);
 }

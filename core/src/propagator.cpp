@@ -133,8 +133,14 @@ double ImuPropagator::nominalPeriod(const std::vector<ImuSample>& imu) {
   return dts[dts.size() / 2];
 }
 
-double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor) const {
+double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor,
+                                Mat15* Phi_out) const {
   if (t <= state.time) return 0.0;
+  const double t0 = state.time;
+  // The first estimate at the start of the interval (equal to the current estimate without FEJ
+  // or when no update came since the last propagation).
+  const Mat3 R0_fej = state.imu.q->fejR();
+  const Vec3 p0_fej = state.imu.p->fej(), v0_fej = state.imu.v->fej();
   ImuNavState x;
   x.q = state.imu.q->quat();
   x.p = state.imu.p->value();
@@ -192,6 +198,24 @@ double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu,
     ++k;
   }
   cursor = k;
+
+  if (fej_) {
+    // FEJ transition (Li & Mourikis 2013): the attitude columns from the estimates themselves,
+    // with the first estimate (R0, p0, v0) at the start and the propagated one (R1, p1, v1) at the
+    // end of the interval T.  With the error R = R̂ Exp(δθ) (body frame) these are
+    //   Φ_θθ = R1ᵀ R0,  Φ_pθ = −⌊p1 − p0 − v0 T − ½ g T²⌋ R0,  Φ_vθ = −⌊v1 − v0 − g T⌋ R0,
+    // which equal the IMU-reading form to first order, and map the unobservable directions
+    // N(x) = [Rᵀ e_z; −⌊p⌋ e_z; −⌊v⌋ e_z; 0; 0] (global yaw) and [0; I; 0; 0; 0] (global
+    // position) at (R0, p0, v0) exactly onto N at (R1, p1, v1): the product of the transitions
+    // of consecutive intervals is then the transition over both, as for the true system.
+    const double T = t - t0;
+    const Mat3 R1 = x.q.toRotationMatrix();
+    PhiTot.block<3, 3>(0, 0) = R1.transpose() * R0_fej;
+    PhiTot.block<3, 3>(3, 0) = -skew(x.p - p0_fej - v0_fej * T - 0.5 * T * T * g_) * R0_fej;
+    PhiTot.block<3, 3>(6, 0) = -skew(x.v - v0_fej - g_ * T) * R0_fej;
+  }
+
+  if (Phi_out) *Phi_out = PhiTot;
 
   state.imu.q->setQuat(x.q);
   state.imu.p->setValue(x.p);

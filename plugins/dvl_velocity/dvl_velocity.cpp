@@ -192,6 +192,12 @@ class DvlVelocityPlugin final : public dvio::Plugin {
       in.alpha = (k.imuAt(t + h).w - k.imuAt(t - h).w) / alpha_window_;
     }
     const dvio::dvl::DvlModelOutput out = dvio::dvl::evaluateDvl(in);
+    // Jacobians at the first estimate of the IMU attitude and velocity (FEJ, variable.hpp), the
+    // prediction h (the residual) at the current estimate.
+    dvio::dvl::DvlModelInput in_fej = in;
+    in_fej.R_ItoG = s.imu.q->fejR();
+    in_fej.v_G = s.imu.v->fej();
+    const dvio::dvl::DvlModelOutput jac = dvio::dvl::evaluateDvl(in_fej);
 
     // Column layout of H: the IMU blocks always, then the estimated calibration variables.  The
     // list is rebuilt each time (no allocation: capacity is kept) so that it always names the
@@ -206,22 +212,22 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (est_td_) vars_.push_back(td_);
 
     int c = 0;
-    H_.block<3, 3>(0, c) = out.H_theta;
+    H_.block<3, 3>(0, c) = jac.H_theta;
     c += 3;
-    H_.block<3, 3>(0, c) = out.H_v;
+    H_.block<3, 3>(0, c) = jac.H_v;
     c += 3;
-    H_.block<3, 3>(0, c) = out.H_bg;
+    H_.block<3, 3>(0, c) = jac.H_bg;
     c += 3;
     if (est_rot_) {
-      H_.block<3, 3>(0, c) = out.H_R_DtoI;
+      H_.block<3, 3>(0, c) = jac.H_R_DtoI;
       c += 3;
     }
     if (est_trans_) {
-      H_.block<3, 3>(0, c) = out.H_p_ID;
+      H_.block<3, 3>(0, c) = jac.H_p_ID;
       c += 3;
     }
-    if (est_scale_) H_.col(c++) = out.H_scale;
-    if (est_td_) H_.col(c++) = out.H_td;
+    if (est_scale_) H_.col(c++) = jac.H_scale;
+    if (est_td_) H_.col(c++) = jac.H_td;
     r_ = d->v - out.h;
     if (lag != 0.0) r_ -= out.H_td * lag;
 

@@ -122,7 +122,13 @@ class PressurePlugin final : public dvio::Plugin {
     if (!have_reference_ && !takeReference(pr->pascal, in, k)) return;
     in.z_ref = z_ref_;
 
-    const dvio::pressure::PressureModelOutput out = dvio::pressure::evaluatePressure(in);
+    const dvio::pressure::PressureModelOutput pred = dvio::pressure::evaluatePressure(in);
+    // Jacobians at the first estimate of the IMU pose (FEJ, variable.hpp), the prediction (the
+    // residual) at the current estimate.
+    dvio::pressure::PressureModelInput in_fej = in;
+    in_fej.R_ItoG = s.imu.q->fejR();
+    in_fej.p_I = s.imu.p->fej();
+    const dvio::pressure::PressureModelOutput out = dvio::pressure::evaluatePressure(in_fej);
     const bool use_R = R_var && R_var->inState(), use_p = p_var && p_var->inState();
     const int cols = 6 + (use_R ? 3 : 0) + (use_p ? 3 : 0);
     if (H_.cols() != cols) H_.resize(1, cols);  // changes only when a calibration variable appears
@@ -142,7 +148,7 @@ class PressurePlugin final : public dvio::Plugin {
       H_.block<1, 3>(0, c) = out.H_p_ID;
     }
     const double z = dvio::pressure::heightFromPressure(pr->pascal, p_ref_, density_, gravity_);
-    r_(0) = z - out.h;
+    r_(0) = z - pred.h;
 
     dvio::UpdateOptions opt;
     opt.who = instanceName();

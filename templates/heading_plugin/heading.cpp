@@ -97,7 +97,9 @@ class HeadingPlugin final : public dvio::Plugin {
       return;
     }
     vars_[0] = s.imu.q;  // the only block with a non-zero Jacobian
-    H_.row(0) = u.H;
+    // The Jacobian at the kernel's first estimate of the attitude (FEJ; equal to the current
+    // estimate with filter.fej: false), the residual at the current estimate.
+    H_.row(0) = heading::yawJacobian(s.imu.q->fejR());
     r_(0) = u.residual;
     const dvio::UpdateResult res = k.update(vars_, H_, r_, R_, options_);
     if (res.accepted) {

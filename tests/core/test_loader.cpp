@@ -66,7 +66,8 @@ TEST_F(LoaderTest, UnknownPluginSaysWhereItLookedAndWhatItFound) {
 TEST_F(LoaderTest, AbiMismatchIsRefusedWithBothVersions) {
   PluginLoader loader;
   const std::string e = errorOf("badabi", loader);
-  EXPECT_NE(e.find("SDK ABI 99"), std::string::npos) << e;
+  EXPECT_NE(e.find("built against dvio SDK ABI 2 "), std::string::npos) << e;
+  static_assert(DVIO_SDK_ABI_MAJOR != 2, "the test plugin stands for a plugin of the previous ABI");
   EXPECT_NE(e.find("this dvio has SDK ABI " + std::to_string(DVIO_SDK_ABI_MAJOR)), std::string::npos) << e;
 }
 

@@ -306,3 +306,117 @@ TEST(PropagationGap, FilterTakesTheNominalPeriodFromTheImuAndCountsGapTime) {
   const double d = f.imuGapModel().gyro_density;
   EXPECT_NEAR(std::sqrt(f.state().covariance()(0, 0)), d * std::sqrt(10.0), 0.01 * d * std::sqrt(10.0));
 }
+
+// ------------------------------------------------------------------ first-estimate Jacobians
+namespace {
+
+// The unobservable directions of the IMU error state [δθ (body), δp, δv, δbg, δba] at (R, p, v):
+// a rotation of the global frame about gravity (yaw) and its three translations.
+Eigen::Matrix<double, 15, 4> unobservable(const Mat3& R, const Vec3& p, const Vec3& v) {
+  const Vec3 ez = Vec3::UnitZ();
+  Eigen::Matrix<double, 15, 4> N = Eigen::Matrix<double, 15, 4>::Zero();
+  N.block<3, 1>(0, 0) = R.transpose() * ez;
+  N.block<3, 1>(3, 0) = -skew(p) * ez;
+  N.block<3, 1>(6, 0) = -skew(v) * ez;
+  N.block<3, 3>(3, 1) = Mat3::Identity();
+  return N;
+}
+
+// A state on the helix whose current estimate was moved by an update away from the first
+// estimate (the propagated estimate before the update).
+void setUpdatedState(State& s, const test::HelixMotion& m, double t) {
+  setState(s, m, t);  // value and first estimate
+  // The update moves the value only (boxplus), as FilterCore::update does.
+  s.imu.q->boxplus(Vec3(0.01, -0.02, 0.015));
+  s.imu.p->boxplus(Vec3(0.10, -0.05, 0.02));
+  s.imu.v->boxplus(Vec3(0.02, 0.01, -0.03));
+}
+
+}  // namespace
+
+TEST(PropagationFej, TransitionMapsTheUnobservableDirectionsAtTheFirstEstimateOntoThoseAtTheEnd) {
+  test::HelixMotion m;
+  const auto imu = m.samples(0.0, 2.0, 100.0);
+  for (const bool fej : {true, false}) {
+    State s;
+    setUpdatedState(s, m, 0.3);
+    const Eigen::Matrix<double, 15, 4> N0 = unobservable(s.imu.q->fejR(), s.imu.p->fej(), s.imu.v->fej());
+    ImuPropagator prop(ImuNoise{}, m.g);
+    prop.setFirstEstimateJacobians(fej);
+    size_t cursor = 0;
+    Mat15 Phi;
+    prop.propagate(s, imu, 0.8, cursor, &Phi);
+    const Eigen::Matrix<double, 15, 4> N1 = unobservable(s.imu.q->R(), s.imu.p->value(), s.imu.v->value());
+    const double err = (Phi * N0 - N1).cwiseAbs().maxCoeff();
+    if (fej) {
+      EXPECT_LT(err, 1e-9) << "Φ N(x0_fej) - N(x1)";
+    } else {
+      // The IMU-reading transition at the updated estimate does not: the filter would gain
+      // information along the yaw it cannot observe.
+      EXPECT_GT(err, 1e-3) << "the test can fail";
+    }
+  }
+}
+
+TEST(PropagationFej, TransitionsOfConsecutiveIntervalsChainWithoutAnUpdate) {
+  // Φ(t2, t1) Φ(t1, t0) = Φ(t2, t0) when nothing moved the estimate at t1 (the first estimate at t1
+  // is the propagated one), and it agrees with the IMU-reading form to first order.
+  test::HelixMotion m;
+  const auto imu = m.samples(0.0, 2.0, 100.0);
+  ImuPropagator prop(ImuNoise{}, m.g);
+  prop.setFirstEstimateJacobians(true);
+  State a, b;
+  setState(a, m, 0.3);
+  setState(b, m, 0.3);
+  size_t ca = 0, cb = 0;
+  Mat15 P01, P12, P02;
+  prop.propagate(a, imu, 0.55, ca, &P01);
+  EXPECT_EQ(a.imu.p->fej(), a.imu.p->value()) << "propagation sets the first estimate";
+  prop.propagate(a, imu, 0.8, ca, &P12);
+  prop.propagate(b, imu, 0.8, cb, &P02);
+  EXPECT_LT((P12 * P01 - P02).cwiseAbs().maxCoeff(), 1e-9);
+
+  State c;
+  setState(c, m, 0.3);
+  ImuPropagator reading(ImuNoise{}, m.g);
+  size_t cc = 0;
+  Mat15 Pr;
+  reading.propagate(c, imu, 0.8, cc, &Pr);
+  EXPECT_LT((Pr - P02).cwiseAbs().maxCoeff(), 1e-4) << "FEJ Φ\n" << P02 << "\nreading Φ\n" << Pr;
+}
+
+TEST(PropagationFej, FilterKeepsTheImuFirstEstimateAcrossUpdatesAndClonesIt) {
+  const double g = 9.80733;
+  std::vector<ImuSample> imu;
+  for (int i = 0; i <= 300; ++i) imu.push_back({i * 0.01, Vec3(0.0, 0.0, 0.1), Vec3(0.2, 0.0, g)});
+  for (const bool fej : {true, false}) {
+    FilterOptions opt;
+    opt.fej = fej;
+    FilterCore f(ImuNoise{}, g, opt);
+    f.setImu(&imu);
+    f.initialize(0.0, Quat::Identity(), Vec3::Zero(), Vec3(0.5, 0.0, 0.0), Vec3::Zero(), Vec3::Zero(),
+                 1e-2 * Mat15::Identity());
+    f.propagateTo(1.0);
+    const State& s = f.state();
+    const Vec3 v_prop = s.imu.v->value();
+    EXPECT_EQ(s.imu.v->fej(), v_prop) << "after propagation the first estimate is the propagated one";
+    // A velocity measurement 0.3 m/s off along x, and a bias measurement.
+    UpdateOptions uo;
+    uo.gate = false;
+    Eigen::VectorXd r(3);
+    r << 0.3, 0.0, 0.0;
+    f.update({s.imu.v, s.imu.bg}, Eigen::MatrixXd::Identity(3, 6), r, 1e-4 * Eigen::MatrixXd::Identity(3, 3), uo);
+    EXPECT_GT((s.imu.v->value() - v_prop).norm(), 0.2);
+    if (fej)
+      EXPECT_EQ(s.imu.v->fej(), v_prop) << "FEJ keeps the propagated velocity";
+    else
+      EXPECT_EQ(s.imu.v->fej(), s.imu.v->value()) << "without FEJ it follows the update";
+    EXPECT_EQ(s.imu.bg->fej(), s.imu.bg->value()) << "biases always follow the current value";
+    const PoseVarPtr c = f.cloneCurrent();
+    EXPECT_EQ(c->fejP(), s.imu.p->fej());
+    EXPECT_EQ(c->keepsFirstEstimate(), fej);
+    // The next propagation restarts the first estimate at the propagated value.
+    f.propagateTo(1.5);
+    EXPECT_EQ(s.imu.v->fej(), s.imu.v->value());
+  }
+}

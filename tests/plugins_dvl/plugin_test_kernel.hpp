@@ -118,6 +118,7 @@ class TestKernel final : public Kernel {
     if (options.gate && gate && res.chi2 > res.threshold) return res;
     const Eigen::MatrixXd K = P * Hf.transpose() * ldlt.solve(Eigen::MatrixXd::Identity(r.size(), r.size()));
     state_.boxplus(K * r);
+    for (const auto& var : state_.variables()) var->resetFirstEstimate();  // no FEJ here
     const Eigen::MatrixXd IKH = Eigen::MatrixXd::Identity(n, n) - K * Hf;
     P = IKH * P * IKH.transpose() + K * R * K.transpose();
     res.accepted = true;

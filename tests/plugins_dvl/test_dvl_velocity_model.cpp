@@ -168,3 +168,22 @@ TEST(DvlVelocityModel, InvalidSamplesAreRecognized) {
 }
 
 }  // namespace
+
+// First-estimate Jacobians (filter.fej): evaluated at one consistent linearization point, the DVL
+// Jacobian annihilates the unobservable directions there — a rotation of the global frame about
+// gravity, N = [Rᵀ e_z; −⌊v⌋ e_z] on (δθ, δv) — so the update adds no information on global yaw.
+TEST(DvlVelocityModel, JacobianAnnihilatesTheGlobalYawDirection) {
+  std::mt19937 rng(11);
+  for (int k = 0; k < 20; ++k) {
+    const DvlModelInput in = randomInput(rng);
+    const auto out = evaluateDvl(in);
+    const Vec3 ez = Vec3::UnitZ();
+    const Vec3 HN = out.H_theta * (in.R_ItoG.transpose() * ez) + out.H_v * (-dvio::skew(in.v_G) * ez);
+    EXPECT_LT(HN.norm(), 1e-12 * std::max(1.0, out.H_theta.norm()));
+    // ... and not at a mixed point (attitude and velocity from different estimates).
+    DvlModelInput mixed = in;
+    mixed.v_G += Vec3(0.1, -0.2, 0.05);
+    const auto m = evaluateDvl(mixed);
+    EXPECT_GT((m.H_theta * (in.R_ItoG.transpose() * ez) + m.H_v * (-dvio::skew(in.v_G) * ez)).norm(), 1e-3);
+  }
+}

@@ -99,3 +99,20 @@ TEST(PressureModel, HydrostaticConversionRoundTrip) {
 }
 
 }  // namespace
+
+// First-estimate Jacobians (filter.fej): at one linearization point the depth Jacobian annihilates
+// the unobservable directions, global yaw N = [Rᵀ e_z; −⌊p⌋ e_z] on (δθ, δp) and the horizontal
+// translations [0; e_x], [0; e_y], whatever the lever arms.
+TEST(PressureModel, JacobianAnnihilatesGlobalYawAndHorizontalTranslation) {
+  std::mt19937 rng(12);
+  for (int k = 0; k < 20; ++k) {
+    const PressureModelInput in = randomInput(rng);
+    const auto out = evaluatePressure(in);
+    const Vec3 ez = Vec3::UnitZ();
+    const double yaw = out.H_theta.dot(in.R_ItoG.transpose() * ez) + out.H_p.dot(-dvio::skew(in.p_I) * ez);
+    EXPECT_LT(std::abs(yaw), 1e-12 * std::max(1.0, out.H_theta.norm() + out.H_p.norm()));
+    EXPECT_EQ(out.H_p(0), 0.0);
+    EXPECT_EQ(out.H_p(1), 0.0);
+    EXPECT_GT(std::abs(out.H_p(2)), 0.5) << "depth is observed";
+  }
+}

@@ -104,6 +104,7 @@ class FakeKernel final : public Kernel {
     Pn = 0.5 * (Pn + Pn.transpose());
     state_.mutableCovariance() = Pn;
     state_.boxplus(dx);
+    for (const auto& var : state_.variables()) var->resetFirstEstimate();  // no FEJ here
     ++updates;
     update_rows += static_cast<int>(H.rows());
     UpdateResult res;

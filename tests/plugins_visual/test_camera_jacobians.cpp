@@ -168,3 +168,23 @@ TEST(CameraJacobians, PixelProjectionRejectsPointsBeyondTheFold) {
   EXPECT_FALSE(projectPixelWithJacobians(c, e, cam, Vec3(1.4, 0.0, 1.0), J, cam.foldRadius()));
   EXPECT_FALSE(projectPixelWithJacobians(c, e, cam, Vec3(0.1, 0.0, -1.0), J, cam.foldRadius()));
 }
+
+// First-estimate Jacobians (filter.fej): with clone and feature at one linearization point the
+// projection Jacobians annihilate the unobservable directions of [clone; feature]: global yaw
+// [Rᵀ e_z; −⌊p⌋ e_z; −⌊p_f⌋ e_z] and the translations [0; I; I].  The nullspace projection of H_f
+// then leaves an H_x with H_x N_x = 0 (OpenVINS's FEJ; Li & Mourikis 2013).
+TEST(CameraJacobians, AnnihilateGlobalYawAndTranslationAtOneLinearizationPoint) {
+  std::mt19937 rng(13);
+  const Vec3 ez = Vec3::UnitZ();
+  for (int k = 0; k < 20; ++k) {
+    const Geometry s = randomSetup(rng);
+    ProjectionJacobians J;
+    ASSERT_TRUE(projectWithJacobians(s.clone, s.ext, s.p_G, J));
+    Eigen::Matrix<double, 6, 1> n_clone;
+    n_clone << s.clone.R_ItoG.transpose() * ez, -skew(s.clone.p_IinG) * ez;
+    const Vec2 yaw = J.H_clone * n_clone + J.H_feature * (-skew(s.p_G) * ez);
+    EXPECT_LT(yaw.norm(), 1e-10 * J.H_clone.norm());
+    const Mat23 trans = J.H_clone.rightCols<3>() + J.H_feature;
+    EXPECT_LT(trans.norm(), 1e-12 * J.H_clone.norm());
+  }
+}

@@ -31,9 +31,15 @@ const char* toString(FeatureVerdict v) {
 MsckfUpdateBuilder::MsckfUpdateBuilder(Options o)
     : opt_(std::move(o)), r_fold_(opt_.camera ? opt_.camera->foldRadius() : 0.0), chi2_(opt_.chi2_percentile) {}
 
-void MsckfUpdateBuilder::reset(const std::vector<ClonePose>& clones, const CameraExtrinsic& ext,
-                               bool with_extrinsic, const Eigen::MatrixXd& P) {
+void MsckfUpdateBuilder::reset(const std::vector<ClonePose>& clones, const std::vector<ClonePose>& clones_fej,
+                               const CameraExtrinsic& ext, bool with_extrinsic, const Eigen::MatrixXd& P) {
+  if (clones_fej.size() != clones.size())
+    throw std::invalid_argument("MsckfUpdateBuilder::reset: one first estimate per clone");
   clones_ = clones;
+  clones_fej_ = clones_fej;
+  fej_differs_ = false;
+  for (size_t i = 0; i < clones.size(); ++i)
+    fej_differs_ = fej_differs_ || clones[i].R_ItoG != clones_fej[i].R_ItoG || clones[i].p_IinG != clones_fej[i].p_IinG;
   ext_ = ext;
   with_ext_ = with_extrinsic;
   cols_ = 6 * static_cast<int>(clones.size()) + (with_extrinsic ? 6 : 0);
@@ -73,10 +79,19 @@ bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObserv
   ProjectionJacobians pj;
   for (size_t j = 0; j < obs.size(); ++j) {
     const SlotObservation& o = obs[j];
+    // Jacobians at the clone's first estimate (FEJ), the prediction at its current pose.
     const ClonePose& clone = clones_[static_cast<size_t>(o.slot)];
-    if (cam ? !projectPixelWithJacobians(clone, ext_, *cam, p_G, pj, r_fold_)
-            : !projectWithJacobians(clone, ext_, p_G, pj))
+    const ClonePose& lin = clones_fej_[static_cast<size_t>(o.slot)];
+    if (cam ? !projectPixelWithJacobians(lin, ext_, *cam, p_G, pj, r_fold_)
+            : !projectWithJacobians(lin, ext_, p_G, pj))
       return false;
+    if (fej_differs_) {
+      const Vec3 p_C = pointInCamera(clone, ext_, p_G);
+      if (!(p_C.z() > 1e-6)) return false;
+      const Eigen::Vector2d n = p_C.head<2>() / p_C.z();
+      if (cam && !(n.norm() < r_fold_)) return false;
+      pj.z = cam ? cam->project(n) : n;
+    }
     ObsJacobian& J = jac_[j];
     J.slot = o.slot;
     J.J_clone = w.asDiagonal() * pj.H_clone;

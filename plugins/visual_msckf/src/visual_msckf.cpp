@@ -387,11 +387,12 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
 
   // Column layout: every clone of the window (time order), then the extrinsic when estimated.
   std::vector<VariablePtr> vars;
-  std::vector<ClonePose> poses;
+  std::vector<ClonePose> poses, poses_fej;
   std::map<double, int> slot;
   for (const auto& [time, c] : s.clones()) {
     slot[time] = static_cast<int>(poses.size());
     poses.push_back({c->R_ItoG(), c->p()});
+    poses_fej.push_back({c->fejR_ItoG(), c->fejP()});
     vars.push_back(c);
   }
   if (poses.size() < 2) return;
@@ -400,7 +401,7 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
     vars.push_back(ext_q_);
     vars.push_back(ext_p_);
   }
-  builder_->reset(poses, ext, with_ext, s.marginalCovariance(vars));
+  builder_->reset(poses, poses_fej, ext, with_ext, s.marginalCovariance(vars));
 
   std::vector<RayObservation> rays;
   std::vector<SlotObservation> sobs;

@@ -1,5 +1,6 @@
-// Test-only plugin stamped with another SDK ABI major: the loader must refuse it.
-#define DVIO_SDK_ABI_MAJOR 99
+// Test-only plugin stamped with the previous SDK ABI major (2, before the first estimates of
+// dvio 2.0 changed every variable's layout): the loader must refuse it.
+#define DVIO_SDK_ABI_MAJOR 2
 #include "dvio/plugin.hpp"
 
 namespace {

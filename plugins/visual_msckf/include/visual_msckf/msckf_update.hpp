@@ -86,7 +86,13 @@ class MsckfUpdateBuilder {
 
   /// Starts a new update.  `P` is the prior covariance of the layout's variables (cols x cols).
   void reset(const std::vector<ClonePose>& clones, const CameraExtrinsic& ext, bool with_extrinsic,
-             const Eigen::MatrixXd& P);
+             const Eigen::MatrixXd& P) {
+    reset(clones, clones, ext, with_extrinsic, P);
+  }
+  /// The same with the clones' first estimates (FEJ, dvio/variable.hpp), one per clone: the
+  /// Jacobians are evaluated there, the residuals at `clones`.
+  void reset(const std::vector<ClonePose>& clones, const std::vector<ClonePose>& clones_fej,
+             const CameraExtrinsic& ext, bool with_extrinsic, const Eigen::MatrixXd& P);
 
   int cols() const { return cols_; }
   int rows() const { return rows_; }
@@ -126,6 +132,8 @@ class MsckfUpdateBuilder {
   double r_fold_ = 0.0;  ///< opt_.camera's fold radius
   Chi2Table chi2_;
   std::vector<ClonePose> clones_;
+  std::vector<ClonePose> clones_fej_;
+  bool fej_differs_ = false;  ///< some first estimate differs from the current pose
   CameraExtrinsic ext_;
   bool with_ext_ = false;
   int cols_ = 0, ext_col_ = -1;

@@ -84,6 +84,10 @@ struct FilterOptions {
   double max_position_sigma = 500.0;  ///< m
   double gravity = -1.0;              ///< m/s^2; negative: from the dataset's meta.yaml
   bool stop_on_imu_gap = false;       ///< filter.imu_gap: stop (default: report and propagate across)
+  /// filter.fej: first-estimate Jacobians (variable.hpp): Φ and every update's Jacobians at the
+  /// first estimates of the IMU pose, velocity and clones, so that the unobservable global yaw and
+  /// position stay unobservable in the linearized filter.  false: at the current estimate.
+  bool fej = true;
 };
 
 /// The IMU's measuring range (docs/reliability.md): a sample beyond it is implausible and rejected.

@@ -113,6 +113,8 @@ class FilterCore {
   const std::map<std::string, UpdateStats>& updateStats() const { return stats_; }
 
  private:
+  void resetImuFirstEstimates();
+
   State state_;
   ImuPropagator prop_;
   FilterOptions opt_;

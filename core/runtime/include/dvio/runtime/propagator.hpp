@@ -52,6 +52,13 @@ class ImuPropagator {
  public:
   ImuPropagator(const ImuNoise& noise, double gravity) : noise_(noise), g_(0.0, 0.0, -gravity) {}
 
+  /// First-estimate Jacobians (filter.fej, variable.hpp): propagate() then builds Φ's attitude
+  /// columns from the first estimate at the start of the interval and the propagated estimate at
+  /// its end (Li & Mourikis 2013, Eq. 24-26 in this filter's body-frame attitude error), so that
+  /// Φ(k+1,k) maps the unobservable directions of the state at k onto those at k+1 exactly.
+  void setFirstEstimateJacobians(bool on) { fej_ = on; }
+  bool firstEstimateJacobians() const { return fej_; }
+
   /// The gap model (default: no nominal period, so no gap handling until one is set).
   void setGapModel(const ImuGapModel& m) { gap_ = m; }
   const ImuGapModel& gapModel() const { return gap_; }
@@ -70,7 +77,9 @@ class ImuPropagator {
   /// time-sorted samples `imu`.  `cursor` is a hint (index of the first sample after state.time)
   /// kept between calls so a run never searches the buffer twice.  Returns the time spent in
   /// IMU gaps (s) during this propagation (0 without a gap; see ImuGapModel).
-  double propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor) const;
+  /// `Phi` (may be null) receives the IMU block's transition over the whole interval.
+  double propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor,
+                   Mat15* Phi = nullptr) const;
 
   /// The IMU noise widened by the gap model for a gap of `gap` seconds (what propagate uses
   /// across it).
@@ -90,6 +99,7 @@ class ImuPropagator {
   ImuNoise noise_;
   Vec3 g_;
   ImuGapModel gap_;
+  bool fej_ = false;
 };
 
 }  // namespace dvio
