@@ -194,8 +194,6 @@ void Estimator::openChecked(SourcePtr source) {
   setup_.insert(setup_.end(), range_lines.begin(), range_lines.end());
   gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : source_->meta().gravity;
   filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
-  setup_.push_back(cfg_.filter.fej ? "filter.fej = true (Jacobians at the first estimates)"
-                                   : "filter.fej = false (Jacobians at the current estimate)");
   filter_->setImu(imu_.get());
   if (auto* sl = dynamic_cast<StderrLogger*>(&log_)) sl->setClock(&filter_->state().time);
   // Rebuilt here, while the plugin libraries are loaded: an exception thrown by a plugin's
@@ -213,6 +211,7 @@ void Estimator::openChecked(SourcePtr source) {
     throw Error(fmt::format("a plugin failed while being configured: {}", e.what()));
   }
   bindSubscriptions();
+  resolveFirstEstimates();
 }
 
 ImuNoise Estimator::resolveImuNoise() {
@@ -331,7 +330,7 @@ void Estimator::bindSubscriptions() {
     if (s.ahead.size() > 2) {
       std::vector<double> dts;
       for (size_t i = 1; i < s.ahead.size(); ++i) dts.push_back(s.ahead[i].first->t - s.ahead[i - 1].first->t);
-      s.gap_threshold = silenceThreshold(dts);
+      s.gaps.setThreshold(silenceThreshold(dts));
     }
   }
 }
@@ -383,9 +382,27 @@ void Estimator::registerReader(const MeasurementReader& reader) {
 
 void Estimator::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) { filter_->registerVariable(v, P0); }
 
-UpdateResult Estimator::update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H,
-                               const Eigen::VectorXd& r, const Eigen::MatrixXd& R, const UpdateOptions& options) {
-  return filter_->update(vars, H, r, R, options);
+void Estimator::resolveFirstEstimates() {
+  bool camera = false;
+  for (const auto& s : subs_)
+    if (s.type == mtype::kCamera || s.type == mtype::kFeatures) camera = true;
+  const bool on = cfg_.filter.fej_auto ? !camera : cfg_.filter.fej;
+  filter_->setFirstEstimateJacobians(on);
+  if (cfg_.filter.fej_auto)
+    setup_.push_back(on ? "filter.fej = auto: on (no camera; Jacobians at the first estimates)"
+                        : "filter.fej = auto: off (a plugin takes camera frames; Jacobians at the current estimate)");
+  else
+    setup_.push_back(on ? "filter.fej = true (Jacobians at the first estimates)"
+                        : "filter.fej = false (Jacobians at the current estimate)");
+}
+
+void Estimator::registerCalibration(const Plugin& who, const CalibrationKey& key, const VariablePtr& v,
+                                    const Eigen::MatrixXd& P0) {
+  filter_->registerCalibration(who.instanceName(), key, v, P0);
+}
+
+UpdateResult Estimator::update(const Linearization& lin, const UpdateOptions& options) {
+  return filter_->update(lin, options);
 }
 
 void Estimator::report(const std::string& who, const std::string& key, double value) {
@@ -466,6 +483,135 @@ void Estimator::record(RunSummary& sum) {
   if (pose_sink_) pose_sink_(p, c);
 }
 
+// ---- the event loop, one job per function
+
+void Estimator::dropBeforeStart(double t0, RunSummary& sum) {
+  for (auto& s : subs_) {
+    if (s.plugin == init_plugin_.get()) {
+      s.finish();  // the initializer is done
+      continue;
+    }
+    while (const MeasurementPtr* h = s.head()) {
+      if (s.plugin->processingTime(**h) >= t0) break;
+      s.pop();
+      ++sum.streams[s.plugin->instanceName() + "/" + s.type].before_init;
+    }
+  }
+}
+
+Estimator::Subscription* Estimator::nextInTime(double& t) {
+  // The merge of all streams: the head with the earliest processing time.
+  Subscription* next = nullptr;
+  for (auto& s : subs_) {
+    const MeasurementPtr* h = s.head();
+    if (!h) continue;
+    const double pt = s.plugin->processingTime(**h);
+    if (!next || pt < t) {
+      next = &s;
+      t = pt;
+    }
+  }
+  return next;
+}
+
+void Estimator::writeClockPosesUntil(PoseClock& clock, const Subscription* next, double next_t, RunSummary& sum) {
+  // "t <= the last IMU stamp" is imu_->covers(t): the IMU is read ahead only as far as needed.
+  while ((!next || clock.next <= next_t) && imu_->covers(clock.next)) {
+    filter_->propagateTo(clock.next);
+    filter_->checkHealth("propagation");
+    record(sum);
+    clock.next = clock.t0 + static_cast<double>(++clock.steps) * clock.dt;
+  }
+}
+
+bool Estimator::deliver(Subscription& sub, const MeasurementPtr& m, double t, RunSummary& sum) {
+  auto& st = sum.streams[sub.plugin->instanceName() + "/" + sub.type];
+  ++st.received;
+  // Dropout report: a stream silent for longer than its gap threshold (GapDetector).
+  if (const auto gap = sub.gaps.sample(m->t)) {
+    ++st.gaps;
+    log_.log(LogLevel::Warn, sub.plugin->instanceName(),
+             fmt::format("'{}' went silent at t = {:.2f} s and came back at t = {:.2f} s ({:.1f} s gap)", sub.type,
+                         gap->from, gap->to, gap->length));
+  }
+  if (t < filter_->state().time - 1e-9) {
+    ++st.dropped_late;
+    if (!sub.warned_late) {
+      sub.warned_late = true;
+      log_.log(LogLevel::Warn, sub.plugin->instanceName(),
+               fmt::format("dropped a '{}' measurement {:.3f} s older than the state (further drops are counted)",
+                           sub.type, filter_->state().time - t));
+    }
+    return false;
+  }
+  filter_->propagateTo(t);
+  sub.plugin->onMeasurement(*m, *this);
+  ++st.processed;
+  filter_->checkHealth(fmt::format("'{}' from {}", sub.type, sub.plugin->instanceName()));
+  return true;
+}
+
+void Estimator::finishPlugins(bool after_failure) {
+  for (auto& p : plugins_) {
+    if (!after_failure) {
+      p->finish(*this);
+      continue;
+    }
+    // The statistics up to the failure (how many features were used before a VIO diverged ...)
+    // are what a user needs to understand it.  A plugin that cannot report now is skipped.
+    try {
+      p->finish(*this);
+    } catch (const std::exception& e) {
+      log_.log(LogLevel::Debug, p->instanceName(), fmt::format("no statistics after the failure: {}", e.what()));
+    }
+  }
+}
+
+void Estimator::fail(RunSummary& sum, double t, const std::string& reason) {
+  sum.ok = false;
+  sum.fail_time = t;
+  sum.failure = reason;
+  log_.log(LogLevel::Error, "kernel", fmt::format("run failed at t = {:.2f} s: {}", sum.fail_time, sum.failure));
+}
+
+void Estimator::loop(RunSummary& sum, const std::function<void(double)>& progress, double t_begin, double t_end) {
+  const double t0 = filter_->state().time;
+  // Poses are written at each camera frame when a plugin consumes frames, else at output.rate.
+  bool frame_output = false;
+  for (const auto& s : subs_)
+    if (s.plugin != init_plugin_.get() && (s.type == mtype::kCamera || s.type == mtype::kFeatures)) frame_output = true;
+  PoseClock clock;
+  clock.t0 = clock.next = t0;
+  clock.dt = 1.0 / cfg_.output.rate;
+  double next_progress = 0.0;
+
+  dropBeforeStart(t0, sum);
+  record(sum);
+  while (true) {
+    double next_t = 0.0;
+    Subscription* next = nextInTime(next_t);
+    if (!frame_output) writeClockPosesUntil(clock, next, next_t, sum);
+    if (!next || !imu_->covers(next_t)) break;
+    const MeasurementPtr m = next->pop();
+    if (!deliver(*next, m, next_t, sum)) continue;
+    // One pose per frame: a frame reaching two subscribers is recorded once (record() keeps one
+    // pose per state time).
+    if (frame_output && (m->type == mtype::kCamera || m->type == mtype::kFeatures)) record(sum);
+    if (progress && t_end > t_begin) {
+      const double f = (filter_->state().time - t_begin) / (t_end - t_begin);
+      if (f >= next_progress) {
+        progress(f);
+        next_progress = f + 0.01;
+      }
+    }
+  }
+  // The tail after the last measurement (short: the output loop above walks the IMU otherwise).
+  imu_->fillToEnd();
+  filter_->propagateTo(imu_->lastTime());
+  filter_->checkHealth("propagation");
+  record(sum);
+}
+
 RunSummary Estimator::run(const std::function<void(double)>& progress) {
   if (!source_) open();
   const auto wall0 = std::chrono::steady_clock::now();
@@ -482,118 +628,17 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
       sum.end_time = filter_->state().time;
       return sum;
     }
-    const double t0 = filter_->state().time;
-    // Poses are written at each camera frame when a plugin consumes frames, else at output.rate.
-    bool frame_output = false;
-    for (const auto& s : subs_)
-      if (s.plugin != init_plugin_.get() && (s.type == mtype::kCamera || s.type == mtype::kFeatures)) frame_output = true;
-    const double out_dt = 1.0 / cfg_.output.rate;
-    double next_out = t0;
-    long out_steps = 0;  // next_out = t0 + k dt: advances even where t0 + dt rounds to t0 (3e13 s)
-    std::set<std::string> warned_late;
-    double next_progress = 0.0;
-
-    for (auto& s : subs_) {
-      if (s.plugin == init_plugin_.get()) {
-        s.finish();  // the initializer is done
-        continue;
-      }
-      while (const MeasurementPtr* h = s.head()) {
-        if (s.plugin->processingTime(**h) >= t0) break;
-        s.pop();
-        ++sum.streams[s.plugin->instanceName() + "/" + s.type].before_init;
-      }
-    }
-    record(sum);
-    while (true) {
-      Subscription* next = nullptr;
-      double next_t = 0.0;
-      for (auto& s : subs_) {
-        const MeasurementPtr* h = s.head();
-        if (!h) continue;
-        const double pt = s.plugin->processingTime(**h);
-        if (!next || pt < next_t) {
-          next = &s;
-          next_t = pt;
-        }
-      }
-      // "t <= the last IMU stamp" is imu_->covers(t): the IMU is read ahead only as far as needed.
-      if (!frame_output) {
-        while ((!next || next_out <= next_t) && imu_->covers(next_out)) {
-          filter_->propagateTo(next_out);
-          filter_->checkHealth("propagation");
-          record(sum);
-          next_out = t0 + static_cast<double>(++out_steps) * out_dt;
-        }
-      }
-      if (!next || !imu_->covers(next_t)) break;
-      const MeasurementPtr m = next->pop();
-      auto& st = sum.streams[next->plugin->instanceName() + "/" + next->type];
-      ++st.received;
-      // Dropout report: a stream silent for longer than its gap threshold.
-      if (next->last_t > -1e299 && m->t - next->last_t > next->gap_threshold) {
-        ++st.gaps;
-        log_.log(LogLevel::Warn, next->plugin->instanceName(),
-                 fmt::format("'{}' went silent at t = {:.2f} s and came back at t = {:.2f} s ({:.1f} s gap)",
-                             next->type, next->last_t, m->t, m->t - next->last_t));
-      }
-      next->last_t = m->t;
-      if (next_t < filter_->state().time - 1e-9) {
-        ++st.dropped_late;
-        if (!next->warned_late) {
-          next->warned_late = true;
-          log_.log(LogLevel::Warn, next->plugin->instanceName(),
-                   fmt::format("dropped a '{}' measurement {:.3f} s older than the state (further drops are counted)",
-                               next->type, filter_->state().time - next_t));
-        }
-        continue;
-      }
-      filter_->propagateTo(next_t);
-      next->plugin->onMeasurement(*m, *this);
-      ++st.processed;
-      filter_->checkHealth(fmt::format("'{}' from {}", next->type, next->plugin->instanceName()));
-      // One pose per frame: a frame reaching two subscribers is recorded once (record() keeps one
-      // pose per state time).
-      if (frame_output && (m->type == mtype::kCamera || m->type == mtype::kFeatures)) record(sum);
-      if (progress && t_end > t_begin) {
-        const double f = (filter_->state().time - t_begin) / (t_end - t_begin);
-        if (f >= next_progress) {
-          progress(f);
-          next_progress = f + 0.01;
-        }
-      }
-    }
-    // The tail after the last measurement (short: the output loop above walks the IMU otherwise).
-    imu_->fillToEnd();
-    filter_->propagateTo(imu_->lastTime());
-    filter_->checkHealth("propagation");
-    record(sum);
-    for (auto& p : plugins_) p->finish(*this);
+    loop(sum, progress, t_begin, t_end);
+    finishPlugins(false);
   } catch (const RunError& e) {
     // Rebuilt here: the exception object may live in a plugin library.
-    sum.ok = false;
-    sum.fail_time = e.time;
-    sum.failure = std::string(e.reason);
-    log_.log(LogLevel::Error, "kernel", fmt::format("run failed at t = {:.2f} s: {}", sum.fail_time, sum.failure));
+    fail(sum, e.time, std::string(e.reason));
   } catch (const InputError& e) {
     throw InputError(std::string(e.what()));
   } catch (const std::exception& e) {
-    sum.ok = false;
-    sum.fail_time = filter_->state().time;
-    sum.failure = fmt::format("a plugin threw: {}", e.what());
-    log_.log(LogLevel::Error, "kernel", fmt::format("run failed at t = {:.2f} s: {}", sum.fail_time, sum.failure));
+    fail(sum, filter_->state().time, fmt::format("a plugin threw: {}", e.what()));
   }
-  if (!sum.ok) {
-    // The statistics up to the failure (how many features were used before a VIO diverged ...)
-    // are what a user needs to understand it.  A plugin that cannot report now is skipped.
-    for (auto& p : plugins_) {
-      try {
-        p->finish(*this);
-      } catch (const std::exception& e) {
-        log_.log(LogLevel::Debug, p->instanceName(), fmt::format("no statistics after the failure: {}", e.what()));
-      }
-    }
-  }
+  if (!sum.ok) finishPlugins(true);
   sum.end_time = filter_->state().time;
   sum.report = report_;
   sum.report["imu.rejected"] = static_cast<double>(imu_guard_.rejected);

@@ -12,11 +12,17 @@ namespace dvio {
 
 FilterCore::FilterCore(const ImuNoise& noise, double gravity, const FilterOptions& opt)
     : prop_(noise, gravity), opt_(opt) {
-  prop_.setFirstEstimateJacobians(opt_.fej);
+  setFirstEstimateJacobians(opt_.fej);
+}
+
+void FilterCore::setFirstEstimateJacobians(bool on) {
+  opt_.fej = on;
+  prop_.setFirstEstimateJacobians(on);
   // With FEJ the IMU orientation, position and velocity keep their first estimate between
   // propagations (variable.hpp); its biases follow the current value.
   for (const VariablePtr& v : {VariablePtr(state_.imu.q), VariablePtr(state_.imu.p), VariablePtr(state_.imu.v)})
-    v->setKeepsFirstEstimate(opt_.fej);
+    v->setKeepsFirstEstimate(on);
+  for (const auto& [t, c] : state_.clones()) c->setKeepsFirstEstimate(on);
 }
 
 void FilterCore::resetImuFirstEstimates() {
@@ -62,8 +68,9 @@ void FilterCore::propagateTo(double t) {
   cursor_ -= std::min(cursor_, gone);
 }
 
-UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H,
-                                const Eigen::VectorXd& r, const Eigen::MatrixXd& R, const UpdateOptions& o) {
+UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
+                                const Eigen::Ref<const Eigen::VectorXd>& r, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                                const UpdateOptions& o) {
   const std::string who = o.who.empty() ? std::string("update") : o.who;
   int cols = 0;
   for (const auto& v : vars) {
@@ -163,6 +170,37 @@ PoseVarPtr FilterCore::cloneCurrent() {
   return c;
 }
 
+PoseVarPtr FilterCore::offerFrame(ClonePolicy* policy, const FrameSummary& frame, int max_clones) {
+  if (!policy) {
+    sliding_window_.setMaxClones(max_clones);
+    policy = &sliding_window_;
+  }
+  return policy->acceptFrame(frame, state_) ? cloneCurrent() : nullptr;
+}
+
+int FilterCore::shrinkWindow(ClonePolicy* policy,
+                             const std::function<void(const MarginalizationPlan& plan, const PoseVar& leaving)>& update) {
+  if (!policy) policy = &sliding_window_;
+  int n = 0;
+  while (policy->needsMarginalization(state_)) {
+    if (++n > 1000) throw RunError(state_.time, "the clone policy never stops marginalizing (1000 clones in one frame)");
+    const MarginalizationPlan plan = policy->planMarginalization(state_);
+    const PoseVarPtr leaving = state_.clone(plan.remove_time);
+    if (!leaving)
+      throw RunError(state_.time, fmt::format("the clone policy asked to remove a clone at t = {:.6f} s that is not in "
+                                              "the window",
+                                              plan.remove_time));
+    for (double t : plan.measurement_times)
+      if (!state_.clone(t))
+        throw RunError(state_.time, fmt::format("the clone policy's plan names measurements of a clone at t = {:.6f} s "
+                                                "that is not in the window",
+                                                t));
+    if (update) update(plan, *leaving);
+    marginalize(leaving);
+  }
+  return n;
+}
+
 void FilterCore::marginalize(const VariablePtr& v) {
   if (!v || !v->inState()) return;
   if (v == state_.imu.q || v == state_.imu.p || v == state_.imu.v || v == state_.imu.bg || v == state_.imu.ba)
@@ -184,6 +222,17 @@ void FilterCore::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P
   state_.insertCalibration(v);
 }
 
+void FilterCore::registerCalibration(const std::string& owner, const CalibrationKey& key, const VariablePtr& v,
+                                     const Eigen::MatrixXd& P0) {
+  auto it = calib_roles_.find(key);
+  if (it != calib_roles_.end())
+    throw InputError(fmt::format("plugins '{}' and '{}' both estimate the {}; give one of them a frame of its own "
+                                 "(its 'frame' parameter) or stop one estimating it.",
+                                 it->second.owner, owner, key.describe()));
+  registerVariable(v, P0);
+  calib_roles_[key] = {v, owner};
+}
+
 void FilterCore::checkHealth(const std::string& context) const {
   const auto& s = state_;
   const double t = s.time;
@@ -198,9 +247,12 @@ void FilterCore::checkHealth(const std::string& context) const {
   for (int i = 0; i < s.dim(); ++i)
     if (!(P(i, i) >= 0.0) || !std::isfinite(P(i, i)))
       throw RunError(t, fmt::format("covariance diagonal {} is {} after {}", i, P(i, i), context));
-  const double sp = std::sqrt(P.block<3, 3>(3, 3).trace());
+  // The one divergence guard of a run (plugins have none of their own): the largest standard
+  // deviation of the position along an axis.
+  const double sp = std::sqrt(P.diagonal().segment<3>(s.imu.p->index()).maxCoeff());
   if (sp > opt_.max_position_sigma)
-    throw RunError(t, fmt::format("diverged: position sigma {:.1f} m exceeds filter.max_position_sigma {:.1f} m after {}",
+    throw RunError(t, fmt::format("diverged: position sigma {:.1f} m (largest axis) exceeds filter.max_position_sigma "
+                                  "{:.1f} m after {}",
                                   sp, opt_.max_position_sigma, context));
 }
 

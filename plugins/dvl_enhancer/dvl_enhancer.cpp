@@ -53,10 +53,12 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
           {"inverse_depth", "depth"});
     s.add("time_offset", 0.0, "s",
           "DVL time offset t_d (t_IMU = t_DVL + t_d) when not estimated; when not given, meta.yaml time_offset_dvl");
-    s.add("dvl_instance", "dvl_velocity",
-          "DVL plugin instance whose estimated extrinsics and time offset (<instance>.R_DtoI, .p_ID, .t_d) are used when present");
-    s.add("camera_instance", "visual_msckf",
-          "visual plugin instance whose estimated camera extrinsics (<instance>.R_CtoI, .p_CinI) are used when present");
+    s.add("dvl_frame", "dvl",
+          "sensor frame of the DVL whose extrinsic and time offset are used: estimated ones when a plugin "
+          "estimates them (dvl_velocity's frame), else meta.yaml's");
+    s.add("camera_frame", "cam",
+          "sensor frame of the camera whose extrinsic is used: the estimated one when a plugin estimates it "
+          "(visual_msckf's frame), else meta.yaml's imu_T_cam");
     s.add("depth_log", "",
           "CSV file of every feature considered: id, anchor time, u, v, z_b, z_a, verdict (empty: off)");
     // Physically sensible ranges (issue 17); values outside are file:line errors.
@@ -80,8 +82,8 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
     time_offset_ = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_dvl;
     if (!std::isfinite(time_offset_))
       throw p.invalid("time_offset", "is not given and meta.yaml's time_offset_dvl is not a finite number of seconds");
-    const std::string dvl = p.get<std::string>("dvl_instance"), cam = p.get<std::string>("camera_instance");
-    names_ = {dvl + ".R_DtoI", dvl + ".p_ID", dvl + ".t_d", cam + ".R_CtoI", cam + ".p_CinI"};
+    dvl_frame_ = p.get<std::string>("dvl_frame");
+    cam_frame_ = p.get<std::string>("camera_frame");
     for (size_t i = 0; i < 4; ++i) {
       beam_dirs_[i] = meta.dvl.beam_dirs[i];
       if (!(beam_dirs_[i].norm() > 1e-9) || !beam_dirs_[i].allFinite())
@@ -111,7 +113,7 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
     const auto* b = dynamic_cast<const dvio::DvlBeamRanges*>(&m);
     if (b == nullptr) return;
-    lookUpCalibration(k.state());
+    lookUpCalibration(k);
     const auto cloud = en::cloudFromRanges(m.t + timeOffset(), b->range, beam_dirs_);
     if (cloud)
       enhancer_.addCloud(*cloud);
@@ -119,8 +121,8 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
       enhancer_.countIncompleteCloud();
   }
 
-  bool refine(dvio::FeatureEstimate& f, const dvio::State& s, const dvio::Kernel&) override {
-    lookUpCalibration(s);
+  bool refine(dvio::FeatureEstimate& f, const dvio::State& s, const dvio::Kernel& k) override {
+    lookUpCalibration(k);
     en::EnhancerExtrinsics ext = fixed_;
     if (dvl_R_) ext.imu_T_dvl.R = dvl_R_->R();
     if (dvl_p_) ext.imu_T_dvl.p = dvl_p_->value();
@@ -160,22 +162,23 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
  private:
   double timeOffset() const { return dvl_td_ ? dvl_td_->value()(0) : time_offset_; }
 
-  /// The DVL and camera calibration variables other plugins estimate, looked up by name (their
-  /// registration order relative to this plugin is free, so the lookup repeats until found).
-  void lookUpCalibration(const dvio::State& s) {
-    if (!dvl_R_) dvl_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(names_[0]));
-    if (!dvl_p_) dvl_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(names_[1]));
-    if (!dvl_td_) dvl_td_ = std::dynamic_pointer_cast<dvio::ScalarVar>(s.calibrationVar(names_[2]));
-    if (!cam_R_) cam_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(names_[3]));
-    if (!cam_p_) cam_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(names_[4]));
+  /// The DVL and camera calibration other plugins estimate, asked of the kernel by what it is (the
+  /// sensor frame's extrinsic, time offset); their registration order relative to this plugin is
+  /// free, so the lookup repeats until found.
+  void lookUpCalibration(const dvio::Kernel& k) {
+    using K = dvio::CalibrationKind;
+    if (!dvl_R_) dvl_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(k.calibration({K::ExtrinsicRotation, dvl_frame_}));
+    if (!dvl_p_) dvl_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(k.calibration({K::ExtrinsicTranslation, dvl_frame_}));
+    if (!dvl_td_) dvl_td_ = std::dynamic_pointer_cast<dvio::ScalarVar>(k.calibration({K::TimeOffset, dvl_frame_}));
+    if (!cam_R_) cam_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(k.calibration({K::ExtrinsicRotation, cam_frame_}));
+    if (!cam_p_) cam_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(k.calibration({K::ExtrinsicTranslation, cam_frame_}));
   }
 
   en::FeatureEnhancer enhancer_;
   std::array<Vec3, 4> beam_dirs_{};
   en::EnhancerExtrinsics fixed_;
   double time_offset_ = 0.0;
-  /// Names of the calibration variables looked up: <dvl>.R_DtoI, .p_ID, .t_d, <camera>.R_CtoI, .p_CinI.
-  std::array<std::string, 5> names_;
+  std::string dvl_frame_ = "dvl", cam_frame_ = "cam";
   std::shared_ptr<dvio::RotationVar> dvl_R_, cam_R_;
   std::shared_ptr<dvio::Vec3Var> dvl_p_, cam_p_;
   std::shared_ptr<dvio::ScalarVar> dvl_td_;

@@ -416,6 +416,9 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
       ref /= static_cast<double>(n);
     }
     s.references["pressure_reference_pa"] = ref;
+    // How many samples the reference averages: its error is the sensor noise over √n, which the
+    // pressure update carries as an estimated offset (pressure.cpp).
+    s.references["pressure_reference_samples"] = static_cast<double>(n);
   }
 
   std::string motionText(const di::MotionStats& ms) const {

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/gap_detector.hpp"
 #include "dvio/log.hpp"
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
@@ -54,6 +55,9 @@ class DvlVelocityPlugin final : public dvio::Plugin {
           "span of the gyro difference giving the angular acceleration in the time-offset Jacobian; 0 neglects it");
     s.add("chi2_multiplier", -1.0, "", "chi-square gate multiplier; negative: filter.chi2_multiplier");
     s.add("silence_timeout", 1.0, "s", "no usable sample for this long: the DVL is reported silent");
+    s.add("frame", "dvl",
+          "sensor frame this DVL's calibration is registered under (other plugins, e.g. pressure and "
+          "dvl_enhancer, find the estimated extrinsic by it); two DVLs that both estimate need their own");
     s.add("late_tolerance", 0.3, "s",
           "with t_d estimated: a sample whose validity time fell this much behind the filter is still used");
     // Physically sensible ranges (issue 17); values outside are file:line errors.
@@ -82,9 +86,11 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     max_speed_ = p.positive("max_speed");
     alpha_window_ = p.nonNegative("angular_accel_window");
     chi2_multiplier_ = p.get<double>("chi2_multiplier");
-    silence_timeout_ = p.positive("silence_timeout");
+    usable_.setThreshold(p.positive("silence_timeout"));
     late_tolerance_ = p.nonNegative("late_tolerance");
     kernel_ = &k;
+    frame_ = p.get<std::string>("frame");
+    if (frame_.empty()) throw p.invalid("frame", "is empty; it names the DVL's sensor frame, e.g. dvl");
 
     // Extrinsics: meta.yaml unless the config overrides them.
     const auto& meta = k.meta();
@@ -105,10 +111,12 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     est_trans_ = p.get<bool>("estimate_translation");
     est_scale_ = p.get<bool>("estimate_scale");
     est_td_ = p.get<bool>("estimate_time_offset");
-    if (est_rot_) register3(k, R_DtoI_, p.positive("sigma_rotation"));
-    if (est_trans_) register3(k, p_ID_, p.positive("sigma_translation"));
-    if (est_scale_) register1(k, scale_, p.positive("sigma_scale"));
-    if (est_td_) register1(k, td_, p.positive("sigma_time_offset"));
+    // Registered under what they are (the DVL frame's extrinsic, ...), not only by name.
+    using K = dvio::CalibrationKind;
+    if (est_rot_) registerAs(k, K::ExtrinsicRotation, R_DtoI_, p.positive("sigma_rotation"));
+    if (est_trans_) registerAs(k, K::ExtrinsicTranslation, p_ID_, p.positive("sigma_translation"));
+    if (est_scale_) registerAs(k, K::Scale, scale_, p.positive("sigma_scale"));
+    if (est_td_) registerAs(k, K::TimeOffset, td_, p.positive("sigma_time_offset"));
 
     k.subscribe(*this, dvio::mtype::kDvl);
     log(k, dvio::LogLevel::Info,
@@ -117,10 +125,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
             (est_rot_ ? " rotation" : "") + (est_trans_ ? " translation" : "") + (est_scale_ ? " scale" : "") +
             (est_td_ ? " time-offset" : "") + (!(est_rot_ || est_trans_ || est_scale_ || est_td_) ? " nothing" : ""));
 
-    const int cols = 9 + (est_rot_ ? 3 : 0) + (est_trans_ ? 3 : 0) + (est_scale_ ? 1 : 0) + (est_td_ ? 1 : 0);
-    H_.setZero(3, cols);
-    r_.setZero(3);
-    vars_.reserve(7);
+    lin_.reset(3);
   }
 
   /// t_IMU = t_DVL + t_d with the current estimate of t_d (docs/conventions.md, Time).
@@ -144,29 +149,19 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (!dvio::dvl::dvlSampleUsable(d->v, d->valid, max_speed_)) {
       ++invalid_;
       // Flagged or sentinel samples keep arriving during a loss of lock: say when it started.
-      if (!silent_ && have_last_ && m.t - last_usable_t_ > silence_timeout_) {
-        silent_ = true;
+      if (usable_.silentSince(m.t))
         log(k, dvio::LogLevel::Warn,
-            "DVL went silent at t = " + fmtNum(last_usable_t_) + " s (no usable sample since; invalid or sentinel)");
-      }
+            "DVL went silent at t = " + fmtNum(usable_.last()) + " s (no usable sample since; invalid or sentinel)");
       return;
     }
-    if (have_last_) {
-      const double gap = m.t - last_usable_t_;
-      if (silent_ || gap > silence_timeout_) {
-        ++gaps_;
-        longest_gap_ = std::max(longest_gap_, gap);
-        // A gap with no samples at all is logged by the kernel's stream watch; a gap of invalid
-        // samples only this plugin can see.
-        if (silent_)
-          log(k, dvio::LogLevel::Warn,
-              "DVL back at t = " + fmtNum(m.t) + " s after " + fmtNum(gap, 2) + " s without a usable sample (from t = " +
-                  fmtNum(last_usable_t_) + " s)");
-      }
-    }
-    silent_ = false;
-    have_last_ = true;
-    last_usable_t_ = m.t;
+    // The SDK's gap detector on the usable samples.  A gap with no samples at all is logged by the
+    // kernel's stream watch (the same detector on every stream); a gap of invalid samples only
+    // this plugin can see.
+    const bool was_silent = usable_.silent();
+    if (const auto gap = usable_.sample(m.t); gap && was_silent)
+      log(k, dvio::LogLevel::Warn,
+          "DVL back at t = " + fmtNum(m.t) + " s after " + fmtNum(gap->length, 2) +
+              " s without a usable sample (from t = " + fmtNum(gap->from) + " s)");
 
     const dvio::State& s = k.state();
     const double t = s.time;  // processingTime(m): the kernel propagated the state there
@@ -199,42 +194,26 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     in_fej.v_G = s.imu.v->fej();
     const dvio::dvl::DvlModelOutput jac = dvio::dvl::evaluateDvl(in_fej);
 
-    // Column layout of H: the IMU blocks always, then the estimated calibration variables.  The
-    // list is rebuilt each time (no allocation: capacity is kept) so that it always names the
-    // kernel's current state variables.
-    vars_.clear();
-    vars_.push_back(s.imu.q);
-    vars_.push_back(s.imu.v);
-    vars_.push_back(s.imu.bg);
-    if (est_rot_) vars_.push_back(R_DtoI_);
-    if (est_trans_) vars_.push_back(p_ID_);
-    if (est_scale_) vars_.push_back(scale_);
-    if (est_td_) vars_.push_back(td_);
-
-    int c = 0;
-    H_.block<3, 3>(0, c) = jac.H_theta;
-    c += 3;
-    H_.block<3, 3>(0, c) = jac.H_v;
-    c += 3;
-    H_.block<3, 3>(0, c) = jac.H_bg;
-    c += 3;
-    if (est_rot_) {
-      H_.block<3, 3>(0, c) = jac.H_R_DtoI;
-      c += 3;
-    }
-    if (est_trans_) {
-      H_.block<3, 3>(0, c) = jac.H_p_ID;
-      c += 3;
-    }
-    if (est_scale_) H_.col(c++) = jac.H_scale;
-    if (est_td_) H_.col(c++) = jac.H_td;
-    r_ = d->v - out.h;
-    if (lag != 0.0) r_ -= out.H_td * lag;
+    // Each Jacobian block bound to its variable: the IMU blocks always, then the estimated
+    // calibration variables (rebuilt each time without allocation, so that it always names the
+    // kernel's current state variables).
+    lin_.reset(3);
+    lin_.add(s.imu.q, jac.H_theta);
+    lin_.add(s.imu.v, jac.H_v);
+    lin_.add(s.imu.bg, jac.H_bg);
+    if (est_rot_) lin_.add(R_DtoI_, jac.H_R_DtoI);
+    if (est_trans_) lin_.add(p_ID_, jac.H_p_ID);
+    if (est_scale_) lin_.add(scale_, jac.H_scale);
+    if (est_td_) lin_.add(td_, jac.H_td);
+    lin_.residual() = d->v - out.h;
+    if (lag != 0.0) lin_.residual() -= out.H_td * lag;
+    lin_.noise() = R_noise_;
+    const Vec3 r = lin_.r();
 
     dvio::UpdateOptions opt;
     opt.who = instanceName();
     opt.chi2_multiplier = chi2_multiplier_;
-    const dvio::UpdateResult res = k.update(vars_, H_, r_, R_noise_, opt);
+    const dvio::UpdateResult res = k.update(lin_, opt);
     if (res.accepted) {
       ++accepted_;
     } else {
@@ -242,7 +221,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
       if (k.logger().enabled(dvio::LogLevel::Debug))
         log(k, dvio::LogLevel::Debug,
             "update at t = " + fmtNum(t) + " s rejected: chi2 " + fmtNum(res.chi2, 1) + " > " + fmtNum(res.threshold, 1) +
-                ", residual [" + fmtNum(r_(0)) + ", " + fmtNum(r_(1)) + ", " + fmtNum(r_(2)) + "] m/s");
+                ", residual [" + fmtNum(r(0)) + ", " + fmtNum(r(1)) + ", " + fmtNum(r(2)) + "] m/s");
     }
   }
 
@@ -252,8 +231,8 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     k.report(n, "accepted", static_cast<double>(accepted_));
     k.report(n, "rejected", static_cast<double>(rejected_));
     k.report(n, "invalid", static_cast<double>(invalid_));
-    k.report(n, "silent_gaps", static_cast<double>(gaps_));
-    k.report(n, "longest_gap_s", longest_gap_);
+    k.report(n, "silent_gaps", static_cast<double>(usable_.gaps()));
+    k.report(n, "longest_gap_s", usable_.longest());
     const Eigen::MatrixXd& P = k.state().covariance();
     auto sigma = [&](const dvio::VariablePtr& v) { return v->inState() ? std::sqrt(P(v->index(), v->index())) : 0.0; };
     if (est_scale_) {
@@ -274,16 +253,13 @@ class DvlVelocityPlugin final : public dvio::Plugin {
       const Vec3 d = dvio::logSO3(k.meta().imu_T_dvl.R().transpose() * R_DtoI_->R());
       k.report(n, "rotation_change_deg", d.norm() * 180.0 / kPi);
     }
-    if (silent_)
-      log(k, dvio::LogLevel::Warn, "DVL still silent at the end of the run (since t = " + fmtNum(last_usable_t_) + " s)");
+    if (usable_.silent())
+      log(k, dvio::LogLevel::Warn, "DVL still silent at the end of the run (since t = " + fmtNum(usable_.last()) + " s)");
   }
 
  private:
-  static void register3(dvio::Kernel& k, const dvio::VariablePtr& v, double sigma) {
-    k.registerVariable(v, Eigen::MatrixXd::Identity(3, 3) * sigma * sigma);
-  }
-  static void register1(dvio::Kernel& k, const dvio::VariablePtr& v, double sigma) {
-    k.registerVariable(v, Eigen::MatrixXd::Constant(1, 1, sigma * sigma));
+  void registerAs(dvio::Kernel& k, dvio::CalibrationKind kind, const dvio::VariablePtr& v, double sigma) const {
+    k.registerCalibration(*this, {kind, frame_}, v, Eigen::MatrixXd::Identity(v->size(), v->size()) * sigma * sigma);
   }
   void log(dvio::Kernel& k, dvio::LogLevel level, const std::string& msg) const {
     if (k.logger().enabled(level)) k.logger().log(level, instanceName(), msg);
@@ -294,18 +270,15 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   std::shared_ptr<dvio::ScalarVar> scale_, td_;
   bool est_rot_ = false, est_trans_ = false, est_scale_ = false, est_td_ = false;
   Eigen::MatrixXd R_noise_ = Eigen::MatrixXd::Identity(3, 3);
-  double max_speed_ = 5.0, alpha_window_ = 0.1, chi2_multiplier_ = -1.0, silence_timeout_ = 1.0;
+  double max_speed_ = 5.0, alpha_window_ = 0.1, chi2_multiplier_ = -1.0;
   double late_tolerance_ = 0.3;
   const dvio::Kernel* kernel_ = nullptr;
 
-  std::vector<dvio::VariablePtr> vars_;
-  Eigen::MatrixXd H_;
-  Eigen::VectorXd r_;
+  std::string frame_ = "dvl";
+  dvio::Linearization lin_;
 
-  long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0, gaps_ = 0;
-  double longest_gap_ = 0.0;
-  bool silent_ = false, have_last_ = false;
-  double last_usable_t_ = 0.0;
+  long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0;
+  dvio::GapDetector usable_{1.0};  ///< usable samples (bottom lock), silence_timeout
 };
 
 }  // namespace

@@ -1,10 +1,12 @@
 // pressure: the depth update of paper §III.D (Eq. 6).  Absolute pressure is turned into a height
 // change of the sensor since the reference, z = −(d − d_ref) with d = P / (ρ g), and predicted
 // from the state through the sensor's lever arm (pressure_model.hpp, unit-tested against central
-// differences).  When the DVL plugin estimates the DVL-IMU extrinsics, they enter this update too
-// (looked up by name in the state's calibration variables: "<dvl instance>.R_DtoI", ".p_ID").
+// differences).  When a plugin estimates the DVL-IMU extrinsics, they enter this update too: the
+// kernel is asked for the extrinsic of the DVL's sensor frame (CalibrationKey), whichever instance
+// registered it, and the run log says once which values the update uses.
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -39,8 +41,9 @@ class PressurePlugin final : public dvio::Plugin {
           "pressure time offset t_d (t_IMU = t_P + t_d); when not given, meta.yaml time_offset_pressure");
     s.add("reference_samples", 4, "",
           "samples averaged for the reference pressure when the initializer gives none");
-    s.add("dvl_instance", "dvl_velocity",
-          "DVL plugin instance whose estimated extrinsics (<instance>.R_DtoI, <instance>.p_ID) this update uses");
+    s.add("dvl_frame", "dvl",
+          "sensor frame of the DVL whose extrinsic this update uses: the estimated one when a plugin "
+          "estimates it (dvl_velocity's frame), else R_DtoI/p_ID or meta.yaml's imu_T_dvl");
     s.add("R_DtoI", std::vector<double>{}, "",
           "DVL-to-IMU rotation as quaternion x,y,z,w when not estimated; empty: meta.yaml imu_T_dvl");
     s.add("p_ID", std::vector<double>{}, "m", "DVL origin in the IMU frame when not estimated; empty: meta.yaml");
@@ -79,7 +82,8 @@ class PressurePlugin final : public dvio::Plugin {
                                    fmtNum(sigma_) + ")");
     time_offset_ = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_pressure;
     reference_samples_ = p.atLeast("reference_samples", 1);
-    dvl_instance_ = p.get<std::string>("dvl_instance");
+    dvl_frame_ = p.get<std::string>("dvl_frame");
+    ref_offset_ = std::make_shared<dvio::ScalarVar>(instanceName() + ".z_ref");
     chi2_multiplier_ = p.get<double>("chi2_multiplier");
 
     // Extrinsics: meta.yaml unless the config overrides them.
@@ -88,10 +92,7 @@ class PressurePlugin final : public dvio::Plugin {
     p_DP_ = dvio::vec3Param(p, "p_DP", meta.dvl_T_pressure.p, "m");
 
     k.subscribe(*this, dvio::mtype::kPressure);
-    H_.setZero(1, 6);
-    r_.setZero(1);
-    R_noise_ = Eigen::MatrixXd::Constant(1, 1, sigma_ * sigma_);
-    vars_.reserve(4);
+    lin_.reset(1);
     log(k, dvio::LogLevel::Info,
         "configured: sigma " + fmtNum(sigma_) + " m, rho " + fmtNum(density_, 1) + " kg/m^3, g " +
             fmtNum(gravity_, 5) + " m/s^2, t_d " + fmtNum(time_offset_) + " s");
@@ -108,10 +109,21 @@ class PressurePlugin final : public dvio::Plugin {
       return;
     }
     const dvio::State& s = k.state();
-    // The DVL extrinsics: the estimated calibration variables when the DVL plugin registered them
-    // (looked up each time: registration order between plugins is free), else the fixed values.
-    const auto R_var = std::dynamic_pointer_cast<dvio::RotationVar>(s.calibrationVar(dvl_instance_ + ".R_DtoI"));
-    const auto p_var = std::dynamic_pointer_cast<dvio::Vec3Var>(s.calibrationVar(dvl_instance_ + ".p_ID"));
+    // The DVL extrinsic: the estimated one when a plugin registered it for the DVL frame (looked
+    // up each time: registration order between plugins is free), else the fixed values.
+    using K = dvio::CalibrationKind;
+    const auto R_var = std::dynamic_pointer_cast<dvio::RotationVar>(k.calibration({K::ExtrinsicRotation, dvl_frame_}));
+    const auto p_var = std::dynamic_pointer_cast<dvio::Vec3Var>(k.calibration({K::ExtrinsicTranslation, dvl_frame_}));
+    if (!said_extrinsic_) {
+      said_extrinsic_ = true;
+      auto from = [&](K kind, const dvio::VariablePtr& v) {
+        return v ? "estimated by '" + k.calibrationOwner({kind, dvl_frame_}) + "'"
+                 : std::string("fixed (config or meta.yaml imu_T_dvl: no plugin estimates it)");
+      };
+      log(k, dvio::LogLevel::Info,
+          "DVL frame '" + dvl_frame_ + "': rotation " + from(K::ExtrinsicRotation, R_var) + ", translation " +
+              from(K::ExtrinsicTranslation, p_var));
+    }
     dvio::pressure::PressureModelInput in;
     in.R_ItoG = s.imu.q->R();
     in.p_I = s.imu.p->value();
@@ -121,6 +133,9 @@ class PressurePlugin final : public dvio::Plugin {
 
     if (!have_reference_ && !takeReference(pr->pascal, in, k)) return;
     in.z_ref = z_ref_;
+    // The reference pressure is an average of noisy samples: its error, an offset of every height
+    // that follows, is estimated (prior: the noise over √n), not taken as exact.
+    const double b = ref_offset_->value()(0);
 
     const dvio::pressure::PressureModelOutput pred = dvio::pressure::evaluatePressure(in);
     // Jacobians at the first estimate of the IMU pose (FEJ, variable.hpp), the prediction (the
@@ -129,31 +144,20 @@ class PressurePlugin final : public dvio::Plugin {
     in_fej.R_ItoG = s.imu.q->fejR();
     in_fej.p_I = s.imu.p->fej();
     const dvio::pressure::PressureModelOutput out = dvio::pressure::evaluatePressure(in_fej);
-    const bool use_R = R_var && R_var->inState(), use_p = p_var && p_var->inState();
-    const int cols = 6 + (use_R ? 3 : 0) + (use_p ? 3 : 0);
-    if (H_.cols() != cols) H_.resize(1, cols);  // changes only when a calibration variable appears
-    vars_.clear();
-    vars_.push_back(s.imu.q);
-    vars_.push_back(s.imu.p);
-    H_.block<1, 3>(0, 0) = out.H_theta;
-    H_.block<1, 3>(0, 3) = out.H_p;
-    int c = 6;
-    if (use_R) {
-      vars_.push_back(R_var);
-      H_.block<1, 3>(0, c) = out.H_R_DtoI;
-      c += 3;
-    }
-    if (use_p) {
-      vars_.push_back(p_var);
-      H_.block<1, 3>(0, c) = out.H_p_ID;
-    }
     const double z = dvio::pressure::heightFromPressure(pr->pascal, p_ref_, density_, gravity_);
-    r_(0) = z - pred.h;
+    lin_.reset(1);
+    lin_.add(s.imu.q, out.H_theta);
+    lin_.add(s.imu.p, out.H_p);
+    if (R_var && R_var->inState()) lin_.add(R_var, out.H_R_DtoI);
+    if (p_var && p_var->inState()) lin_.add(p_var, out.H_p_ID);
+    if (ref_offset_->inState()) lin_.add(ref_offset_, Eigen::Matrix<double, 1, 1>::Ones());
+    lin_.residual()(0) = z - (pred.h + b);
+    lin_.noise()(0, 0) = sigma_ * sigma_;
 
     dvio::UpdateOptions opt;
     opt.who = instanceName();
     opt.chi2_multiplier = chi2_multiplier_;
-    const dvio::UpdateResult res = k.update(vars_, H_, r_, R_noise_, opt);
+    const dvio::UpdateResult res = k.update(lin_, opt);
     if (res.accepted)
       ++accepted_;
     else
@@ -181,6 +185,8 @@ class PressurePlugin final : public dvio::Plugin {
         p_ref_ = it->second;
         z_ref_ = dvio::pressure::sensorHeight(init->q_ItoG.toRotationMatrix(), init->p, in.R_DtoI, in.p_ID, in.p_DP);
         have_reference_ = true;
+        const auto n = init->references.find("pressure_reference_samples");
+        registerReferenceOffset(k, n != init->references.end() ? n->second : 1.0);
         log(k, dvio::LogLevel::Info,
             "reference pressure " + fmtNum(p_ref_, 1) + " Pa from the initializer (t = " + fmtNum(init->t) + " s)");
         return true;
@@ -192,10 +198,19 @@ class PressurePlugin final : public dvio::Plugin {
     p_ref_ = ref_sum_pa_ / ref_count_;
     z_ref_ = ref_sum_z_ / ref_count_;
     have_reference_ = true;
+    registerReferenceOffset(k, static_cast<double>(ref_count_));
     log(k, dvio::LogLevel::Info,
         "reference pressure " + fmtNum(p_ref_, 1) + " Pa from the first " + std::to_string(ref_count_) +
             " samples (no initializer reference)");
     return false;  // the samples that made the reference carry no information beyond it
+  }
+
+  /// The reference's height offset b (z = z_P − z_ref + b) as a state variable with the prior of
+  /// an average of n samples of the height noise.
+  void registerReferenceOffset(dvio::Kernel& k, double n) {
+    if (ref_offset_->inState()) return;
+    const double s = sigma_ / std::sqrt(std::max(1.0, n));
+    k.registerVariable(ref_offset_, Eigen::MatrixXd::Constant(1, 1, s * s));
   }
 
   void log(dvio::Kernel& k, dvio::LogLevel level, const std::string& msg) const {
@@ -204,7 +219,8 @@ class PressurePlugin final : public dvio::Plugin {
 
   double sigma_ = 0.02, density_ = 1000.0, gravity_ = 9.80733, time_offset_ = 0.0, chi2_multiplier_ = -1.0;
   int reference_samples_ = 4;
-  std::string dvl_instance_;
+  std::string dvl_frame_;
+  bool said_extrinsic_ = false;
   Quat q_DtoI_ = Quat::Identity();
   Vec3 p_ID_ = Vec3::Zero(), p_DP_ = Vec3::Zero();
 
@@ -212,9 +228,8 @@ class PressurePlugin final : public dvio::Plugin {
   double p_ref_ = 0.0, z_ref_ = 0.0, ref_sum_pa_ = 0.0, ref_sum_z_ = 0.0;
   int ref_count_ = 0;
 
-  std::vector<dvio::VariablePtr> vars_;
-  Eigen::MatrixXd H_, R_noise_;
-  Eigen::VectorXd r_;
+  dvio::Linearization lin_;
+  std::shared_ptr<dvio::ScalarVar> ref_offset_ = std::make_shared<dvio::ScalarVar>("pressure.z_ref");
   long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0;
 };
 

@@ -22,9 +22,9 @@
 #include <string>
 #include <vector>
 
-#include <boost/math/distributions/chi_squared.hpp>
 
 #include "dvio/camera_frame.hpp"
+#include "dvio/chi2.hpp"
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/plugin.hpp"
@@ -199,10 +199,8 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
   }
 
   double chi2Quantile(int dof) {
-    auto it = chi2_.find(dof);
-    if (it != chi2_.end()) return it->second;
-    const boost::math::chi_squared dist(static_cast<double>(dof));
-    return chi2_[dof] = boost::math::quantile(dist, percentile_);
+    if (chi2_.percentile() != percentile_) chi2_ = dvio::Chi2Table(percentile_);
+    return chi2_.quantile(dof);
   }
   double chi2OverDof(int dof) { return chi2Quantile(dof) / static_cast<double>(dof); }
 
@@ -309,8 +307,11 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     opt.who = instanceName() + ".velocity";
     // Gated by the kernel (filter.chi2_percentile): a vehicle that is in fact moving, or whose
     // estimate has drifted, fails r^T (P_v + sigma_v^2 I)^-1 r <= chi2_3.
-    const dvio::UpdateResult res = k.update({s.imu.v}, Eigen::MatrixXd(u.H_v), Eigen::VectorXd(u.r),
-                                            Eigen::MatrixXd(Mat3::Identity() * sigma_v_ * sigma_v_), opt);
+    lin_v_.reset(3);
+    lin_v_.add(s.imu.v, u.H_v);
+    lin_v_.residual() = u.r;
+    lin_v_.noise() = Mat3::Identity() * sigma_v_ * sigma_v_;
+    const dvio::UpdateResult res = k.update(lin_v_, opt);
     ++(res.accepted ? v_accepted_ : v_rejected_);
   }
 
@@ -332,21 +333,27 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     const double T = n / imu_rate_;
     const auto& s = k.state();
     const zv::ImuUpdate u = zv::imuUpdate(mw, ma, s.imu.q->R(), s.imu.bg->value(), s.imu.ba->value(), k.gravity());
+    // The attitude Jacobian at the first estimate (FEJ), the residual at the current estimate.
+    const zv::ImuUpdate j = zv::imuUpdate(mw, ma, s.imu.q->fejR(), s.imu.bg->value(), s.imu.ba->value(), k.gravity());
     Eigen::Matrix<double, 6, 6> R = Eigen::Matrix<double, 6, 6>::Zero();
     const double vw = gyro_noise_ * gyro_noise_ / T + ss.gyro_vibration * ss.gyro_vibration / n;
     const double va = accel_noise_ * accel_noise_ / T + ss.accel_vibration * ss.accel_vibration / n;
     R.topLeftCorner<3, 3>() = Mat3::Identity() * std::max(vw, 1e-14);
     R.bottomRightCorner<3, 3>() = Mat3::Identity() * std::max(va, 1e-12);
-    Eigen::Matrix<double, 6, 9> H;
-    H << u.H_theta, u.H_bg, u.H_ba;
+    lin_imu_.reset(6);
+    lin_imu_.add(s.imu.q, j.H_theta);
+    lin_imu_.add(s.imu.bg, j.H_bg);
+    lin_imu_.add(s.imu.ba, j.H_ba);
+    lin_imu_.residual() = u.r;
+    lin_imu_.noise() = R;
     dvio::UpdateOptions opt;
     opt.who = instanceName() + ".imu";
-    const dvio::UpdateResult res = k.update({s.imu.q, s.imu.bg, s.imu.ba}, Eigen::MatrixXd(H), Eigen::VectorXd(u.r),
-                                            Eigen::MatrixXd(R), opt);
+    const dvio::UpdateResult res = k.update(lin_imu_, opt);
     ++(res.accepted ? imu_accepted_ : imu_rejected_);
   }
 
   dvio::Kernel* kernel_ = nullptr;
+  dvio::Linearization lin_v_, lin_imu_;
   std::vector<std::string> streams_;
   double window_ = 1.0, percentile_ = 0.999, sigma_v_ = 0.01, max_disparity_ = 0.5, pixel_sigma_ = 1.0;
   double min_corner_distance_ = 12.0, time_offset_ = 0.0, focal_ = 400.0, imu_rate_ = 100.0;
@@ -356,7 +363,7 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
   dvio::StandstillTest standstill_;
   Mat3 R_CtoI_ = Mat3::Identity();
   dvio::CameraModel camera_;
-  std::map<int, double> chi2_;
+  dvio::Chi2Table chi2_;  ///< the SDK's one chi-square table
   // IMU window
   std::vector<dvio::ImuSample> window_buf_;
   double grid0_ = -1e300, grid_next_ = -1e300, imu_since_ = -1e300;

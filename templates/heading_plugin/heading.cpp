@@ -74,10 +74,7 @@ class HeadingPlugin final : public dvio::Plugin {
     k.subscribe(*this, heading::kType);
 
     // Sized once: onMeasurement allocates nothing.
-    vars_.assign(1, nullptr);
-    H_.setZero(1, 3);
-    r_.setZero(1);
-    R_ = Eigen::MatrixXd::Constant(1, 1, sigma_ * sigma_);
+    lin_.reset(1);  // sized once: onMeasurement() does not allocate
     if (k.logger().enabled(dvio::LogLevel::Info))
       k.logger().log(dvio::LogLevel::Info, instanceName(),
                      "configured: sigma " + std::to_string(sigma_) + " rad, yaw offset " + std::to_string(yaw_offset_) +
@@ -96,12 +93,13 @@ class HeadingPlugin final : public dvio::Plugin {
       ++unobservable_;
       return;
     }
-    vars_[0] = s.imu.q;  // the only block with a non-zero Jacobian
     // The Jacobian at the kernel's first estimate of the attitude (FEJ; equal to the current
     // estimate with filter.fej: false), the residual at the current estimate.
-    H_.row(0) = heading::yawJacobian(s.imu.q->fejR());
-    r_(0) = u.residual;
-    const dvio::UpdateResult res = k.update(vars_, H_, r_, R_, options_);
+    lin_.reset(1);
+    lin_.add(s.imu.q, heading::yawJacobian(s.imu.q->fejR()));  // the only block with a non-zero Jacobian
+    lin_.residual()(0) = u.residual;
+    lin_.noise()(0, 0) = sigma_ * sigma_;
+    const dvio::UpdateResult res = k.update(lin_, options_);
     if (res.accepted) {
       ++accepted_;
       sum_r2_ += u.residual * u.residual;
@@ -122,9 +120,7 @@ class HeadingPlugin final : public dvio::Plugin {
  private:
   double sigma_ = 0.01, yaw_offset_ = 0.0, time_offset_ = 0.0;
   dvio::UpdateOptions options_;
-  std::vector<dvio::VariablePtr> vars_;
-  Eigen::MatrixXd H_, R_;
-  Eigen::VectorXd r_;
+  dvio::Linearization lin_;  ///< H bound to its variables, r, R
   long received_ = 0, accepted_ = 0, rejected_ = 0, unobservable_ = 0;
   double sum_r2_ = 0.0;
 };

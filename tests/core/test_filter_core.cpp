@@ -180,3 +180,24 @@ TEST(Health, NonFiniteStateAndDivergenceAreRunErrorsWithTime) {
   f.state().imu.v->setValue(Vec3(std::nan(""), 0, 0));
   EXPECT_THROW(f.checkHealth("test"), RunError);
 }
+
+TEST(Health, TheOneDivergenceGuardBoundsTheLargestPositionSigmaPerAxis) {
+  FilterOptions o;
+  o.max_position_sigma = 100.0;
+  FilterCore f(ImuNoise{}, 9.8, o);
+  Eigen::Matrix<double, 15, 15> P = Eigen::Matrix<double, 15, 15>::Identity();
+  // 90 m on two axes: sqrt of the trace would be 127 m, but no axis exceeds 100 m.
+  P(3, 3) = P(4, 4) = 90.0 * 90.0;
+  f.initialize(3.0, Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), P);
+  EXPECT_NO_THROW(f.checkHealth("test"));
+  f.state().mutableCovariance()(5, 5) = 101.0 * 101.0;
+  try {
+    f.checkHealth("the visual update");
+    FAIL() << "expected a RunError";
+  } catch (const RunError& e) {
+    EXPECT_NE(std::string(e.what()).find("position sigma 101.0 m (largest axis) exceeds filter.max_position_sigma 100.0 m "
+                                         "after the visual update"),
+              std::string::npos)
+        << e.what();
+  }
+}

@@ -360,7 +360,8 @@ TEST(PropagationFej, TransitionMapsTheUnobservableDirectionsAtTheFirstEstimateOn
 
 TEST(PropagationFej, TransitionsOfConsecutiveIntervalsChainWithoutAnUpdate) {
   // Φ(t2, t1) Φ(t1, t0) = Φ(t2, t0) when nothing moved the estimate at t1 (the first estimate at t1
-  // is the propagated one), and it agrees with the IMU-reading form to first order.
+  // is the propagated one), as for the true system, and Φ agrees with the IMU-reading form to
+  // first order.
   test::HelixMotion m;
   const auto imu = m.samples(0.0, 2.0, 100.0);
   ImuPropagator prop(ImuNoise{}, m.g);
@@ -374,7 +375,10 @@ TEST(PropagationFej, TransitionsOfConsecutiveIntervalsChainWithoutAnUpdate) {
   EXPECT_EQ(a.imu.p->fej(), a.imu.p->value()) << "propagation sets the first estimate";
   prop.propagate(a, imu, 0.8, ca, &P12);
   prop.propagate(b, imu, 0.8, cb, &P02);
-  EXPECT_LT((P12 * P01 - P02).cwiseAbs().maxCoeff(), 1e-9);
+  // The columns of θ, p, v (those of the unobservable directions) chain exactly; the bias
+  // columns keep the IMU-reading form, which chains to first order.
+  EXPECT_LT((P12 * P01 - P02).leftCols<9>().cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((P12 * P01 - P02).cwiseAbs().maxCoeff(), 1e-5);
 
   State c;
   setState(c, m, 0.3);

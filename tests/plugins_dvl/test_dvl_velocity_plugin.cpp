@@ -7,7 +7,7 @@
 
 #include "analytic_motion.hpp"
 #include "dvl_velocity_model.hpp"
-#include "plugin_test_kernel.hpp"
+#include "plugin_test_util.hpp"
 
 namespace {
 
@@ -156,7 +156,7 @@ TEST(DvlVelocityPlugin, UpdateAtTheTruthHasZeroResidualAndTheModelJacobian) {
   m.py = {1.5, 0.35, 1.0};
   m.pz = {0.8, 0.3, 0.2};
   m.roll = {0.4, 1.1, 0.7};
-  k.imu_fn = imuOf(m);
+  k.setImuFunction(imuOf(m));
   lp.plugin->setInstanceName("dvl_velocity");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_velocity",
                                               {{"estimate_rotation", true},
@@ -171,13 +171,13 @@ TEST(DvlVelocityPlugin, UpdateAtTheTruthHasZeroResidualAndTheModelJacobian) {
   const Vec3 p_ID = k.meta().imu_T_dvl.p;
   lp.plugin->onMeasurement(sampleAt(m, R_DtoI, p_ID, t, t_stamp), k);
   ASSERT_EQ(k.updates, 1);
-  EXPECT_LT(k.last_r.norm(), 1e-12);
-  ASSERT_EQ(k.last_vars.size(), 7u);
+  EXPECT_LT(k.lastUpdate().r.norm(), 1e-12);
+  ASSERT_EQ(k.lastUpdate().variables.size(), 7u);
   const char* names[] = {"imu.q", "imu.v", "imu.bg", "dvl_velocity.R_DtoI", "dvl_velocity.p_ID", "dvl_velocity.scale",
                          "dvl_velocity.t_d"};
-  for (size_t i = 0; i < 7; ++i) EXPECT_EQ(k.last_vars[i]->name(), names[i]);
-  ASSERT_EQ(k.last_H.rows(), 3);
-  ASSERT_EQ(k.last_H.cols(), 17);
+  for (size_t i = 0; i < 7; ++i) EXPECT_EQ(k.lastUpdate().variables[i]->name(), names[i]);
+  ASSERT_EQ(k.lastUpdate().H.rows(), 3);
+  ASSERT_EQ(k.lastUpdate().H.cols(), 17);
   const auto s = m.at(t);
   dvio::dvl::DvlModelInput in;
   in.R_ItoG = s.R;
@@ -190,15 +190,15 @@ TEST(DvlVelocityPlugin, UpdateAtTheTruthHasZeroResidualAndTheModelJacobian) {
   in.ba = m.ba;
   in.alpha = s.alpha;
   const auto out = dvio::dvl::evaluateDvl(in);
-  EXPECT_LT((k.last_H.block<3, 3>(0, 0) - out.H_theta).norm(), 1e-12);
-  EXPECT_LT((k.last_H.block<3, 3>(0, 3) - out.H_v).norm(), 1e-12);
-  EXPECT_LT((k.last_H.block<3, 3>(0, 6) - out.H_bg).norm(), 1e-12);
-  EXPECT_LT((k.last_H.block<3, 3>(0, 9) - out.H_R_DtoI).norm(), 1e-12);
-  EXPECT_LT((k.last_H.block<3, 3>(0, 12) - out.H_p_ID).norm(), 1e-12);
-  EXPECT_LT((k.last_H.col(15) - out.H_scale).norm(), 1e-12);
+  EXPECT_LT((k.lastUpdate().H.block<3, 3>(0, 0) - out.H_theta).norm(), 1e-12);
+  EXPECT_LT((k.lastUpdate().H.block<3, 3>(0, 3) - out.H_v).norm(), 1e-12);
+  EXPECT_LT((k.lastUpdate().H.block<3, 3>(0, 6) - out.H_bg).norm(), 1e-12);
+  EXPECT_LT((k.lastUpdate().H.block<3, 3>(0, 9) - out.H_R_DtoI).norm(), 1e-12);
+  EXPECT_LT((k.lastUpdate().H.block<3, 3>(0, 12) - out.H_p_ID).norm(), 1e-12);
+  EXPECT_LT((k.lastUpdate().H.col(15) - out.H_scale).norm(), 1e-12);
   // ω̇ from the gyro difference over 0.02 s: close to, not equal to, the analytic one.
-  EXPECT_LT((k.last_H.col(16) - out.H_td).norm(), 1e-3 * out.H_td.norm());
-  EXPECT_NEAR(k.last_R(0, 0), 0.05 * 0.05, 1e-15);
+  EXPECT_LT((k.lastUpdate().H.col(16) - out.H_td).norm(), 1e-3 * out.H_td.norm());
+  EXPECT_NEAR(k.lastUpdate().R(0, 0), 0.05 * 0.05, 1e-15);
 }
 
 /// While t_d is estimated, a sample whose validity time fell a little behind the filter (t_d was
@@ -210,7 +210,7 @@ TEST(DvlVelocityPlugin, SlightlyLateSampleIsCarriedBackToItsValidityTime) {
   configureMeta(k);
   k.mutableMeta().time_offset_dvl = 0.0;
   const AnalyticMotion m = richMotion();
-  k.imu_fn = imuOf(m);
+  k.setImuFunction(imuOf(m));
   lp.plugin->setInstanceName("dvl_velocity");
   lp.plugin->configure(
       dvio::test::makeParams(*lp.plugin, "dvl_velocity", {{"estimate_time_offset", true}, {"late_tolerance", 0.3}}), k);
@@ -226,7 +226,7 @@ TEST(DvlVelocityPlugin, SlightlyLateSampleIsCarriedBackToItsValidityTime) {
   // Without the correction the residual would be h(20.0) - h(20.1).
   const Vec3 uncorrected = late.v - sampleAt(m, R_DtoI, p_ID, 20.1, 20.1).v;
   EXPECT_GT(uncorrected.norm(), 5e-3);
-  EXPECT_LT(k.last_r.norm(), 0.05 * uncorrected.norm());
+  EXPECT_LT(k.lastUpdate().r.norm(), 0.05 * uncorrected.norm());
 }
 
 TEST(DvlVelocityPlugin, InvalidSamplesAreSkippedCountedAndTheSilenceIsLogged) {
@@ -268,7 +268,7 @@ TEST(DvlVelocityPlugin, EstimatesTimeOffsetAndScaleOnAKnownTrajectory) {
   configureMeta(k);
   k.mutableMeta().time_offset_dvl = 0.0;
   const AnalyticMotion m = richMotion();
-  k.imu_fn = imuOf(m);
+  k.setImuFunction(imuOf(m));
   lp.plugin->setInstanceName("dvl_velocity");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_velocity",
                                               {{"estimate_scale", true},
@@ -311,7 +311,7 @@ TEST(DvlVelocityPlugin, EstimatesTheExtrinsicRotationAndLeverArmOnAKnownTrajecto
   m.py = {1.5, 0.35, 1.0};
   m.pz = {0.8, 0.3, 0.2};
   m.roll = {0.4, 1.1, 0.7};
-  k.imu_fn = imuOf(m);
+  k.setImuFunction(imuOf(m));
   lp.plugin->setInstanceName("dvl_velocity");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_velocity",
                                               {{"estimate_rotation", true},
@@ -334,6 +334,32 @@ TEST(DvlVelocityPlugin, EstimatesTheExtrinsicRotationAndLeverArmOnAKnownTrajecto
       << P.diagonal().segment<3>(rot->index()).cwiseSqrt().transpose();
   EXPECT_LT((tr->value() - p_true).norm(), 0.01) << (tr->value() - p_true).transpose() << " sigma "
       << P.diagonal().segment<3>(tr->index()).cwiseSqrt().transpose();
+}
+
+}  // namespace
+
+namespace {
+
+// The plugin's whole Jacobian, every block it binds (IMU attitude, velocity, gyro bias, the four
+// calibration variables), against the SDK's numeric Jacobian through each variable's own boxplus.
+TEST(DvlVelocityPlugin, JacobianOfTheUpdateMatchesTheSdksNumericJacobian) {
+  auto lp = dvio::test::loadPlugin("dvl_velocity");
+  TestKernel k;
+  configureMeta(k);
+  AnalyticMotion m = richMotion();
+  k.setImuFunction(imuOf(m));
+  k.configure(*lp.plugin, "dvl_velocity",
+              {{"estimate_rotation", true},
+               {"estimate_translation", true},
+               {"estimate_scale", true},
+               {"estimate_time_offset", true},
+               {"angular_accel_window", 0.0}});
+  const double t_stamp = 7.7, t = t_stamp + 0.2;
+  holdTruth(k, m, t);
+  const dvio::DvlVelocity d = sampleAt(m, k.meta().imu_T_dvl.R(), k.meta().imu_T_dvl.p, t + 0.03, t_stamp);
+  const auto c = dvio::testing::checkPluginJacobian(k, *lp.plugin, d);
+  EXPECT_LT(c.max_relative_error, 1e-6) << c.report;
+  EXPECT_EQ(k.lastUpdate().variables.size(), 7u);
 }
 
 }  // namespace

@@ -15,7 +15,7 @@
 
 #include "enhancer_scene.hpp"
 #include "feature_enhancer.hpp"
-#include "plugin_test_kernel.hpp"
+#include "plugin_test_util.hpp"
 
 namespace {
 
@@ -284,6 +284,7 @@ std::string tempPath(const std::string& name) {
 }
 
 TEST(DvlEnhancerPlugin, RefinesThroughTheFeatureRefinerRoleAndLogsDepths) {
+  auto dvl = dvio::test::loadPlugin("dvl_velocity");  // outlives the enhancer and the kernel
   auto lp = dvio::test::loadPlugin("dvl_enhancer");
   EXPECT_EQ(lp.plugin->info().name, "dvl_enhancer");
   ASSERT_EQ(lp.plugin->info().roles.size(), 1u);
@@ -295,11 +296,16 @@ TEST(DvlEnhancerPlugin, RefinesThroughTheFeatureRefinerRoleAndLogsDepths) {
   // The DVL plugin estimates the lever arm; meta.yaml's value is 0.3 m off.  The enhancer must use
   // the estimate (the state's calibration variable), so the result is exact only if it does.
   k.mutableMeta().imu_T_dvl.p = sc.p_ID + Vec3(0.3, 0.0, 0.0);
-  k.registerVariable(std::make_shared<dvio::Vec3Var>("dvl_velocity.p_ID", sc.p_ID), Eigen::Matrix3d::Identity() * 1e-4);
+  // The DVL instance has a name of its own: the enhancer asks the kernel for the DVL frame's
+  // extrinsic, whoever estimates it.
+  k.configure(*dvl.plugin, "dvl_starboard",
+              {{"estimate_translation", true},
+               {"sigma_translation", 0.01},
+               {"p_ID", std::vector<double>{sc.p_ID.x(), sc.p_ID.y(), sc.p_ID.z()}}});
   const std::string log = tempPath("dvio_enhancer_depths");
   lp.plugin->setInstanceName("dvl_enhancer");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_enhancer", {{"depth_log", log}}), k);
-  EXPECT_EQ(k.subscriptions, (std::vector<std::string>{"dvl_beams"}));
+  EXPECT_EQ(k.subscriptions, (std::vector<std::string>{"dvl", "dvl_beams"}));  // the DVL's, then the enhancer's
   // Stamps are on the DVL clock: t_IMU = t_DVL + 0.05 (meta.yaml time_offset_dvl).
   EXPECT_DOUBLE_EQ(lp.plugin->processingTime(dvio::DvlBeamRanges(100.7, {1, 1, 1, 1})), 100.75);
   lp.plugin->onMeasurement(dvio::DvlBeamRanges(100.7, sc.ranges(100.75)), k);

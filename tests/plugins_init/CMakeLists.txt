@@ -2,7 +2,7 @@
 dvio_add_test(test_dvl_imu_init_core SOURCES test_dvl_imu_init_core.cpp LIBRARIES dvio::sdk)
 target_include_directories(test_dvl_imu_init_core PRIVATE ${PROJECT_SOURCE_DIR}/plugins/dvl_imu_init
   ${PROJECT_SOURCE_DIR}/tests/plugins_dvl)
-dvio_add_test(test_dvl_imu_init_plugin SOURCES test_dvl_imu_init_plugin.cpp LIBRARIES dvio::sdk)
+dvio_add_test(test_dvl_imu_init_plugin SOURCES test_dvl_imu_init_plugin.cpp LIBRARIES dvio_core)
 target_include_directories(test_dvl_imu_init_plugin PRIVATE ${PROJECT_SOURCE_DIR}/plugins/dvl_imu_init
   ${PROJECT_SOURCE_DIR}/tests/plugins_dvl)
 add_dependencies(test_dvl_imu_init_plugin dvio_plugin_dvl_imu_init)

@@ -8,7 +8,7 @@
 
 #include "analytic_motion.hpp"
 #include "dvl_imu_init_core.hpp"
-#include "plugin_test_kernel.hpp"
+#include "plugin_test_util.hpp"
 
 namespace {
 

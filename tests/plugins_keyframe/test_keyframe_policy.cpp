@@ -11,7 +11,7 @@
 
 #include "dvio/plugin.hpp"
 #include "keyframe_policy.hpp"
-#include "plugin_test_kernel.hpp"
+#include "plugin_test_util.hpp"
 
 namespace {
 

@@ -1,6 +1,7 @@
 // The plugin's per-frame pipeline (feature database -> clone policy -> triangulation -> refiners ->
 // gated, compressed update -> marginalization) on a simulated upward camera under a rough ice
-// plane, against the small in-test kernel of fake_kernel.hpp.
+// plane, against the production filter core (dvio::testing::TestKernel) with a linear IMU stand-in
+// (imu_stand_in.hpp).
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -10,13 +11,13 @@
 #include <set>
 
 #include "dvio/camera_frame.hpp"
-#include "fake_kernel.hpp"
+#include "imu_stand_in.hpp"
 #include "visual_msckf/visual_msckf.hpp"
 
 using namespace dvio;
 using namespace dvio::visual;
 using dvio::visual::testing::defaultParams;
-using dvio::visual::testing::FakeKernel;
+using FakeKernel = dvio::testing::TestKernel;
 
 namespace {
 
@@ -98,7 +99,11 @@ struct Runner {
     k.mutableMeta().camera = sc.cam;
     k.mutableMeta().imu_T_cam = sc.imu_T_cam;
     plugin.setInstanceName("visual_msckf");
-    k.on_marginalize = [this](const PoseVar& c, const Eigen::Matrix<double, 6, 6>& P) {
+    k.on_marginalize = [this](const VariablePtr& v) {
+      const auto pose = std::dynamic_pointer_cast<PoseVar>(v);
+      if (!pose) return;
+      const PoseVar& c = *pose;
+      const Eigen::Matrix<double, 6, 6> P = k.state().covariance().block<6, 6>(c.index(), c.index());
       const StampedPose s = sc.truth(c.time());
       Eigen::Matrix<double, 6, 1> e;
       e.head<3>() = logSO3(c.R_ItoG().transpose() * s.q.toRotationMatrix());  // R = R̂ Exp(δθ)
@@ -117,11 +122,11 @@ struct Runner {
       Eigen::Matrix<double, 15, 15> P = Eigen::Matrix<double, 15, 15>::Identity() * 1e-4;
       P.topLeftCorner<3, 3>() = Mat3::Identity() * sigma_theta0 * sigma_theta0;
       P.block<3, 3>(3, 3) = Mat3::Identity() * sigma_p0 * sigma_p0;
-      k.setImu(t, Quat(s.q.toRotationMatrix() * expSO3(-gauss3(sigma_theta0))), s.p - gauss3(sigma_p0),
+      dvio::visual::testing::setImu(k, t, Quat(s.q.toRotationMatrix() * expSO3(-gauss3(sigma_theta0))), s.p - gauss3(sigma_p0),
                sc.velocity(t), P);
     } else {
       const StampedPose s0 = sc.truth((frame - 1) / rate);
-      k.propagate(t, s0.q.toRotationMatrix().transpose() * s.q.toRotationMatrix(), s.p - s0.p, gauss3(step_theta),
+      dvio::visual::testing::propagate(k, t, s0.q.toRotationMatrix().transpose() * s.q.toRotationMatrix(), s.p - s0.p, gauss3(step_theta),
                   gauss3(step_p), step_theta * step_theta, step_p * step_p, sc.velocity(t));
     }
     auto obs = blind ? std::vector<FrameObservation>{} : sc.observe(t, rng, 1.0);
@@ -326,25 +331,9 @@ TEST(VisualPipeline, AClonePolicyReplacesTheSlidingWindow) {
   EXPECT_GT(run.plugin.statistics().accepted, 50);
 }
 
-TEST(VisualPipeline, DivergenceGuardStopsWithTimeAndReason) {
-  Runner run;
-  run.run(5);
-  // A velocity far beyond max_speed (10 m/s): the next frame fails loudly with time and reason.
-  run.k.mutableState().imu.v->setValue(Vec3(40.0, 0, 0));
-  try {
-    run.plugin.processFrame({}, run.k);
-    FAIL() << "no RunError";
-  } catch (const RunError& e) {
-    EXPECT_NE(std::string(e.what()).find("max_speed"), std::string::npos) << e.what();
-    EXPECT_NEAR(e.time, run.k.state().time, 1e-12);
-  }
-  run.k.mutableState().imu.v->setValue(Vec3(0.4, 0, 0));
-  run.k.mutableState().imu.p->setValue(Vec3(std::nan(""), 0, 0));
-  EXPECT_THROW(run.plugin.processFrame({}, run.k), RunError);
-  run.k.mutableState().imu.p->setValue(Vec3(0, 0, 0));
-  run.k.mutableState().mutableCovariance()(4, 4) = 1e6;  // 1 km position standard deviation
-  EXPECT_THROW(run.plugin.processFrame({}, run.k), RunError);
-}
+// The plugin has no divergence guard of its own: the kernel's one guard (FilterCore::checkHealth,
+// filter.max_velocity / filter.max_position_sigma) runs after every measurement of every plugin
+// (tests/core/test_filter_core.cpp, Health.*).
 
 TEST(VisualPipeline, ReportsTrackStatistics) {
   Runner run;

@@ -49,3 +49,9 @@ dvio_add_test(test_sdk_param_geometry SOURCES test_param_geometry.cpp LIBRARIES 
 
 # The SDK camera models (dvio/camera_model.hpp) against OpenCV's projections and numeric differences.
 dvio_add_test(test_sdk_camera_model SOURCES test_camera_model.cpp LIBRARIES dvio::sdk ${OpenCV_LIBS})
+
+# The SDK's test tools (dvio/testing/): numeric Jacobian, Linearization, the production test kernel.
+if(TARGET dvio_core)
+  dvio_add_test(test_sdk_testing_tools SOURCES test_testing_tools.cpp LIBRARIES dvio_core)
+endif()
+dvio_add_test(test_sdk_gap_detector SOURCES test_gap_detector.cpp LIBRARIES dvio::sdk)

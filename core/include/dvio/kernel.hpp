@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dvio/dataset.hpp"
+#include "dvio/linearization.hpp"
 #include "dvio/log.hpp"
 #include "dvio/measurement.hpp"
 #include "dvio/roles.hpp"
@@ -31,6 +32,28 @@ struct MeasurementReader {
   std::function<StreamReaderPtr(const std::string& path, const DatasetMeta& meta)> open;
   /// Whole-file reader, used when `open` is empty: the kernel sorts the result by time.
   std::function<std::vector<MeasurementPtr>(const std::string& path, const DatasetMeta& meta)> read;
+};
+
+/// What a calibration variable is, so that a plugin can use another plugin's estimate of it
+/// without knowing that plugin's instance name: "the extrinsic rotation of sensor frame dvl".
+enum class CalibrationKind { ExtrinsicRotation, ExtrinsicTranslation, TimeOffset, Scale };
+
+inline const char* toString(CalibrationKind k) {
+  switch (k) {
+    case CalibrationKind::ExtrinsicRotation: return "extrinsic rotation";
+    case CalibrationKind::ExtrinsicTranslation: return "extrinsic translation";
+    case CalibrationKind::TimeOffset: return "time offset";
+    case CalibrationKind::Scale: return "scale";
+  }
+  return "?";
+}
+
+struct CalibrationKey {
+  CalibrationKind kind = CalibrationKind::ExtrinsicRotation;
+  std::string frame;  ///< the sensor frame, as in meta.yaml's imu_T_<frame>: "dvl", "cam", ...
+  bool operator<(const CalibrationKey& o) const { return kind != o.kind ? kind < o.kind : frame < o.frame; }
+  bool operator==(const CalibrationKey& o) const { return kind == o.kind && frame == o.frame; }
+  std::string describe() const { return std::string(toString(kind)) + " of sensor frame '" + frame + "'"; }
 };
 
 /// Options of one EKF update (Kernel::update).  Negative values take the kernel's configured defaults
@@ -77,10 +100,24 @@ class DVIO_VISIBLE Kernel {
   // ---- state services
   /// Adds a variable (e.g. a calibration) with prior covariance P0 and no correlation.
   virtual void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) = 0;
-  /// EKF update with a chi-square gate: H has one column block per variable of `vars`, in order.
-  virtual UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H,
-                              const Eigen::VectorXd& r, const Eigen::MatrixXd& R,
-                              const UpdateOptions& options = {}) = 0;
+  /// The same for a calibration other plugins may use, under what it is (CalibrationKey).  A key
+  /// registered twice is a configuration error naming both plugins.
+  virtual void registerCalibration(const Plugin& who, const CalibrationKey& key, const VariablePtr& v,
+                                   const Eigen::MatrixXd& P0) = 0;
+  /// The variable estimating `key` (nullptr: no plugin estimates it, use the fixed value).
+  virtual VariablePtr calibration(const CalibrationKey& key) const = 0;
+  /// Name of the plugin instance that registered `key` ("" when none).
+  virtual std::string calibrationOwner(const CalibrationKey& key) const = 0;
+  /// EKF update with a chi-square gate of the linearized measurement (H bound to its variables).
+  virtual UpdateResult update(const Linearization& lin, const UpdateOptions& options = {}) = 0;
+  /// The clone window (paper §III.F; the kernel keeps it, as OpenVINS's StateHelper): the clone
+  /// policy (the clone-policy plugin, else a sliding window of `max_clones`) decides whether the
+  /// pose at state().time becomes a clone; the kernel clones it.  Returns the clone, or nullptr.
+  virtual PoseVarPtr offerFrame(const FrameSummary& frame, int max_clones) = 0;
+  /// While the window is over the policy's capacity: the kernel asks the policy which clone leaves
+  /// and with which clones' measurements, calls `update(plan, leaving)` so that the caller can
+  /// update with the features it saw there, then marginalizes the clone.  Returns how many left.
+  virtual int shrinkWindow(const std::function<void(const MarginalizationPlan& plan, const PoseVar& leaving)>& update) = 0;
   /// Clones the current IMU pose (state().time) into the window (stochastic cloning).
   virtual PoseVarPtr cloneCurrent() = 0;
   /// Removes a variable (a clone, usually) and its covariance rows/columns.

@@ -37,11 +37,11 @@
 #pragma once
 
 #include <algorithm>
-#include <boost/math/distributions/chi_squared.hpp>
 #include <cmath>
 #include <cstddef>
 #include <limits>
 
+#include "dvio/chi2.hpp"
 #include "dvio/math.hpp"
 #include "dvio/measurement.hpp"
 
@@ -82,8 +82,7 @@ struct StandstillStats {
 /// χ²_q(d)/d, the bound on the scatter ratio for d = M − 1 degrees of freedom.
 inline double standstillThreshold(int dof, double percentile) {
   if (dof < 1) return 0.0;
-  const boost::math::chi_squared dist(static_cast<double>(dof));
-  return boost::math::quantile(dist, percentile) / static_cast<double>(dof);
+  return Chi2Table(percentile).quantile(dof) / static_cast<double>(dof);
 }
 
 /// The statistics of imu[0, n) (time-sorted), threshold left 0 (StandstillTest fills it).  No

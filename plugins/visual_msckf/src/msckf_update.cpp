@@ -3,20 +3,11 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/QR>
-#include <boost/math/distributions/chi_squared.hpp>
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
 namespace dvio::visual {
-
-double Chi2Table::quantile(int dof) {
-  if (dof < 1) return 0.0;
-  if (static_cast<int>(cache_.size()) <= dof) cache_.resize(static_cast<size_t>(dof) + 1, -1.0);
-  double& q = cache_[static_cast<size_t>(dof)];
-  if (q < 0.0) q = boost::math::quantile(boost::math::chi_squared(static_cast<double>(dof)), percentile_);
-  return q;
-}
 
 const char* toString(FeatureVerdict v) {
   switch (v) {
@@ -60,7 +51,9 @@ void MsckfUpdateBuilder::ensureCapacity(int rows) {
 }
 
 bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObservation>& obs,
-                                   Eigen::MatrixXd& Hx, Eigen::MatrixXd& Hf, Eigen::VectorXd& r) {
+                                   Eigen::MatrixXd& Hx, Eigen::MatrixXd& Hf, Eigen::VectorXd& r, const Vec3* p_G_fej) {
+  const Vec3& p_lin = p_G_fej ? *p_G_fej : p_G;
+  const bool differs = fej_differs_ || (p_G_fej && *p_G_fej != p_G);
   const int m = 2 * static_cast<int>(obs.size());
   // The dense H_x is needed only for stacking (QR compression, inspection); the information form
   // works from the per-observation blocks in jac_.
@@ -82,10 +75,10 @@ bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObserv
     // Jacobians at the clone's first estimate (FEJ), the prediction at its current pose.
     const ClonePose& clone = clones_[static_cast<size_t>(o.slot)];
     const ClonePose& lin = clones_fej_[static_cast<size_t>(o.slot)];
-    if (cam ? !projectPixelWithJacobians(lin, ext_, *cam, p_G, pj, r_fold_)
-            : !projectWithJacobians(lin, ext_, p_G, pj))
+    if (cam ? !projectPixelWithJacobians(lin, ext_, *cam, p_lin, pj, r_fold_)
+            : !projectWithJacobians(lin, ext_, p_lin, pj))
       return false;
-    if (fej_differs_) {
+    if (differs) {
       const Vec3 p_C = pointInCamera(clone, ext_, p_G);
       if (!(p_C.z() > 1e-6)) return false;
       const Eigen::Vector2d n = p_C.head<2>() / p_C.z();
@@ -151,9 +144,9 @@ int MsckfUpdateBuilder::nullspaceProject(Eigen::Ref<Eigen::MatrixXd> Hf, Eigen::
 }
 
 FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
-                                              FeatureStats* stats) {
+                                              FeatureStats* stats, const Vec3* p_G_fej) {
   if (obs.size() < 2) return FeatureVerdict::TooFewObservations;
-  if (!linearize(p_G, obs, Hx_, Hf_, rf_)) return FeatureVerdict::RejectedProjection;
+  if (!linearize(p_G, obs, Hx_, Hf_, rf_, p_G_fej)) return FeatureVerdict::RejectedProjection;
   const int m = static_cast<int>(rf_.size());
   const int nobs = static_cast<int>(obs.size());
   const int mo = m - 3;

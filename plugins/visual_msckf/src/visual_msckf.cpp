@@ -55,10 +55,10 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.add("compression", "information", "stacked-update compression: QR of the stack, or its square-root information factor",
         {"information", "qr"});
   s.add("estimate_extrinsics", false, "estimate the camera-IMU extrinsic (imu_T_cam) as calibration variables");
+  s.add("frame", "cam",
+        "sensor frame the estimated camera extrinsic is registered under (dvl_enhancer's camera_frame finds it)");
   s.add("extrinsic_sigma_rot", 0.01, "rad", "prior standard deviation of the extrinsic rotation");
   s.add("extrinsic_sigma_pos", 0.01, "m", "prior standard deviation of the extrinsic translation");
-  s.add("max_speed", 10.0, "m/s", "divergence guard: the run fails when the speed estimate exceeds this");
-  s.add("max_position_std", 100.0, "m", "divergence guard: the run fails when a position standard deviation exceeds this");
   s.add("save_tracks_dir", "", "folder for images with the tracked features drawn (empty: off; --save-tracks)");
   s.add("profile_stages", false,
         "time every frame's stages (decode, CLAHE, pyramid, track, RANSAC, detect, update, enhancer) and "
@@ -95,8 +95,6 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.range("chi2_multiplier", 0.01, 1000.0);
   s.range("extrinsic_sigma_rot", 1e-6, 3.2);
   s.range("extrinsic_sigma_pos", 1e-6, 10.0);
-  s.range("max_speed", 0.01, 100.0);
-  s.range("max_position_std", 0.01, 1e6);
   s.range("downsample", 0.01, 1.0);
   s.range("clahe_clip", 0.01, 1000.0);
   s.range("clahe_tiles", 1.0, 64.0);
@@ -121,7 +119,7 @@ void VisualMsckf::configure(const Params& p, Kernel& kernel) {
   const std::string in = p.get<std::string>("input");
   input_ = in == "camera" ? Input::Camera : in == "features" ? Input::Features : Input::Auto;
   sigma_px_ = p.positive("sigma_px");
-  default_policy_.setMaxClones(p.atLeast("max_clones", 2));
+  max_clones_ = p.atLeast("max_clones", 2);
   min_observations_ = p.atLeast("min_observations", 2);
   tri_opt_.max_condition = p.positive("max_condition");
   tri_opt_.min_depth = p.positive("min_depth");
@@ -133,10 +131,10 @@ void VisualMsckf::configure(const Params& p, Kernel& kernel) {
   compression_ = p.get<std::string>("compression") == "qr" ? Compression::Qr : Compression::Information;
   update_opt_.stack = compression_ == Compression::Qr;  // the information form needs no rows
   estimate_extrinsics_ = p.get<bool>("estimate_extrinsics");
+  frame_ = p.get<std::string>("frame");
+  if (frame_.empty()) throw p.invalid("frame", "is empty; it names the camera's sensor frame, e.g. cam");
   ext_sigma_rot_ = p.positive("extrinsic_sigma_rot");
   ext_sigma_pos_ = p.positive("extrinsic_sigma_pos");
-  max_speed_ = p.positive("max_speed");
-  max_position_std_ = p.positive("max_position_std");
   save_tracks_dir_ = p.get<std::string>("save_tracks_dir");
   profile_stages_ = p.get<bool>("profile_stages");
 
@@ -210,8 +208,10 @@ void VisualMsckf::ensureVariables(Kernel& kernel) {
   if (vars_registered_ || !estimate_extrinsics_) return;
   ext_q_ = std::make_shared<RotationVar>(instanceName() + ".R_CtoI", meta_.imu_T_cam.q);
   ext_p_ = std::make_shared<Vec3Var>(instanceName() + ".p_CinI", meta_.imu_T_cam.p);
-  kernel.registerVariable(ext_q_, Eigen::Matrix3d::Identity() * ext_sigma_rot_ * ext_sigma_rot_);
-  kernel.registerVariable(ext_p_, Eigen::Matrix3d::Identity() * ext_sigma_pos_ * ext_sigma_pos_);
+  kernel.registerCalibration(*this, {CalibrationKind::ExtrinsicRotation, frame_}, ext_q_,
+                             Eigen::Matrix3d::Identity() * ext_sigma_rot_ * ext_sigma_rot_);
+  kernel.registerCalibration(*this, {CalibrationKind::ExtrinsicTranslation, frame_}, ext_p_,
+                             Eigen::Matrix3d::Identity() * ext_sigma_pos_ * ext_sigma_pos_);
   vars_registered_ = true;
 }
 
@@ -309,13 +309,15 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
     for (const auto& o : obs) previous_ids_.push_back(o.id);
   }
 
-  ClonePolicy* policy = kernel.clonePolicy();
-  if (!policy) policy = &default_policy_;
-  const bool clone = policy->acceptFrame(fs, s);
+  // The kernel keeps the clone window (Kernel::offerFrame/shrinkWindow): its clone policy decides
+  // whether this frame becomes a clone and which clone leaves with which measurements; the plugin
+  // updates with the features seen in the clone that leaves.
+  const PoseVarPtr clone_var = kernel.offerFrame(fs, max_clones_);
+  const bool clone = clone_var != nullptr;
   double frame_time = t;
   if (clone) {
     // Observations are keyed by the clone's own time, which is what State::clone() looks up.
-    frame_time = kernel.cloneCurrent()->time();
+    frame_time = clone_var->time();
     ++stats_.clones;
   }
   for (const auto& o : obs) db_.observe(o.id, frame_time, o.uv, clone);
@@ -326,15 +328,7 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
   cands.reserve(lost.size());
   for (long id : lost) cands.push_back({id, nullptr});
 
-  bool updated = false;
-  int guard_loops = 0;
-  while (policy->needsMarginalization(kernel.state())) {
-    if (++guard_loops > 1000) throw RunError(t, instanceName() + ": the clone policy never stops marginalizing");
-    const MarginalizationPlan plan = policy->planMarginalization(kernel.state());
-    const PoseVarPtr victim = kernel.state().clone(plan.remove_time);
-    if (!victim)
-      throw RunError(t, instanceName() + ": the clone policy asked to remove a clone at t = " + num(plan.remove_time) +
-                            " s that is not in the window");
+  const int left = kernel.shrinkWindow([&](const MarginalizationPlan& plan, const PoseVar&) {
     // Features seen in the clone about to leave: update with the plan's measurements (all when empty).
     std::unordered_set<long> already;
     for (const auto& c : cands) already.insert(c.id);
@@ -343,7 +337,6 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
     for (long id : marg)
       if (!already.count(id)) cands.push_back({id, times});
     updateFeatures(cands, kernel);
-    updated = true;
     for (const auto& c : cands) {
       if (c.times == nullptr && db_.find(c.id) && db_.find(c.id)->last_seen < frame_time) {
         stats_.track_frames += db_.erase(c.id);
@@ -353,17 +346,15 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
       }
     }
     cands.clear();
-    kernel.marginalize(victim);
     db_.removeCloneTime(plan.remove_time);
-  }
-  if (!updated) {
+  });
+  if (left == 0) {
     updateFeatures(cands, kernel);
     for (const auto& c : cands) {
       stats_.track_frames += db_.erase(c.id);
       ++stats_.tracks_ended;
     }
   }
-  guard(kernel.state());
   if (profile_stages_) {
     FrameStageTimes st;
     st.enhancer = enhancer_seconds_;
@@ -451,7 +442,16 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
       ++stats_.triangulation_failed;
       continue;
     }
-    const FeatureVerdict v = builder_->addFeature(fe.p_G, sobs);
+    // FEJ: the feature in its anchor clone's frame, placed with the anchor's first estimate, so
+    // that the Jacobians see clones and feature at one consistent linearization point (OpenVINS).
+    const auto anchor_it = slot.find(fe.anchor_time);
+    Vec3 p_G_fej = fe.p_G;
+    if (anchor_it != slot.end()) {
+      const ClonePose& a = poses[static_cast<size_t>(anchor_it->second)];
+      const ClonePose& af = poses_fej[static_cast<size_t>(anchor_it->second)];
+      p_G_fej = af.R_ItoG * (a.R_ItoG.transpose() * (fe.p_G - a.p_IinG)) + af.p_IinG;
+    }
+    const FeatureVerdict v = builder_->addFeature(fe.p_G, sobs, nullptr, &p_G_fej);
     switch (v) {
       case FeatureVerdict::Accepted: ++stats_.accepted; break;
       case FeatureVerdict::RejectedChi2: ++stats_.chi2_rejected; break;
@@ -470,30 +470,19 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
   UpdateOptions uo;
   uo.gate = false;  // every feature passed its own chi-square test
   uo.who = instanceName();
-  kernel.update(vars, H, r, Eigen::MatrixXd::Identity(H.rows(), H.rows()), uo);
+  // Each block of the compressed H bound to its variable: the clones in window order, then the
+  // extrinsic (builder layout, msckf_update.hpp).
+  lin_.reset(static_cast<int>(H.rows()));
+  int col = 0;
+  for (const VariablePtr& v : vars) {
+    lin_.add(v, H.middleCols(col, v->size()));
+    col += v->size();
+  }
+  lin_.residual() = r;
+  lin_.noise().setIdentity();  // whitened rows (msckf_update.cpp)
+  kernel.update(lin_, uo);
   ++stats_.updates;
   stats_.update_rows += builder_->rows();
-}
-
-void VisualMsckf::guard(const State& s) const {
-  // Divergence guard (issue 5): fail loudly with the time and the reason, before a non-finite or
-  // absurd estimate reaches the trajectory file.
-  const Vec3 p = s.imu.p->value(), v = s.imu.v->value();
-  if (!p.allFinite() || !v.allFinite() || !s.imu.q->quat().coeffs().allFinite())
-    throw RunError(s.time, instanceName() + ": the IMU state is not finite (divergence guard)");
-  const Eigen::MatrixXd& P = s.covariance();
-  if (!P.diagonal().allFinite())
-    throw RunError(s.time, instanceName() + ": the covariance is not finite (divergence guard)");
-  if (v.norm() > max_speed_)
-    throw RunError(s.time, instanceName() + ": the speed estimate " + num(v.norm()) + " m/s exceeds max_speed = " +
-                               num(max_speed_) + " m/s (divergence guard)");
-  const int ip = s.imu.p->index();
-  if (ip >= 0) {
-    const double var = P.diagonal().segment<3>(ip).maxCoeff();
-    if (var > max_position_std_ * max_position_std_)
-      throw RunError(s.time, instanceName() + ": the position standard deviation " + num(std::sqrt(var)) +
-                                 " m exceeds max_position_std = " + num(max_position_std_) + " m (divergence guard)");
-  }
 }
 
 void VisualMsckf::saveTracks(const std::vector<FrameObservation>& obs, const cv::Mat* image, double t) {

@@ -21,21 +21,13 @@
 #include <utility>
 #include <vector>
 
+#include "dvio/chi2.hpp"
 #include "visual_msckf/camera_measurement.hpp"
 
 namespace dvio::visual {
 
-/// Chi-square quantiles by degrees of freedom (Boost.Math), cached.
-class Chi2Table {
- public:
-  explicit Chi2Table(double percentile = 0.95) : percentile_(percentile) {}
-  double percentile() const { return percentile_; }
-  double quantile(int dof);
-
- private:
-  double percentile_;
-  std::vector<double> cache_;
-};
+/// The per-feature test uses the SDK's chi-square table, the kernel's (dvio/chi2.hpp).
+using dvio::Chi2Table;
 
 /// One observation of a feature for the update: the clone's slot in the column layout and the
 /// measured normalized undistorted coordinates.
@@ -100,8 +92,11 @@ class MsckfUpdateBuilder {
 
   /// Linearizes one feature at p_G, projects on the nullspace of H_f, runs the chi-square test and,
   /// when accepted, appends its rows.
+  /// `p_G_fej` (may be null: p_G) is the feature as seen from the first estimates of the clones
+  /// (its anchor-frame position placed with the anchor's first estimate, FEJ): the Jacobians are
+  /// evaluated there, the residuals at p_G and the current clones.
   FeatureVerdict addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
-                            FeatureStats* stats = nullptr);
+                            FeatureStats* stats = nullptr, const Vec3* p_G_fej = nullptr);
 
   /// The stacked (uncompressed) system (with Options::stack).
   Eigen::Ref<const Eigen::MatrixXd> stackedH() const { return H_.topRows(opt_.stack ? rows_ : 0); }
@@ -113,7 +108,7 @@ class MsckfUpdateBuilder {
   // ---- pieces exposed for tests
   /// Whitened Jacobians and residual of a feature before projection (2n rows).
   bool linearize(const Vec3& p_G, const std::vector<SlotObservation>& obs, Eigen::MatrixXd& Hx,
-                 Eigen::MatrixXd& Hf, Eigen::VectorXd& r);
+                 Eigen::MatrixXd& Hf, Eigen::VectorXd& r, const Vec3* p_G_fej = nullptr);
   /// In-place left-nullspace projection: on return the last rows-3 rows of Hx and r are Nᵀ Hx, Nᵀ r,
   /// and Hf is [R; 0].  Returns the number of projected rows (rows - 3).
   static int nullspaceProject(Eigen::Ref<Eigen::MatrixXd> Hf, Eigen::Ref<Eigen::MatrixXd> Hx,

@@ -14,7 +14,6 @@
 #include "visual_msckf/feature_database.hpp"
 #include "visual_msckf/klt_front_end.hpp"
 #include "visual_msckf/msckf_update.hpp"
-#include "visual_msckf/sliding_window_policy.hpp"
 #include "visual_msckf/triangulation.hpp"
 
 namespace dvio::visual {
@@ -72,11 +71,12 @@ class VisualMsckf final : public Plugin {
     const std::vector<double>* times;  ///< restrict to these clone times (nullptr: all)
   };
 
+  Linearization lin_;  ///< the compressed visual update, reused between frames
+
   void lockInput(Input which, Kernel& kernel);
   CameraExtrinsic extrinsic() const;
   void ensureVariables(Kernel& kernel);
   void updateFeatures(const std::vector<Candidate>& cands, Kernel& kernel);
-  void guard(const State& s) const;
   void saveTracks(const std::vector<FrameObservation>& obs, const cv::Mat* image, double t);
   std::string key(const std::string& k) const { return "plugins." + instanceName() + "." + k; }
 
@@ -86,7 +86,7 @@ class VisualMsckf final : public Plugin {
   int min_observations_ = 3;
   bool estimate_extrinsics_ = false;
   double ext_sigma_rot_ = 0.01, ext_sigma_pos_ = 0.01;
-  double max_speed_ = 10.0, max_position_std_ = 100.0;
+  std::string frame_ = "cam";
   std::string save_tracks_dir_;
   bool profile_stages_ = false;
   Compression compression_ = Compression::Information;
@@ -101,7 +101,7 @@ class VisualMsckf final : public Plugin {
   std::unique_ptr<KltFrontEnd> front_end_;
   std::unique_ptr<MsckfUpdateBuilder> builder_;
   Triangulator triangulator_;
-  SlidingWindowPolicy default_policy_;
+  int max_clones_ = 11;  ///< the kernel's sliding window when no clone-policy plugin is configured
   FeatureDatabase db_;
   std::vector<long> previous_ids_;
   std::shared_ptr<RotationVar> ext_q_;

@@ -88,6 +88,9 @@ struct FilterOptions {
   /// first estimates of the IMU pose, velocity and clones, so that the unobservable global yaw and
   /// position stay unobservable in the linearized filter.  false: at the current estimate.
   bool fej = true;
+  /// filter.fej: auto (the default): on when no plugin takes camera frames, off when one does — the
+  /// visual path's FEJ still makes the VIO overconfident (docs/results.md, "Consistency").
+  bool fej_auto = true;
 };
 
 /// The IMU's measuring range (docs/reliability.md): a sample beyond it is implausible and rejected.

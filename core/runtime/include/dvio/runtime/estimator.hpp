@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/gap_detector.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/plugin.hpp"
 #include "dvio/runtime/config.hpp"
@@ -104,8 +105,17 @@ class Estimator final : public Kernel {
   void subscribe(Plugin& who, const std::string& type) override;
   void registerReader(const MeasurementReader& reader) override;
   void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) override;
-  UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
-                      const Eigen::MatrixXd& R, const UpdateOptions& options) override;
+  void registerCalibration(const Plugin& who, const CalibrationKey& key, const VariablePtr& v,
+                           const Eigen::MatrixXd& P0) override;
+  VariablePtr calibration(const CalibrationKey& key) const override { return filter_->calibration(key); }
+  std::string calibrationOwner(const CalibrationKey& key) const override { return filter_->calibrationOwner(key); }
+  UpdateResult update(const Linearization& lin, const UpdateOptions& options) override;
+  PoseVarPtr offerFrame(const FrameSummary& frame, int max_clones) override {
+    return filter_->offerFrame(clone_policy_, frame, max_clones);
+  }
+  int shrinkWindow(const std::function<void(const MarginalizationPlan&, const PoseVar&)>& update) override {
+    return filter_->shrinkWindow(clone_policy_, update);
+  }
   PoseVarPtr cloneCurrent() override { return filter_->cloneCurrent(); }
   void marginalize(const VariablePtr& v) override { filter_->marginalize(v); }
   ClonePolicy* clonePolicy() override { return clone_policy_; }
@@ -147,8 +157,7 @@ class Estimator final : public Kernel {
       reader.reset();
       ended = true;
     }
-    double last_t = -1e300;
-    double gap_threshold = 1.0;
+    GapDetector gaps{1.0};  ///< the dropout watch (threshold: silenceThreshold of the stream's rate)
     bool warned_late = false;
     bool in_gap = false;
   };
@@ -160,8 +169,31 @@ class Estimator final : public Kernel {
   ImuNoise resolveImuNoise();
   bool caseUses(const std::string& type) const;
   std::string initializerStreams(const RunSummary& sum) const;
+  /// filter.fej (auto: on unless a plugin takes camera frames), once the subscriptions are known.
+  void resolveFirstEstimates();
   bool initialize(RunSummary& sum);
   void record(RunSummary& sum);
+
+  // ---- the event loop of run(), one job each
+  /// The pose clock of output.rate (runs without camera frames).
+  struct PoseClock {
+    double t0 = 0.0, dt = 0.1, next = 0.0;
+    long steps = 0;  ///< next = t0 + steps·dt: advances even where t0 + dt rounds to t0 (3e13 s)
+  };
+  /// Measurements stamped before the initial state are counted and dropped.
+  void dropBeforeStart(double t0, RunSummary& sum);
+  /// The stream whose head is next in processing time (nullptr: all ended); `t` its time.
+  Subscription* nextInTime(double& t);
+  /// Propagates to and records the clock's poses up to the next measurement.
+  void writeClockPosesUntil(PoseClock& clock, const Subscription* next, double next_t, RunSummary& sum);
+  /// One measurement to its plugin: dropout watch, late drop, propagation, update, health check.
+  /// False when it was dropped.
+  bool deliver(Subscription& sub, const MeasurementPtr& m, double t, RunSummary& sum);
+  /// The merge loop from the initial state to the end of the IMU.
+  void loop(RunSummary& sum, const std::function<void(double)>& progress, double t_begin, double t_end);
+  /// Plugin::finish of every plugin (after a failure, one that throws is skipped).
+  void finishPlugins(bool after_failure);
+  void fail(RunSummary& sum, double t, const std::string& reason);
 
   RunConfig cfg_;
   Logger& log_;

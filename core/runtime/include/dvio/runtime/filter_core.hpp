@@ -12,6 +12,7 @@
 #include "dvio/runtime/chi2.hpp"
 #include "dvio/runtime/config.hpp"
 #include "dvio/runtime/propagator.hpp"
+#include "dvio/runtime/sliding_window_policy.hpp"
 #include "dvio/runtime/source.hpp"
 
 namespace dvio {
@@ -73,6 +74,8 @@ class FilterCore {
   State& state() { return state_; }
   const State& state() const { return state_; }
   const ImuPropagator& propagator() const { return prop_; }
+  /// FEJ on or off (FilterOptions::fej), before the first clone.
+  void setFirstEstimateJacobians(bool on);
 
   /// Initial IMU state and covariance (15x15) at time t.
   void initialize(double t, const Quat& q, const Vec3& p, const Vec3& v, const Vec3& bg, const Vec3& ba,
@@ -100,11 +103,31 @@ class FilterCore {
   /// Time propagated across IMU gaps so far (s).
   double imuGapTime() const { return imu_gap_time_; }
 
-  UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::MatrixXd& H, const Eigen::VectorXd& r,
-                      const Eigen::MatrixXd& R, const UpdateOptions& options);
+  UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
+                      const Eigen::Ref<const Eigen::VectorXd>& r, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                      const UpdateOptions& options);
+  UpdateResult update(const Linearization& lin, const UpdateOptions& options) {
+    return update(lin.variables(), lin.H(), lin.r(), lin.R(), options);
+  }
   PoseVarPtr cloneCurrent();
+  /// The clone window (Kernel::offerFrame, Kernel::shrinkWindow): `policy` null takes the default
+  /// sliding window of `max_clones`.
+  PoseVarPtr offerFrame(ClonePolicy* policy, const FrameSummary& frame, int max_clones);
+  int shrinkWindow(ClonePolicy* policy,
+                   const std::function<void(const MarginalizationPlan& plan, const PoseVar& leaving)>& update);
   void marginalize(const VariablePtr& v);
   void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0);
+  /// Calibration by role (Kernel::registerCalibration): `owner` is the registering instance.
+  void registerCalibration(const std::string& owner, const CalibrationKey& key, const VariablePtr& v,
+                           const Eigen::MatrixXd& P0);
+  VariablePtr calibration(const CalibrationKey& key) const {
+    auto it = calib_roles_.find(key);
+    return it == calib_roles_.end() ? nullptr : it->second.var;
+  }
+  std::string calibrationOwner(const CalibrationKey& key) const {
+    auto it = calib_roles_.find(key);
+    return it == calib_roles_.end() ? std::string() : it->second.owner;
+  }
 
   /// Throws RunError when the state is non-finite, the covariance has a negative or non-finite
   /// diagonal, or the divergence guard's bounds are exceeded.  `context` names the last step.
@@ -125,6 +148,12 @@ class FilterCore {
   double imu_gap_time_ = 0.0;
   std::map<std::string, UpdateStats> stats_;
   long clone_counter_ = 0;
+  struct CalibrationRole {
+    VariablePtr var;
+    std::string owner;
+  };
+  std::map<CalibrationKey, CalibrationRole> calib_roles_;
+  SlidingWindowPolicy sliding_window_;
 };
 
 }  // namespace dvio

@@ -1,12 +1,13 @@
-// Default clone policy of the visual MSCKF when no clone-policy plugin is configured
+// The kernel's default clone policy when no clone-policy plugin is configured
 // (Kernel::clonePolicy() == nullptr): every frame becomes a clone, and once the window holds more
-// than `max_clones` the oldest clone leaves it, its features updated with all their measurements
-// (the standard MSCKF of Mourikis & Roumeliotis).  The keyframe plugin (paper §III.F) replaces it.
+// than `max_clones` (the frame's owner says how many: Kernel::offerFrame) the oldest clone leaves
+// it, its features updated with all their measurements (the standard MSCKF of Mourikis &
+// Roumeliotis).  The keyframe plugin (paper §III.F) replaces it.
 #pragma once
 
 #include "dvio/roles.hpp"
 
-namespace dvio::visual {
+namespace dvio {
 
 class SlidingWindowPolicy final : public ClonePolicy {
  public:
@@ -28,4 +29,4 @@ class SlidingWindowPolicy final : public ClonePolicy {
   int max_clones_;
 };
 
-}  // namespace dvio::visual
+}  // namespace dvio

@@ -1,0 +1,40 @@
+// Helpers of the plugin tests on top of the SDK's test tools (dvio/testing/): load a plugin from
+// the build tree by name, and the parameters of an instance.  The kernel a plugin test runs
+// against is dvio::testing::TestKernel, i.e. the production filter core.
+#pragma once
+
+#include <map>
+#include <string>
+
+#include "dvio/params.hpp"
+#include "dvio/plugin.hpp"
+#include "dvio/testing/numeric_jacobian.hpp"
+#include "dvio/testing/test_kernel.hpp"
+
+namespace dvio::test {
+
+using dvio::testing::CapturingLogger;
+using dvio::testing::LoadedPlugin;
+using dvio::testing::TestKernel;
+
+/// The plugin `name` of this build tree (DVIO_BUILD_PLUGIN_DIR/dvio_<name>.so).
+inline LoadedPlugin loadPlugin(const std::string& name) {
+  return dvio::testing::loadPlugin(std::string(DVIO_BUILD_PLUGIN_DIR) + "/dvio_" + name + ".so");
+}
+
+/// Declared defaults, then the overrides (marked as given by the user).  The key prefix is the
+/// estimator's: "plugins.<instance>", or "init" for the initializer's section.
+inline Params makeParams(const Plugin& p, const std::string& instance, const std::map<std::string, ParamValue>& over) {
+  ParamSchema schema;
+  p.declare(schema);
+  Params params(instance, instance == "init" ? std::string("init") : "plugins." + instance);
+  for (const auto& s : schema.specs())
+    if (s.default_value) params.set(s.name, *s.default_value, false);
+  for (const auto& [k, v] : over) {
+    if (!schema.find(k)) throw std::runtime_error("test sets undeclared parameter " + k);
+    params.set(k, v, true);
+  }
+  return params;
+}
+
+}  // namespace dvio::test
