@@ -112,7 +112,11 @@ TEST(SdkInstalledLayout, HoldsBinaryLibrarySdkHeadersPluginsConfigsAndPackage) {
   std::set<std::string> dirs;
   for (const auto& e : fs::directory_iterator(w.prefix / "include" / "dvio"))
     if (e.is_directory()) dirs.insert(e.path().filename().string());
-  EXPECT_EQ(dirs, std::set<std::string>{"runtime"});
+  EXPECT_EQ(dirs, (std::set<std::string>{"runtime", "testing"}));
+  // The SDK's test tools (dvio/testing/) are installed with it.
+  EXPECT_EQ(filesIn(w.prefix / "include" / "dvio" / "testing", ".hpp"),
+            filesIn(fs::path(DVIO_SOURCE_DIR) / "core/include/dvio/testing", ".hpp"));
+  EXPECT_TRUE(fs::is_regular_file(w.prefix / "include" / "dvio" / "testing" / "test_kernel.hpp"));
 
   // Every plugin the build made, and nothing else (the loader tests' plugins stay in the build tree).
   EXPECT_EQ(filesIn(w.pluginDir(), ".so"), filesIn(fs::path(DVIO_TEST_BUILD_DIR) / "plugins", ".so"));
