@@ -502,12 +502,10 @@ int main(int argc, char** argv) {
                                          "--child-features", std::to_string(n), "--set",
                                          "plugins.visual_msckf.max_clones=15", "--set",
                                          // Without DVL the position is unobservable: its standard
-                                         // deviation and speed pass the divergence guards'
-                                         // limits (kernel's and plugin's).  A timing run at a fixed load goes on
+                                         // deviation and speed pass the divergence guard's
+                                         // limits (the kernel's one).  A timing run at a fixed load goes on
                                          // (its accuracy is not the point).
-                                         "plugins.visual_msckf.max_position_std=1e6", "--set",
-                                         "filter.max_velocity=100", "--set", "filter.max_position_sigma=1e6",
-                                         "--set", "plugins.visual_msckf.max_speed=100"};
+                                         "filter.max_velocity=100", "--set", "filter.max_position_sigma=1e6"};
         args.insert(args.end(), common.begin(), common.end());
         const RunResult r = best(args, repeat);
         const double frames = r.get("visual_msckf.frames");

@@ -65,12 +65,14 @@ static void BM_DvlAidedAlignment20s(benchmark::State& st) {
 }
 BENCHMARK(BM_DvlAidedAlignment20s)->Unit(benchmark::kMillisecond);
 
-// The whole case-6 run on the 20-minute scenario (seed 1, no camera output needed by case 6).
+// The whole case-6 run on the 20-minute scenario (seed 1, no camera output needed by case 6), with
+// first-estimate Jacobians (argument 1, what case 6 runs with: filter.fej auto) and without (0).
 static void BM_Case06WholeRun20min(benchmark::State& st) {
   static const Dataset ds = sim::syntheticDataset("icewater", {{"seed", "1"}, {"camera", "none"}},
                                                   {std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"});
   const RunConfig cfg = loadRunConfig(std::string(DVIO_SOURCE_DIR) + "/configs/case06.yaml",
-                                      {"output.trajectory=~", "output.covariance=~"});
+                                      {"output.trajectory=~", "output.covariance=~",
+                                       st.range(0) ? "filter.fej=true" : "filter.fej=false"});
   const double data_seconds = ds.imu.back().t - ds.imu.front().t;
   double wall = 0.0;
   for (auto _ : st) {
@@ -88,5 +90,5 @@ static void BM_Case06WholeRun20min(benchmark::State& st) {
   st.counters["data_s"] = data_seconds;
   st.counters["realtime_factor"] = data_seconds * static_cast<double>(st.iterations()) / wall;
 }
-BENCHMARK(BM_Case06WholeRun20min)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_Case06WholeRun20min)->Arg(1)->Arg(0)->ArgName("fej")->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK_MAIN();

@@ -449,7 +449,9 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
     if (anchor_it != slot.end()) {
       const ClonePose& a = poses[static_cast<size_t>(anchor_it->second)];
       const ClonePose& af = poses_fej[static_cast<size_t>(anchor_it->second)];
-      p_G_fej = af.R_ItoG * (a.R_ItoG.transpose() * (fe.p_G - a.p_IinG)) + af.p_IinG;
+      // (Only when they differ: without FEJ the update is then bit for bit the one at the estimate.)
+      if (a.R_ItoG != af.R_ItoG || a.p_IinG != af.p_IinG)
+        p_G_fej = af.R_ItoG * (a.R_ItoG.transpose() * (fe.p_G - a.p_IinG)) + af.p_IinG;
     }
     const FeatureVerdict v = builder_->addFeature(fe.p_G, sobs, nullptr, &p_G_fej);
     switch (v) {
