@@ -10,9 +10,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
-# Anything timed is built with -O2 (docs/performance.md).
+# Anything timed is built with -O2 (docs/performance.md).  RelWithDebInfo keeps CMake's default
+# (-O2 -g -DNDEBUG) as a cache entry, so that -DCMAKE_CXX_FLAGS_RELWITHDEBINFO=... takes effect
+# (.ci/run's sanitizer tree: -O1 with line tables only; a normal variable here used to override it).
 set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
-set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g -DNDEBUG")
 
 option(DVIO_WERROR "Treat compiler warnings as errors (CI)" OFF)
 option(DVIO_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
@@ -45,17 +46,26 @@ target_compile_options(dvio_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-dep
 if(DVIO_WERROR)
   target_compile_options(dvio_warnings INTERFACE -Werror)
 endif()
-if(DVIO_SANITIZE)
-  # GCC 12's -Wmaybe-uninitialized gives false positives on std::variant under the sanitizers.
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
-                      -Wno-maybe-uninitialized)
+if(DVIO_SANITIZE AND NOT DVIO_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12's -Wmaybe-uninitialized gives false positives on std::variant under the sanitizers.
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 
 if(DVIO_FUZZ)
-  # Coverage instrumentation everywhere, the libFuzzer driver only in the fuzz programs.
-  add_compile_options(-fsanitize=address,undefined,fuzzer-no-link -fno-omit-frame-pointer
-                      -fno-sanitize-recover=undefined)
+  # One clang tree for CI's sanitizer tests and its fuzzing (.ci/run): everything is built with
+  # ASan + UBSan (DVIO_FUZZ implies DVIO_SANITIZE); the kernel, the recording sources and the fuzz
+  # targets also get libFuzzer's coverage instrumentation (fuzzer-no-link, below), and only the fuzz
+  # programs link the libFuzzer driver (fuzz/CMakeLists.txt).  The unit tests build and run here
+  # too (with DVIO_BUILD_TESTS): the ASan runtime has no-op coverage callbacks for programs without
+  # the driver.
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "DVIO_FUZZ=ON needs clang (CXX=clang++-14, libfuzzer-14-dev)")
+  endif()
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
@@ -88,6 +98,26 @@ if(DVIO_BUILD_TESTS)
 endif()
 if(DVIO_BUILD_TESTS OR DVIO_FUZZ)
   dvio_subdir(fuzz)
+endif()
+if((DVIO_SANITIZE OR DVIO_FUZZ) AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  # clang links its (static) ASan runtime into programs only, and a shared library's __asan_*
+  # references are resolved from the program when it is loaded: the plugins are linked without
+  # cmake/DvioPlugin.cmake's --no-undefined here (the ordinary build keeps that check).
+  get_property(_dvio_plugins GLOBAL PROPERTY DVIO_PLUGIN_TARGETS)
+  foreach(t IN LISTS _dvio_plugins)
+    get_target_property(_opts ${t} LINK_OPTIONS)
+    list(REMOVE_ITEM _opts "LINKER:--no-undefined")
+    set_target_properties(${t} PROPERTIES LINK_OPTIONS "${_opts}")
+  endforeach()
+endif()
+if(DVIO_FUZZ)
+  # Coverage instrumentation where the fuzz targets run: the kernel and the recording sources (and
+  # the targets, fuzz/CMakeLists.txt); the rest of the tree is ASan + UBSan only.
+  foreach(t dvio_core dvio_sources)
+    if(TARGET ${t})
+      target_compile_options(${t} PRIVATE -fsanitize=fuzzer-no-link)
+    endif()
+  endforeach()
 endif()
 if(DVIO_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

@@ -1,6 +1,7 @@
 # Fuzz targets (issue 17).  With -DDVIO_FUZZ=ON (clang, libfuzzer-14-dev) they are libFuzzer
 # programs that .ci/run runs for a bounded time from corpus/; in the ordinary build they replay
-# corpus/ and regressions/ (every input that ever crashed or hung) under ctest.
+# corpus/ and regressions/ (every input that ever crashed or hung) under ctest, and so does
+# libFuzzer in a DVIO_FUZZ tree with tests.
 # csv, meta, config: the kernel's readers; bag, json: the recording sources (sources/, dvio_sources).
 set(DVIO_FUZZ_TARGETS csv meta config)
 if(TARGET dvio_sources)
@@ -9,7 +10,16 @@ endif()
 foreach(t IN LISTS DVIO_FUZZ_TARGETS)
   if(DVIO_FUZZ)
     add_executable(fuzz_${t} fuzz_${t}.cpp)
+    target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer-no-link)
     target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+    if(DVIO_BUILD_TESTS)
+      # The same replay in the sanitizer tree (.ci/run: `ctest -L unit` there), by libFuzzer itself:
+      # -runs=0 runs every input of the folders once and does not fuzz.
+      add_test(NAME fuzz_regression_${t}
+               COMMAND fuzz_${t} -runs=0 -rss_limit_mb=2048
+                       ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})
+      set_tests_properties(fuzz_regression_${t} PROPERTIES LABELS unit TIMEOUT 120)
+    endif()
   else()
     add_executable(fuzz_${t} fuzz_${t}.cpp replay_main.cpp)
     file(MAKE_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})

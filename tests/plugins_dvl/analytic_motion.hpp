@@ -69,7 +69,12 @@ struct AnalyticMotion {
 /// White noise with the discrete sigma of a density sampled at `rate` (σ_d = density · √rate).
 struct NoiseGen {
   explicit NoiseGen(unsigned seed) : rng(seed) {}
-  Vec3 vec(double sigma) { return Vec3(sigma * n(rng), sigma * n(rng), sigma * n(rng)); }
+  // Drawn z, y, x: the order in which GCC evaluated the former Vec3(n(rng), n(rng), n(rng)) (unspecified
+  // in C++; clang goes left to right), so that every compiler draws the noise the tests were tuned on.
+  Vec3 vec(double sigma) {
+    const double z = n(rng), y = n(rng), x = n(rng);
+    return Vec3(sigma * x, sigma * y, sigma * z);
+  }
   double scalar(double sigma) { return sigma * n(rng); }
   std::mt19937 rng;
   std::normal_distribution<double> n{0.0, 1.0};

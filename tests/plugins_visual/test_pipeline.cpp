@@ -69,7 +69,9 @@ struct Scenario {
       if (!cam.inImage(px, 10.0)) continue;
       FrameObservation o;
       o.id = static_cast<long>(i);
-      o.uv = uv + Eigen::Vector2d(sigma_px * g(rng) / cam.fx, sigma_px * g(rng) / cam.fy);
+      // v before u: GCC's order for the former Vector2d(g(rng), g(rng)) (unspecified in C++), on every compiler.
+      const double nv = g(rng), nu = g(rng);
+      o.uv = uv + Eigen::Vector2d(sigma_px * nu / cam.fx, sigma_px * nv / cam.fy);
       obs.push_back(o);
     }
     return obs;
@@ -111,18 +113,23 @@ struct Runner {
   void step(int frame) {
     const double t = frame / rate;
     std::normal_distribution<double> g(0.0, 1.0);
-    auto gauss3 = [&](double s) { return Vec3(s * g(rng), s * g(rng), s * g(rng)); };
+    auto gauss3 = [&](double s) {  // z, y, x: GCC's order for the former Vec3(g(rng), g(rng), g(rng))
+      const double z = g(rng), y = g(rng), x = g(rng);
+      return Vec3(s * x, s * y, s * z);
+    };
     const StampedPose s = sc.truth(t);
     if (frame == 0) {
       Eigen::Matrix<double, 15, 15> P = Eigen::Matrix<double, 15, 15>::Identity() * 1e-4;
       P.topLeftCorner<3, 3>() = Mat3::Identity() * sigma_theta0 * sigma_theta0;
       P.block<3, 3>(3, 3) = Mat3::Identity() * sigma_p0 * sigma_p0;
-      k.setImu(t, Quat(s.q.toRotationMatrix() * expSO3(-gauss3(sigma_theta0))), s.p - gauss3(sigma_p0),
-               sc.velocity(t), P);
+      // Position error drawn first: GCC's (right-to-left) order for the former gauss3 arguments.
+      const Vec3 dp = gauss3(sigma_p0), dtheta = gauss3(sigma_theta0);
+      k.setImu(t, Quat(s.q.toRotationMatrix() * expSO3(-dtheta)), s.p - dp, sc.velocity(t), P);
     } else {
       const StampedPose s0 = sc.truth((frame - 1) / rate);
-      k.propagate(t, s0.q.toRotationMatrix().transpose() * s.q.toRotationMatrix(), s.p - s0.p, gauss3(step_theta),
-                  gauss3(step_p), step_theta * step_theta, step_p * step_p, sc.velocity(t));
+      const Vec3 wp = gauss3(step_p), wtheta = gauss3(step_theta);  // the same order
+      k.propagate(t, s0.q.toRotationMatrix().transpose() * s.q.toRotationMatrix(), s.p - s0.p, wtheta, wp,
+                  step_theta * step_theta, step_p * step_p, sc.velocity(t));
     }
     auto obs = blind ? std::vector<FrameObservation>{} : sc.observe(t, rng, 1.0);
     if (corrupt) corrupt(obs, frame);
