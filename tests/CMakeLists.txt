@@ -38,7 +38,8 @@ foreach(child ${children})
     add_subdirectory(${child})
   endif()
 endforeach()
-# tests/sdk's installed-SDK programs are e2e (label set there, not through dvio_add_test).
+# tests/sdk's installed-SDK programs are e2e (label set there, not through dvio_add_test); left out,
+# they show as test_sdk_*_NOT_BUILT without a label, which `ctest -L unit` does not select.
 if(DVIO_TEST_LABELS AND NOT "e2e" IN_LIST DVIO_TEST_LABELS)
   foreach(t test_sdk_setup test_sdk_install)
     if(TARGET ${t})

@@ -29,7 +29,8 @@ std::string writePath(const std::string& name, double duration, double roll, Z z
     p.q = Quat(rotationFromRpy(roll, 0.0, 0.0));
     poses.push_back(p);
   }
-  const std::string f = simtest::freshDir("trajectory_check") + "/" + name;
+  // A folder per file: ctest runs these tests in parallel, and freshDir empties the folder.
+  const std::string f = simtest::freshDir("trajectory_check_" + name) + "/" + name;
   writeTum(f, poses);
   return f;
 }
