@@ -443,7 +443,16 @@ BagSource::BagSource(const std::string& path, const SourceOptions& opt) : impl_(
     if (b.type != "std_msgs/String")
       throw InputError(fmt::format("{}: topic '{}' should be a std_msgs/String holding meta.yaml but is a {}.", path,
                                    kMetaTopic, b.type));
-    TopicReader r(path, b, std::make_shared<ros::Schema>(b.type, topicInfo(kMetaTopic)->definition), 0);
+    std::shared_ptr<ros::Schema> schema;
+    try {
+      schema = std::make_shared<ros::Schema>(b.type, topicInfo(kMetaTopic)->definition);
+    } catch (const std::exception& e) {
+      // fuzz_bag's finding (fuzz/regressions/bag/): a broken std_msgs/String definition escaped as
+      // a std::runtime_error.
+      throw InputError(fmt::format("{}: topic '{}' has a message definition that cannot be parsed: {}.", path,
+                                   kMetaTopic, describe(e)));
+    }
+    TopicReader r(path, b, schema, 0);
     ros::Message m;
     std::int64_t ns = 0;
     if (r.next(m, ns)) {
