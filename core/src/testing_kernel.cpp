@@ -121,15 +121,7 @@ void TestKernel::marginalize(const VariablePtr& v) {
 
 void TestKernel::configure(Plugin& plugin, const std::string& instance,
                            const std::map<std::string, ParamValue>& overrides) {
-  ParamSchema schema;
-  plugin.declare(schema);
-  Params params(instance, instance == "init" ? std::string("init") : "plugins." + instance);
-  for (const auto& s : schema.specs())
-    if (s.default_value) params.set(s.name, *s.default_value, false);
-  for (const auto& [k, v] : overrides) {
-    if (!schema.find(k)) throw Error("test sets the undeclared parameter '" + k + "' of " + instance);
-    params.set(k, v, true);
-  }
+  const Params params = makeParams(plugin, instance, overrides);
   plugin.setInstanceName(instance);
   plugin.configure(params, *this);
 }

@@ -22,19 +22,6 @@ inline LoadedPlugin loadPlugin(const std::string& name) {
   return dvio::testing::loadPlugin(std::string(DVIO_BUILD_PLUGIN_DIR) + "/dvio_" + name + ".so");
 }
 
-/// Declared defaults, then the overrides (marked as given by the user).  The key prefix is the
-/// estimator's: "plugins.<instance>", or "init" for the initializer's section.
-inline Params makeParams(const Plugin& p, const std::string& instance, const std::map<std::string, ParamValue>& over) {
-  ParamSchema schema;
-  p.declare(schema);
-  Params params(instance, instance == "init" ? std::string("init") : "plugins." + instance);
-  for (const auto& s : schema.specs())
-    if (s.default_value) params.set(s.name, *s.default_value, false);
-  for (const auto& [k, v] : over) {
-    if (!schema.find(k)) throw std::runtime_error("test sets undeclared parameter " + k);
-    params.set(k, v, true);
-  }
-  return params;
-}
+using dvio::testing::makeParams;
 
 }  // namespace dvio::test

@@ -39,6 +39,23 @@ struct LoadedPlugin {
 /// Loads a plugin library as the host does: the ABI stamp first (a mismatch throws), then the factory.
 DVIO_VISIBLE LoadedPlugin loadPlugin(const std::string& path);
 
+/// The parameters of `plugin` as instance `instance`: its declared defaults, then `overrides` as if
+/// given in the config (an undeclared key is an error).  The key prefix is the estimator's:
+/// "plugins.<instance>", or "init" for the initializer's section.
+inline Params makeParams(const Plugin& plugin, const std::string& instance,
+                         const std::map<std::string, ParamValue>& overrides = {}) {
+  ParamSchema schema;
+  plugin.declare(schema);
+  Params params(instance, instance == "init" ? std::string("init") : "plugins." + instance);
+  for (const auto& s : schema.specs())
+    if (s.default_value) params.set(s.name, *s.default_value, false);
+  for (const auto& [k, v] : overrides) {
+    if (!schema.find(k)) throw Error("test sets the undeclared parameter '" + k + "' of " + instance);
+    params.set(k, v, true);
+  }
+  return params;
+}
+
 /// A log that keeps every line (level Debug), for tests of a plugin's messages.
 class DVIO_VISIBLE CapturingLogger final : public Logger {
  public:
