@@ -532,15 +532,12 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
     checkKeys(*n, "filter.",
               {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity", "imu_gap", "fej"});
     if (const ConfigNode* c = n->find("fej")) {
-      rc.filter.fej_auto = c->kind == ConfigNode::Kind::Scalar && c->scalar == "auto";
-      if (!rc.filter.fej_auto) {
-        if (c->kind != ConfigNode::Kind::Scalar ||
-            !(c->scalar == "true" || c->scalar == "True" || c->scalar == "yes" || c->scalar == "on" ||
-              c->scalar == "false" || c->scalar == "False" || c->scalar == "no" || c->scalar == "off"))
-          throw InputError(fmt::format("{}: key 'filter.fej' is '{}' but must be one of: auto, true, false.", c->where(),
-                                       c->kind == ConfigNode::Kind::Scalar ? c->scalar : std::string("a list or map")));
-        rc.filter.fej = asBool(*c, "filter.fej");
-      }
+      if (c->kind != ConfigNode::Kind::Scalar ||
+          !(c->scalar == "true" || c->scalar == "True" || c->scalar == "yes" || c->scalar == "on" ||
+            c->scalar == "false" || c->scalar == "False" || c->scalar == "no" || c->scalar == "off"))
+        throw InputError(fmt::format("{}: key 'filter.fej' is '{}' but must be one of: true, false.", c->where(),
+                                     c->kind == ConfigNode::Kind::Scalar ? c->scalar : std::string("a list or map")));
+      rc.filter.fej = asBool(*c, "filter.fej");
     }
     if (const ConfigNode* c = n->find("imu_gap")) {
       const std::string v = asString(*c, "filter.imu_gap");

@@ -383,17 +383,9 @@ void Estimator::registerReader(const MeasurementReader& reader) {
 void Estimator::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) { filter_->registerVariable(v, P0); }
 
 void Estimator::resolveFirstEstimates() {
-  bool camera = false;
-  for (const auto& s : subs_)
-    if (s.type == mtype::kCamera || s.type == mtype::kFeatures) camera = true;
-  const bool on = cfg_.filter.fej_auto ? !camera : cfg_.filter.fej;
-  filter_->setFirstEstimateJacobians(on);
-  if (cfg_.filter.fej_auto)
-    setup_.push_back(on ? "filter.fej = auto: on (no camera; Jacobians at the first estimates)"
-                        : "filter.fej = auto: off (a plugin takes camera frames; Jacobians at the current estimate)");
-  else
-    setup_.push_back(on ? "filter.fej = true (Jacobians at the first estimates)"
-                        : "filter.fej = false (Jacobians at the current estimate)");
+  filter_->setFirstEstimateJacobians(cfg_.filter.fej);
+  setup_.push_back(cfg_.filter.fej ? "filter.fej = true (first-estimate Jacobians)"
+                                   : "filter.fej = false (Jacobians at the current estimate)");
 }
 
 void Estimator::registerCalibration(const Plugin& who, const CalibrationKey& key, const VariablePtr& v,

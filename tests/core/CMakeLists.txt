@@ -16,6 +16,8 @@ endforeach()
 
 dvio_add_test(test_core_propagation SOURCES test_propagation.cpp LIBRARIES dvio_core)
 dvio_add_test(test_core_filter SOURCES test_filter_core.cpp LIBRARIES dvio_core)
+# FEJ for Jacobians at the current estimate (issue 14): the observability constraint.
+dvio_add_test(test_core_observability SOURCES test_observability.cpp LIBRARIES dvio_core)
 dvio_add_test(test_core_config SOURCES test_config.cpp LIBRARIES dvio_core)
 dvio_add_test(test_core_loader SOURCES test_loader.cpp LIBRARIES dvio_core)
 add_dependencies(test_core_loader dvio_testplugin_sensor dvio_testplugin_badabi dvio_testplugin_nofactory

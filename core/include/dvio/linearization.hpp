@@ -75,6 +75,8 @@ class Linearization {
   }
   /// H: rows() x cols(), one block per variable of variables().
   Eigen::Block<const Eigen::MatrixXd> H() const { return H_.topLeftCorner(rows_, cols_); }
+  /// H to change in place (dvio/observability.hpp), rows() x cols().
+  Eigen::Block<Eigen::MatrixXd> mutableH() { return H_.topLeftCorner(rows_, cols_); }
   const Eigen::VectorXd& r() const { return r_; }
   const Eigen::MatrixXd& R() const { return R_; }
 

@@ -22,15 +22,9 @@ const char* toString(FeatureVerdict v) {
 MsckfUpdateBuilder::MsckfUpdateBuilder(Options o)
     : opt_(std::move(o)), r_fold_(opt_.camera ? opt_.camera->foldRadius() : 0.0), chi2_(opt_.chi2_percentile) {}
 
-void MsckfUpdateBuilder::reset(const std::vector<ClonePose>& clones, const std::vector<ClonePose>& clones_fej,
-                               const CameraExtrinsic& ext, bool with_extrinsic, const Eigen::MatrixXd& P) {
-  if (clones_fej.size() != clones.size())
-    throw std::invalid_argument("MsckfUpdateBuilder::reset: one first estimate per clone");
+void MsckfUpdateBuilder::reset(const std::vector<ClonePose>& clones, const CameraExtrinsic& ext, bool with_extrinsic,
+                               const Eigen::MatrixXd& P) {
   clones_ = clones;
-  clones_fej_ = clones_fej;
-  fej_differs_ = false;
-  for (size_t i = 0; i < clones.size(); ++i)
-    fej_differs_ = fej_differs_ || clones[i].R_ItoG != clones_fej[i].R_ItoG || clones[i].p_IinG != clones_fej[i].p_IinG;
   ext_ = ext;
   with_ext_ = with_extrinsic;
   cols_ = 6 * static_cast<int>(clones.size()) + (with_extrinsic ? 6 : 0);
@@ -51,9 +45,7 @@ void MsckfUpdateBuilder::ensureCapacity(int rows) {
 }
 
 bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObservation>& obs,
-                                   Eigen::MatrixXd& Hx, Eigen::MatrixXd& Hf, Eigen::VectorXd& r, const Vec3* p_G_fej) {
-  const Vec3& p_lin = p_G_fej ? *p_G_fej : p_G;
-  const bool differs = fej_differs_ || (p_G_fej && *p_G_fej != p_G);
+                                   Eigen::MatrixXd& Hx, Eigen::MatrixXd& Hf, Eigen::VectorXd& r) {
   const int m = 2 * static_cast<int>(obs.size());
   // The dense H_x is needed only for stacking (QR compression, inspection); the information form
   // works from the per-observation blocks in jac_.
@@ -72,19 +64,10 @@ bool MsckfUpdateBuilder::linearize(const Vec3& p_G, const std::vector<SlotObserv
   ProjectionJacobians pj;
   for (size_t j = 0; j < obs.size(); ++j) {
     const SlotObservation& o = obs[j];
-    // Jacobians at the clone's first estimate (FEJ), the prediction at its current pose.
     const ClonePose& clone = clones_[static_cast<size_t>(o.slot)];
-    const ClonePose& lin = clones_fej_[static_cast<size_t>(o.slot)];
-    if (cam ? !projectPixelWithJacobians(lin, ext_, *cam, p_lin, pj, r_fold_)
-            : !projectWithJacobians(lin, ext_, p_lin, pj))
+    if (cam ? !projectPixelWithJacobians(clone, ext_, *cam, p_G, pj, r_fold_)
+            : !projectWithJacobians(clone, ext_, p_G, pj))
       return false;
-    if (differs) {
-      const Vec3 p_C = pointInCamera(clone, ext_, p_G);
-      if (!(p_C.z() > 1e-6)) return false;
-      const Eigen::Vector2d n = p_C.head<2>() / p_C.z();
-      if (cam && !(n.norm() < r_fold_)) return false;
-      pj.z = cam ? cam->project(n) : n;
-    }
     ObsJacobian& J = jac_[j];
     J.slot = o.slot;
     J.J_clone = w.asDiagonal() * pj.H_clone;
@@ -144,9 +127,9 @@ int MsckfUpdateBuilder::nullspaceProject(Eigen::Ref<Eigen::MatrixXd> Hf, Eigen::
 }
 
 FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
-                                              FeatureStats* stats, const Vec3* p_G_fej) {
+                                              FeatureStats* stats) {
   if (obs.size() < 2) return FeatureVerdict::TooFewObservations;
-  if (!linearize(p_G, obs, Hx_, Hf_, rf_, p_G_fej)) return FeatureVerdict::RejectedProjection;
+  if (!linearize(p_G, obs, Hx_, Hf_, rf_)) return FeatureVerdict::RejectedProjection;
   const int m = static_cast<int>(rf_.size());
   const int nobs = static_cast<int>(obs.size());
   const int mo = m - 3;

@@ -11,6 +11,7 @@
 
 #include "dvio/camera_frame.hpp"
 #include "dvio/error.hpp"
+#include "dvio/observability.hpp"
 #include "visual_msckf/track_drawing.hpp"
 
 namespace dvio::visual {
@@ -378,12 +379,15 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
 
   // Column layout: every clone of the window (time order), then the extrinsic when estimated.
   std::vector<VariablePtr> vars;
-  std::vector<ClonePose> poses, poses_fej;
+  std::vector<ClonePose> poses;
   std::map<double, int> slot;
+  // With filter.fej the clones keep their first estimates; the Jacobians are then constrained to
+  // the unobservable directions there (below).
+  bool fej_differs = false;
   for (const auto& [time, c] : s.clones()) {
     slot[time] = static_cast<int>(poses.size());
     poses.push_back({c->R_ItoG(), c->p()});
-    poses_fej.push_back({c->fejR_ItoG(), c->fejP()});
+    fej_differs = fej_differs || c->fejQuat().coeffs() != c->quat().coeffs() || c->fejP() != c->p();
     vars.push_back(c);
   }
   if (poses.size() < 2) return;
@@ -392,7 +396,7 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
     vars.push_back(ext_q_);
     vars.push_back(ext_p_);
   }
-  builder_->reset(poses, poses_fej, ext, with_ext, s.marginalCovariance(vars));
+  builder_->reset(poses, ext, with_ext, s.marginalCovariance(vars));
 
   std::vector<RayObservation> rays;
   std::vector<SlotObservation> sobs;
@@ -442,18 +446,7 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
       ++stats_.triangulation_failed;
       continue;
     }
-    // FEJ: the feature in its anchor clone's frame, placed with the anchor's first estimate, so
-    // that the Jacobians see clones and feature at one consistent linearization point (OpenVINS).
-    const auto anchor_it = slot.find(fe.anchor_time);
-    Vec3 p_G_fej = fe.p_G;
-    if (anchor_it != slot.end()) {
-      const ClonePose& a = poses[static_cast<size_t>(anchor_it->second)];
-      const ClonePose& af = poses_fej[static_cast<size_t>(anchor_it->second)];
-      // (Only when they differ: without FEJ the update is then bit for bit the one at the estimate.)
-      if (a.R_ItoG != af.R_ItoG || a.p_IinG != af.p_IinG)
-        p_G_fej = af.R_ItoG * (a.R_ItoG.transpose() * (fe.p_G - a.p_IinG)) + af.p_IinG;
-    }
-    const FeatureVerdict v = builder_->addFeature(fe.p_G, sobs, nullptr, &p_G_fej);
+    const FeatureVerdict v = builder_->addFeature(fe.p_G, sobs);
     switch (v) {
       case FeatureVerdict::Accepted: ++stats_.accepted; break;
       case FeatureVerdict::RejectedChi2: ++stats_.chi2_rejected; break;
@@ -482,6 +475,14 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
   }
   lin_.residual() = r;
   lin_.noise().setIdentity();  // whitened rows (msckf_update.cpp)
+  // FEJ for the camera is the observability constraint, not Jacobians at the first estimates: the
+  // first estimates of two clones a frame apart can differ from their current relative pose by
+  // half the baseline (slow VIO: 1-2 cm of a 3 cm baseline), and Jacobians there lose the parallax
+  // the update is made of (case 8 on the transect: RMSE 0.73 -> 1.55 m, NEES 7.7 -> 302).  The
+  // Jacobian at the current estimate, projected to annihilate global yaw and translation at the
+  // first estimates (OC-EKF, Hesch et al. 2014), gains no information the kernel's FEJ transition
+  // keeps unobservable, at the current estimate's accuracy (dvio/observability.hpp).
+  if (fej_differs) constrainToUnobservable(lin_, s);
   kernel.update(lin_, uo);
   ++stats_.updates;
   stats_.update_rows += builder_->rows();

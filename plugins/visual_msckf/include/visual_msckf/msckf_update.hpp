@@ -77,14 +77,11 @@ class MsckfUpdateBuilder {
   const Options& options() const { return opt_; }
 
   /// Starts a new update.  `P` is the prior covariance of the layout's variables (cols x cols).
+  /// Jacobians and residuals are at these (current) poses; with filter.fej the plugin constrains
+  /// the compressed Jacobian to the unobservable directions at the first estimates afterwards
+  /// (dvio/observability.hpp).
   void reset(const std::vector<ClonePose>& clones, const CameraExtrinsic& ext, bool with_extrinsic,
-             const Eigen::MatrixXd& P) {
-    reset(clones, clones, ext, with_extrinsic, P);
-  }
-  /// The same with the clones' first estimates (FEJ, dvio/variable.hpp), one per clone: the
-  /// Jacobians are evaluated there, the residuals at `clones`.
-  void reset(const std::vector<ClonePose>& clones, const std::vector<ClonePose>& clones_fej,
-             const CameraExtrinsic& ext, bool with_extrinsic, const Eigen::MatrixXd& P);
+             const Eigen::MatrixXd& P);
 
   int cols() const { return cols_; }
   int rows() const { return rows_; }
@@ -92,11 +89,8 @@ class MsckfUpdateBuilder {
 
   /// Linearizes one feature at p_G, projects on the nullspace of H_f, runs the chi-square test and,
   /// when accepted, appends its rows.
-  /// `p_G_fej` (may be null: p_G) is the feature as seen from the first estimates of the clones
-  /// (its anchor-frame position placed with the anchor's first estimate, FEJ): the Jacobians are
-  /// evaluated there, the residuals at p_G and the current clones.
   FeatureVerdict addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
-                            FeatureStats* stats = nullptr, const Vec3* p_G_fej = nullptr);
+                            FeatureStats* stats = nullptr);
 
   /// The stacked (uncompressed) system (with Options::stack).
   Eigen::Ref<const Eigen::MatrixXd> stackedH() const { return H_.topRows(opt_.stack ? rows_ : 0); }
@@ -108,7 +102,7 @@ class MsckfUpdateBuilder {
   // ---- pieces exposed for tests
   /// Whitened Jacobians and residual of a feature before projection (2n rows).
   bool linearize(const Vec3& p_G, const std::vector<SlotObservation>& obs, Eigen::MatrixXd& Hx,
-                 Eigen::MatrixXd& Hf, Eigen::VectorXd& r, const Vec3* p_G_fej = nullptr);
+                 Eigen::MatrixXd& Hf, Eigen::VectorXd& r);
   /// In-place left-nullspace projection: on return the last rows-3 rows of Hx and r are Nᵀ Hx, Nᵀ r,
   /// and Hf is [R; 0].  Returns the number of projected rows (rows - 3).
   static int nullspaceProject(Eigen::Ref<Eigen::MatrixXd> Hf, Eigen::Ref<Eigen::MatrixXd> Hx,
@@ -127,8 +121,6 @@ class MsckfUpdateBuilder {
   double r_fold_ = 0.0;  ///< opt_.camera's fold radius
   Chi2Table chi2_;
   std::vector<ClonePose> clones_;
-  std::vector<ClonePose> clones_fej_;
-  bool fej_differs_ = false;  ///< some first estimate differs from the current pose
   CameraExtrinsic ext_;
   bool with_ext_ = false;
   int cols_ = 0, ext_col_ = -1;

@@ -84,13 +84,12 @@ struct FilterOptions {
   double max_position_sigma = 500.0;  ///< m
   double gravity = -1.0;              ///< m/s^2; negative: from the dataset's meta.yaml
   bool stop_on_imu_gap = false;       ///< filter.imu_gap: stop (default: report and propagate across)
-  /// filter.fej: first-estimate Jacobians (variable.hpp): Φ and every update's Jacobians at the
-  /// first estimates of the IMU pose, velocity and clones, so that the unobservable global yaw and
-  /// position stay unobservable in the linearized filter.  false: at the current estimate.
+  /// filter.fej (default true): first-estimate Jacobians (variable.hpp, observability.hpp): Φ at
+  /// the first estimates of the IMU pose and velocity, every update's Jacobians at the first
+  /// estimates or constrained to the unobservable directions there, so that the unobservable
+  /// global yaw and position stay unobservable in the linearized filter.  false: every Jacobian at
+  /// the current estimate.
   bool fej = true;
-  /// filter.fej: auto (the default): on when no plugin takes camera frames, off when one does — the
-  /// visual path's FEJ still makes the VIO overconfident (docs/results.md, "Consistency").
-  bool fej_auto = true;
 };
 
 /// The IMU's measuring range (docs/reliability.md): a sample beyond it is implausible and rejected.

@@ -169,7 +169,7 @@ class Estimator final : public Kernel {
   ImuNoise resolveImuNoise();
   bool caseUses(const std::string& type) const;
   std::string initializerStreams(const RunSummary& sum) const;
-  /// filter.fej (auto: on unless a plugin takes camera frames), once the subscriptions are known.
+  /// filter.fej, on the filter core and in the setup report.
   void resolveFirstEstimates();
   bool initialize(RunSummary& sum);
   void record(RunSummary& sum);
