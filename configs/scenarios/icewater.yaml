@@ -41,6 +41,7 @@ trajectory:
   vertical_speed: 0.1   # m/s, peak rate of a rise
   turn_rate_deg: 8.0    # deg/s, peak yaw rate of a turn (turns are made on the spot)
   motion_fade_in: 10.0  # s, the small motions below grow from zero so the start is at rest
+  rest_at_start: 5.0    # s of exact rest before they start: the static initialization's window
   roll:  { amplitude_deg: 2.0, period: 7.3, phase_deg: 0.0 }
   pitch: { amplitude_deg: 1.5, period: 9.7, phase_deg: 40.0 }
   yaw:   { amplitude_deg: 1.0, period: 23.0, phase_deg: 0.0 }   # heading wobble

@@ -414,6 +414,7 @@ ScenarioParams loadScenario(const std::string& path, const std::vector<std::stri
     t.vertical_speed = s.positive("vertical_speed", t.vertical_speed);
     t.turn_rate_deg = s.positive("turn_rate_deg", t.turn_rate_deg);
     t.motion_fade_in = s.nonNegative("motion_fade_in", t.motion_fade_in);
+    t.rest_at_start = s.nonNegative("rest_at_start", t.rest_at_start);
     t.roll = readSinusoid(s.sub("roll"), t.roll, true);
     t.pitch = readSinusoid(s.sub("pitch"), t.pitch, true);
     t.yaw = readSinusoid(s.sub("yaw"), t.yaw, true);

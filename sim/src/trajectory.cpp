@@ -109,12 +109,16 @@ PlannedTrajectory::PlannedTrajectory(const PlanParams& p) : p_(p) {
 }
 
 KinematicState PlannedTrajectory::state(double t) const {
-  // Fade-in envelope e(t): 0 -> 1 min-jerk over motion_fade_in, so the start is exactly at rest.
+  // Fade-in envelope e(t): 0 until rest_at_start, then 0 -> 1 min-jerk over motion_fade_in, so
+  // the start is exactly at rest (a static initialization's window sees the gyro bias alone).
   Scalar3 e;
-  if (p_.motion_fade_in <= 0.0 || t >= p_.motion_fade_in) {
+  const double tf = t - p_.rest_at_start;
+  if (tf <= 0.0) {
+    // at rest: e = 0
+  } else if (p_.motion_fade_in <= 0.0 || tf >= p_.motion_fade_in) {
     e.f = 1.0;
-  } else if (t > 0.0) {
-    const double T = p_.motion_fade_in, u = t / T;
+  } else {
+    const double T = p_.motion_fade_in, u = tf / T;
     e.f = u * u * u * (10.0 - 15.0 * u + 6.0 * u * u);
     e.d1 = 30.0 * u * u * (1.0 - u) * (1.0 - u) / T;
     e.d2 = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u) / (T * T);

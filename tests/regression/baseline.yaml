@@ -12,16 +12,17 @@ scenarios:
     cases: all
     timeout: 150
     expect:
-      case01: { status: ok, xy_rmse: 0.069722, planar_rmse: 0.099060 }
-      case02: { status: ok, xy_rmse: 0.069956, planar_rmse: 0.099421 }
-      case03: { status: ok, xy_rmse: 0.247144, planar_rmse: 0.359760 }
-      case04: { status: ok, xy_rmse: 0.247827, planar_rmse: 0.360531 }
-      case05: { status: ok, xy_rmse: 0.108319, planar_rmse: 0.167190 }
-      case06: { status: ok, xy_rmse: 0.223266, planar_rmse: 0.316626 }
+      case01: { status: ok, xy_rmse: 0.056672, planar_rmse: 0.084502 }
+      case02: { status: ok, xy_rmse: 0.056880, planar_rmse: 0.084832 }
+      case03: { status: ok, xy_rmse: 0.247714, planar_rmse: 0.350600 }
+      case04: { status: ok, xy_rmse: 0.251396, planar_rmse: 0.356064 }
+      case05: { status: ok, xy_rmse: 0.112499, planar_rmse: 0.184592 }
+      case06: { status: ok, xy_rmse: 0.203639, planar_rmse: 0.292384 }
       case07: { status: failed }
       case08: { status: failed }
       case09: { status: failed }
       case10: { status: failed }
+      case11: { status: ok, xy_rmse: 0.813455, planar_rmse: 1.222633 }
   render:
     seeds: "1"
     duration: 40
@@ -29,4 +30,4 @@ scenarios:
     cases: [case01]
     timeout: 170
     expect:
-      case01: { status: ok, xy_rmse: 0.039866, planar_rmse: 0.057302 }
+      case01: { status: ok, xy_rmse: 0.040095, planar_rmse: 0.058272 }

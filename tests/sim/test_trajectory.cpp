@@ -87,6 +87,28 @@ TEST(PlannedTrajectory, StartsAtRestAtTheOriginWithZeroYaw) {
   EXPECT_LT(s.q.angularDistance(Quat::Identity()), 1e-12);
 }
 
+// The scenario's rest_at_start: exactly at rest for the static initialization's window (the IMU
+// reads the bias alone), then the small motions fade in (C2 at the start of the fade-in).
+TEST(PlannedTrajectory, HoldsExactlyStillForRestAtStartThenFadesTheMotionsIn) {
+  PlanParams p = loadScenario(simtest::scenarioFile()).trajectory;
+  ASSERT_EQ(p.rest_at_start, 5.0) << "configs/scenarios/icewater.yaml";
+  const PlannedTrajectory tr(p);
+  for (double t = 0.0; t < p.rest_at_start; t += 0.01) {
+    const KinematicState s = tr.state(t);
+    ASSERT_EQ(s.w.norm(), 0.0) << "t = " << t;
+    ASSERT_EQ(s.a.norm(), 0.0) << "t = " << t;
+    ASSERT_EQ(s.p.norm(), 0.0) << "t = " << t;
+  }
+  const KinematicState a = tr.state(p.rest_at_start - 1e-9), b = tr.state(p.rest_at_start + 1e-9);
+  EXPECT_LT((a.w - b.w).norm(), 1e-9);
+  EXPECT_LT((a.a - b.a).norm(), 1e-9);
+  EXPECT_GT(tr.state(p.rest_at_start + 3.0).w.norm(), 1e-4) << "the motions have started";
+  expectDerivativesMatch(tr, p.rest_at_start + 0.5, 1e-7, 1e-5, 1e-7);
+  // Without the rest the fade-in starts at 0: at 2 s the vehicle already turns at ~1e-3 rad/s.
+  p.rest_at_start = 0.0;
+  EXPECT_GT(PlannedTrajectory(p).state(2.0).w.norm(), 5e-4);
+}
+
 TEST(PlannedTrajectory, IcewaterHitsThePapersFigures) {
   const ScenarioParams sc = loadScenario(simtest::scenarioFile());
   const PlannedTrajectory tr(sc.trajectory);

@@ -64,6 +64,9 @@ struct PlanParams {
   // Small motion on top of the plan (PRODUCT.md §6: roll/pitch of a few degrees, slight sway).
   Sinusoid roll, pitch, yaw, sway, heave;
   double motion_fade_in = 10.0;  ///< s: the sinusoids grow from 0 (min-jerk envelope) so t = 0 is at rest
+  /// s of exact rest before the fade-in starts: the window of a static initialization (gyro mean =
+  /// bias).  0: the fade-in starts at t = 0, when the vehicle already turns at ~1e-3 rad/s by t = 2 s.
+  double rest_at_start = 0.0;
 };
 
 class PlannedTrajectory final : public Trajectory {
