@@ -62,7 +62,9 @@ double report(const RunSummary& s, const std::string& key) {
 
 TEST(DvlE2E, TimeOffsetOfHalfASecondIsEstimatedWithin20msAfter120s) {
   // dvl_delay = 0.5: stamps lag the time of validity by 0.5 s, i.e. t_d = -0.5 (t_IMU = t_DVL + t_d).
-  const CaseRun r = runCase06("synthetic:icewater?seed=3&duration=142&camera=none&dvl_delay=0.5" + kExcitation,
+  // rest_at_start=0: the excitation starts at t = 0, so the start is a moving one.
+  const CaseRun r = runCase06("synthetic:icewater?seed=3&duration=142&camera=none&dvl_delay=0.5&trajectory.rest_at_start=0" +
+                                  kExcitation,
                           {"plugins.dvl_velocity.estimate_time_offset=true", "plugins.dvl_velocity.time_offset=0",
                            "plugins.dvl_velocity.sigma_time_offset=1.0"});
   ASSERT_TRUE(r.summary.ok) << r.summary.failure;
