@@ -27,6 +27,7 @@ struct Scenario {
   Extrinsic imu_T_cam;
   std::vector<Vec3> points;
   Vec3 rot_amp{0.03, 0.02, 0.1}, rot_freq{0.7, 0.4, 0.2};  // roll, pitch, yaw oscillations (rad, rad/s)
+  double speed = 0.4;                                        // along x (m/s); the sway scales with it
 
   explicit Scenario(unsigned seed = 1) {
     cam.width = 808;
@@ -47,12 +48,14 @@ struct Scenario {
   StampedPose truth(double t) const {
     StampedPose s;
     s.t = t;
-    s.p = Vec3(0.4 * t, 0.2 * std::sin(0.3 * t), 0.05 * std::sin(0.5 * t));
+    s.p = Vec3(speed * t, 0.5 * speed * std::sin(0.3 * t), 0.125 * speed * std::sin(0.5 * t));
     s.q = Quat(rotationFromRpy(rot_amp.x() * std::sin(rot_freq.x() * t), rot_amp.y() * std::cos(rot_freq.y() * t),
                                rot_amp.z() * std::sin(rot_freq.z() * t)));
     return s;
   }
-  Vec3 velocity(double t) const { return Vec3(0.4, 0.06 * std::cos(0.3 * t), 0.025 * std::cos(0.5 * t)); }
+  Vec3 velocity(double t) const {
+    return Vec3(speed, 0.15 * speed * std::cos(0.3 * t), 0.0625 * speed * std::cos(0.5 * t));
+  }
   CameraPose cameraAt(double t) const {
     const StampedPose s = truth(t);
     return cameraPose(ClonePose{s.q.toRotationMatrix(), s.p}, CameraExtrinsic{imu_T_cam.R(), imu_T_cam.p});
@@ -408,6 +411,8 @@ TEST(VisualPipeline, BadParametersNameTheKey) {
   EXPECT_THROW(plugin.configure(defaultParams(plugin, "cam_front", {{"max_depth", 0.1}}), k), InputError);
   EXPECT_THROW(plugin.configure(defaultParams(plugin, "cam_front", {{"downsample", 2.0}}), k), InputError);
   EXPECT_THROW(plugin.configure(defaultParams(plugin, "cam_front", {{"chi2_percentile", 1.5}}), k), InputError);
+  EXPECT_THROW(plugin.configure(defaultParams(plugin, "cam_front", {{"max_iterations", std::int64_t{0}}}), k), InputError);
+  EXPECT_THROW(plugin.configure(defaultParams(plugin, "cam_front", {{"iteration_tolerance", 0.0}}), k), InputError);
 }
 
 TEST(VisualPipeline, InputSelectsTheSubscriptions) {
@@ -452,4 +457,133 @@ TEST(VisualPipeline, SaveTracksWritesOneImagePerFrame) {
   for (const auto& e : std::filesystem::directory_iterator(dir)) n += e.path().extension() == ".png";
   EXPECT_EQ(n, 4);
   std::filesystem::remove_all(dir);
+}
+
+
+namespace {
+
+/// The window's maximum a posteriori, solved by the test on its own: Gauss-Newton over the clone
+/// errors δ (R = R̂ Exp(δθ), p = p̂ + δp) and the feature positions, with central-difference
+/// Jacobians, minimizing ‖δ‖²_P⁻¹ + Σ ‖(h_px(x ⊞ δ, f) − z_px) / σ_px‖².
+std::vector<Vec3> windowMap(const std::vector<ClonePose>& prior, const Eigen::MatrixXd& P,
+                            const std::map<long, std::map<int, Eigen::Vector2d>>& tracks, const Vec3* points,
+                            const CameraModel& cam, const CameraExtrinsic& ext) {
+  const int nc = static_cast<int>(prior.size());
+  const int nf = static_cast<int>(tracks.size());
+  const int n = 6 * nc + 3 * nf;
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n);
+  {
+    int i = 0;
+    for (const auto& [id, obs] : tracks) x.segment<3>(6 * nc + 3 * i++) = points[id];  // a starting guess
+  }
+  const Eigen::MatrixXd Linv = P.llt().matrixL().solve(Eigen::MatrixXd::Identity(6 * nc, 6 * nc));
+  int m = 6 * nc;
+  for (const auto& [id, obs] : tracks) m += 2 * static_cast<int>(obs.size());
+  auto residual = [&](const Eigen::VectorXd& v) {
+    Eigen::VectorXd r(m);
+    r.head(6 * nc) = Linv * v.head(6 * nc);
+    int row = 6 * nc, i = 0;
+    for (const auto& [id, obs] : tracks) {
+      const Vec3 f = v.segment<3>(6 * nc + 3 * i++);
+      for (const auto& [k, uv] : obs) {
+        const ClonePose& c0 = prior[static_cast<size_t>(k)];
+        const ClonePose c{c0.R_ItoG * expSO3(v.segment<3>(6 * k)), c0.p_IinG + v.segment<3>(6 * k + 3)};
+        const Vec3 pc = pointInCamera(c, ext, f);
+        r.segment<2>(row) = cam.project(pc.head<2>() / pc.z()) - cam.project(uv);
+        row += 2;
+      }
+    }
+    return r;
+  };
+  for (int it = 0; it < 20; ++it) {
+    const Eigen::VectorXd r0 = residual(x);
+    Eigen::MatrixXd J(m, n);
+    for (int j = 0; j < n; ++j) {
+      const double h = 1e-6;
+      Eigen::VectorXd xp = x, xm = x;
+      xp(j) += h;
+      xm(j) -= h;
+      J.col(j) = (residual(xp) - residual(xm)) / (2 * h);
+    }
+    const Eigen::VectorXd dx = -(J.transpose() * J).ldlt().solve(J.transpose() * r0);
+    x += dx;
+    if (dx.norm() < 1e-9) break;
+  }
+  std::vector<Vec3> p(static_cast<size_t>(nc));
+  for (int k = 0; k < nc; ++k) p[static_cast<size_t>(k)] = prior[static_cast<size_t>(k)].p_IinG + x.segment<3>(6 * k + 3);
+  return p;
+}
+
+/// Ten frames of a slow start (0.1 m/s: a 6 cm window whose relative poses the prior knows to about
+/// a quarter of the baseline), then a frame without features: every track ends and the window makes
+/// one update.  Returns the largest distance between the plugin's posterior clone positions and the
+/// window's MAP, as a fraction of the window's extent.
+double distanceFromTheMap(int max_iterations, unsigned seed, double tolerance = 0.05) {
+  Runner r({{"input", std::string("features")}, {"max_clones", std::int64_t{12}},
+            {"max_iterations", std::int64_t{max_iterations}}, {"chi2_multiplier", 1e6},
+            {"max_condition", 1e9}, {"iteration_tolerance", tolerance}});
+  r.rng.seed(seed);
+  r.sc.speed = 0.1;
+  r.step_p = 0.004;
+  const int frames = 10;
+  // Only points seen in every frame, so that no track ends (and updates) before the last frame.
+  std::set<long> always;
+  for (size_t i = 0; i < r.sc.points.size(); ++i) always.insert(static_cast<long>(i));
+  for (int f = 0; f < frames; ++f) {
+    std::mt19937 quiet(0);
+    std::set<long> seen;
+    for (const auto& o : r.sc.observe(f / r.rate, quiet, 0.0)) seen.insert(o.id);
+    for (auto it = always.begin(); it != always.end();) it = seen.count(*it) ? std::next(it) : always.erase(it);
+  }
+  while (always.size() > 40) always.erase(std::prev(always.end()));  // the test's own solver stays small
+  std::map<long, std::map<int, Eigen::Vector2d>> tracks;
+  std::vector<ClonePose> prior;
+  std::vector<VariablePtr> clones;
+  Eigen::MatrixXd P;
+  r.corrupt = [&](std::vector<FrameObservation>& obs, int frame) {
+    if (frame < frames) {
+      std::vector<FrameObservation> kept;
+      for (const auto& o : obs)
+        if (always.count(o.id)) kept.push_back(o);
+      for (const auto& o : kept) tracks[o.id][frame] = o.uv;
+      obs = kept;
+      return;
+    }
+    obs.clear();  // the last frame: every track ends
+    for (const auto& [t, c] : r.k.state().clones()) {
+      prior.push_back({c->R_ItoG(), c->p()});
+      clones.push_back(c);
+    }
+    P = r.k.state().marginalCovariance(clones);
+  };
+  r.run(frames + 1);
+  EXPECT_EQ(r.plugin.statistics().updates, 1);
+  EXPECT_EQ(r.plugin.statistics().accepted, 40);
+  if (max_iterations == 1) EXPECT_EQ(r.plugin.statistics().relinearizations, 0);
+  EXPECT_EQ(prior.size(), static_cast<size_t>(frames));
+  const CameraExtrinsic ext{r.sc.imu_T_cam.R(), r.sc.imu_T_cam.p};
+  const std::vector<Vec3> map = windowMap(prior, P, tracks, r.sc.points.data(), r.sc.cam, ext);
+  Vec3 mean = Vec3::Zero();
+  for (const auto& q : map) mean += q;
+  mean /= static_cast<double>(map.size());
+  double extent = 0.0, worst = 0.0;
+  for (size_t k = 0; k < map.size(); ++k) {
+    extent = std::max(extent, (map[k] - mean).norm());
+    worst = std::max(worst, (std::static_pointer_cast<PoseVar>(clones[k])->p() - map[k]).norm());
+  }
+  return worst / extent;
+}
+
+}  // namespace
+
+// The iterated update's fixed point is the window's MAP (Gauss-Newton on the prior and the
+// reprojection errors); the plain EKF update, linearized at a prior that gets the small baseline
+// wrong by a quarter, lands most of the window's extent away from it.
+TEST(VisualPipeline, TheIteratedUpdateConvergesToTheWindowsMaximumAPosteriori) {
+  for (unsigned seed : {1u, 3u}) {
+    SCOPED_TRACE(seed);
+    EXPECT_GT(distanceFromTheMap(1, seed), 0.5);          // max_iterations 1: the plain EKF update
+    EXPECT_LT(distanceFromTheMap(3, seed), 0.05);         // the defaults: 3 linearizations, 5 %
+    EXPECT_LT(distanceFromTheMap(10, seed, 1e-4), 3e-3);  // converged
+  }
 }

@@ -32,6 +32,7 @@ void MsckfUpdateBuilder::reset(const std::vector<ClonePose>& clones, const Camer
   P_ = P;
   rows_ = 0;
   features_ = 0;
+  residual_sq_ = 0.0;
   if (H_.cols() != cols_) H_.resize(H_.rows(), cols_);
   Lambda_.setZero(cols_, cols_);
   eta_.setZero(cols_);
@@ -126,18 +127,12 @@ int MsckfUpdateBuilder::nullspaceProject(Eigen::Ref<Eigen::MatrixXd> Hf, Eigen::
   return m - k_max;
 }
 
-FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
-                                              FeatureStats* stats) {
-  if (obs.size() < 2) return FeatureVerdict::TooFewObservations;
-  if (!linearize(p_G, obs, Hx_, Hf_, rf_)) return FeatureVerdict::RejectedProjection;
-  const int m = static_cast<int>(rf_.size());
-  const int nobs = static_cast<int>(obs.size());
-  const int mo = m - 3;
-  if (mo < 1) return FeatureVerdict::TooFewObservations;
-
+bool MsckfUpdateBuilder::chiSquare(double& chi2) {
   // Innovation covariance before projection, A = H_x P H_xᵀ + I, block by block: each observation
   // touches only its clone's 6 columns (and the extrinsic's 6), so A_jl = J_j P_{s_j s_l} J_lᵀ
   // with fixed-size 6x6 blocks of P.
+  const int m = static_cast<int>(rf_.size());
+  const int nobs = static_cast<int>(jac_.size());
   M_.resize(m, m);
   for (int j = 0; j < nobs; ++j) {
     const ObsJacobian& Jj = jac_[static_cast<size_t>(j)];
@@ -163,21 +158,38 @@ FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector
   //   rₒᵀ (Nᵀ A N)⁻¹ rₒ = rᵀ A⁻¹ r - bᵀ C⁻¹ b,  b = H_fᵀ A⁻¹ r,  C = H_fᵀ A⁻¹ H_f,
   // which equals rₒᵀ (Hₒ P Hₒᵀ + I)⁻¹ rₒ for rₒ = Nᵀ r, Hₒ = Nᵀ H_x (dof = 2n - 3).
   llt_.compute(M_);
-  if (llt_.info() != Eigen::Success) return FeatureVerdict::RejectedProjection;
+  if (llt_.info() != Eigen::Success) return false;
   Y_.resize(m, 4);
   Y_.col(0) = rf_;
   Y_.rightCols<3>() = Hf_;
   llt_.solveInPlace(Y_);
   const Eigen::Vector3d bvec = Hf_.transpose() * Y_.col(0);
   const Mat3 C = Hf_.transpose() * Y_.rightCols<3>();
-  const double chi2 = rf_.dot(Y_.col(0)) - bvec.dot(C.llt().solve(bvec));
-  const double thr = opt_.chi2_multiplier * chi2_.quantile(mo);
-  if (stats) {
-    stats->chi2 = chi2;
-    stats->threshold = thr;
-    stats->dof = mo;
+  chi2 = rf_.dot(Y_.col(0)) - bvec.dot(C.llt().solve(bvec));
+  return true;
+}
+
+FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
+                                              FeatureStats* stats, bool gate) {
+  if (obs.size() < 2) return FeatureVerdict::TooFewObservations;
+  if (!linearize(p_G, obs, Hx_, Hf_, rf_)) return FeatureVerdict::RejectedProjection;
+  const int m = static_cast<int>(rf_.size());
+  const int nobs = static_cast<int>(obs.size());
+  const int mo = m - 3;
+  if (mo < 1) return FeatureVerdict::TooFewObservations;
+  gate = gate && opt_.gate;
+
+  if (gate || stats) {
+    double chi2 = 0.0;
+    if (!chiSquare(chi2)) return FeatureVerdict::RejectedProjection;
+    const double thr = opt_.chi2_multiplier * chi2_.quantile(mo);
+    if (stats) {
+      stats->chi2 = chi2;
+      stats->threshold = thr;
+      stats->dof = mo;
+    }
+    if (gate && !(chi2 <= thr)) return FeatureVerdict::RejectedChi2;
   }
-  if (opt_.gate && !(chi2 <= thr)) return FeatureVerdict::RejectedChi2;
   ++features_;
 
   // Information form of the projected rows: Hₒᵀ Hₒ = H_xᵀ Π H_x = H_xᵀ H_x - Tᵀ T with
@@ -207,6 +219,9 @@ FeatureVerdict MsckfUpdateBuilder::addFeature(const Vec3& p_G, const std::vector
   }
   F.matrixL().solveInPlace(T);
   F.matrixL().solveInPlace(tr);
+  // ‖rₒ‖² = rᵀ Π r = ‖r‖² − ‖L⁻¹ H_fᵀ r‖²: the feature's whitened reprojection error, the feature
+  // position eliminated (to first order).
+  residual_sq_ += std::max(0.0, rf_.squaredNorm() - tr.squaredNorm());
   eta_.noalias() -= T.transpose() * tr;
   if (Tall_.cols() != cols_) Tall_.resize(Tall_.rows(), cols_);
   if (Tall_.rows() < 3 * features_) Tall_.conservativeResize(std::max(3 * features_, 2 * static_cast<int>(Tall_.rows()) + 48), cols_);

@@ -52,6 +52,12 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.add("min_depth", 0.3, "m", "triangulation: nearest feature depth in the anchor camera");
   s.add("max_depth", 10.0, "m", "triangulation: farthest feature depth in the anchor camera");
   s.add("chi2_percentile", 0.95, "", "per-feature chi-square test percentile");
+  s.add("max_iterations", 3, "",
+        "iterated update: most linearizations of one update (1: the plain EKF update); it relinearizes at the "
+        "updated window while the update moves the window's geometry by more than iteration_tolerance");
+  s.add("iteration_tolerance", 0.05, "",
+        "iterated update: relinearize while the update moves the clones relative to each other by more than "
+        "this fraction of the window's extent");
   s.add("chi2_multiplier", 1.0, "", "per-feature chi-square threshold = multiplier * quantile");
   s.add("compression", "information", "stacked-update compression: QR of the stack, or its square-root information factor",
         {"information", "qr"});
@@ -129,6 +135,8 @@ void VisualMsckf::configure(const Params& p, Kernel& kernel) {
     throw p.invalid("max_depth", "must be larger than min_depth (" + num(tri_opt_.min_depth) + ")");
   update_opt_.chi2_percentile = p.fraction("chi2_percentile");
   update_opt_.chi2_multiplier = p.positive("chi2_multiplier");
+  max_iterations_ = p.atLeast("max_iterations", 1);
+  iteration_tolerance_ = p.positive("iteration_tolerance");
   compression_ = p.get<std::string>("compression") == "qr" ? Compression::Qr : Compression::Information;
   update_opt_.stack = compression_ == Compression::Qr;  // the information form needs no rows
   estimate_extrinsics_ = p.get<bool>("estimate_extrinsics");
@@ -375,31 +383,33 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
 void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& kernel) {
   if (cands.empty()) return;
   const State& s = kernel.state();
-  const CameraExtrinsic ext = extrinsic();
+  const CameraExtrinsic ext0 = extrinsic();
 
   // Column layout: every clone of the window (time order), then the extrinsic when estimated.
   std::vector<VariablePtr> vars;
-  std::vector<ClonePose> poses;
+  std::vector<ClonePose> poses0;
   std::map<double, int> slot;
   // With filter.fej the clones keep their first estimates; the Jacobians are then constrained to
   // the unobservable directions there (below).
   bool fej_differs = false;
   for (const auto& [time, c] : s.clones()) {
-    slot[time] = static_cast<int>(poses.size());
-    poses.push_back({c->R_ItoG(), c->p()});
+    slot[time] = static_cast<int>(poses0.size());
+    poses0.push_back({c->R_ItoG(), c->p()});
     fej_differs = fej_differs || c->fejQuat().coeffs() != c->quat().coeffs() || c->fejP() != c->p();
     vars.push_back(c);
   }
-  if (poses.size() < 2) return;
+  if (poses0.size() < 2) return;
   const bool with_ext = ext_q_ && ext_p_;
   if (with_ext) {
     vars.push_back(ext_q_);
     vars.push_back(ext_p_);
   }
-  builder_->reset(poses, ext, with_ext, s.marginalCovariance(vars));
+  const Eigen::MatrixXd P = s.marginalCovariance(vars);
+  builder_->reset(poses0, ext0, with_ext, P);
 
   std::vector<RayObservation> rays;
   std::vector<SlotObservation> sobs;
+  accepted_.clear();
   for (const Candidate& c : cands) {
     const FeatureTrack* tr = db_.find(c.id);
     if (!tr) continue;
@@ -412,7 +422,7 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
       auto it = slot.find(time);
       if (it == slot.end()) continue;
       if (c.times && std::find(c.times->begin(), c.times->end(), time) == c.times->end()) continue;
-      rays.push_back({cameraPose(poses[static_cast<size_t>(it->second)], ext), uv});
+      rays.push_back({cameraPose(poses0[static_cast<size_t>(it->second)], ext0), uv});
       sobs.push_back({it->second, uv});
       fe.observations[time] = uv;
     }
@@ -448,23 +458,110 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
     }
     const FeatureVerdict v = builder_->addFeature(fe.p_G, sobs);
     switch (v) {
-      case FeatureVerdict::Accepted: ++stats_.accepted; break;
+      case FeatureVerdict::Accepted:
+        ++stats_.accepted;
+        accepted_.push_back({sobs, fe.p_G, sobs[anchor].slot, fe.refined});
+        break;
       case FeatureVerdict::RejectedChi2: ++stats_.chi2_rejected; break;
       case FeatureVerdict::RejectedProjection: ++stats_.projection_rejected; break;
       case FeatureVerdict::TooFewObservations: ++stats_.too_few_observations; break;
     }
   }
   if (builder_->features() == 0) return;
+  if (!linearizeWindow(vars, fej_differs, s)) return;
 
-  Eigen::MatrixXd H;
-  Eigen::VectorXd r;
-  builder_->compress(compression_, H, r);
-  if (H.rows() == 0) return;
-  if (!H.allFinite() || !r.allFinite())
-    throw RunError(s.time, instanceName() + ": the visual update is not finite (divergence guard)");
+  // Iterated update (Gauss-Newton on the window, the iterated EKF of Bell & Cathey 1993): the
+  // Jacobians of Eq. 9-10 depend on the triangulated features, which depend on the clones'
+  // relative poses.  When the update moves those by a sizeable part of the window's extent (the
+  // first updates after a still start: a few centimetres of baseline that the IMU alone knows to
+  // ±100 %), the Jacobians at the prior are wrong by as much, and the update lands overconfident
+  // on a wrong scale.  So: take the step x₁ = x₀ ⊞ K r, re-triangulate the accepted features at
+  // x₁ and relinearize there, until the step moves the window's geometry by less than
+  // `iteration_tolerance` of its extent.  The kernel's update with H_i and r_i + H_i (x_i ⊟ x₀) is
+  // then exactly the iterated EKF's (x₀ ⊞ K_i (r_i + H_i (x_i ⊟ x₀)), P − K_i H_i P).
+  const int cols = builder_->cols();
+  Eigen::VectorXd delta = Eigen::VectorXd::Zero(cols);  // x_i ⊟ x₀ on the window's columns
+  double extent = 0.0;  // largest distance of a clone from the window's centroid
+  {
+    Vec3 c = Vec3::Zero();
+    for (const auto& q : poses0) c += q.p_IinG;
+    c /= static_cast<double>(poses0.size());
+    for (const auto& q : poses0) extent = std::max(extent, (q.p_IinG - c).norm());
+  }
+  double depth = 0.0;  // mean feature depth, which turns a rotation step into a parallax change
+  for (const auto& f : accepted_)
+    depth += pointInCamera(poses0[static_cast<size_t>(f.anchor_slot)], ext0, f.p_G0).z();
+  depth /= static_cast<double>(accepted_.size());
+  std::vector<ClonePose> poses = poses0;
+  // Each iterate must lower the cost the iterations minimize, ‖x ⊟ x₀‖²_P⁻¹ + Σ ‖rₒ(x)‖² (the
+  // prior and the features' reprojection errors); an iterate that does not, or loses features,
+  // is undone and the update is made at the previous one (at worst the plain EKF update).
+  double cost = builder_->residualSquaredNorm();
+  int rows = builder_->rows();
+  Eigen::LDLT<Eigen::MatrixXd> P_ldlt;
+  for (int it = 1; it < max_iterations_; ++it) {
+    const Eigen::VectorXd step = windowStep(P, delta);
+    if (geometryChange(step - delta, poses0.size(), extent, depth) < iteration_tolerance_) break;
+    for (size_t k = 0; k < poses0.size(); ++k) {
+      poses[k].R_ItoG = poses0[k].R_ItoG * expSO3(step.segment<3>(6 * static_cast<int>(k)));
+      poses[k].p_IinG = poses0[k].p_IinG + step.segment<3>(6 * static_cast<int>(k) + 3);
+    }
+    CameraExtrinsic ext = ext0;
+    if (with_ext) {
+      const int e = 6 * static_cast<int>(poses0.size());
+      ext.R_CtoI = ext0.R_CtoI * expSO3(step.segment<3>(e));
+      ext.p_CinI = ext0.p_CinI + step.segment<3>(e + 3);
+    }
+    builder_->reset(poses, ext, with_ext, P);
+    for (const AcceptedFeature& f : accepted_) {
+      // Unrefined features are re-triangulated at the iterate; a refined one (its depth is the
+      // refiner's, not the baseline's) moves rigidly with its anchor camera.
+      const CameraPose a0 = cameraPose(poses0[static_cast<size_t>(f.anchor_slot)], ext0);
+      const CameraPose a1 = cameraPose(poses[static_cast<size_t>(f.anchor_slot)], ext);
+      Vec3 p = a1.p_CinG + a1.R_CtoG * (a0.R_CtoG.transpose() * (f.p_G0 - a0.p_CinG));
+      if (!f.refined) {
+        rays.clear();
+        size_t anchor = 0;
+        for (size_t j = 0; j < f.obs.size(); ++j) {
+          rays.push_back({cameraPose(poses[static_cast<size_t>(f.obs[j].slot)], ext), f.obs[j].uv});
+          if (f.obs[j].slot == f.anchor_slot) anchor = j;
+        }
+        const TriangulationResult tri = triangulator_.triangulate(rays, anchor);
+        if (tri.ok()) p = tri.p_G;
+      }
+      if (builder_->addFeature(p, f.obs, nullptr, /*gate=*/false) != FeatureVerdict::Accepted) break;
+    }
+    ++stats_.relinearizations;
+    if (P_ldlt.rows() == 0) P_ldlt.compute(P);
+    const double new_cost = builder_->residualSquaredNorm() + step.dot(P_ldlt.solve(step));
+    if (builder_->features() != static_cast<int>(accepted_.size()) || !(new_cost < cost)) {
+      ++stats_.iterations_undone;
+      break;
+    }
+    // lin_ still holds the previous linearization until here (linearizeWindow leaves it alone
+    // when nothing is left).
+    if (!linearizeWindow(vars, fej_differs, s)) break;
+    delta = step;
+    cost = new_cost;
+    rows = builder_->rows();
+  }
+  if (delta.size() == lin_.cols()) lin_.residual().noalias() += lin_.H() * delta;
+
   UpdateOptions uo;
   uo.gate = false;  // every feature passed its own chi-square test
   uo.who = instanceName();
+  kernel.update(lin_, uo);
+  ++stats_.updates;
+  stats_.update_rows += rows;
+}
+
+bool VisualMsckf::linearizeWindow(const std::vector<VariablePtr>& vars, bool fej_differs, const State& s) {
+  Eigen::MatrixXd H;
+  Eigen::VectorXd r;
+  builder_->compress(compression_, H, r);
+  if (H.rows() == 0) return false;
+  if (!H.allFinite() || !r.allFinite())
+    throw RunError(s.time, instanceName() + ": the visual update is not finite (divergence guard)");
   // Each block of the compressed H bound to its variable: the clones in window order, then the
   // extrinsic (builder layout, msckf_update.hpp).
   lin_.reset(static_cast<int>(H.rows()));
@@ -483,9 +580,39 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
   // first estimates (OC-EKF, Hesch et al. 2014), gains no information the kernel's FEJ transition
   // keeps unobservable, at the current estimate's accuracy (dvio/observability.hpp).
   if (fej_differs) constrainToUnobservable(lin_, s);
-  kernel.update(lin_, uo);
-  ++stats_.updates;
-  stats_.update_rows += builder_->rows();
+  return true;
+}
+
+Eigen::VectorXd VisualMsckf::windowStep(const Eigen::MatrixXd& P, const Eigen::VectorXd& delta) const {
+  // The window's part of K (r + H δ) with K = P Hᵀ (H P Hᵀ + I)⁻¹: P is the window's marginal
+  // covariance, so this is what the kernel's update would do to the clones (and the extrinsic).
+  const auto H = lin_.H();
+  const Eigen::MatrixXd PHt = P * H.transpose();
+  Eigen::MatrixXd S = H * PHt;
+  S.diagonal().array() += 1.0;
+  const Eigen::VectorXd r = lin_.r() + H * delta;
+  return PHt * S.ldlt().solve(r);
+}
+
+double VisualMsckf::geometryChange(const Eigen::VectorXd& d, size_t clones, double extent, double depth) {
+  // How far a change d of the window's error moves its geometry, relative to its extent: the
+  // spread of the clones' position changes (a common translation moves the features with it and
+  // changes no Jacobian) plus the rotation changes as displacements at the features' depth.
+  if (!(extent > 0.0)) return 0.0;
+  Vec3 mp = Vec3::Zero(), mt = Vec3::Zero();
+  for (size_t k = 0; k < clones; ++k) {
+    mt += d.segment<3>(6 * static_cast<int>(k));
+    mp += d.segment<3>(6 * static_cast<int>(k) + 3);
+  }
+  mt /= static_cast<double>(clones);
+  mp /= static_cast<double>(clones);
+  double worst = 0.0;
+  for (size_t k = 0; k < clones; ++k) {
+    const double dp = (d.segment<3>(6 * static_cast<int>(k) + 3) - mp).norm();
+    const double dt = (d.segment<3>(6 * static_cast<int>(k)) - mt).norm();
+    worst = std::max(worst, dp + depth * dt);
+  }
+  return worst / extent;
 }
 
 void VisualMsckf::saveTracks(const std::vector<FrameObservation>& obs, const cv::Mat* image, double t) {
@@ -534,6 +661,8 @@ void VisualMsckf::finish(Kernel& kernel) {
   kernel.report(who, "chi2_rejected", static_cast<double>(stats_.chi2_rejected));
   kernel.report(who, "triangulation_failed", static_cast<double>(stats_.triangulation_failed));
   kernel.report(who, "updates", static_cast<double>(stats_.updates));
+  kernel.report(who, "relinearizations", static_cast<double>(stats_.relinearizations));
+  kernel.report(who, "iterations_undone", static_cast<double>(stats_.iterations_undone));
   if (stats_.refined) kernel.report(who, "features_refined", static_cast<double>(stats_.refined));
   if (profile_stages_ && !stage_times_.empty()) {
     // Per-frame stage profile (ms): median, 95th percentile and mean over the frames.

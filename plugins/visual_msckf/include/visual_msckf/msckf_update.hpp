@@ -86,11 +86,14 @@ class MsckfUpdateBuilder {
   int cols() const { return cols_; }
   int rows() const { return rows_; }
   int features() const { return features_; }
+  /// Σ ‖rₒ‖² of the accepted features: their whitened, nullspace-projected residuals (Eq. 10).
+  double residualSquaredNorm() const { return residual_sq_; }
 
   /// Linearizes one feature at p_G, projects on the nullspace of H_f, runs the chi-square test and,
-  /// when accepted, appends its rows.
+  /// when accepted, appends its rows.  `gate` false skips the test (a relinearization of a feature
+  /// that passed it at the prior, in the iterated update).
   FeatureVerdict addFeature(const Vec3& p_G, const std::vector<SlotObservation>& obs,
-                            FeatureStats* stats = nullptr);
+                            FeatureStats* stats = nullptr, bool gate = true);
 
   /// The stacked (uncompressed) system (with Options::stack).
   Eigen::Ref<const Eigen::MatrixXd> stackedH() const { return H_.topRows(opt_.stack ? rows_ : 0); }
@@ -116,6 +119,9 @@ class MsckfUpdateBuilder {
     Vec2 r;
   };
   void ensureCapacity(int rows);
+  /// The projected feature's chi-square (Eq. 10) from the linearization in jac_, Hf_, rf_; false
+  /// when its innovation covariance is not positive definite.
+  bool chiSquare(double& chi2);
 
   Options opt_;
   double r_fold_ = 0.0;  ///< opt_.camera's fold radius
@@ -129,6 +135,7 @@ class MsckfUpdateBuilder {
   Eigen::MatrixXd H_;
   Eigen::VectorXd r_;
   int rows_ = 0, features_ = 0;
+  double residual_sq_ = 0.0;
   Eigen::MatrixXd Lambda_;
   Eigen::VectorXd eta_;
   // per-feature scratch, reused

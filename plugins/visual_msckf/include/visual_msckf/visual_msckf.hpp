@@ -36,6 +36,8 @@ struct VisualStatistics {
   long refined = 0;
   long chi2_rejected = 0, projection_rejected = 0, accepted = 0;
   long updates = 0, update_rows = 0;
+  long relinearizations = 0;   ///< extra linearizations of the iterated update
+  long iterations_undone = 0;  ///< of those, iterates that did not lower the cost
 };
 
 /// Wall time of one camera frame's stages (s): what `profile_stages` collects for the whole-run
@@ -71,12 +73,27 @@ class VisualMsckf final : public Plugin {
     const std::vector<double>* times;  ///< restrict to these clone times (nullptr: all)
   };
 
+  /// A feature that passed its chi-square test at the prior, kept for the iterated update.
+  struct AcceptedFeature {
+    std::vector<SlotObservation> obs;
+    Vec3 p_G0;        ///< triangulated (and refined) at the prior
+    int anchor_slot;  ///< window slot of its anchor camera
+    bool refined;
+  };
   Linearization lin_;  ///< the compressed visual update, reused between frames
+  std::vector<AcceptedFeature> accepted_;
 
   void lockInput(Input which, Kernel& kernel);
   CameraExtrinsic extrinsic() const;
   void ensureVariables(Kernel& kernel);
   void updateFeatures(const std::vector<Candidate>& cands, Kernel& kernel);
+  /// Compresses the builder's rows into lin_ (bound to vars) and constrains them (filter.fej);
+  /// false when nothing is left.
+  bool linearizeWindow(const std::vector<VariablePtr>& vars, bool fej_differs, const State& s);
+  /// The update lin_ at the iterate x₀ ⊞ delta makes on the window's columns (P: their covariance).
+  Eigen::VectorXd windowStep(const Eigen::MatrixXd& P, const Eigen::VectorXd& delta) const;
+  /// Change of the window's relative geometry by d, as a fraction of its extent.
+  static double geometryChange(const Eigen::VectorXd& d, size_t clones, double extent, double depth);
   void saveTracks(const std::vector<FrameObservation>& obs, const cv::Mat* image, double t);
   std::string key(const std::string& k) const { return "plugins." + instanceName() + "." + k; }
 
@@ -84,6 +101,8 @@ class VisualMsckf final : public Plugin {
   Input input_ = Input::Auto;
   double sigma_px_ = 1.0;
   int min_observations_ = 3;
+  int max_iterations_ = 3;
+  double iteration_tolerance_ = 0.05;
   bool estimate_extrinsics_ = false;
   double ext_sigma_rot_ = 0.01, ext_sigma_pos_ = 0.01;
   std::string frame_ = "cam";
