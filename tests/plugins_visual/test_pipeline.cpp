@@ -520,7 +520,7 @@ std::vector<Vec3> windowMap(const std::vector<ClonePose>& prior, const Eigen::Ma
 /// window's MAP, as a fraction of the window's extent.
 double distanceFromTheMap(int max_iterations, unsigned seed, double tolerance = 0.05) {
   Runner r({{"input", std::string("features")}, {"max_clones", std::int64_t{12}},
-            {"max_iterations", std::int64_t{max_iterations}}, {"chi2_multiplier", 1e6},
+            {"max_iterations", std::int64_t{max_iterations}}, {"chi2_multiplier", 1000.0},
             {"max_condition", 1e9}, {"iteration_tolerance", tolerance}});
   r.rng.seed(seed);
   r.sc.speed = 0.1;
@@ -559,7 +559,9 @@ double distanceFromTheMap(int max_iterations, unsigned seed, double tolerance = 
   r.run(frames + 1);
   EXPECT_EQ(r.plugin.statistics().updates, 1);
   EXPECT_EQ(r.plugin.statistics().accepted, 40);
-  if (max_iterations == 1) EXPECT_EQ(r.plugin.statistics().relinearizations, 0);
+  if (max_iterations == 1) {
+    EXPECT_EQ(r.plugin.statistics().relinearizations, 0);
+  }
   EXPECT_EQ(prior.size(), static_cast<size_t>(frames));
   const CameraExtrinsic ext{r.sc.imu_T_cam.R(), r.sc.imu_T_cam.p};
   const std::vector<Vec3> map = windowMap(prior, P, tracks, r.sc.points.data(), r.sc.cam, ext);

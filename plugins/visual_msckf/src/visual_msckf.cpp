@@ -100,6 +100,8 @@ void VisualMsckf::declare(ParamSchema& s) const {
   s.range("max_depth", 0.001, 1e5);
   s.range("chi2_percentile", 1e-6, 0.999999999);
   s.range("chi2_multiplier", 0.01, 1000.0);
+  s.range("max_iterations", 1.0, 50.0);
+  s.range("iteration_tolerance", 1e-6, 10.0);
   s.range("extrinsic_sigma_rot", 1e-6, 3.2);
   s.range("extrinsic_sigma_pos", 1e-6, 10.0);
   s.range("downsample", 0.01, 1.0);
