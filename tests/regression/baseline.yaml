@@ -12,17 +12,17 @@ scenarios:
     cases: all
     timeout: 150
     expect:
-      case01: { status: ok, xy_rmse: 0.056672, planar_rmse: 0.084502 }
-      case02: { status: ok, xy_rmse: 0.056880, planar_rmse: 0.084832 }
-      case03: { status: ok, xy_rmse: 0.247714, planar_rmse: 0.350600 }
-      case04: { status: ok, xy_rmse: 0.251396, planar_rmse: 0.356064 }
-      case05: { status: ok, xy_rmse: 0.112499, planar_rmse: 0.184592 }
+      case01: { status: ok, xy_rmse: 0.054452, planar_rmse: 0.080699 }
+      case02: { status: ok, xy_rmse: 0.054654, planar_rmse: 0.081016 }
+      case03: { status: ok, xy_rmse: 0.236809, planar_rmse: 0.335227 }
+      case04: { status: ok, xy_rmse: 0.237527, planar_rmse: 0.336237 }
+      case05: { status: ok, xy_rmse: 0.097097, planar_rmse: 0.155528 }
       case06: { status: ok, xy_rmse: 0.203639, planar_rmse: 0.292384 }
       case07: { status: failed }
       case08: { status: failed }
       case09: { status: failed }
       case10: { status: failed }
-      case11: { status: ok, xy_rmse: 0.813455, planar_rmse: 1.222633 }
+      case11: { status: ok, xy_rmse: 0.805258, planar_rmse: 1.212714 }
   render:
     seeds: "1"
     duration: 40
@@ -30,4 +30,4 @@ scenarios:
     cases: [case01]
     timeout: 170
     expect:
-      case01: { status: ok, xy_rmse: 0.040095, planar_rmse: 0.058272 }
+      case01: { status: ok, xy_rmse: 0.036386, planar_rmse: 0.051571 }

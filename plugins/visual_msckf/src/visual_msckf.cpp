@@ -412,6 +412,7 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
   std::vector<RayObservation> rays;
   std::vector<SlotObservation> sobs;
   accepted_.clear();
+  accepted_obs_.clear();
   for (const Candidate& c : cands) {
     const FeatureTrack* tr = db_.find(c.id);
     if (!tr) continue;
@@ -462,7 +463,8 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
     switch (v) {
       case FeatureVerdict::Accepted:
         ++stats_.accepted;
-        accepted_.push_back({sobs, fe.p_G, sobs[anchor].slot, fe.refined});
+        accepted_.push_back({accepted_obs_.size(), sobs.size(), fe.p_G, sobs[anchor].slot, fe.refined});
+        accepted_obs_.insert(accepted_obs_.end(), sobs.begin(), sobs.end());
         break;
       case FeatureVerdict::RejectedChi2: ++stats_.chi2_rejected; break;
       case FeatureVerdict::RejectedProjection: ++stats_.projection_rejected; break;
@@ -521,17 +523,18 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
       const CameraPose a0 = cameraPose(poses0[static_cast<size_t>(f.anchor_slot)], ext0);
       const CameraPose a1 = cameraPose(poses[static_cast<size_t>(f.anchor_slot)], ext);
       Vec3 p = a1.p_CinG + a1.R_CtoG * (a0.R_CtoG.transpose() * (f.p_G0 - a0.p_CinG));
+      sobs.assign(accepted_obs_.begin() + static_cast<long>(f.first), accepted_obs_.begin() + static_cast<long>(f.first + f.count));
       if (!f.refined) {
         rays.clear();
         size_t anchor = 0;
-        for (size_t j = 0; j < f.obs.size(); ++j) {
-          rays.push_back({cameraPose(poses[static_cast<size_t>(f.obs[j].slot)], ext), f.obs[j].uv});
-          if (f.obs[j].slot == f.anchor_slot) anchor = j;
+        for (size_t j = 0; j < sobs.size(); ++j) {
+          rays.push_back({cameraPose(poses[static_cast<size_t>(sobs[j].slot)], ext), sobs[j].uv});
+          if (sobs[j].slot == f.anchor_slot) anchor = j;
         }
         const TriangulationResult tri = triangulator_.triangulate(rays, anchor);
         if (tri.ok()) p = tri.p_G;
       }
-      if (builder_->addFeature(p, f.obs, nullptr, /*gate=*/false) != FeatureVerdict::Accepted) break;
+      if (builder_->addFeature(p, sobs, nullptr, /*gate=*/false) != FeatureVerdict::Accepted) break;
     }
     ++stats_.relinearizations;
     if (P_ldlt.rows() == 0) P_ldlt.compute(P);

@@ -75,13 +75,14 @@ class VisualMsckf final : public Plugin {
 
   /// A feature that passed its chi-square test at the prior, kept for the iterated update.
   struct AcceptedFeature {
-    std::vector<SlotObservation> obs;
-    Vec3 p_G0;        ///< triangulated (and refined) at the prior
+    size_t first, count;  ///< its observations in accepted_obs_
+    Vec3 p_G0;            ///< triangulated (and refined) at the prior
     int anchor_slot;  ///< window slot of its anchor camera
     bool refined;
   };
   Linearization lin_;  ///< the compressed visual update, reused between frames
   std::vector<AcceptedFeature> accepted_;
+  std::vector<SlotObservation> accepted_obs_;
 
   void lockInput(Input which, Kernel& kernel);
   CameraExtrinsic extrinsic() const;
