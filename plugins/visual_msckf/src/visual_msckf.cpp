@@ -523,7 +523,8 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
       const CameraPose a0 = cameraPose(poses0[static_cast<size_t>(f.anchor_slot)], ext0);
       const CameraPose a1 = cameraPose(poses[static_cast<size_t>(f.anchor_slot)], ext);
       Vec3 p = a1.p_CinG + a1.R_CtoG * (a0.R_CtoG.transpose() * (f.p_G0 - a0.p_CinG));
-      sobs.assign(accepted_obs_.begin() + static_cast<long>(f.first), accepted_obs_.begin() + static_cast<long>(f.first + f.count));
+      const auto first = accepted_obs_.begin() + static_cast<long>(f.first);
+      sobs.assign(first, first + static_cast<long>(f.count));
       if (!f.refined) {
         rays.clear();
         size_t anchor = 0;
