@@ -37,7 +37,7 @@ double quantile(std::vector<double>& v, double q) {
 }  // namespace
 
 PluginInfo VisualMsckf::info() const {
-  return {"visual_msckf", "0.1.0",
+  return {"visual_msckf", "0.2.0",
           "Visual MSCKF update (paper Sec. III.E) with a CLAHE + KLT front end or simulated tracks",
           {Role::SensorUpdate}};
 }
