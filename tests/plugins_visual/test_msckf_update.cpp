@@ -296,6 +296,13 @@ TEST(FeatureUpdate, GateRejectsAnOutlierTrack) {
   EXPECT_GT(st.chi2, st.threshold);
   EXPECT_EQ(b.rows(), rows);  // nothing appended
   EXPECT_EQ(b.features(), 1);
+  // Without the gate (the iterated update's relinearization of a feature that passed it at the
+  // prior) the same track is appended, and its statistics still report the test it would fail.
+  FeatureStats ungated;
+  EXPECT_EQ(b.addFeature(tr.p_G, obs, &ungated, /*gate=*/false), FeatureVerdict::Accepted);
+  EXPECT_NEAR(ungated.chi2, st.chi2, 1e-9 * st.chi2);
+  EXPECT_EQ(b.features(), 2);
+  EXPECT_EQ(b.rows(), rows + 2 * 8 - 3);
 }
 
 namespace {
@@ -330,6 +337,9 @@ TEST(Compression, QrAndInformationFactorsGiveTheUncompressedUpdate) {
   ASSERT_GT(b.rows(), cols);  // compression pays
   const Eigen::MatrixXd H = b.stackedH();
   const Eigen::VectorXd r = b.stackedR();
+  // The information form's Σ ‖rₒ‖² (rᵀ Π r per feature, the iterated update's cost) is the squared
+  // norm of the rows the Householder projection stacked.
+  EXPECT_NEAR(b.residualSquaredNorm(), r.squaredNorm(), 1e-9 * r.squaredNorm());
   Eigen::VectorXd dx_ref, dx;
   Eigen::MatrixXd P_ref, Pn;
   ekf(P, H, r, dx_ref, P_ref);
