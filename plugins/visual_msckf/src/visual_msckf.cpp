@@ -385,29 +385,27 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
 void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& kernel) {
   if (cands.empty()) return;
   const State& s = kernel.state();
-  const CameraExtrinsic ext0 = extrinsic();
+  Window w;
+  w.ext = extrinsic();
 
   // Column layout: every clone of the window (time order), then the extrinsic when estimated.
-  std::vector<VariablePtr> vars;
-  std::vector<ClonePose> poses0;
   std::map<double, int> slot;
   // With filter.fej the clones keep their first estimates; the Jacobians are then constrained to
-  // the unobservable directions there (below).
-  bool fej_differs = false;
+  // the unobservable directions there (linearizeWindow).
   for (const auto& [time, c] : s.clones()) {
-    slot[time] = static_cast<int>(poses0.size());
-    poses0.push_back({c->R_ItoG(), c->p()});
-    fej_differs = fej_differs || c->fejQuat().coeffs() != c->quat().coeffs() || c->fejP() != c->p();
-    vars.push_back(c);
+    slot[time] = static_cast<int>(w.poses.size());
+    w.poses.push_back({c->R_ItoG(), c->p()});
+    w.fej_differs = w.fej_differs || c->fejQuat().coeffs() != c->quat().coeffs() || c->fejP() != c->p();
+    w.vars.push_back(c);
   }
-  if (poses0.size() < 2) return;
-  const bool with_ext = ext_q_ && ext_p_;
-  if (with_ext) {
-    vars.push_back(ext_q_);
-    vars.push_back(ext_p_);
+  if (w.poses.size() < 2) return;
+  w.with_ext = ext_q_ && ext_p_;
+  if (w.with_ext) {
+    w.vars.push_back(ext_q_);
+    w.vars.push_back(ext_p_);
   }
-  const Eigen::MatrixXd P = s.marginalCovariance(vars);
-  builder_->reset(poses0, ext0, with_ext, P);
+  w.P = s.marginalCovariance(w.vars);
+  builder_->reset(w.poses, w.ext, w.with_ext, w.P);
 
   std::vector<RayObservation> rays;
   std::vector<SlotObservation> sobs;
@@ -417,7 +415,6 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
     const FeatureTrack* tr = db_.find(c.id);
     if (!tr) continue;
     ++stats_.candidates;
-    rays.clear();
     sobs.clear();
     FeatureEstimate fe;
     fe.id = c.id;
@@ -425,17 +422,17 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
       auto it = slot.find(time);
       if (it == slot.end()) continue;
       if (c.times && std::find(c.times->begin(), c.times->end(), time) == c.times->end()) continue;
-      rays.push_back({cameraPose(poses0[static_cast<size_t>(it->second)], ext0), uv});
       sobs.push_back({it->second, uv});
       fe.observations[time] = uv;
     }
     // A plan with fewer measurement clones (the keyframe plan uses two) lowers the minimum.
     int needed = min_observations_;
     if (c.times) needed = std::min<int>(needed, static_cast<int>(c.times->size()));
-    if (static_cast<int>(rays.size()) < std::max(2, needed)) {
+    if (static_cast<int>(sobs.size()) < std::max(2, needed)) {
       ++stats_.too_few_observations;
       continue;
     }
+    raysAt(w.poses, w.ext, sobs, rays);
     const size_t anchor = Triangulator::nearestToAxis(rays);
     const TriangulationResult tri = triangulator_.triangulate(rays, anchor);
     if (!tri.ok()) {
@@ -472,86 +469,13 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
     }
   }
   if (builder_->features() == 0) return;
-  if (!linearizeWindow(vars, fej_differs, s)) return;
-
-  // Iterated update (Gauss-Newton on the window, the iterated EKF of Bell & Cathey 1993): the
-  // Jacobians of Eq. 9-10 depend on the triangulated features, which depend on the clones'
-  // relative poses.  When the update moves those by a sizeable part of the window's extent (the
-  // first updates after a still start: a few centimetres of baseline that the IMU alone knows to
-  // ±100 %), the Jacobians at the prior are wrong by as much, and the update lands overconfident
-  // on a wrong scale.  So: take the step x₁ = x₀ ⊞ K r, re-triangulate the accepted features at
-  // x₁ and relinearize there, until the step moves the window's geometry by less than
-  // `iteration_tolerance` of its extent.  The kernel's update with H_i and r_i + H_i (x_i ⊟ x₀) is
-  // then exactly the iterated EKF's (x₀ ⊞ K_i (r_i + H_i (x_i ⊟ x₀)), P − K_i H_i P).
-  const int cols = builder_->cols();
-  Eigen::VectorXd delta = Eigen::VectorXd::Zero(cols);  // x_i ⊟ x₀ on the window's columns
-  double extent = 0.0;  // largest distance of a clone from the window's centroid
-  {
-    Vec3 c = Vec3::Zero();
-    for (const auto& q : poses0) c += q.p_IinG;
-    c /= static_cast<double>(poses0.size());
-    for (const auto& q : poses0) extent = std::max(extent, (q.p_IinG - c).norm());
-  }
-  double depth = 0.0;  // mean feature depth, which turns a rotation step into a parallax change
-  for (const auto& f : accepted_)
-    depth += pointInCamera(poses0[static_cast<size_t>(f.anchor_slot)], ext0, f.p_G0).z();
-  depth /= static_cast<double>(accepted_.size());
-  std::vector<ClonePose> poses = poses0;
-  // Each iterate must lower the cost the iterations minimize, ‖x ⊟ x₀‖²_P⁻¹ + Σ ‖rₒ(x)‖² (the
-  // prior and the features' reprojection errors); an iterate that does not, or loses features,
-  // is undone and the update is made at the previous one (at worst the plain EKF update).
-  double cost = builder_->residualSquaredNorm();
+  if (!linearizeWindow(w.vars, w.fej_differs, s)) return;
   int rows = builder_->rows();
-  Eigen::LDLT<Eigen::MatrixXd> P_ldlt;
-  for (int it = 1; it < max_iterations_; ++it) {
-    const Eigen::VectorXd step = windowStep(P, delta);
-    if (geometryChange(step - delta, poses0.size(), extent, depth) < iteration_tolerance_) break;
-    for (size_t k = 0; k < poses0.size(); ++k) {
-      poses[k].R_ItoG = poses0[k].R_ItoG * expSO3(step.segment<3>(6 * static_cast<int>(k)));
-      poses[k].p_IinG = poses0[k].p_IinG + step.segment<3>(6 * static_cast<int>(k) + 3);
-    }
-    CameraExtrinsic ext = ext0;
-    if (with_ext) {
-      const int e = 6 * static_cast<int>(poses0.size());
-      ext.R_CtoI = ext0.R_CtoI * expSO3(step.segment<3>(e));
-      ext.p_CinI = ext0.p_CinI + step.segment<3>(e + 3);
-    }
-    builder_->reset(poses, ext, with_ext, P);
-    for (const AcceptedFeature& f : accepted_) {
-      // Unrefined features are re-triangulated at the iterate; a refined one (its depth is the
-      // refiner's, not the baseline's) moves rigidly with its anchor camera.
-      const CameraPose a0 = cameraPose(poses0[static_cast<size_t>(f.anchor_slot)], ext0);
-      const CameraPose a1 = cameraPose(poses[static_cast<size_t>(f.anchor_slot)], ext);
-      Vec3 p = a1.p_CinG + a1.R_CtoG * (a0.R_CtoG.transpose() * (f.p_G0 - a0.p_CinG));
-      const auto first = accepted_obs_.begin() + static_cast<long>(f.first);
-      sobs.assign(first, first + static_cast<long>(f.count));
-      if (!f.refined) {
-        rays.clear();
-        size_t anchor = 0;
-        for (size_t j = 0; j < sobs.size(); ++j) {
-          rays.push_back({cameraPose(poses[static_cast<size_t>(sobs[j].slot)], ext), sobs[j].uv});
-          if (sobs[j].slot == f.anchor_slot) anchor = j;
-        }
-        const TriangulationResult tri = triangulator_.triangulate(rays, anchor);
-        if (tri.ok()) p = tri.p_G;
-      }
-      if (builder_->addFeature(p, sobs, nullptr, /*gate=*/false) != FeatureVerdict::Accepted) break;
-    }
-    ++stats_.relinearizations;
-    if (P_ldlt.rows() == 0) P_ldlt.compute(P);
-    const double new_cost = builder_->residualSquaredNorm() + step.dot(P_ldlt.solve(step));
-    if (builder_->features() != static_cast<int>(accepted_.size()) || !(new_cost < cost)) {
-      ++stats_.iterations_undone;
-      break;
-    }
-    // lin_ still holds the previous linearization until here (linearizeWindow leaves it alone
-    // when nothing is left).
-    if (!linearizeWindow(vars, fej_differs, s)) break;
-    delta = step;
-    cost = new_cost;
-    rows = builder_->rows();
+  if (max_iterations_ > 1) {
+    // The kernel's update with H_i and r_i + H_i (x_i ⊟ x₀) is the iterated EKF's (iterate()).
+    const Eigen::VectorXd delta = iterate(w, s, rows);
+    lin_.residual().noalias() += lin_.H() * delta;
   }
-  if (delta.size() == lin_.cols()) lin_.residual().noalias() += lin_.H() * delta;
 
   UpdateOptions uo;
   uo.gate = false;  // every feature passed its own chi-square test
@@ -559,6 +483,93 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
   kernel.update(lin_, uo);
   ++stats_.updates;
   stats_.update_rows += rows;
+}
+
+void VisualMsckf::raysAt(const std::vector<ClonePose>& poses, const CameraExtrinsic& ext,
+                         const std::vector<SlotObservation>& obs, std::vector<RayObservation>& rays) {
+  rays.clear();
+  for (const SlotObservation& o : obs) rays.push_back({cameraPose(poses[static_cast<size_t>(o.slot)], ext), o.uv});
+}
+
+Eigen::VectorXd VisualMsckf::iterate(const Window& w, const State& s, int& rows) {
+  // Iterated update (Gauss-Newton on the window, the iterated EKF of Bell & Cathey 1993): the
+  // Jacobians of Eq. 9-10 depend on the triangulated features, which depend on the clones'
+  // relative poses.  When the update moves those by a sizeable part of the window's extent (the
+  // first updates after a still start: a few centimetres of baseline that the IMU alone knows to
+  // ±100 %), the Jacobians at the prior are wrong by as much, and the update lands overconfident
+  // on a wrong scale.  So: take the step x₁ = x₀ ⊞ K r, re-triangulate the accepted features at
+  // x₁ and relinearize there, until the step moves the window's geometry by less than
+  // `iteration_tolerance` of its extent.  Returns x_i ⊟ x₀ on the window's columns, with lin_ at
+  // x_i: the kernel's update with H_i and r_i + H_i (x_i ⊟ x₀) is then exactly the iterated EKF's
+  // (x₀ ⊞ K_i (r_i + H_i (x_i ⊟ x₀)), P − K_i H_i P).
+  const size_t n = w.poses.size();
+  Eigen::VectorXd delta = Eigen::VectorXd::Zero(builder_->cols());
+  double extent = 0.0;  // largest distance of a clone from the window's centroid
+  {
+    Vec3 c = Vec3::Zero();
+    for (const auto& q : w.poses) c += q.p_IinG;
+    c /= static_cast<double>(n);
+    for (const auto& q : w.poses) extent = std::max(extent, (q.p_IinG - c).norm());
+  }
+  double depth = 0.0;  // mean feature depth, which turns a rotation step into a parallax change
+  for (const auto& f : accepted_)
+    depth += pointInCamera(w.poses[static_cast<size_t>(f.anchor_slot)], w.ext, f.p_G0).z();
+  depth /= static_cast<double>(accepted_.size());
+  // Each iterate must lower the cost the iterations minimize, ‖x ⊟ x₀‖²_P⁻¹ + Σ ‖rₒ(x)‖² (the
+  // prior and the features' reprojection errors); an iterate that does not, or loses features,
+  // is undone and the update is made at the previous one (at worst the plain EKF update).
+  double cost = builder_->residualSquaredNorm();
+  Eigen::LDLT<Eigen::MatrixXd> P_ldlt;
+  std::vector<ClonePose> poses = w.poses;
+  std::vector<RayObservation> rays;
+  std::vector<SlotObservation> sobs;
+  for (int it = 1; it < max_iterations_; ++it) {
+    const Eigen::VectorXd step = windowStep(w.P, delta);
+    if (geometryChange(step - delta, n, extent, depth) < iteration_tolerance_) break;
+    // x₀ ⊞ step, PoseVar's boxplus (R = R̂ Exp(δθ), p = p̂ + δp) on the prior's copies.
+    for (size_t k = 0; k < n; ++k) {
+      poses[k].R_ItoG = w.poses[k].R_ItoG * expSO3(step.segment<3>(6 * static_cast<int>(k)));
+      poses[k].p_IinG = w.poses[k].p_IinG + step.segment<3>(6 * static_cast<int>(k) + 3);
+    }
+    CameraExtrinsic ext = w.ext;
+    if (w.with_ext) {
+      const int e = 6 * static_cast<int>(n);
+      ext.R_CtoI = w.ext.R_CtoI * expSO3(step.segment<3>(e));
+      ext.p_CinI = w.ext.p_CinI + step.segment<3>(e + 3);
+    }
+    builder_->reset(poses, ext, w.with_ext, w.P);
+    for (const AcceptedFeature& f : accepted_) {
+      // Unrefined features are re-triangulated at the iterate; a refined one (its depth is the
+      // refiner's, not the baseline's) moves rigidly with its anchor camera.
+      const CameraPose a0 = cameraPose(w.poses[static_cast<size_t>(f.anchor_slot)], w.ext);
+      const CameraPose a1 = cameraPose(poses[static_cast<size_t>(f.anchor_slot)], ext);
+      Vec3 p = a1.p_CinG + a1.R_CtoG * (a0.R_CtoG.transpose() * (f.p_G0 - a0.p_CinG));
+      const auto first = accepted_obs_.begin() + static_cast<long>(f.first);
+      sobs.assign(first, first + static_cast<long>(f.count));
+      if (!f.refined) {
+        raysAt(poses, ext, sobs, rays);
+        const auto anchor = std::find_if(sobs.begin(), sobs.end(),
+                                         [&](const SlotObservation& o) { return o.slot == f.anchor_slot; });
+        const TriangulationResult tri = triangulator_.triangulate(rays, static_cast<size_t>(anchor - sobs.begin()));
+        if (tri.ok()) p = tri.p_G;
+      }
+      if (builder_->addFeature(p, sobs, nullptr, /*gate=*/false) != FeatureVerdict::Accepted) break;
+    }
+    ++stats_.relinearizations;
+    if (P_ldlt.rows() == 0) P_ldlt.compute(w.P);
+    const double new_cost = builder_->residualSquaredNorm() + step.dot(P_ldlt.solve(step));
+    if (builder_->features() != static_cast<int>(accepted_.size()) || !(new_cost < cost)) {
+      ++stats_.iterations_undone;
+      break;
+    }
+    // lin_ still holds the previous linearization until here (linearizeWindow leaves it alone
+    // when nothing is left).
+    if (!linearizeWindow(w.vars, w.fej_differs, s)) break;
+    delta = step;
+    cost = new_cost;
+    rows = builder_->rows();
+  }
+  return delta;
 }
 
 bool VisualMsckf::linearizeWindow(const std::vector<VariablePtr>& vars, bool fej_differs, const State& s) {

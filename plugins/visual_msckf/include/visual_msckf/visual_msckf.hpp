@@ -73,6 +73,16 @@ class VisualMsckf final : public Plugin {
     const std::vector<double>* times;  ///< restrict to these clone times (nullptr: all)
   };
 
+  /// The window an update is made on, at the prior x₀: its variables (the clones in time order,
+  /// then the extrinsic when estimated), their poses, and their marginal covariance.
+  struct Window {
+    std::vector<VariablePtr> vars;
+    std::vector<ClonePose> poses;
+    CameraExtrinsic ext;
+    bool with_ext = false;
+    bool fej_differs = false;  ///< some clone's first estimate is not its current value
+    Eigen::MatrixXd P;
+  };
   /// A feature that passed its chi-square test at the prior, kept for the iterated update.
   struct AcceptedFeature {
     size_t first, count;  ///< its observations in accepted_obs_
@@ -91,6 +101,12 @@ class VisualMsckf final : public Plugin {
   /// Compresses the builder's rows into lin_ (bound to vars) and constrains them (filter.fej);
   /// false when nothing is left.
   bool linearizeWindow(const std::vector<VariablePtr>& vars, bool fej_differs, const State& s);
+  /// The iterated update's relinearizations (visual_msckf.cpp): leaves lin_ at the last iterate
+  /// x_i kept, its row count in `rows`, and returns x_i ⊟ x₀.
+  Eigen::VectorXd iterate(const Window& w, const State& s, int& rows);
+  /// The camera rays of `obs` at these clone poses.
+  static void raysAt(const std::vector<ClonePose>& poses, const CameraExtrinsic& ext,
+                     const std::vector<SlotObservation>& obs, std::vector<RayObservation>& rays);
   /// The update lin_ at the iterate x₀ ⊞ delta makes on the window's columns (P: their covariance).
   Eigen::VectorXd windowStep(const Eigen::MatrixXd& P, const Eigen::VectorXd& delta) const;
   /// Change of the window's relative geometry by d, as a fraction of its extent.
