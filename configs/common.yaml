@@ -18,8 +18,8 @@ init:
   sigma_roll_pitch: 0.005 # rad
   sigma_yaw: 0.001        # rad (yaw is 0 by definition of G)
   sigma_v: 0.05           # m/s
-  sigma_bg: 5.0e-4        # rad/s
-  sigma_ba: 0.02          # m/s^2
+  # sigma_bg and sigma_ba (the initial bias sigmas) come from the IMU's turn-on bias, imu.gyro_bias /
+  # imu.accel_bias or meta.yaml noise.gyro_bias / accel_bias, else 5e-4 rad/s and 0.02 m/s^2.
 
 filter:
   chi2_percentile: 0.95

@@ -20,6 +20,12 @@ std::vector<std::string> healthWarnings(const RunSummary& sum) {
   static const char* kCauses =
       "likely causes: a wrong extrinsic (rotation or lever arm), a time offset, an axis sign, a scale factor, or a "
       "noise figure set too small";
+  w.insert(w.end(), sum.warnings.begin(), sum.warnings.end());
+  for (const auto& [who, u] : sum.updates)
+    if (u.recoveries > 0)
+      w.push_back(fmt::format("{}: the kernel recovered from a run of gate rejections {} time{} (the state, not the "
+                              "sensor, was taken to be wrong; filter.recovery_time, docs/reliability.md)",
+                              who, u.recoveries, u.recoveries == 1 ? "" : "s"));
   for (const auto& [who, u] : sum.updates) {
     if (u.total() < kMinUpdatesForHealth) continue;
     if (u.rejectionRate() > kMaxRejectionRate)
@@ -64,8 +70,9 @@ std::string formatRunReport(const std::string& config, const std::string& source
     s += fmt::format("  stream {:<22}: {} processed, {} late, {} before init, {} gaps\n", k, st.processed,
                      st.dropped_late, st.before_init, st.gaps);
   for (const auto& [k, u] : sum.updates)
-    s += fmt::format("  updates {:<21}: {} accepted, {} rejected by the chi-square gate ({:.1f} %){}{}{}\n", k,
+    s += fmt::format("  updates {:<21}: {} accepted, {} rejected by the chi-square gate ({:.1f} %){}{}{}{}\n", k,
                      u.accepted, u.rejected, 100.0 * u.rejectionRate(),
+                     u.recoveries > 0 ? fmt::format(", {} gate recoveries", u.recoveries) : "",
                      u.dof_sum > 0 ? fmt::format(", mean chi2/dof {:.2f} accepted", u.chi2_sum / u.dof_sum) : "",
                      u.nis_dof > 0 ? fmt::format(", mean NIS/dof {:.2f} all", u.meanNisPerDof()) : "",
                      u.lag_pairs > 0 ? fmt::format(", innovation autocorrelation {:.2f}", u.lag1Autocorrelation()) : "");

@@ -1,4 +1,4 @@
 # Pressure (depth) update (paper §III.D, Eq. 6), shared by every case of Table I that uses it.
+# Its noise is the recording's (meta.yaml noise.pressure_sigma in Pa; `sigma:` in m overrides it).
 plugins:
-  pressure:
-    sigma: 0.01                 # m (100 Pa; case06.yaml states the same)
+  pressure: {}

@@ -444,12 +444,16 @@ constexpr KernelKey kKernelKeys[] = {
     {"imu.accel_noise", 1e-9, 10.0, "m/s^2/sqrt(Hz)"},
     {"imu.gyro_walk", 1e-12, 1.0, "rad/s^2/sqrt(Hz)"},
     {"imu.accel_walk", 1e-12, 10.0, "m/s^3/sqrt(Hz)"},
+    {"imu.gyro_bias", 1e-9, 1.0, "rad/s"},
+    {"imu.accel_bias", 1e-7, 10.0, "m/s^2"},
     {"imu.gyro_range", 0.1, 1000.0, "rad/s"},
     {"imu.accel_range", 1.0, 10000.0, "m/s^2"},
     {"filter.chi2_percentile", 1e-6, 1.0 - 1e-9, ""},
     {"filter.chi2_multiplier", 0.01, 1000.0, ""},
     {"filter.max_velocity", 0.01, 100.0, "m/s"},
     {"filter.max_position_sigma", 0.01, 1e6, "m"},
+    // A sensor rejected by the gate without a break for this long makes the kernel recover (0: never).
+    {"filter.recovery_time", 0.0, 1e5, "s"},
     // Earth's gravity is 9.78 (equator) to 9.83 m/s^2 (poles); a value outside is a typo.
     {"filter.gravity", 9.7, 9.9, "m/s^2"},
     // The pose clock steps by 1/rate: above 10 kHz (beyond any IMU) it only fills the disk.
@@ -507,7 +511,12 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   }
   if (const ConfigNode* n = root.find("imu")) {
     if (!n->isMap()) throw InputError(fmt::format("{}: key 'imu' should be a map.", n->where()));
-    checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk", "gyro_range", "accel_range"});
+    checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk", "gyro_bias", "accel_bias",
+                           "gyro_range", "accel_range", "noise_from_data"});
+    if (const ConfigNode* c = n->find("noise_from_data")) {
+      rc.imu_noise_from_data = asBool(*c, "imu.noise_from_data");
+      rc.imu_given["noise_from_data"] = c->where();
+    }
     if (const ConfigNode* c = n->find("gyro_range")) {
       rc.imu_limits.gyro_range = kernelNumber(*c, "imu.gyro_range");
       rc.imu_given["gyro_range"] = c->where();
@@ -526,11 +535,15 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
     get("accel_noise", rc.imu.accel_noise);
     get("gyro_walk", rc.imu.gyro_walk);
     get("accel_walk", rc.imu.accel_walk);
+    get("gyro_bias", rc.imu_gyro_bias);
+    get("accel_bias", rc.imu_accel_bias);
   }
   if (const ConfigNode* n = root.find("filter")) {
     if (!n->isMap()) throw InputError(fmt::format("{}: key 'filter' should be a map.", n->where()));
     checkKeys(*n, "filter.",
-              {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity", "imu_gap", "fej"});
+              {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity", "imu_gap", "fej",
+               "recovery_time"});
+    if (const ConfigNode* c = n->find("recovery_time")) rc.filter.recovery_time = kernelNumber(*c, "filter.recovery_time");
     if (const ConfigNode* c = n->find("fej")) {
       if (c->kind != ConfigNode::Kind::Scalar ||
           !(c->scalar == "true" || c->scalar == "True" || c->scalar == "yes" || c->scalar == "on" ||

@@ -374,6 +374,8 @@ DatasetMeta metaFromYaml(const YAML::Node& root, const std::string& path) {
     m.dvl_range_sigma = nn("dvl_range_sigma", m.dvl_range_sigma);
     m.pressure_sigma = nn("pressure_sigma", m.pressure_sigma);
     m.pixel_sigma = nn("pixel_sigma", m.pixel_sigma);
+    m.imu_gyro_bias = nn("gyro_bias", m.imu_gyro_bias);
+    m.imu_accel_bias = nn("accel_bias", m.imu_accel_bias);
     s.finish();
   }
   {
@@ -451,6 +453,8 @@ std::string metaYaml(const DatasetMeta& m) {
                  "  pressure_sigma: {}  # Pa\n  pixel_sigma: {}  # px\n",
                  m.imu_noise.gyro_noise, m.imu_noise.accel_noise, m.imu_noise.gyro_walk, m.imu_noise.accel_walk,
                  m.dvl_velocity_sigma, m.dvl_range_sigma, m.pressure_sigma, m.pixel_sigma);
+  if (m.imu_gyro_bias > 0.0) fmt::format_to(out, "  gyro_bias: {}  # rad/s, turn-on bias (1 sigma)\n", m.imu_gyro_bias);
+  if (m.imu_accel_bias > 0.0) fmt::format_to(out, "  accel_bias: {}  # m/s^2, turn-on bias (1 sigma)\n", m.imu_accel_bias);
   if (m.imu_gyro_range > 0.0 || m.imu_accel_range > 0.0) {
     fmt::format_to(out, "limits:  # IMU full scale per axis\n");
     if (m.imu_gyro_range > 0.0) fmt::format_to(out, "  gyro_range: {}  # rad/s\n", m.imu_gyro_range);

@@ -190,10 +190,14 @@ void Estimator::openChecked(SourcePtr source) {
   ImuSample probe;
   if (!imu_->get(1, probe))
     throw InputError(fmt::format("{}: no plausible IMU samples ({}).", source_->uri(), imu_name));
+  warnings_.clear();
+  recovery_failed_said_.clear();
   const ImuNoise noise = resolveImuNoise();
+  resolveImuBias();
   setup_.insert(setup_.end(), range_lines.begin(), range_lines.end());
   gravity_ = cfg_.filter.gravity > 0 ? cfg_.filter.gravity : source_->meta().gravity;
   filter_ = std::make_unique<FilterCore>(noise, gravity_, cfg_.filter);
+  filter_->setRecoveryListener([this](const FilterCore::Recovery& ev) { onRecovery(ev); });
   filter_->setImu(imu_.get());
   if (auto* sl = dynamic_cast<StderrLogger*>(&log_)) sl->setClock(&filter_->state().time);
   // Rebuilt here, while the plugin libraries are loaded: an exception thrown by a plugin's
@@ -249,6 +253,77 @@ ImuNoise Estimator::resolveImuNoise() {
   // Plugins read the run's figures from meta().imu_noise (the initializer's static test scales with them).
   meta_.imu_noise = noise;
   return noise;
+}
+
+void Estimator::resolveImuBias() {
+  // The turn-on bias is what the initializer's bias prior and initial covariance need (a FOG's
+  // 1e-7 rad/s is not a MEMS unit's 1e-2): the config's figure, else the dataset's, else the
+  // initializer's own default (its sigma_bg / sigma_ba), which it says.
+  struct Figure {
+    const char* key;
+    double cfg;
+    double DatasetMeta::*value;
+    const char* unit;
+  };
+  for (const Figure& f : {Figure{"gyro_bias", cfg_.imu_gyro_bias, &DatasetMeta::imu_gyro_bias, "rad/s"},
+                          Figure{"accel_bias", cfg_.imu_accel_bias, &DatasetMeta::imu_accel_bias, "m/s^2"}}) {
+    if (const auto c = cfg_.imu_given.find(f.key); c != cfg_.imu_given.end()) {
+      meta_.*f.value = f.cfg;
+      setup_.push_back(fmt::format("imu.{} = {:g} {} turn-on bias (config {})", f.key, f.cfg, f.unit, c->second));
+    } else if (meta_.*f.value > 0.0) {
+      const auto g = meta_.given.find(std::string("noise.") + f.key);
+      setup_.push_back(fmt::format("imu.{} = {:g} {} turn-on bias (dataset {})", f.key, meta_.*f.value, f.unit,
+                                   g != meta_.given.end() ? g->second : source_->uri()));
+    }
+  }
+}
+
+void Estimator::adoptMeasuredImuNoise(const InitialState& st) {
+  // The scatter the initializer measured over its window (first differences: the white noise of
+  // the readings, vibration included) against the densities the run was given.  A vibrating rig
+  // (rotors, thrusters) shows many times its data sheet's figure; a filter that keeps the data
+  // sheet's then trusts every IMU step too much and rejects the sensors that disagree with it.
+  const auto g = st.references.find("imu_gyro_density_measured");
+  const auto a = st.references.find("imu_accel_density_measured");
+  const auto w = st.references.find("imu_scatter_window_s");
+  if (g == st.references.end() || a == st.references.end()) return;
+  constexpr double kSeveral = 3.0;  // "several times": well beyond the estimate's own scatter
+  ImuNoise noise = filter_->propagator().noise();
+  bool changed = false;
+  struct Figure {
+    const char* key;
+    double ImuNoise::*value;
+    double measured;
+    const char* unit;
+  };
+  for (const Figure& f : {Figure{"gyro_noise", &ImuNoise::gyro_noise, g->second, "rad/s/sqrt(Hz)"},
+                          Figure{"accel_noise", &ImuNoise::accel_noise, a->second, "m/s^2/sqrt(Hz)"}}) {
+    const double configured = noise.*f.value;
+    const bool large = f.measured > kSeveral * configured;
+    const bool use = large && cfg_.imu_noise_from_data;
+    setup_.push_back(fmt::format("imu.{}: configured {:g}, measured {:g} {} over the initializer's {:.1f} s window "
+                                 "({:.1f}x); {} used{}",
+                                 f.key, configured, f.measured, f.unit, w != st.references.end() ? w->second : 0.0,
+                                 configured > 0 ? f.measured / configured : 0.0, use ? "measured" : "configured",
+                                 large && !use ? " (imu.noise_from_data: false)" : ""));
+    if (!large) continue;
+    const std::string msg =
+        fmt::format("imu.{}: the IMU scatters {:.1f}x more than its configured density ({:g} measured, {:g} "
+                    "configured {}): vibration or a data-sheet figure; {}",
+                    f.key, f.measured / configured, f.measured, configured, f.unit,
+                    use ? "the measured figure is used (imu.noise_from_data: false keeps the configured one)"
+                        : "the configured figure is kept (imu.noise_from_data: false)");
+    log_.log(LogLevel::Warn, "kernel", msg);
+    warnings_.push_back("kernel: " + msg);
+    if (use) {
+      noise.*f.value = f.measured;
+      changed = true;
+    }
+  }
+  if (changed) {
+    filter_->setImuNoise(noise);
+    meta_.imu_noise = noise;
+  }
 }
 
 ImuLimits Estimator::resolveImuLimits(std::vector<std::string>& lines) {
@@ -401,6 +476,36 @@ void Estimator::report(const std::string& who, const std::string& key, double va
   report_[who + "." + key] = value;
 }
 
+void Estimator::setupNote(const Plugin& who, const std::string& line) {
+  setup_.push_back(fmt::format("{}: {}", who.instanceName(), line));
+}
+
+void Estimator::summaryWarning(const Plugin& who, const std::string& message) {
+  warnings_.push_back(fmt::format("{}: {}", who.instanceName(), message));
+}
+
+void Estimator::resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) { filter_->resetPrior(v, P0); }
+
+void Estimator::onRecovery(const FilterCore::Recovery& ev) {
+  if (ev.failed) {
+    // Said once per sensor: it repeats at every rejection until the sensor passes again.
+    if (recovery_failed_said_.insert(ev.who).second)
+      log_.log(LogLevel::Warn, "kernel",
+               fmt::format("{}: rejected by the gate for {:.1f} s ({} updates in a row), and no inflation of what it "
+                           "observes ({}) up to x{:g} admits its residual (chi2 {:.1f}, gate {:.1f}); the state is "
+                           "left as it is",
+                           ev.who, ev.rejected_for, ev.rejected_updates, ev.variables, 1e8, ev.chi2, ev.threshold));
+    return;
+  }
+  log_.log(LogLevel::Warn, "kernel",
+           fmt::format("gate recovery at t = {:.2f} s: {} was rejected for {:.1f} s ({} updates in a row, chi2 {:.1f} "
+                       "against a gate of {:.1f}) while its data stayed plausible, so the state is taken to be wrong: "
+                       "the covariance of {} is multiplied by {:g} (chi2 now {:.2f}) and the update applied "
+                       "(filter.recovery_time {:g} s, docs/reliability.md)",
+                       ev.t, ev.who, ev.rejected_for, ev.rejected_updates, ev.chi2, ev.threshold, ev.variables,
+                       ev.factor, ev.chi2_after, cfg_.filter.recovery_time));
+}
+
 // ------------------------------------------------------------------ the run
 bool Estimator::initialize(RunSummary& sum) {
   if (!init_plugin_)
@@ -449,6 +554,8 @@ bool Estimator::initialize(RunSummary& sum) {
   init_state_ = *st;
   initialized_ = true;
   filter_->initialize(st->t, st->q_ItoG, st->p, st->v, st->bg, st->ba, st->P);
+  adoptMeasuredImuNoise(*st);
+  sum.setup = setup_;
   sum.init_method = st->method;
   sum.init_time = st->t;
   log_.log(LogLevel::Info, "init", fmt::format("initialized at t = {:.2f} s by the {} method", st->t, st->method));
@@ -633,6 +740,8 @@ RunSummary Estimator::run(const std::function<void(double)>& progress) {
   if (!sum.ok) finishPlugins(true);
   sum.end_time = filter_->state().time;
   sum.report = report_;
+  sum.setup = setup_;
+  sum.warnings = warnings_;
   sum.report["imu.rejected"] = static_cast<double>(imu_guard_.rejected);
   sum.report["imu.gaps"] = static_cast<double>(imu_guard_.gaps);
   sum.updates = filter_->updateStats();

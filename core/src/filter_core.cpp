@@ -87,22 +87,26 @@ UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eige
   if (!H.allFinite() || !r.allFinite() || !R.allFinite())
     throw RunError(state_.time, fmt::format("{} produced a non-finite Jacobian, residual or noise", who));
 
-  const Eigen::MatrixXd& P = state_.covariance();
   const int n = state_.dim();
   // P Hᵀ touching only the listed variables' columns: O(n m Σsize) instead of O(n² m).
-  Eigen::MatrixXd PHt = Eigen::MatrixXd::Zero(n, m);
-  int off = 0;
-  for (const auto& v : vars) {
-    PHt.noalias() += P.middleCols(v->index(), v->size()) * H.middleCols(off, v->size()).transpose();
-    off += v->size();
-  }
-  Eigen::MatrixXd S = R;
-  off = 0;
-  for (const auto& v : vars) {
-    S.noalias() += H.middleCols(off, v->size()) * PHt.middleRows(v->index(), v->size());
-    off += v->size();
-  }
-  S = 0.5 * (S + S.transpose()).eval();
+  auto innovation = [&](Eigen::MatrixXd& PHt, Eigen::MatrixXd& S) {
+    const Eigen::MatrixXd& P = state_.covariance();
+    PHt = Eigen::MatrixXd::Zero(n, m);
+    int off = 0;
+    for (const auto& v : vars) {
+      PHt.noalias() += P.middleCols(v->index(), v->size()) * H.middleCols(off, v->size()).transpose();
+      off += v->size();
+    }
+    S = R;
+    off = 0;
+    for (const auto& v : vars) {
+      S.noalias() += H.middleCols(off, v->size()) * PHt.middleRows(v->index(), v->size());
+      off += v->size();
+    }
+    S = 0.5 * (S + S.transpose()).eval();
+  };
+  Eigen::MatrixXd PHt, S;
+  innovation(PHt, S);
   Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
   if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
     throw RunError(state_.time, fmt::format("{}: innovation covariance is not positive definite", who));
@@ -127,9 +131,15 @@ UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eige
     res.threshold = mul * chi2_.quantile(m, pct);
     if (!(res.chi2 <= res.threshold)) {
       ++st.rejected;
-      return res;
+      if (st.reject_run++ == 0) st.reject_run_start = state_.time;
+      if (!recoverFromRejections(vars, H, r, R, res, st, who)) return res;
+      innovation(PHt, S);
+      ldlt.compute(S);
+      if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
+        throw RunError(state_.time, fmt::format("{}: innovation covariance is not positive definite", who));
     }
   }
+  st.reject_run = 0;
   // K = P Hᵀ S⁻¹; x ← x ⊞ K r; P ← P − K S Kᵀ (= P − K (P Hᵀ)ᵀ), kept symmetric.
   const Eigen::MatrixXd Kt = ldlt.solve(PHt.transpose());  // m x n
   const Eigen::VectorXd dx = Kt.transpose() * r;
@@ -150,6 +160,96 @@ UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eige
   st.chi2_sum += res.chi2;
   st.dof_sum += m;
   return res;
+}
+
+// ---- Gate recovery (docs/reliability.md): the way out of the gating death spiral.
+//
+// A sensor whose every update the gate rejects, for recovery_time seconds and at least
+// kMinRecoveryUpdates updates in a row, while its data pass the plugin's own plausibility checks,
+// is more likely right than a state that has drifted with a covariance too small to admit it: a
+// real sensor fails by outliers (some rejections among acceptances) or by flagging its data
+// invalid, not by agreeing with itself against a confident filter for many seconds.  The kernel
+// then concludes that the state is wrong and inflates the covariance of what this update
+// observes (the variables of its Linearization) by a congruence P ← D P D, D = √k on those
+// variables and 1 elsewhere: correlations are kept, P stays positive semi-definite, and the
+// innovation covariance becomes S(k) = R + k H P Hᵀ, so k is the smallest power of two that
+// brings the chi-square below half the gate.  The update is then applied (ungated).
+namespace {
+constexpr long kMinRecoveryUpdates = 3;
+constexpr double kMaxRecoveryFactor = 1e8;
+}  // namespace
+
+double FilterCore::recoveryFactor(const Eigen::MatrixXd& R, const Eigen::MatrixXd& HPHt, const Eigen::VectorXd& r,
+                                  double threshold, double* chi2_after) {
+  for (double k = 2.0; k <= kMaxRecoveryFactor; k *= 2.0) {
+    const Eigen::LDLT<Eigen::MatrixXd> l(R + k * HPHt);
+    if (l.info() != Eigen::Success || !l.isPositive()) continue;
+    const double c = r.dot(l.solve(r));
+    if (c <= 0.5 * threshold) {
+      if (chi2_after) *chi2_after = c;
+      return k;
+    }
+  }
+  return 0.0;
+}
+
+bool FilterCore::recoverFromRejections(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
+                                       const Eigen::Ref<const Eigen::VectorXd>& r,
+                                       const Eigen::Ref<const Eigen::MatrixXd>& R, const UpdateResult& res,
+                                       UpdateStats& st, const std::string& who) {
+  if (!(opt_.recovery_time > 0.0) || st.reject_run < kMinRecoveryUpdates ||
+      state_.time - st.reject_run_start < opt_.recovery_time)
+    return false;
+  Recovery ev;
+  ev.who = who;
+  ev.t = state_.time;
+  ev.chi2 = res.chi2;
+  ev.threshold = res.threshold;
+  ev.rejected_for = state_.time - st.reject_run_start;
+  ev.rejected_updates = st.reject_run;
+  for (const auto& v : vars) ev.variables += (ev.variables.empty() ? "" : ", ") + v->name();
+  // H P Hᵀ over the listed variables only (the same sparsity as the update itself).
+  const Eigen::MatrixXd& P = state_.covariance();
+  const int m = static_cast<int>(r.size());
+  Eigen::MatrixXd HPHt = Eigen::MatrixXd::Zero(m, m);
+  int oi = 0;
+  for (const auto& vi : vars) {
+    int oj = 0;
+    for (const auto& vj : vars) {
+      HPHt.noalias() += H.middleCols(oi, vi->size()) *
+                        P.block(vi->index(), vj->index(), vi->size(), vj->size()) *
+                        H.middleCols(oj, vj->size()).transpose();
+      oj += vj->size();
+    }
+    oi += vi->size();
+  }
+  ev.factor = recoveryFactor(R, HPHt, r, res.threshold, &ev.chi2_after);
+  if (!(ev.factor > 0.0)) {
+    // Nothing this sensor observes can explain the residual: leave the state alone and try again
+    // at the next rejection (the run keeps counting).
+    ev.failed = true;
+    if (on_recovery_) on_recovery_(ev);
+    return false;
+  }
+  Eigen::VectorXd d = Eigen::VectorXd::Ones(state_.dim());
+  for (const auto& v : vars) d.segment(v->index(), v->size()).setConstant(std::sqrt(ev.factor));
+  Eigen::MatrixXd& Pm = state_.mutableCovariance();
+  Pm = d.asDiagonal() * Pm * d.asDiagonal();
+  ++st.recoveries;
+  st.reject_run = 0;
+  if (on_recovery_) on_recovery_(ev);
+  return true;
+}
+
+void FilterCore::resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) {
+  if (!v || !v->inState()) throw Error("resetPrior: the variable is not in the state");
+  if (P0.rows() != v->size() || P0.cols() != v->size())
+    throw Error(fmt::format("variable '{}': a {}x{} prior for size {}", v->name(), P0.rows(), P0.cols(), v->size()));
+  Eigen::MatrixXd& P = state_.mutableCovariance();
+  P.middleRows(v->index(), v->size()).setZero();
+  P.middleCols(v->index(), v->size()).setZero();
+  P.block(v->index(), v->index(), v->size(), v->size()) = P0;
+  v->resetFirstEstimate();
 }
 
 PoseVarPtr FilterCore::cloneCurrent() {

@@ -69,6 +69,14 @@ void TestKernel::subscribe(Plugin& who, const std::string& type) {
   subscriptions.push_back(type);
 }
 
+void TestKernel::setupNote(const Plugin& who, const std::string& line) {
+  setup_notes.push_back(who.instanceName() + ": " + line);
+}
+void TestKernel::summaryWarning(const Plugin& who, const std::string& message) {
+  summary_warnings.push_back(who.instanceName() + ": " + message);
+}
+void TestKernel::resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) { impl_->core.resetPrior(v, P0); }
+
 void TestKernel::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) {
   impl_->core.registerVariable(v, P0);
   registered.push_back(v->name());

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/chi2.hpp"
 #include "dvio/log.hpp"
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
@@ -92,17 +93,34 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.add("gravity_tolerance", 0.02, "", "relative tolerance on |g| found by the alignment (sanity check)");
     s.add("dvl_sigma", std::vector<double>{}, "m/s", "DVL noise per axis for the fit; empty: meta.yaml dvl_velocity_sigma");
     s.add("dvl_max_speed", 5.0, "m/s", "a DVL component beyond this is a sentinel: sample skipped");
-    s.add("bg_prior_sigma", 0.01, "rad/s", "DVL-aided: prior sigma of the gyro bias around the mean rate");
+    s.add("bg_prior_sigma", 0.0, "rad/s",
+          "DVL-aided: prior sigma of the gyro bias around zero (a turning vehicle's mean rate is its turn, not its "
+          "bias); 0: sigma_bg, the IMU's turn-on bias");
+    s.add("dvl_time_offset_search", "auto",
+          "search the DVL-IMU time offset that best fits the DVL-aided alignment: auto (when neither the config's "
+          "dvl_time_offset nor meta.yaml's time_offsets.dvl gives it), true, false",
+          {"auto", "true", "false"});
+    s.add("dvl_time_offset_span", 2.0, "s", "the search tries offsets within +- this of the given one");
+    s.add("dvl_time_offset_step", 0.05, "s", "grid step of the search (refined by a parabola through the best)");
+    s.add("fit_percentile", 0.999, "",
+          "a DVL-aided fit whose chi-square exceeds this quantile does not hold (the model or the noise is wrong): "
+          "it is not used and the next window is tried");
     s.add("R_DtoI", std::vector<double>{}, "", "DVL-to-IMU rotation as quaternion x,y,z,w; empty: meta.yaml imu_T_dvl");
     s.add("p_ID", std::vector<double>{}, "m", "DVL origin in the IMU frame; empty: meta.yaml imu_T_dvl");
-    s.add("dvl_time_offset", 0.0, "s", "DVL t_d (t_IMU = t_DVL + t_d); when not given, meta.yaml time_offset_dvl");
-    s.add("pressure_time_offset", 0.0, "s", "pressure t_d; when not given, meta.yaml time_offset_pressure");
+    s.add("dvl_time_offset", 0.0, "s",
+          "DVL t_d (t_IMU = t_DVL + t_d); when not given, meta.yaml time_offsets.dvl (or the search's result). "
+          "dvl_velocity starts from the offset the initializer used unless its own time_offset is given");
+    s.add("pressure_time_offset", 0.0, "s", "pressure t_d; when not given, meta.yaml time_offsets.pressure");
     s.add("sigma_roll_pitch", 0.005, "rad", "initial sigma of roll and pitch");
     s.add("sigma_yaw", 0.001, "rad", "initial sigma of yaw (0 by definition of G)");
     s.add("sigma_p", 0.001, "m", "initial sigma of the position (0 by definition of G)");
     s.add("sigma_v", 0.05, "m/s", "initial sigma of the velocity (each axis)");
-    s.add("sigma_bg", 5e-4, "rad/s", "initial sigma of the gyro bias");
-    s.add("sigma_ba", 0.02, "m/s^2", "initial sigma of the accelerometer bias");
+    s.add("sigma_bg", 5e-4, "rad/s",
+          "initial sigma of the gyro bias; when not given, the IMU's turn-on bias (imu.gyro_bias or meta.yaml "
+          "noise.gyro_bias), else this default");
+    s.add("sigma_ba", 0.02, "m/s^2",
+          "initial sigma of the accelerometer bias; when not given, imu.accel_bias or meta.yaml noise.accel_bias, "
+          "else this default");
     s.add("correlate_tilt_accel_bias", true,
           "initial covariance carries the tilt error an accelerometer bias causes (d theta = [up]x b_a / g)");
     // Physically sensible ranges (issue 17); values outside are file:line errors.
@@ -118,7 +136,10 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.range("gravity_tolerance", 0.0001, 0.5);
     s.range("dvl_sigma", 1e-5, 10.0);
     s.range("dvl_max_speed", 0.01, 100.0);
-    s.range("bg_prior_sigma", 1e-7, 1.0);
+    s.range("bg_prior_sigma", 0.0, 1.0);
+    s.range("dvl_time_offset_span", 0.0, 30.0);
+    s.range("dvl_time_offset_step", 0.001, 1.0);
+    s.range("fit_percentile", 0.5, 1.0 - 1e-12);
     s.range("R_DtoI", -1.0, 1.0);
     s.range("p_ID", -100.0, 100.0);
     s.range("dvl_time_offset", -60.0, 60.0);
@@ -171,7 +192,13 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
       p.positiveList("dvl_sigma");
       opt_.dvl_sigma = Vec3(ds[0], ds[1], ds[2]);
     }
-    opt_.bg_prior_sigma = p.positive("bg_prior_sigma");
+    bg_prior_sigma_ = p.nonNegative("bg_prior_sigma");
+    const std::string search = p.get<std::string>("dvl_time_offset_search");
+    dvl_td_given_ = p.given("dvl_time_offset") || meta.given.count("time_offsets.dvl") > 0;
+    search_td_ = search == "true" || (search == "auto" && !dvl_td_given_);
+    td_span_ = p.nonNegative("dvl_time_offset_span");
+    td_step_ = p.positive("dvl_time_offset_step");
+    fit_chi2_ = dvio::Chi2Table(p.get<double>("fit_percentile"));
 
     opt_.R_DtoI = dvio::quaternionParam(p, "R_DtoI", meta.imu_T_dvl.q).normalized().toRotationMatrix();
     opt_.p_ID = dvio::vec3Param(p, "p_ID", meta.imu_T_dvl.p, "m");
@@ -182,8 +209,14 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     sig_yaw_ = p.positive("sigma_yaw");
     sig_p_ = p.positive("sigma_p");
     sig_v_ = p.positive("sigma_v");
-    sig_bg_ = p.positive("sigma_bg");
-    sig_ba_ = p.positive("sigma_ba");
+    // The IMU's own turn-on bias where the config does not set the initial sigma: a fibre-optic
+    // unit's 1e-7 rad/s and a MEMS unit's 1e-2 differ by five orders (docs/config.md).
+    sig_bg_ = p.given("sigma_bg") || !(meta.imu_gyro_bias > 0.0) ? p.positive("sigma_bg") : meta.imu_gyro_bias;
+    sig_ba_ = p.given("sigma_ba") || !(meta.imu_accel_bias > 0.0) ? p.positive("sigma_ba") : meta.imu_accel_bias;
+    bias_figure_given_ = p.given("sigma_bg") || p.given("bg_prior_sigma") || meta.imu_gyro_bias > 0.0;
+    sig_bg_from_ = p.given("sigma_bg")            ? "config init.sigma_bg"
+                   : meta.imu_gyro_bias > 0.0 ? "the IMU's turn-on bias, imu.gyro_bias"
+                                              : "init.sigma_bg's default; give the IMU's turn-on bias as imu.gyro_bias";
     correlate_ = p.get<bool>("correlate_tilt_accel_bias");
     // The static test (dvio/standstill.hpp) scales with this IMU's noise figures (the run's, as
     // the kernel resolved them: config imu: or meta.yaml noise:) and with the vibration it
@@ -209,7 +242,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
 
   void addImu(const dvio::ImuSample& s) override {
     imu_.push(s);
-    const double keep = std::max(static_window_, dvl_window_) + 1.0;
+    const double keep = std::max(static_window_, alignmentWindow()) + std::abs(dvl_td_) + td_span_ + 1.0;
     imu_.dropBefore(s.t - keep);
     dvl_.dropBefore(s.t - keep);
     pressure_.dropBefore(s.t - keep);
@@ -217,7 +250,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel&) override {
     if (const auto* d = dynamic_cast<const dvio::DvlVelocity*>(&m)) {
-      if (dvio::init::DvlSampleI s{d->t + dvl_td_, d->v};
+      // Kept on the DVL's own clock: the offset is applied when a window is solved (it may be searched).
+      if (dvio::init::DvlSampleI s{d->t, d->v};
           d->valid && d->v.allFinite() && d->v.cwiseAbs().maxCoeff() <= dvl_max_speed_) {
         dvl_.push(s);
         ++dvl_new_;
@@ -261,15 +295,14 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
       log(dvio::LogLevel::Info, "moving start (" + motionText(ms) + "): waiting for a " + fmtNum(dvl_window_, 1) +
                                     " s window for the DVL-aided alignment");
     }
-    // ---- DVL-aided alignment, attempted whenever a new DVL sample arrived and the window is full
-    if (t_end - imu_.front().t < dvl_window_ || dvl_new_ == 0) return std::nullopt;
+    // ---- DVL-aided alignment, attempted whenever a new DVL sample arrived and the window is full.
+    // The window is dvl_window seconds or, for a slow DVL, long enough for min_dvl_samples of its
+    // periods plus the time-offset search's margin on both sides (in the DVL's own periods).
+    const double window = alignmentWindow();
+    if (t_end - imu_.front().t < window || dvl_new_ == 0) return std::nullopt;
     dvl_new_ = 0;
-    const std::size_t k0 = imu_.lowerBound(t_end - dvl_window_);
-    const std::size_t jd = dvl_.lowerBound(imu_.data()[k0].t);
-    std::size_t nd = 0;
-    while (jd + nd < dvl_.size() && dvl_.data()[jd + nd].t <= t_end) ++nd;
-    if (static_cast<int>(nd) < min_dvl_) return std::nullopt;
-    return initDvlAided(k0, jd, nd, ms);
+    const std::size_t k0 = imu_.lowerBound(t_end - window);
+    return initDvlAided(k0, ms);
   }
 
   void finish(dvio::Kernel& k) override {
@@ -317,45 +350,207 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     }
     dvio::InitialState s = make(t, R, R * v_I, bg, up, "static");
     addPressureReference(s, t0, t, false);
+    addImuScatter(s, t0, t);
+    addTimeOffset(s, dvl_td_);
+    if (kernel_ != nullptr)
+      kernel_->setupNote(*this, "alignment: static over " + fmtNum(t0, 2) + " - " + fmtNum(t, 2) + " s (" +
+                                    (ok ? "gyro-compensated" : "mean") + "; " + motionText(ms) + "): " +
+                                    attitudeText(s));
     log(dvio::LogLevel::Info, "initialized at t = " + fmtNum(t) + " s by the static method (window " + fmtNum(t0) +
                                   " - " + fmtNum(t) + " s" + (ok ? ", gyro-compensated" : ", mean") + "; " +
                                   motionText(ms) + "): " + attitudeText(s));
     return s;
   }
 
-  std::optional<dvio::InitialState> initDvlAided(std::size_t k0, std::size_t jd, std::size_t nd,
-                                                 const di::MotionStats& ms) {
+  /// The DVL's period from its samples (median interval), 1/4 s before it has three.
+  double dvlPeriod() const {
+    const std::size_t n = dvl_.size();
+    if (n < 3) return 0.25;
+    std::vector<double> dt;
+    const dvio::init::DvlSampleI* d = dvl_.data();
+    for (std::size_t j = n > 33 ? n - 33 : 0; j + 1 < n; ++j) dt.push_back(d[j + 1].t - d[j].t);
+    std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+    return std::max(dt[dt.size() / 2], 1e-3);
+  }
+  double alignmentWindow() const {
+    const double margin = search_td_ ? 2.0 * td_span_ : 0.0;
+    return std::max(dvl_window_, (min_dvl_ + 1) * dvlPeriod() + margin);
+  }
+
+  /// The DVL samples whose offset time t + t_d falls in [t0, t1], shifted onto the IMU clock.
+  std::vector<di::DvlSampleI> shiftedDvl(double td, double t0, double t1) const {
+    std::vector<di::DvlSampleI> out;
+    const di::DvlSampleI* d = dvl_.data();
+    for (std::size_t j = dvl_.lowerBound(t0 - td); j < dvl_.size() && d[j].t + td <= t1; ++j)
+      out.push_back({d[j].t + td, d[j].v});
+    return out;
+  }
+
+  /// The DVL-IMU time offset for this window: the search's (over the whole span the first time,
+  /// around the last result after that) or the given one.
+  void findTimeOffset(const dvio::ImuSample* imu, std::size_t n) {
+    if (!search_td_) return;
+    const double t0 = imu[0].t, t1 = imu[n - 1].t;
+    const double center = searched_ ? td_found_.t_d : dvl_td_;
+    const double span = searched_ ? std::min(td_span_, 5.0 * td_step_) : td_span_;
+    const std::vector<di::DvlSampleI> raw = shiftedDvl(0.0, t0 - center - span, t1 - center + span);
+    const di::TimeOffsetSearch r =
+        di::searchTimeOffset(solver_, imu, n, raw.data(), raw.size(), opt_, center, span, td_step_, td_scratch_);
+    if (!r.ok) return;
+    if (!searched_) td_first_ = r;
+    td_found_ = r;
+    searched_ = true;
+  }
+
+  std::optional<dvio::InitialState> initDvlAided(std::size_t k0, const di::MotionStats& ms) {
     const std::size_t n = imu_.size() - k0;
     const dvio::ImuSample* imu = imu_.data() + k0;
-    // Prior of the gyro bias: the mean rate (right when the vehicle holds its attitude on average).
-    Vec3 mw = Vec3::Zero();
-    for (std::size_t i = 0; i < n; ++i) mw += imu[i].w;
-    opt_.bg_prior = mw / static_cast<double>(n);
-    opt_.bg_hold_sigma = meanRateSigma(imu[n - 1].t - imu[0].t);
-    const di::DvlAidedAlignment a = solver_.solve(imu, n, dvl_.data() + jd, nd, opt_);
+    // Prior of the gyro bias: zero with the IMU's turn-on bias as its sigma.  The window's mean
+    // rate is a turning vehicle's turn (1 deg/s is 0.017 rad/s, a fibre-optic gyro's bias is below
+    // 1e-6): centring the prior there puts the turn into the bias and the heading runs away.
+    opt_.bg_prior.setZero();
+    opt_.bg_prior_sigma = bg_prior_sigma_ > 0.0 ? bg_prior_sigma_ : sig_bg_;
+    opt_.bg_hold_sigma = 0.0;
+    findTimeOffset(imu, n);
+    const double td = searched_ ? td_found_.t_d : dvl_td_;
+    const double t0 = imu[0].t, t = imu[n - 1].t;
+    const std::vector<di::DvlSampleI> dvl = shiftedDvl(td, t0, t);
+    if (static_cast<int>(dvl.size()) < min_dvl_) return std::nullopt;
+    di::DvlAidedAlignment a = solver_.solve(imu, n, dvl.data(), dvl.size(), opt_);
+    if (a.ok && !bias_figure_given_) a = refitWithEmpiricalVerticalPrior(a, imu, n, dvl);
     const double gn = a.g0.norm();
+    ++attempts_;
     if (!a.ok || std::abs(gn - gravity_) > gravity_tol_ * gravity_) {
-      log(dvio::LogLevel::Debug, "DVL-aided alignment rejected at t = " + fmtNum(imu_.back().t) + " s: |g| " +
-                                     fmtNum(gn, 4) + " m/s^2 (expected " + fmtNum(gravity_, 4) + "), " +
-                                     std::to_string(a.dvl_used) + " DVL samples; retrying");
+      log(dvio::LogLevel::Debug, "DVL-aided alignment rejected at t = " + fmtNum(t) + " s: |g| " + fmtNum(gn, 4) +
+                                     " m/s^2 (expected " + fmtNum(gravity_, 4) + "), " + std::to_string(a.dvl_used) +
+                                     " DVL samples; retrying");
       return std::nullopt;
     }
-    const double t0 = imu[0].t, t = imu[n - 1].t;
+    // The fit's chi-square against its quantile: (A) with these noise figures does not describe
+    // this window (a wrong offset, extrinsic or DVL sigma, a DVL outlier): not used, next window.
+    const int dof = std::max(3 * a.dvl_used - 9, 1);
+    const double limit = fit_chi2_.quantile(dof) / dof;
+    const bool holds = a.chi2_per_dof <= limit;
+    if (!holds) {
+      if (first_reject_t_ < 0.0) {
+        first_reject_t_ = t;
+        log(dvio::LogLevel::Warn, "DVL-aided fit at t = " + fmtNum(t) + " s does not hold: chi2/dof " +
+                                      fmtNum(a.chi2_per_dof, 2) + " above its " + fmtNum(limit, 2) + " (" +
+                                      fmtNum(100.0 * fit_chi2_.percentile(), 1) +
+                                      " % quantile) with the DVL time offset " + fmtNum(td, 3) +
+                                      " s; trying the next windows");
+      }
+      if (!best_ || a.chi2_per_dof < best_chi2_) {
+        best_chi2_ = a.chi2_per_dof;
+        best_ = a;
+        best_k0_t_ = t0;
+        best_td_ = td;
+      }
+      // One more window length of fits that do not hold: the best of them is used, and said.
+      if (t - first_reject_t_ < alignmentWindow()) return std::nullopt;
+      doubtful_ = fmtNum(t - first_reject_t_, 1) + " s of DVL-aided fits did not hold (best chi2/dof " +
+                  fmtNum(best_chi2_, 2) + ", limit " + fmtNum(limit, 2) +
+                  "): the alignment is doubtful; check the DVL's noise figure (noise.dvl_velocity_sigma), its "
+                  "extrinsic and time offset";
+      return finishDvlAided(*best_, best_k0_t_, t, best_td_, ms);
+    }
+    return finishDvlAided(a, t0, t, td, ms);
+  }
+
+  /// Without the IMU's turn-on bias figure, the bias about the vertical (which a turning
+  /// vehicle's window cannot separate from its turn) gets its prior from the two components the
+  /// window does see: one unit's three gyros share a technology, so the horizontal estimates (and
+  /// their uncertainty) tell its bias level, a fibre-optic unit's 1e-6 rad/s or a MEMS unit's 1e-3.
+  /// The vertical sigma is twice their per-axis rms (two samples estimate a spread poorly), at most
+  /// the isotropic prior's and at least a tenth of the gyro noise over the window.
+  di::DvlAidedAlignment refitWithEmpiricalVerticalPrior(const di::DvlAidedAlignment& a, const dvio::ImuSample* imu,
+                                                        std::size_t n, const std::vector<di::DvlSampleI>& dvl) {
+    const Vec3 up = (-a.g0).normalized();  // the vertical in I0 (the IMU at the window start)
+    const Mat3 Ph = Mat3::Identity() - up * up.transpose();
+    const Vec3 bh = Ph * a.bg;
+    const double level = std::sqrt(0.5 * (bh.squaredNorm() + (Ph * a.bg_cov * Ph).trace()));
+    const double floor = 0.1 * gyro_noise_ / std::sqrt(std::max(imu[n - 1].t - imu[0].t, 1.0));
+    const double sigma_v = std::clamp(2.0 * level, floor, opt_.bg_prior_sigma);
+    empirical_vertical_sigma_ = sigma_v;
+    if (!(sigma_v < opt_.bg_prior_sigma)) return a;
+    di::DvlAidedOptions o = opt_;
+    o.up_hint = up;
+    o.bg_prior_sigma_vertical = sigma_v;
+    const di::DvlAidedAlignment b = solver_.solve(imu, n, dvl.data(), dvl.size(), o);
+    return b.ok ? b : a;
+  }
+
+  std::optional<dvio::InitialState> finishDvlAided(const di::DvlAidedAlignment& a, double t0, double t, double td,
+                                                   const di::MotionStats& ms) {
     const Mat3 R = a.R_ItoG_end;
     // The fit's bias covariance, its unobserved directions (about the vertical, when the vehicle
-    // turned) capped at twice sigma_bg: there the mean rate is still a fair guess.
+    // turned) capped at twice sigma_bg: there the prior is still a fair guess.
     const Eigen::SelfAdjointEigenSolver<Mat3> es(a.bg_cov);
     const Vec3 lam = es.eigenvalues().cwiseMin(4.0 * sig_bg_ * sig_bg_).cwiseMax(0.0);
     const Mat3 bg_cov = es.eigenvectors() * lam.asDiagonal() * es.eigenvectors().transpose();
-    dvio::InitialState s = make(t, R, R * a.v_I_end, a.bg, a.up_end, "dvl-aided", bg_cov);
+    // The fit's bias covariance already holds the prior: it replaces the configured sigma.
+    dvio::InitialState s = make(t, R, R * a.v_I_end, a.bg, a.up_end, "dvl-aided", bg_cov, true);
     // Pressure samples of the last static_window only: the integrated height drifts with the fit's
     // velocity error, which matters over seconds, not over the whole window.
     addPressureReference(s, std::max(t0, t - static_window_), t, true);
+    addImuScatter(s, t0, t);
+    addTimeOffset(s, td);
+    const double gn = a.g0.norm();
+    const std::string fit = std::to_string(a.dvl_used) + " DVL samples, |g| " + fmtNum(gn, 4) + " m/s^2, fit chi2/dof " +
+                            fmtNum(a.chi2_per_dof, 2);
     log(dvio::LogLevel::Info, "initialized at t = " + fmtNum(t) + " s by the DVL-aided method (window " + fmtNum(t0) +
-                                  " - " + fmtNum(t) + " s, " + std::to_string(a.dvl_used) + " DVL samples, |g| " +
-                                  fmtNum(gn, 4) + " m/s^2, fit chi2/dof " + fmtNum(a.chi2_per_dof, 2) + "; " +
-                                  motionText(ms) + "): " + attitudeText(s));
+                                  " - " + fmtNum(t) + " s, " + fit + "; " + motionText(ms) + "): " + attitudeText(s));
+    if (kernel_ != nullptr) {
+      kernel_->setupNote(*this, "alignment: DVL-aided (moving start: " + motionText(ms) + ") over " + fmtNum(t0, 2) +
+                                    " - " + fmtNum(t, 2) + " s, " + fit + ": " + attitudeText(s) + "; gyro-bias prior 0 +- " +
+                                    fmtNum(opt_.bg_prior_sigma, 6) + " rad/s (" + sig_bg_from_ + ")" +
+                                    (empirical_vertical_sigma_ > 0.0 && empirical_vertical_sigma_ < opt_.bg_prior_sigma
+                                         ? ", about the vertical +- " + fmtNum(empirical_vertical_sigma_, 6) +
+                                               " rad/s from the horizontal components' level (no imu.gyro_bias given)"
+                                         : std::string()));
+      kernel_->report(instanceName(), "fit_chi2_per_dof", a.chi2_per_dof);
+      if (!doubtful_.empty()) kernel_->summaryWarning(*this, doubtful_);
+    }
     return s;
+  }
+
+  /// The DVL time offset the alignment used, for dvl_velocity (InitialState::references
+  /// "time_offset.dvl", and its sigma when it was searched), and what the summary says of it.
+  void addTimeOffset(dvio::InitialState& s, double td) {
+    s.references["time_offset.dvl"] = td;
+    if (kernel_ == nullptr) return;
+    kernel_->report(instanceName(), "dvl_time_offset_s", td);
+    if (!searched_) {
+      kernel_->setupNote(*this, "DVL time offset " + fmtNum(td, 3) + " s (" +
+                                    (dvl_td_given_ ? std::string("given: init.dvl_time_offset or meta.yaml time_offsets.dvl")
+                                                   : std::string("default; not searched")) + ")");
+      return;
+    }
+    s.references["time_offset_sigma.dvl"] = td_found_.sigma;
+    kernel_->report(instanceName(), "dvl_time_offset_sigma_s", td_found_.sigma);
+    kernel_->setupNote(
+        *this, "DVL time offset " + fmtNum(td, 3) + " +- " + fmtNum(td_found_.sigma, 3) + " s (searched " +
+                   fmtNum(dvl_td_ - td_span_, 2) + " .. " + fmtNum(dvl_td_ + td_span_, 2) +
+                   " s around " + fmtNum(dvl_td_, 2) + " s: fit chi2/dof " + fmtNum(td_found_.chi2_per_dof, 3) +
+                   " there, " + fmtNum(td_first_.chi2_per_dof_at_center, 3) + " at " + fmtNum(dvl_td_, 2) + " s; " +
+                   std::to_string(td_first_.candidates) + " offsets, " + std::to_string(td_first_.dvl_used) +
+                   " DVL samples)");
+    if (td_found_.at_edge)
+      kernel_->summaryWarning(*this, "the DVL time offset's search ended at its edge (" + fmtNum(td, 3) +
+                                         " s): the offset may lie outside; widen init.dvl_time_offset_span");
+  }
+
+  /// The IMU's white-noise level over the window (first differences, dvl_imu_init_core.hpp), for the
+  /// kernel's check of the configured noise densities.
+  void addImuScatter(dvio::InitialState& s, double t0, double t1) {
+    const std::size_t i0 = imu_.lowerBound(t0);
+    std::size_t n = 0;
+    while (i0 + n < imu_.size() && imu_.data()[i0 + n].t <= t1) ++n;
+    const di::ImuScatter sc = di::imuScatter(imu_.data() + i0, n);
+    if (sc.samples == 0) return;
+    s.references["imu_gyro_density_measured"] = sc.gyro_density;
+    s.references["imu_accel_density_measured"] = sc.accel_density;
+    s.references["imu_scatter_window_s"] = sc.span;
   }
 
   /// Noise of the mean gyro rate over `span` seconds: the rate noise density over sqrt(span); the
@@ -363,7 +558,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   double meanRateSigma(double span) const { return std::max(gyro_noise_ / std::sqrt(std::max(span, 1e-3)), 1e-7); }
 
   dvio::InitialState make(double t, const Mat3& R, const Vec3& v_G, const Vec3& bg, const Vec3& up_I,
-                          const std::string& method, const Mat3& bg_fit_cov = Mat3::Zero()) {
+                          const std::string& method, const Mat3& bg_fit_cov = Mat3::Zero(),
+                          bool fit_cov_replaces = false) {
     dvio::InitialState s;
     s.t = t;
     s.q_ItoG = Quat(R).normalized();
@@ -381,7 +577,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     P.block<3, 3>(6, 6) = Mat3::Identity() * sig_v_ * sig_v_;
     // The DVL-aided fit reports how well it saw the bias (poorly about the vertical when the
     // vehicle turned): that uncertainty adds to the configured one.
-    P.block<3, 3>(9, 9) = Mat3::Identity() * sig_bg_ * sig_bg_ + bg_fit_cov;
+    P.block<3, 3>(9, 9) = fit_cov_replaces ? bg_fit_cov : Mat3::Identity() * sig_bg_ * sig_bg_ + bg_fit_cov;
     P.block<3, 3>(12, 12) = Mat3::Identity() * sig_ba_ * sig_ba_;
     if (correlate_) {
       const Mat3 A = di::tiltAccelBiasJacobian(up_I, gravity_);
@@ -464,6 +660,18 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   double sig_rp_ = 0.005, sig_yaw_ = 0.001, sig_p_ = 0.001, sig_v_ = 0.05, sig_bg_ = 5e-4, sig_ba_ = 0.02;
   bool correlate_ = true, warned_ = false, done_ = false;
   di::DvlAidedOptions opt_;
+  double bg_prior_sigma_ = 0.0, empirical_vertical_sigma_ = 0.0;
+  bool bias_figure_given_ = false;
+  bool dvl_td_given_ = false, search_td_ = false, searched_ = false;
+  double td_span_ = 2.0, td_step_ = 0.05;
+  dvio::Chi2Table fit_chi2_{0.999};
+  std::string sig_bg_from_;
+  di::TimeOffsetSearch td_found_, td_first_;
+  std::vector<di::DvlSampleI> td_scratch_;
+  int attempts_ = 0;
+  double first_reject_t_ = -1.0, best_chi2_ = 0.0, best_k0_t_ = 0.0, best_td_ = 0.0;
+  std::optional<di::DvlAidedAlignment> best_;
+  std::string doubtful_;
   di::DvlAidedSolver solver_;
   std::vector<di::DvlSampleI> zv_scratch_;
   SlidingBuffer<dvio::ImuSample> imu_;

@@ -30,6 +30,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <vector>
 
 #include "dvio/math.hpp"
@@ -377,6 +378,123 @@ class DvlAidedSolver {
   std::vector<Vec3> S_;
   std::vector<double> ht_, hz_;
 };
+
+/// Result of the DVL-IMU time-offset search (searchTimeOffset).
+struct TimeOffsetSearch {
+  bool ok = false;
+  double t_d = 0.0;            ///< best offset, t_IMU = t_DVL + t_d (s)
+  double sigma = 0.0;          ///< its 1-sigma uncertainty from the chi-square curvature (s)
+  double chi2_per_dof = 0.0;   ///< fit at t_d
+  double chi2_per_dof_at_center = 0.0;  ///< fit at the centre of the span (the configured offset)
+  int candidates = 0;          ///< offsets tried
+  int dvl_used = 0;            ///< DVL samples every candidate used
+  bool at_edge = false;        ///< the minimum lies at the span's edge: the offset may be outside it
+};
+
+/// The DVL clock offset that makes the DVL-aided fit (A) hold best.  A DVL whose stamps lag the IMU
+/// (a 1 Hz DVL reports the velocity averaged over its last ping, stamped at the end of processing)
+/// shifts every row of (A) in time; with the vehicle turning or accelerating the residual grows
+/// with the shift, so the chi-square of (A) as a function of t_d has its minimum at the true offset
+/// (the same idea as the time-offset estimation of Li & Mourikis 2014, here as a search before
+/// the filter starts).  Offsets t_d in [center − span, center + span] are tried on a grid of
+/// `step`; the same DVL samples enter every candidate (those whose shifted time stays inside the
+/// IMU window for the whole span), so that the chi-squares compare.  A parabola through the best
+/// grid point and its neighbours refines the minimum; its curvature gives the uncertainty
+/// (Δχ² = 1), inflated by the fit's chi-square per degree of freedom when that exceeds 1.
+inline TimeOffsetSearch searchTimeOffset(DvlAidedSolver& solver, const ImuSample* imu, std::size_t n,
+                                         const DvlSampleI* dvl_raw, std::size_t nd, const DvlAidedOptions& opt,
+                                         double center, double span, double step, std::vector<DvlSampleI>& scratch) {
+  TimeOffsetSearch out;
+  if (n < 3 || !(step > 0.0) || !(span >= 0.0)) return out;
+  const double t0 = imu[0].t, tN = imu[n - 1].t;
+  std::vector<DvlSampleI> raw;
+  for (std::size_t j = 0; j < nd; ++j)
+    if (dvl_raw[j].t + center - span >= t0 && dvl_raw[j].t + center + span <= tN) raw.push_back(dvl_raw[j]);
+  if (raw.size() < 4) return out;
+  const int half = static_cast<int>(std::ceil(span / step - 1e-9));
+  std::vector<double> tds, chi2;
+  auto chi2At = [&](double td, DvlAidedAlignment* keep) {
+    scratch.resize(raw.size());
+    for (std::size_t j = 0; j < raw.size(); ++j) scratch[j] = {raw[j].t + td, raw[j].v};
+    const DvlAidedAlignment a = solver.solve(imu, n, scratch.data(), scratch.size(), opt);
+    if (keep) *keep = a;
+    if (!a.ok || a.dvl_used < 4) return std::numeric_limits<double>::infinity();
+    return a.chi2_per_dof * (3.0 * a.dvl_used - 9.0);
+  };
+  for (int k = -half; k <= half; ++k) {
+    const double td = center + std::clamp(k * step, -span, span);
+    tds.push_back(td);
+    chi2.push_back(chi2At(td, nullptr));
+  }
+  out.candidates = static_cast<int>(tds.size());
+  const std::size_t best = static_cast<std::size_t>(std::min_element(chi2.begin(), chi2.end()) - chi2.begin());
+  if (!std::isfinite(chi2[best])) return out;
+  out.at_edge = best == 0 || best + 1 == tds.size();
+  double td = tds[best];
+  double curvature = 0.0;  // d²χ²/dt_d²
+  if (!out.at_edge && std::isfinite(chi2[best - 1]) && std::isfinite(chi2[best + 1])) {
+    const double cm = chi2[best - 1], c0 = chi2[best], cp = chi2[best + 1];
+    const double h = tds[best + 1] - tds[best];
+    const double den = cm - 2.0 * c0 + cp;
+    if (den > 0.0) {
+      td = tds[best] - 0.5 * h * (cp - cm) / den;
+      curvature = den / (h * h);
+    }
+  }
+  DvlAidedAlignment a;
+  const double c = chi2At(td, &a);
+  DvlAidedAlignment a_center;
+  const double c_center = chi2At(center, &a_center);
+  if (!std::isfinite(c)) return out;
+  const int dof = 3 * a.dvl_used - 9;
+  out.ok = true;
+  out.t_d = td;
+  out.chi2_per_dof = c / std::max(dof, 1);
+  out.chi2_per_dof_at_center = std::isfinite(c_center) ? c_center / std::max(dof, 1) : c_center;
+  out.dvl_used = a.dvl_used;
+  // Δχ² = 1 for one sigma; a flat curve (no turn, no acceleration) leaves the offset unseen: the
+  // span's half-width is then the honest uncertainty.
+  const double s = curvature > 0.0 ? std::sqrt(2.0 / curvature) : span;
+  out.sigma = std::min(span, s * std::sqrt(std::max(1.0, out.chi2_per_dof)));
+  return out;
+}
+
+/// White-noise level of an IMU window from its first differences: for a smooth motion sampled
+/// fast, x_{k+1} − x_k is the difference of two noise samples, so std(Δx)/√2 is the per-sample
+/// noise σ_d, and σ_d / √rate the density the filter uses.  Vibration (rotors, thrusters, sea
+/// state) shows here as it does in the filter's innovations: it is noise to a model that does not
+/// describe it.  Returns the largest axis.
+struct ImuScatter {
+  double gyro_density = 0.0;   ///< rad/s/sqrt(Hz)
+  double accel_density = 0.0;  ///< m/s^2/sqrt(Hz)
+  double span = 0.0;           ///< s
+  std::size_t samples = 0;
+};
+
+inline ImuScatter imuScatter(const ImuSample* imu, std::size_t n) {
+  ImuScatter out;
+  if (n < 10) return out;
+  Vec3 sw = Vec3::Zero(), sa = Vec3::Zero(), mw = Vec3::Zero(), ma = Vec3::Zero();
+  for (std::size_t k = 1; k < n; ++k) {
+    mw += imu[k].w - imu[k - 1].w;
+    ma += imu[k].a - imu[k - 1].a;
+  }
+  const double m = static_cast<double>(n - 1);
+  mw /= m;
+  ma /= m;
+  for (std::size_t k = 1; k < n; ++k) {
+    sw += (imu[k].w - imu[k - 1].w - mw).cwiseAbs2();
+    sa += (imu[k].a - imu[k - 1].a - ma).cwiseAbs2();
+  }
+  out.span = imu[n - 1].t - imu[0].t;
+  const double rate = m / std::max(out.span, 1e-9);
+  const double gyro_sd = std::sqrt(sw.maxCoeff() / (m - 1.0) / 2.0);
+  const double accel_sd = std::sqrt(sa.maxCoeff() / (m - 1.0) / 2.0);
+  out.gyro_density = gyro_sd / std::sqrt(rate);
+  out.accel_density = accel_sd / std::sqrt(rate);
+  out.samples = n;
+  return out;
+}
 
 /// Static alignment that tolerates the small rotations of a hovering vehicle.  The plain mean
 /// rate (staticAlignment) takes any net rotation during the window for gyro bias, and the mean

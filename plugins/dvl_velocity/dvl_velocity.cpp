@@ -35,14 +35,17 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   }
 
   void declare(dvio::ParamSchema& s) const override {
-    s.add("sigma", std::vector<double>{0.05, 0.05, 0.05}, "m/s", "measurement noise per DVL axis (1 sigma)", 3);
+    s.add("sigma", std::vector<double>{}, "m/s",
+          "measurement noise per DVL axis (1 sigma): 3 numbers, or one for every axis; empty: meta.yaml "
+          "noise.dvl_velocity_sigma, the recording's own figure");
     s.add("max_speed", 5.0, "m/s", "a velocity component beyond this is a sentinel (lost lock): sample skipped");
     s.add("R_DtoI", std::vector<double>{}, "",
           "DVL-to-IMU rotation ^I_D R as quaternion x,y,z,w; empty: meta.yaml imu_T_dvl");
     s.add("p_ID", std::vector<double>{}, "m", "DVL origin in the IMU frame ^I p_D; empty: meta.yaml imu_T_dvl");
     s.add("scale", 1.0, "", "initial DVL scale factor s (z = s h)");
     s.add("time_offset", 0.0, "s",
-          "initial DVL time offset t_d (t_IMU = t_DVL + t_d); when not given, meta.yaml time_offset_dvl");
+          "initial DVL time offset t_d (t_IMU = t_DVL + t_d); when not given, the initializer's (meta.yaml "
+          "time_offsets.dvl, or the offset its search found), else 0");
     s.add("estimate_rotation", false, "estimate ^I_D R as a calibration variable");
     s.add("sigma_rotation", 0.02, "rad", "prior sigma of the DVL-IMU rotation (each axis)");
     s.add("estimate_translation", false, "estimate ^I p_D as a calibration variable");
@@ -54,7 +57,9 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     s.add("angular_accel_window", 0.1, "s",
           "span of the gyro difference giving the angular acceleration in the time-offset Jacobian; 0 neglects it");
     s.add("chi2_multiplier", -1.0, "", "chi-square gate multiplier; negative: filter.chi2_multiplier");
-    s.add("silence_timeout", 1.0, "s", "no usable sample for this long: the DVL is reported silent");
+    s.add("silence_periods", 5.0, "",
+          "no usable sample for this many of the DVL's own periods (meta.yaml rates.dvl, else the median "
+          "interval of its first samples): the DVL is reported silent");
     s.add("frame", "dvl",
           "sensor frame this DVL's calibration is registered under (other plugins, e.g. pressure and "
           "dvl_enhancer, find the estimated extrinsic by it); two DVLs that both estimate need their own");
@@ -73,31 +78,47 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     s.range("sigma_time_offset", 1e-6, 10.0);
     s.range("angular_accel_window", 0.0, 10.0);
     s.range("chi2_multiplier", -1.0, 1000.0);
-    s.range("silence_timeout", 0.01, 3600.0);
+    s.range("silence_periods", 1.5, 1e5);
     s.range("late_tolerance", 0.0, 60.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
     // Every rejected value names the file, line and key (Params::invalid and its checks).
-    const auto sig = p.positiveList("sigma");
-    if (sig.size() != 3)
-      throw p.invalid("sigma", "needs 3 numbers (m/s, one per DVL axis) but has " + std::to_string(sig.size()));
+    std::vector<double> sig = p.positiveList("sigma");
+    const auto& meta = k.meta();
+    std::string sigma_from = "config " + p.where("sigma");
+    if (sig.empty()) {
+      // A noise-free dataset declares 0: the update needs a positive figure (1 mm/s floor).
+      sig.assign(3, std::max(meta.dvl_velocity_sigma, 1e-3));
+      const auto g = meta.given.find("noise.dvl_velocity_sigma");
+      sigma_from = g != meta.given.end() ? "dataset " + g->second
+                   : meta.given.empty()  ? std::string("dataset (its own figure)")
+                                         : std::string("built-in default: the dataset does not give noise.dvl_velocity_sigma");
+    } else if (sig.size() == 1) {
+      sig.assign(3, sig[0]);  // one figure for every axis (a sweep's scalar)
+    } else if (sig.size() != 3) {
+      throw p.invalid("sigma", "needs 3 numbers (m/s, one per DVL axis), one for all, or none (meta.yaml), but has " +
+                                   std::to_string(sig.size()));
+    }
     R_noise_ = Eigen::Vector3d(sig[0] * sig[0], sig[1] * sig[1], sig[2] * sig[2]).asDiagonal();
     max_speed_ = p.positive("max_speed");
     alpha_window_ = p.nonNegative("angular_accel_window");
     chi2_multiplier_ = p.get<double>("chi2_multiplier");
-    usable_.setThreshold(p.positive("silence_timeout"));
+    silence_periods_ = p.positive("silence_periods");
+    if (k.meta().given.count("rates.dvl") && k.meta().dvl_rate > 0.0)
+      usable_.setThreshold(silence_periods_ / k.meta().dvl_rate);
     late_tolerance_ = p.nonNegative("late_tolerance");
     kernel_ = &k;
     frame_ = p.get<std::string>("frame");
     if (frame_.empty()) throw p.invalid("frame", "is empty; it names the DVL's sensor frame, e.g. dvl");
 
     // Extrinsics: meta.yaml unless the config overrides them.
-    const auto& meta = k.meta();
     const Quat q = dvio::quaternionParam(p, "R_DtoI", meta.imu_T_dvl.q);
     const Vec3 t = dvio::vec3Param(p, "p_ID", meta.imu_T_dvl.p, "m");
     const double scale = p.positive("scale");
-    const double td = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_dvl;
+    td_given_ = p.given("time_offset");
+    const double td = td_given_ ? p.finite("time_offset") : meta.time_offset_dvl;
+    sigma_td_ = p.positive("sigma_time_offset");
     if (!std::isfinite(td))
       throw p.invalid("time_offset", "is not given and meta.yaml's time_offset_dvl is not a finite number of seconds");
 
@@ -119,6 +140,9 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (est_td_) registerAs(k, K::TimeOffset, td_, p.positive("sigma_time_offset"));
 
     k.subscribe(*this, dvio::mtype::kDvl);
+    mutable_kernel_ = &k;
+    k.setupNote(*this, "sigma = [" + fmtNum(sig[0]) + ", " + fmtNum(sig[1]) + ", " + fmtNum(sig[2]) + "] m/s (" +
+                           sigma_from + ")");
     log(k, dvio::LogLevel::Info,
         std::string("configured: sigma [") + fmtNum(sig[0]) + ", " + fmtNum(sig[1]) + ", " + fmtNum(sig[2]) +
             "] m/s, t_d " + fmtNum(td) + " s, scale " + fmtNum(scale, 4) + "; estimating" +
@@ -134,6 +158,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   /// less than late_tolerance behind is processed at the filter's time instead, and its prediction
   /// is carried back to the validity time with dh/dt (onMeasurement).
   double processingTime(const dvio::Measurement& m) const override {
+    adoptInitialTimeOffset();
     const double t = m.t + td_->value()(0);
     if (est_td_ && kernel_ != nullptr) {
       const double now = kernel_->state().time;
@@ -145,7 +170,18 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
     const auto* d = dynamic_cast<const dvio::DvlVelocity*>(&m);
     if (d == nullptr) return;
+    adoptInitialTimeOffset();
     ++received_;
+    // Without meta.yaml rates.dvl the silence threshold comes from the first intervals.
+    if (!(usable_.threshold() < 1e300)) {
+      if (first_t_.size() < 8) first_t_.push_back(m.t);
+      if (first_t_.size() == 8) {
+        std::vector<double> dt;
+        for (std::size_t i = 1; i < first_t_.size(); ++i) dt.push_back(first_t_[i] - first_t_[i - 1]);
+        std::nth_element(dt.begin(), dt.begin() + 3, dt.end());
+        usable_.setThreshold(silence_periods_ * std::max(dt[3], 1e-3));
+      }
+    }
     if (!dvio::dvl::dvlSampleUsable(d->v, d->valid, max_speed_)) {
       ++invalid_;
       // Flagged or sentinel samples keep arriving during a loss of lock: say when it started.
@@ -258,6 +294,31 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   }
 
  private:
+  /// The SDK 2 life cycle has no step between the initialization and the first measurement, so
+  /// the first call after it (processingTime, before any DVL sample is merged) takes the offset
+  /// the initializer used (InitialState::references "time_offset.<frame>": meta.yaml's, or its
+  /// search's) unless this plugin's own time_offset is given: one DVL clock for the alignment and
+  /// the update.  With estimate_time_offset the search's sigma becomes t_d's prior.
+  void adoptInitialTimeOffset() const {
+    if (adopted_ || mutable_kernel_ == nullptr) return;
+    const dvio::InitialState* init = mutable_kernel_->initialState();
+    if (init == nullptr) return;
+    adopted_ = true;
+    if (td_given_) return;
+    const auto it = init->references.find("time_offset." + frame_);
+    if (it == init->references.end()) return;
+    td_->setValue(dvio::ScalarVar::Vec::Constant(it->second));
+    const auto sg = init->references.find("time_offset_sigma." + frame_);
+    std::string prior;
+    if (est_td_ && td_->inState()) {
+      const double sigma = sg != init->references.end() ? std::max(sg->second, 1e-4) : sigma_td_;
+      mutable_kernel_->resetPrior(td_, Eigen::MatrixXd::Constant(1, 1, sigma * sigma));
+      prior = ", prior sigma " + fmtNum(sigma, 3) + " s";
+    }
+    mutable_kernel_->setupNote(*this, "t_d = " + fmtNum(it->second, 3) + " s (the initializer's" +
+                                          std::string(sg != init->references.end() ? ", searched" : "") + ")" + prior);
+  }
+
   void registerAs(dvio::Kernel& k, dvio::CalibrationKind kind, const dvio::VariablePtr& v, double sigma) const {
     k.registerCalibration(*this, {kind, frame_}, v, Eigen::MatrixXd::Identity(v->size(), v->size()) * sigma * sigma);
   }
@@ -278,7 +339,12 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   dvio::Linearization lin_;
 
   long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0;
-  dvio::GapDetector usable_{1.0};  ///< usable samples (bottom lock), silence_timeout
+  dvio::GapDetector usable_;  ///< usable samples (bottom lock), silence_periods of the DVL's period
+  double silence_periods_ = 5.0, sigma_td_ = 0.1;
+  std::vector<double> first_t_;
+  bool td_given_ = false;
+  mutable bool adopted_ = false;
+  dvio::Kernel* mutable_kernel_ = nullptr;
 };
 
 }  // namespace

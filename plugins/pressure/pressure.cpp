@@ -75,8 +75,16 @@ class PressurePlugin final : public dvio::Plugin {
       throw p.invalid("gravity", "must be a positive number of m/s^2, or 0 to take meta.yaml's gravity (got " +
                                      fmtNum(gravity_, 5) + ")");
     sigma_ = p.get<double>("sigma");
+    std::string sigma_from = "config " + p.where("sigma");
     // 0: meta.yaml's figure, floored at 1 mm (a noise-free dataset declares 0).
-    if (sigma_ == 0.0) sigma_ = std::max(meta.pressure_sigma / (density_ * gravity_), 1e-3);
+    if (sigma_ == 0.0) {
+      sigma_ = std::max(meta.pressure_sigma / (density_ * gravity_), 1e-3);
+      const auto g = meta.given.find("noise.pressure_sigma");
+      sigma_from = fmtNum(meta.pressure_sigma, 4) + " Pa / (rho g), " +
+                   (g != meta.given.end() ? "dataset " + g->second
+                    : meta.given.empty()  ? std::string("dataset (its own figure)")
+                                          : std::string("built-in default: the dataset does not give noise.pressure_sigma"));
+    }
     if (!(sigma_ > 0.0) || !std::isfinite(sigma_))
       throw p.invalid("sigma", "must be a positive number of m, or 0 to take meta.yaml's pressure_sigma (got " +
                                    fmtNum(sigma_) + ")");
@@ -92,6 +100,7 @@ class PressurePlugin final : public dvio::Plugin {
     p_DP_ = dvio::vec3Param(p, "p_DP", meta.dvl_T_pressure.p, "m");
 
     k.subscribe(*this, dvio::mtype::kPressure);
+    k.setupNote(*this, "sigma = " + fmtNum(sigma_, 4) + " m (" + sigma_from + ")");
     lin_.reset(1);
     log(k, dvio::LogLevel::Info,
         "configured: sigma " + fmtNum(sigma_) + " m, rho " + fmtNum(density_, 1) + " kg/m^3, g " +

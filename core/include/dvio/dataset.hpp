@@ -72,6 +72,12 @@ struct DatasetMeta {
   /// a key not listed took its default.  Lets the run say where a figure came from and ask for a
   /// sensor's calibration only when its data are present (docs/dataset.md §2).
   std::map<std::string, std::string> given;
+  /// The IMU's turn-on bias (1 sigma per axis; 0: not given): meta.yaml noise.gyro_bias and
+  /// noise.accel_bias, or the config's imu.gyro_bias / imu.accel_bias as the kernel resolved them.
+  /// Typical gyro figures: MEMS 1e-3..1e-2 rad/s, tactical 5e-6..5e-5, fibre-optic 5e-8..5e-7
+  /// (docs/config.md).  Appended last: the members above keep their SDK 2.0 offsets.
+  double imu_gyro_bias = 0.0;   ///< rad/s
+  double imu_accel_bias = 0.0;  ///< m/s^2
 };
 
 /// Where a measurement came from: the file (or bag and topic) and, where the format has lines (CSV,

@@ -129,6 +129,18 @@ class DVIO_VISIBLE Kernel {
 
   /// Adds a figure to the run summary ("<instance>.<key>"), printed at the end and in --json.
   virtual void report(const std::string& who, const std::string& key, double value) = 0;
+
+  // ---- SDK 2.1 (appended, so that the services above keep their SDK 2.0 places)
+  /// A line of the run summary's setup, as the kernel prints each IMU figure and its source:
+  /// "sigma = [0.02, 0.02, 0.02] m/s (dataset meta.yaml:27 noise.dvl_velocity_sigma)".
+  virtual void setupNote(const Plugin& who, const std::string& line) = 0;
+  /// A finding that makes the run end "ok, with warnings" (and fail under --strict): a doubtful
+  /// alignment, a calibration at the edge of its search ...
+  virtual void summaryWarning(const Plugin& who, const std::string& message) = 0;
+  /// Replaces the prior of a registered variable: its covariance rows and columns are cleared and
+  /// its block set to P0 (an initializer's estimate of a calibration the plugin registered at
+  /// configure time, InitialState::references).  The caller sets the variable's value.
+  virtual void resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) = 0;
 };
 
 }  // namespace dvio

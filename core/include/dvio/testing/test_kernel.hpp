@@ -119,6 +119,9 @@ class DVIO_VISIBLE TestKernel final : public Kernel {
   void report(const std::string& who, const std::string& key, double value) override {
     reports[who + "." + key] = value;
   }
+  void setupNote(const Plugin& who, const std::string& line) override;
+  void summaryWarning(const Plugin& who, const std::string& message) override;
+  void resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) override;
 
   // ---- driving a plugin
   /// declare() → Params (declared defaults, then `overrides` as if given in the config) → configure().
@@ -154,6 +157,7 @@ class DVIO_VISIBLE TestKernel final : public Kernel {
   std::vector<std::string> subscriptions, registered;
   std::vector<MeasurementReader> readers;
   std::map<std::string, double> reports;
+  std::vector<std::string> setup_notes, summary_warnings;  ///< "<instance>: ..." as the plugin said them
   /// Called with each variable marginalized (before it leaves the state).
   std::function<void(const VariablePtr&)> on_marginalize;
   CapturingLogger logger_;

@@ -90,6 +90,11 @@ struct FilterOptions {
   /// global yaw and position stay unobservable in the linearized filter.  false: every Jacobian at
   /// the current estimate.
   bool fej = true;
+  /// filter.recovery_time (s; 0: never): a sensor whose every update the gate rejected for this
+  /// long, with no acceptance between, tells the kernel that the state, not the sensor, is wrong;
+  /// the kernel inflates the covariance of what the sensor observes so that its update passes
+  /// (FilterCore::update, docs/reliability.md "Gate recovery").
+  double recovery_time = 10.0;
 };
 
 /// The IMU's measuring range (docs/reliability.md): a sample beyond it is implausible and rejected.
@@ -112,6 +117,10 @@ struct RunConfig {
   ImuNoise imu;
   ImuLimits imu_limits;
   std::map<std::string, std::string> imu_given;  ///< imu keys the config set -> where (others from meta.yaml)
+  double imu_gyro_bias = 0.0, imu_accel_bias = 0.0;  ///< imu.gyro_bias / imu.accel_bias (0: not set)
+  /// imu.noise_from_data (default true): when the IMU's scatter at the start is several times what
+  /// the noise densities imply, the measured figure is used (Estimator::adoptMeasuredImuNoise).
+  bool imu_noise_from_data = true;
   PluginInstanceConfig init;  ///< the initializer (type empty: none)
   FilterOptions filter;
   std::vector<PluginInstanceConfig> plugins;

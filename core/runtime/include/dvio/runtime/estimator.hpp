@@ -64,6 +64,9 @@ struct RunSummary {
   std::map<std::string, UpdateStats> updates;
   /// How the run was set up: each IMU noise figure and where it came from, the initializer's streams.
   std::vector<std::string> setup;
+  /// Findings that make the run "ok, with warnings" besides the update statistics: plugins'
+  /// Kernel::summaryWarning, the kernel's gate recoveries and measured IMU noise.
+  std::vector<std::string> warnings;
 };
 
 class Estimator final : public Kernel {
@@ -121,6 +124,9 @@ class Estimator final : public Kernel {
   ClonePolicy* clonePolicy() override { return clone_policy_; }
   const std::vector<FeatureRefiner*>& featureRefiners() const override { return refiners_; }
   void report(const std::string& who, const std::string& key, double value) override;
+  void setupNote(const Plugin& who, const std::string& line) override;
+  void summaryWarning(const Plugin& who, const std::string& message) override;
+  void resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) override;
 
  private:
   void construct();              ///< the constructor's body (plugin loading), see rethrowFromHost
@@ -167,6 +173,12 @@ class Estimator final : public Kernel {
   void bindSubscriptions();
   StreamReaderPtr openSubscribedStream(const std::string& type);
   ImuNoise resolveImuNoise();
+  /// imu.gyro_bias / imu.accel_bias: the config's, else meta.yaml's noise.gyro_bias / accel_bias.
+  void resolveImuBias();
+  /// The initializer's measured IMU scatter against the configured densities (imu.noise_from_data).
+  void adoptMeasuredImuNoise(const InitialState& st);
+  /// The gate recovery's log line and summary count (FilterCore::Recovery).
+  void onRecovery(const FilterCore::Recovery& ev);
   bool caseUses(const std::string& type) const;
   std::string initializerStreams(const RunSummary& sum) const;
   /// filter.fej, on the filter core and in the setup report.
@@ -219,6 +231,8 @@ class Estimator final : public Kernel {
   bool keep_trajectory_ = true;
   double last_pose_t_ = -std::numeric_limits<double>::infinity();
   std::vector<std::string> setup_;
+  std::vector<std::string> warnings_;  ///< RunSummary::warnings
+  std::set<std::string> recovery_failed_said_;
   InitialState init_state_;
   bool initialized_ = false;
   bool configuring_ = false;

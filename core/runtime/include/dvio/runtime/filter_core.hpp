@@ -44,6 +44,11 @@ struct UpdateStats {
   double lag1Autocorrelation() const { return lag0_sum > 0.0 ? lag1_sum / lag0_sum : 0.0; }
   /// Its significance: white innovations give lag1_sum ~ N(0, lag0_sum), so this is ~ N(0, 1).
   double lag1Significance() const { return lag0_sum > 0.0 ? lag1_sum / std::sqrt(lag0_sum) : 0.0; }
+  /// Gate recovery (FilterOptions::recovery_time): the current run of rejections without an
+  /// acceptance between, and how often the kernel recovered from one.
+  long reject_run = 0;
+  double reject_run_start = 0.0;
+  long recoveries = 0;
   long total() const { return accepted + rejected; }
   double rejectionRate() const { return total() > 0 ? static_cast<double>(rejected) / total() : 0.0; }
   double meanNisPerDof() const { return nis_dof > 0 ? nis_sum / nis_dof : 0.0; }
@@ -103,6 +108,25 @@ class FilterCore {
   /// Time propagated across IMU gaps so far (s).
   double imuGapTime() const { return imu_gap_time_; }
 
+  /// What the gate recovery did (FilterOptions::recovery_time), for the kernel's log.
+  struct Recovery {
+    std::string who;
+    double t = 0.0;
+    double factor = 0.0;      ///< covariance of the observed variables multiplied by this
+    double chi2 = 0.0;        ///< the update's chi-square before, and after the inflation
+    double chi2_after = 0.0;
+    double threshold = 0.0;
+    double rejected_for = 0.0;  ///< s of rejections before it
+    long rejected_updates = 0;
+    std::string variables;    ///< names of the inflated variables
+    bool failed = false;      ///< no inflation within the cap made the update pass
+  };
+  void setRecoveryListener(std::function<void(const Recovery&)> f) { on_recovery_ = std::move(f); }
+  /// Replaces the IMU noise densities (the kernel's measured-noise check at initialization).
+  void setImuNoise(const ImuNoise& noise) { prop_.setNoise(noise); }
+  /// Clears v's covariance rows and columns and sets its block to P0 (Kernel::resetPrior).
+  void resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0);
+
   UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
                       const Eigen::Ref<const Eigen::VectorXd>& r, const Eigen::Ref<const Eigen::MatrixXd>& R,
                       const UpdateOptions& options);
@@ -137,6 +161,14 @@ class FilterCore {
 
  private:
   void resetImuFirstEstimates();
+  /// The gate recovery's inflation factor k (D P D, D = √k on the observed variables) that brings
+  /// the chi-square below half the threshold: S(k) = R + k H P Hᵀ.  0 when none up to the cap.
+  static double recoveryFactor(const Eigen::MatrixXd& R, const Eigen::MatrixXd& HPHt, const Eigen::VectorXd& r,
+                               double threshold, double* chi2_after);
+  bool recoverFromRejections(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
+                             const Eigen::Ref<const Eigen::VectorXd>& r, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                             const UpdateResult& res, UpdateStats& st, const std::string& who);
+  std::function<void(const Recovery&)> on_recovery_;
 
   State state_;
   ImuPropagator prop_;

@@ -94,6 +94,7 @@ class ImuPropagator {
 
   const Vec3& gravityVector() const { return g_; }
   const ImuNoise& noise() const { return noise_; }
+  void setNoise(const ImuNoise& noise) { noise_ = noise; }
 
  private:
   ImuNoise noise_;
