@@ -60,6 +60,11 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     s.add("silence_periods", 5.0, "",
           "no usable sample for this many of the DVL's own periods (meta.yaml rates.dvl, else the median "
           "interval of its first samples): the DVL is reported silent");
+    s.add("timing_sigma", -1.0, "s",
+          "uncertainty of the sample's time, as noise dh/dt * sigma: a DVL reports the velocity averaged over its "
+          "ping interval, so a vehicle that accelerates or turns within it sees the average, not the instant; "
+          "negative: the DVL's period / sqrt(12) (a uniform average over one period), with the initializer's "
+          "time-offset sigma added when t_d is not estimated");
     s.add("frame", "dvl",
           "sensor frame this DVL's calibration is registered under (other plugins, e.g. pressure and "
           "dvl_enhancer, find the estimated extrinsic by it); two DVLs that both estimate need their own");
@@ -80,6 +85,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     s.range("chi2_multiplier", -1.0, 1000.0);
     s.range("silence_periods", 1.5, 1e5);
     s.range("late_tolerance", 0.0, 60.0);
+    s.range("timing_sigma", -1.0, 10.0);
   }
 
   void configure(const dvio::Params& p, dvio::Kernel& k) override {
@@ -105,8 +111,8 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     alpha_window_ = p.nonNegative("angular_accel_window");
     chi2_multiplier_ = p.get<double>("chi2_multiplier");
     silence_periods_ = p.positive("silence_periods");
-    if (k.meta().given.count("rates.dvl") && k.meta().dvl_rate > 0.0)
-      usable_.setThreshold(silence_periods_ / k.meta().dvl_rate);
+    timing_sigma_ = p.get<double>("timing_sigma");
+    if (k.meta().given.count("rates.dvl") && k.meta().dvl_rate > 0.0) setPeriod(1.0 / k.meta().dvl_rate);
     late_tolerance_ = p.nonNegative("late_tolerance");
     kernel_ = &k;
     frame_ = p.get<std::string>("frame");
@@ -179,7 +185,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
         std::vector<double> dt;
         for (std::size_t i = 1; i < first_t_.size(); ++i) dt.push_back(first_t_[i] - first_t_[i - 1]);
         std::nth_element(dt.begin(), dt.begin() + 3, dt.end());
-        usable_.setThreshold(silence_periods_ * std::max(dt[3], 1e-3));
+        setPeriod(std::max(dt[3], 1e-3));
       }
     }
     if (!dvio::dvl::dvlSampleUsable(d->v, d->valid, max_speed_)) {
@@ -244,6 +250,10 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     lin_.residual() = d->v - out.h;
     if (lag != 0.0) lin_.residual() -= out.H_td * lag;
     lin_.noise() = R_noise_;
+    // Timing noise: the velocity is the ping interval's average and its stamp is known to
+    // sigma_t; to first order the residual then carries dh/dt · δt (dh/dt = ∂h/∂t_d).
+    const double st2 = timingVariance();
+    if (st2 > 0.0) lin_.noise() += out.H_td * out.H_td.transpose() * st2;
     const Vec3 r = lin_.r();
 
     dvio::UpdateOptions opt;
@@ -294,6 +304,17 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   }
 
  private:
+  void setPeriod(double period) {
+    period_ = period;
+    usable_.setThreshold(silence_periods_ * period);
+  }
+  /// sigma_t² of timing_sigma (see its declaration).
+  double timingVariance() const {
+    if (timing_sigma_ >= 0.0) return timing_sigma_ * timing_sigma_;
+    const double avg = period_ > 0.0 ? period_ / std::sqrt(12.0) : 0.0;
+    return avg * avg + (est_td_ ? 0.0 : td_sigma_init_ * td_sigma_init_);
+  }
+
   /// The SDK 2 life cycle has no step between the initialization and the first measurement, so
   /// the first call after it (processingTime, before any DVL sample is merged) takes the offset
   /// the initializer used (InitialState::references "time_offset.<frame>": meta.yaml's, or its
@@ -310,6 +331,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     td_->setValue(dvio::ScalarVar::Vec::Constant(it->second));
     const auto sg = init->references.find("time_offset_sigma." + frame_);
     std::string prior;
+    if (sg != init->references.end()) td_sigma_init_ = sg->second;
     if (est_td_ && td_->inState()) {
       const double sigma = sg != init->references.end() ? std::max(sg->second, 1e-4) : sigma_td_;
       mutable_kernel_->resetPrior(td_, Eigen::MatrixXd::Constant(1, 1, sigma * sigma));
@@ -340,7 +362,8 @@ class DvlVelocityPlugin final : public dvio::Plugin {
 
   long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0;
   dvio::GapDetector usable_;  ///< usable samples (bottom lock), silence_periods of the DVL's period
-  double silence_periods_ = 5.0, sigma_td_ = 0.1;
+  double silence_periods_ = 5.0, sigma_td_ = 0.1, timing_sigma_ = -1.0, period_ = 0.0;
+  mutable double td_sigma_init_ = 0.0;
   std::vector<double> first_t_;
   bool td_given_ = false;
   mutable bool adopted_ = false;
