@@ -177,12 +177,20 @@ UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eige
 namespace {
 constexpr long kMinRecoveryUpdates = 3;
 constexpr double kMaxRecoveryFactor = 1e8;
+constexpr double kEscalationRuns = 6.0;
 }  // namespace
 
-double FilterCore::recoveryFactor(const Eigen::MatrixXd& R, const Eigen::MatrixXd& HPHt, const Eigen::VectorXd& r,
+double FilterCore::recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks, const std::vector<int>& owner,
+                                  const std::vector<bool>& inflate, const Eigen::MatrixXd& R, const Eigen::VectorXd& r,
                                   double threshold, double* chi2_after) {
+  // S(k) = R + Σ_ab c_a c_b H_a P_ab H_bᵀ with c = √k on the inflated variables, 1 elsewhere.
+  const std::size_t nv = inflate.size();
   for (double k = 2.0; k <= kMaxRecoveryFactor; k *= 2.0) {
-    const Eigen::LDLT<Eigen::MatrixXd> l(R + k * HPHt);
+    Eigen::MatrixXd S = R;
+    for (std::size_t a = 0; a < nv; ++a)
+      for (std::size_t b = 0; b < nv; ++b)
+        S += (inflate[a] ? std::sqrt(k) : 1.0) * (inflate[b] ? std::sqrt(k) : 1.0) * blocks[a * nv + b];
+    const Eigen::LDLT<Eigen::MatrixXd> l(S);
     if (l.info() != Eigen::Success || !l.isPositive()) continue;
     const double c = r.dot(l.solve(r));
     if (c <= 0.5 * threshold) {
@@ -190,6 +198,7 @@ double FilterCore::recoveryFactor(const Eigen::MatrixXd& R, const Eigen::MatrixX
       return k;
     }
   }
+  (void)owner;
   return 0.0;
 }
 
@@ -207,23 +216,46 @@ bool FilterCore::recoverFromRejections(const std::vector<VariablePtr>& vars, con
   ev.threshold = res.threshold;
   ev.rejected_for = state_.time - st.reject_run_start;
   ev.rejected_updates = st.reject_run;
-  for (const auto& v : vars) ev.variables += (ev.variables.empty() ? "" : ", ") + v->name();
-  // H P Hᵀ over the listed variables only (the same sparsity as the update itself).
+  // H_a P_ab H_bᵀ for every pair of the update's variables (the update's own sparsity).
   const Eigen::MatrixXd& P = state_.covariance();
-  const int m = static_cast<int>(r.size());
-  Eigen::MatrixXd HPHt = Eigen::MatrixXd::Zero(m, m);
-  int oi = 0;
-  for (const auto& vi : vars) {
-    int oj = 0;
-    for (const auto& vj : vars) {
-      HPHt.noalias() += H.middleCols(oi, vi->size()) *
-                        P.block(vi->index(), vj->index(), vi->size(), vj->size()) *
-                        H.middleCols(oj, vj->size()).transpose();
-      oj += vj->size();
+  const std::size_t nv = vars.size();
+  std::vector<Eigen::MatrixXd> blocks(nv * nv);
+  std::vector<int> offs(nv, 0);
+  for (std::size_t a = 1; a < nv; ++a) offs[a] = offs[a - 1] + vars[a - 1]->size();
+  for (std::size_t a = 0; a < nv; ++a)
+    for (std::size_t b = 0; b < nv; ++b)
+      blocks[a * nv + b] = H.middleCols(offs[a], vars[a]->size()) *
+                           P.block(vars[a]->index(), vars[b]->index(), vars[a]->size(), vars[b]->size()) *
+                           H.middleCols(offs[b], vars[b]->size()).transpose();
+  // Which variables are wrong: each one alone, then all of them; the set that admits the residual
+  // with the smallest inflation is the likeliest (a velocity knocked off by a shock needs only the
+  // velocity's covariance, not the attitude's, and inflating the attitude too would let the update
+  // turn the vehicle to explain it).
+  std::vector<bool> best_set;
+  double best_k = 0.0, best_chi2 = 0.0;
+  auto consider = [&](const std::vector<bool>& set) {
+    double c = 0.0;
+    const double k = recoveryFactor(blocks, offs, set, R, r, res.threshold, &c);
+    if (k > 0.0 && (best_k == 0.0 || k < best_k)) {
+      best_k = k;
+      best_chi2 = c;
+      best_set = set;
     }
-    oi += vi->size();
-  }
-  ev.factor = recoveryFactor(R, HPHt, r, res.threshold, &ev.chi2_after);
+  };
+  // A recovery that did not hold (the same sensor rejected again for a whole run within
+  // kEscalationRuns recovery times) inflated too little: then everything the sensor observes.
+  const bool escalate = st.recoveries > 0 && state_.time - st.last_recovery_t < kEscalationRuns * opt_.recovery_time;
+  if (!escalate)
+    for (std::size_t a = 0; a < nv; ++a) {
+      std::vector<bool> one(nv, false);
+      one[a] = true;
+      consider(one);
+    }
+  consider(std::vector<bool>(nv, true));
+  ev.factor = best_k;
+  ev.chi2_after = best_chi2;
+  for (std::size_t a = 0; a < nv; ++a)
+    if (best_set.empty() || best_set[a]) ev.variables += (ev.variables.empty() ? "" : ", ") + vars[a]->name();
   if (!(ev.factor > 0.0)) {
     // Nothing this sensor observes can explain the residual: leave the state alone and try again
     // at the next rejection (the run keeps counting).
@@ -232,10 +264,12 @@ bool FilterCore::recoverFromRejections(const std::vector<VariablePtr>& vars, con
     return false;
   }
   Eigen::VectorXd d = Eigen::VectorXd::Ones(state_.dim());
-  for (const auto& v : vars) d.segment(v->index(), v->size()).setConstant(std::sqrt(ev.factor));
+  for (std::size_t a = 0; a < nv; ++a)
+    if (best_set[a]) d.segment(vars[a]->index(), vars[a]->size()).setConstant(std::sqrt(ev.factor));
   Eigen::MatrixXd& Pm = state_.mutableCovariance();
   Pm = d.asDiagonal() * Pm * d.asDiagonal();
   ++st.recoveries;
+  st.last_recovery_t = state_.time;
   st.reject_run = 0;
   if (on_recovery_) on_recovery_(ev);
   return true;

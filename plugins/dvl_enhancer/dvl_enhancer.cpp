@@ -52,7 +52,7 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
           "quantity interpolated over the cloud quadrilateral: inverse_depth (exact on planar patches) or depth (the paper's wording)",
           {"inverse_depth", "depth"});
     s.add("time_offset", 0.0, "s",
-          "DVL time offset t_d (t_IMU = t_DVL + t_d) when not estimated; when not given, meta.yaml time_offset_dvl");
+          "DVL time offset t_d (t_IMU = t_DVL + t_d) when not estimated; when not given, meta.yaml time_offsets.dvl");
     s.add("dvl_frame", "dvl",
           "sensor frame of the DVL whose extrinsic and time offset are used: estimated ones when a plugin "
           "estimates them (dvl_velocity's frame), else meta.yaml's");
@@ -81,7 +81,7 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
     const auto& meta = k.meta();
     time_offset_ = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_dvl;
     if (!std::isfinite(time_offset_))
-      throw p.invalid("time_offset", "is not given and meta.yaml's time_offset_dvl is not a finite number of seconds");
+      throw p.invalid("time_offset", "is not given and meta.yaml's time_offsets.dvl is not a finite number of seconds");
     dvl_frame_ = p.get<std::string>("dvl_frame");
     cam_frame_ = p.get<std::string>("camera_frame");
     for (size_t i = 0; i < 4; ++i) {

@@ -126,7 +126,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     const double td = td_given_ ? p.finite("time_offset") : meta.time_offset_dvl;
     sigma_td_ = p.positive("sigma_time_offset");
     if (!std::isfinite(td))
-      throw p.invalid("time_offset", "is not given and meta.yaml's time_offset_dvl is not a finite number of seconds");
+      throw p.invalid("time_offset", "is not given and meta.yaml's time_offsets.dvl is not a finite number of seconds");
 
     const std::string n = instanceName();
     R_DtoI_ = std::make_shared<dvio::RotationVar>(n + ".R_DtoI", q);

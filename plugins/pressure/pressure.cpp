@@ -38,7 +38,7 @@ class PressurePlugin final : public dvio::Plugin {
     s.add("density", 0.0, "kg/m^3", "water density rho; 0: meta.yaml water_density");
     s.add("gravity", 0.0, "m/s^2", "gravity for P = rho g d; 0: meta.yaml gravity");
     s.add("time_offset", 0.0, "s",
-          "pressure time offset t_d (t_IMU = t_P + t_d); when not given, meta.yaml time_offset_pressure");
+          "pressure time offset t_d (t_IMU = t_P + t_d); when not given, meta.yaml time_offsets.pressure");
     s.add("reference_samples", 4, "",
           "samples averaged for the reference pressure when the initializer gives none");
     s.add("dvl_frame", "dvl",

@@ -201,3 +201,103 @@ TEST(Health, TheOneDivergenceGuardBoundsTheLargestPositionSigmaPerAxis) {
         << e.what();
   }
 }
+
+// ---- gate recovery (FilterOptions::recovery_time, docs/reliability.md)
+
+namespace {
+/// A filter whose position is confidently wrong: sigma 1 cm, the truth 1 m away along x.
+FilterCore confidentlyWrongFilter(double recovery_time) {
+  FilterOptions o;
+  o.max_velocity = 1e9;
+  o.max_position_sigma = 1e9;
+  o.recovery_time = recovery_time;
+  FilterCore f(ImuNoise{}, 9.80733, o);
+  Eigen::Matrix<double, 15, 15> P = Eigen::Matrix<double, 15, 15>::Identity() * 1e-4;
+  P(3, 4) = P(4, 3) = 0.5e-4;  // a correlation the inflation must keep
+  f.initialize(0.0, Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), P);
+  return f;
+}
+}  // namespace
+
+TEST(GateRecovery, ALongRunOfRejectionsInflatesWhatTheSensorObservesByCongruence) {
+  FilterCore f = confidentlyWrongFilter(5.0);
+  const Eigen::MatrixXd P0 = f.state().covariance();
+  Eigen::MatrixXd H = Eigen::MatrixXd::Identity(3, 3);
+  Eigen::MatrixXd R = Eigen::MatrixXd::Identity(3, 3) * 1e-4;
+  UpdateOptions o;
+  o.who = "position fix";
+  std::vector<FilterCore::Recovery> events;
+  f.setRecoveryListener([&](const FilterCore::Recovery& e) { events.push_back(e); });
+  // One rejected fix a second: a run of 5 s needs 6 of them (t = 0..5).
+  UpdateResult res;
+  int k = 0;
+  for (; k <= 5; ++k) {
+    f.state().time = k;
+    const Eigen::VectorXd r = Vec3(1.0, 0.0, 0.0) - f.state().imu.p->value();
+    res = f.update({f.state().imu.p}, H, r, R, o);
+    if (res.accepted) break;
+    EXPECT_EQ(f.state().covariance(), P0) << "a rejection must not change the state (k = " << k << ")";
+  }
+  ASSERT_TRUE(res.accepted) << "no recovery after 5 s of rejections";
+  EXPECT_EQ(k, 5);
+  ASSERT_EQ(events.size(), 1u);
+  const auto& e = events[0];
+  EXPECT_FALSE(e.failed);
+  EXPECT_EQ(e.rejected_updates, 6);
+  // The factor: the smallest power of two with r^T (R + k H P H^T)^-1 r <= gate / 2 (analytic here:
+  // the x axis decouples, chi2 = 1 / (1e-4 + k 1e-4) plus nothing on y and z).
+  const double gate = boost::math::quantile(boost::math::chi_squared(3.0), 0.95);
+  double k_expected = 2.0;
+  while (1.0 / (1e-4 * (1.0 + k_expected)) > 0.5 * gate) k_expected *= 2.0;
+  EXPECT_DOUBLE_EQ(e.factor, k_expected);
+  EXPECT_EQ(f.updateStats().at("position fix").recoveries, 1);
+  // The update moved the position most of the way to the fix.
+  EXPECT_GT(f.state().imu.p->value().x(), 0.9);
+}
+
+TEST(GateRecovery, TheInflationIsACongruenceThatKeepsCorrelations) {
+  // P <- D P D with D = sqrt(k) on the observed block: checked on the prior the update starts from.
+  FilterCore f = confidentlyWrongFilter(2.0);
+  const Eigen::MatrixXd P0 = f.state().covariance();
+  const int ip = f.state().imu.p->index(), iv = f.state().imu.v->index();
+  double factor = 0.0;
+  Eigen::MatrixXd before_update;
+  f.setRecoveryListener([&](const FilterCore::Recovery& e) {
+    factor = e.factor;
+    before_update = f.state().covariance();
+  });
+  UpdateOptions o;
+  o.who = "fix";
+  for (int k = 0; k <= 3 && factor == 0.0; ++k) {
+    f.state().time = k;
+    f.update({f.state().imu.p}, Eigen::MatrixXd::Identity(3, 3), Vec3(1.0, 0.0, 0.0), Eigen::MatrixXd::Identity(3, 3) * 1e-4,
+             o);
+  }
+  ASSERT_GT(factor, 0.0);
+  EXPECT_NEAR(before_update(ip, ip), factor * P0(ip, ip), 1e-15);
+  EXPECT_NEAR(before_update(ip, ip + 1), factor * P0(ip, ip + 1), 1e-15);  // within the block: k
+  EXPECT_NEAR(before_update(ip, iv), std::sqrt(factor) * P0(ip, iv), 1e-15);  // across: sqrt(k)
+  EXPECT_NEAR(before_update(iv, iv), P0(iv, iv), 1e-15);                      // elsewhere: unchanged
+}
+
+TEST(GateRecovery, OffWhenRecoveryTimeIsZeroAndNotForOutliersAmongAcceptances) {
+  FilterCore off = confidentlyWrongFilter(0.0);
+  UpdateOptions o;
+  o.who = "fix";
+  for (int k = 0; k <= 30; ++k) {
+    off.state().time = k;
+    EXPECT_FALSE(off.update({off.state().imu.p}, Eigen::MatrixXd::Identity(3, 3), Vec3(1.0, 0.0, 0.0),
+                            Eigen::MatrixXd::Identity(3, 3) * 1e-4, o)
+                     .accepted);
+  }
+  EXPECT_EQ(off.updateStats().at("fix").recoveries, 0);
+  // An accepted update between rejections ends the run: outliers every other second never recover.
+  FilterCore f = confidentlyWrongFilter(3.0);
+  for (int k = 0; k <= 20; ++k) {
+    f.state().time = k;
+    const Vec3 r = k % 2 == 0 ? Vec3(1.0, 0.0, 0.0) : Vec3(0.001, 0.0, 0.0);
+    f.update({f.state().imu.p}, Eigen::MatrixXd::Identity(3, 3), r, Eigen::MatrixXd::Identity(3, 3) * 1e-4, o);
+  }
+  EXPECT_EQ(f.updateStats().at("fix").recoveries, 0);
+  EXPECT_EQ(f.updateStats().at("fix").rejected, 11);
+}

@@ -218,3 +218,70 @@ TEST(DvlImuInitCore, PressureReferenceFollowsAVerticalMotion) {
 }
 
 }  // namespace
+
+/// The DVL-IMU time offset (issue 23): a DVL whose stamps lag the IMU by t_d (its samples are
+/// stamped t − t_d for the velocity at IMU time t) is found by the search over +-2 s, to within a
+/// few hundredths of a second, and its reported sigma covers the error; the fit at the found offset
+/// holds while the one at 0 does not.  A 1 Hz DVL as on the real survey, a turning vehicle.
+TEST(DvlImuInitCore, TheTimeOffsetSearchFindsALaggingDvlClock) {
+  constexpr double kSigma = 0.02;  // the real survey's DVL (its README)
+  for (double td_true : {1.0, -0.6, 0.25}) {
+    AnalyticMotion m = surgingVehicle();
+    m.yaw = {25.0 * kDeg, 0.4, 0.0};  // turning: the rotated velocity changes within a second
+    m.roll = {3.0 * kDeg, 0.9, 0.2};
+    const double t0 = 0.0, t1 = 26.0;
+    NoiseGen noise(300);
+    std::vector<dvio::ImuSample> imu;
+    for (double t = t0; t <= t1 + 1e-9; t += 1.0 / kRate) {
+      dvio::ImuSample x = m.imu(t);
+      x.w += noise.vec(kGyroSigma);
+      x.a += noise.vec(kAccelSigma);
+      imu.push_back(x);
+    }
+    std::vector<di::DvlSampleI> dvl_raw;  // on the DVL's clock
+    for (double t = t0 + 0.37; t <= t1; t += 1.0) {
+      const auto st = m.at(t);
+      const Vec3 v_D = kR_DtoI.transpose() * (st.R.transpose() * st.v + st.w.cross(kP_ID));
+      dvl_raw.push_back({t - td_true, v_D + noise.vec(kSigma)});
+    }
+    di::DvlAidedOptions o;
+    o.R_DtoI = kR_DtoI;
+    o.p_ID = kP_ID;
+    o.dvl_sigma = Vec3::Constant(kSigma);
+    o.bg_prior_sigma = 0.01;
+    o.bg_hold_sigma = 0.0;
+    di::DvlAidedSolver solver;
+    std::vector<di::DvlSampleI> scratch;
+    const di::TimeOffsetSearch r = di::searchTimeOffset(solver, imu.data(), imu.size(), dvl_raw.data(), dvl_raw.size(),
+                                                        o, 0.0, 2.0, 0.05, scratch);
+    ASSERT_TRUE(r.ok);
+    EXPECT_FALSE(r.at_edge);
+    EXPECT_NEAR(r.t_d, td_true, 0.1) << "true offset " << td_true;
+    EXPECT_LT(std::abs(r.t_d - td_true), 3.0 * r.sigma) << "sigma " << r.sigma;
+    EXPECT_LT(r.sigma, 0.06);
+    EXPECT_LT(r.chi2_per_dof, 2.0);
+    if (std::abs(td_true) > 0.5) {
+      EXPECT_GT(r.chi2_per_dof_at_center, 5.0 * r.chi2_per_dof);
+    }
+  }
+}
+
+/// The white-noise level from first differences: the generating sigma of a smooth motion's
+/// readings, within 10 %, whatever the motion (here the turning vehicle above).
+TEST(DvlImuInitCore, TheImuScatterIsTheReadingsWhiteNoise) {
+  AnalyticMotion m = surgingVehicle();
+  m.yaw = {25.0 * kDeg, 0.4, 0.0};
+  NoiseGen noise(301);
+  std::vector<dvio::ImuSample> imu;
+  for (double t = 0.0; t <= 20.0; t += 1.0 / kRate) {
+    dvio::ImuSample x = m.imu(t);
+    x.w += noise.vec(kGyroSigma);
+    x.a += noise.vec(kAccelSigma);
+    imu.push_back(x);
+  }
+  const di::ImuScatter s = di::imuScatter(imu.data(), imu.size());
+  // Density = per-sample sigma / sqrt(rate); the largest of three axes sits a little above it.
+  EXPECT_NEAR(s.gyro_density, kGyroSigma / std::sqrt(kRate), 0.1 * kGyroSigma / std::sqrt(kRate));
+  EXPECT_NEAR(s.accel_density, kAccelSigma / std::sqrt(kRate), 0.1 * kAccelSigma / std::sqrt(kRate));
+  EXPECT_NEAR(s.span, 20.0, 0.02);
+}

@@ -49,6 +49,7 @@ struct UpdateStats {
   long reject_run = 0;
   double reject_run_start = 0.0;
   long recoveries = 0;
+  double last_recovery_t = 0.0;
   long total() const { return accepted + rejected; }
   double rejectionRate() const { return total() > 0 ? static_cast<double>(rejected) / total() : 0.0; }
   double meanNisPerDof() const { return nis_dof > 0 ? nis_sum / nis_dof : 0.0; }
@@ -161,9 +162,11 @@ class FilterCore {
 
  private:
   void resetImuFirstEstimates();
-  /// The gate recovery's inflation factor k (D P D, D = √k on the observed variables) that brings
-  /// the chi-square below half the threshold: S(k) = R + k H P Hᵀ.  0 when none up to the cap.
-  static double recoveryFactor(const Eigen::MatrixXd& R, const Eigen::MatrixXd& HPHt, const Eigen::VectorXd& r,
+  /// The gate recovery's inflation factor k (D P D, D = √k on the variables `inflate` marks) that
+  /// brings the chi-square below half the threshold; `blocks` holds H_a P_ab H_bᵀ for the update's
+  /// variables a, b.  0 when none up to the cap.
+  static double recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks, const std::vector<int>& owner,
+                               const std::vector<bool>& inflate, const Eigen::MatrixXd& R, const Eigen::VectorXd& r,
                                double threshold, double* chi2_after);
   bool recoverFromRejections(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
                              const Eigen::Ref<const Eigen::VectorXd>& r, const Eigen::Ref<const Eigen::MatrixXd>& R,
