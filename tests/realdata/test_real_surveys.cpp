@@ -115,6 +115,39 @@ FinalError finalHorizontalError(const std::vector<dvio::StampedPose>& est, const
   return f;
 }
 
+/// The plain dead reckoning every real-data figure is compared with (no filter): the reference's
+/// attitude at the first IMU sample, then the gyro integrated (no bias), the DVL's body-frame
+/// velocity (identity extrinsic) held between samples and rotated by the current attitude,
+/// integrated; depth from the reference is not used.
+std::vector<std::pair<double, Vec3>> dvlOf(const dvio::Dataset& ds) {
+  std::vector<std::pair<double, Vec3>> out;
+  const auto it = ds.streams.find(dvio::mtype::kDvl);
+  if (it == ds.streams.end()) return out;
+  for (const auto& m : it->second)
+    if (const auto* d = dynamic_cast<const dvio::DvlVelocity*>(m.get()); d && d->valid) out.emplace_back(d->t, d->v);
+  return out;
+}
+
+std::vector<dvio::StampedPose> deadReckoning(const std::vector<dvio::ImuSample>& imu,
+                                             const std::vector<std::pair<double, Vec3>>& dvl,
+                                             const std::vector<dvio::StampedPose>& gt, double t_start) {
+  std::vector<dvio::StampedPose> out;
+  std::size_t i = 0, j = 0;
+  while (i < imu.size() && imu[i].t < t_start) ++i;
+  if (i + 1 >= imu.size()) return out;
+  dvio::StampedPose x = interpolate(gt, imu[i].t);
+  Vec3 v_body = Vec3::Zero();
+  for (; i + 1 < imu.size(); ++i) {
+    while (j < dvl.size() && dvl[j].first <= imu[i].t) v_body = dvl[j++].second;
+    const double dt = imu[i + 1].t - imu[i].t;
+    x.p += x.q.toRotationMatrix() * v_body * dt;
+    x.q = (x.q * dvio::Quat(dvio::expSO3(0.5 * (imu[i].w + imu[i + 1].w) * dt))).normalized();
+    x.t = imu[i + 1].t;
+    if (out.empty() || x.t - out.back().t >= 0.1) out.push_back(x);
+  }
+  return out;
+}
+
 struct RunOutcome {
   dvio::RunSummary sum;
   std::vector<std::string> log;
@@ -146,9 +179,14 @@ TEST(AkitSurvey, CaseSixFinishesEverySegmentWithinOnePercentOfDistance) {
     EXPECT_EQ(r.sum.init_method, "dvl-aided");
     const auto gt = dvio::readTum(akitDir(seg) + "/groundtruth.tum");
     const FinalError f = finalHorizontalError(r.sum.trajectory, gt);
-    std::printf("seg%d: final horizontal error %.2f m of %.0f m (%.2f %%), depth RMSE %.3f m, DVL time offset %.3f +- %.3f s\n",
-                seg, f.error, f.distance, f.percent(), f.depth_rmse, reported(r.sum, "init.dvl_time_offset_s"),
-                reported(r.sum, "init.dvl_time_offset_sigma_s"));
+    const dvio::Dataset ds = dvio::openDataset(akitDir(seg));
+    const FinalError dr = finalHorizontalError(deadReckoning(ds.imu, dvlOf(ds), gt, r.sum.trajectory.front().t), gt);
+    std::string rej;
+    for (const auto& [who, u] : r.sum.updates) rej += " " + who + " " + std::to_string(100.0 * u.rejectionRate()) + " %";
+    std::printf("seg%d: final horizontal error %.2f m of %.0f m (%.2f %%; dead reckoning from the same time %.2f m, "
+                "%.2f %%), depth RMSE %.3f m, DVL time offset %.3f +- %.3f s, rejected:%s\n",
+                seg, f.error, f.distance, f.percent(), dr.error, dr.percent(), f.depth_rmse,
+                reported(r.sum, "init.dvl_time_offset_s"), reported(r.sum, "init.dvl_time_offset_sigma_s"), rej.c_str());
     EXPECT_LE(f.percent(), 1.0) << "seg" << seg;
     expectNoSensorRejectedOften(r.sum, "seg" + std::to_string(seg));
     // This DVL lags the IMU by about a second (the README): the search finds it.
@@ -227,6 +265,8 @@ TEST(EurocSynthetic, CaseSixWithADvlAndPressureFromTheGroundTruthIsConsistent) {
   if (!dvio::test::eurocFixturePresent()) GTEST_SKIP() << "EuRoC fixture not found at " << dvio::test::eurocFixtureDir();
   dvio::Dataset ds = eurocWithDvlAndPressure();
   const auto gt = ds.groundtruth;
+  const auto dvl = dvlOf(ds);
+  const auto imu = ds.imu;
   dvio::StderrLogger log(dvio::LogLevel::Off);
   dvio::Estimator est(caseConfig("case06"), log);
   est.open(std::move(ds));
@@ -236,8 +276,14 @@ TEST(EurocSynthetic, CaseSixWithADvlAndPressureFromTheGroundTruthIsConsistent) {
   const FinalError f = finalHorizontalError(s.trajectory, gt);
   dvio::eval::EvalOptions o;
   const dvio::eval::EvalResult e = dvio::eval::evaluate(gt, s.trajectory, o, &s.covariances);
-  std::printf("EuRoC + synthesized DVL/pressure: depth RMSE %.4f m, position NEES %.2f, orientation NEES %.2f\n%s",
-              f.depth_rmse, e.nees.position, e.nees.orientation, joined(s.setup).c_str());
+  const FinalError dr = finalHorizontalError(deadReckoning(imu, dvl, gt, s.trajectory.front().t), gt);
+  std::string rej;
+  for (const auto& [who, u] : s.updates) rej += " " + who + " " + std::to_string(100.0 * u.rejectionRate()) + " %";
+  std::printf("EuRoC + synthesized DVL/pressure: final horizontal error %.3f m of %.1f m (%.2f %%; dead reckoning %.3f m, "
+              "%.2f %%), depth RMSE %.4f m (dead reckoning %.4f m), position NEES %.2f, orientation NEES %.2f, "
+              "rejected:%s\n%s",
+              f.error, f.distance, f.percent(), dr.error, dr.percent(), f.depth_rmse, dr.depth_rmse, e.nees.position,
+              e.nees.orientation, rej.c_str(), joined(s.setup).c_str());
   EXPECT_LE(f.depth_rmse, 0.02);
   ASSERT_TRUE(e.has_nees);
   EXPECT_LE(e.nees.position, 6.0);
