@@ -79,7 +79,8 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
     enhancer_.setOptions(o);
 
     const auto& meta = k.meta();
-    time_offset_ = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_dvl;
+    td_given_ = p.given("time_offset");
+    time_offset_ = td_given_ ? p.finite("time_offset") : meta.time_offset_dvl;
     if (!std::isfinite(time_offset_))
       throw p.invalid("time_offset", "is not given and meta.yaml's time_offsets.dvl is not a finite number of seconds");
     dvl_frame_ = p.get<std::string>("dvl_frame");
@@ -170,6 +171,12 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
     if (!dvl_R_) dvl_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(k.calibration({K::ExtrinsicRotation, dvl_frame_}));
     if (!dvl_p_) dvl_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(k.calibration({K::ExtrinsicTranslation, dvl_frame_}));
     if (!dvl_td_) dvl_td_ = std::dynamic_pointer_cast<dvio::ScalarVar>(k.calibration({K::TimeOffset, dvl_frame_}));
+    // One DVL clock: the offset the initializer used (meta.yaml's or its search's) unless given here.
+    if (!td_adopted_ && !td_given_ && k.initialState() != nullptr) {
+      td_adopted_ = true;
+      const auto it = k.initialState()->references.find("time_offset." + dvl_frame_);
+      if (it != k.initialState()->references.end()) time_offset_ = it->second;
+    }
     if (!cam_R_) cam_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(k.calibration({K::ExtrinsicRotation, cam_frame_}));
     if (!cam_p_) cam_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(k.calibration({K::ExtrinsicTranslation, cam_frame_}));
   }
@@ -178,6 +185,7 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
   std::array<Vec3, 4> beam_dirs_{};
   en::EnhancerExtrinsics fixed_;
   double time_offset_ = 0.0;
+  bool td_given_ = false, td_adopted_ = false;
   std::string dvl_frame_ = "dvl", cam_frame_ = "cam";
   std::shared_ptr<dvio::RotationVar> dvl_R_, cam_R_;
   std::shared_ptr<dvio::Vec3Var> dvl_p_, cam_p_;
