@@ -85,7 +85,11 @@ struct GroundTruth {
 GroundTruth groundTruthOf(const DatasetSpec& d, const fs::path& out) {
   GroundTruth g;
   try {
-    if (fs::is_directory(d.spec)) {
+    const SourcePtr src = openSource(d.spec);
+    const std::int64_t origin_ns = src->meta().time_origin_ns;
+    // A dataset folder's groundtruth.tum is in the folder's own seconds; the runs write origin + t
+    // (the recording's clock), so it is used as it is only when the origin is 0.
+    if (src->kind() == "dataset folder" && origin_ns == 0) {
       const fs::path p = fs::path(d.spec) / "groundtruth.tum";
       if (fs::is_regular_file(p))
         g.path = p.string();
@@ -93,13 +97,13 @@ GroundTruth groundTruthOf(const DatasetSpec& d, const fs::path& out) {
         g.error = p.string() + " does not exist";
       return g;
     }
-    const std::vector<StampedPose> gt = openSource(d.spec)->groundtruth();
+    const std::vector<StampedPose> gt = src->groundtruth();
     if (gt.empty()) {
       g.error = "the dataset has no ground truth";
       return g;
     }
     const fs::path p = out / "groundtruth" / (d.file + ".tum");
-    writeTum(p.string(), gt);
+    writeTum(p.string(), gt, origin_ns);
     g.path = p.string();
   } catch (const std::exception& e) {
     g.error = e.what();

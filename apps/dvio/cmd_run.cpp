@@ -101,14 +101,18 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
       // The estimator (and with it every plugin library) lives only in this scope; nothing that a
       // plugin created escapes it.
       Estimator est(cfg, log);
+      // The files carry the recording's own clock (origin + t, exact to the ns: docs/dataset.md
+      // "Time"); the filter and the ATE below work in seconds after the origin.
+      std::int64_t origin_ns = 0;
       est.setPoseSink([&](const StampedPose& p, const PoseCovariance& c) {
-        const std::string cl = cov_file.isOpen() ? covarianceLine(c) : std::string();
-        if (traj_file.isOpen()) traj_file.line(tumLine(p));
+        const std::string cl = cov_file.isOpen() ? covarianceLine(c, origin_ns) : std::string();
+        if (traj_file.isOpen()) traj_file.line(tumLine(p, origin_ns));
         if (cov_file.isOpen()) cov_file.line(cl);
       });
       // Without an evaluation nothing needs the poses after the run: they stream to the files.
       est.setKeepTrajectory(!o->no_eval);
       est.open(o->data);
+      origin_ns = est.source().meta().time_origin_ns;
       source = est.source().uri();
       const bool show = !g.quiet && isatty(STDOUT_FILENO);
       sum = est.run([&](double f) {

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -17,6 +19,57 @@
 #include "dvio/error.hpp"
 
 namespace dvio {
+
+std::int64_t secondsToNs(double t) { return std::llround(t * 1e9); }
+
+std::string formatStamp(std::int64_t origin_ns, double t) {
+  const std::int64_t ns = origin_ns + secondsToNs(t);
+  // Integer division truncates towards zero: split the magnitude so "-0.5 s" reads "-0.500000000".
+  const std::uint64_t mag = ns < 0 ? 0 - static_cast<std::uint64_t>(ns) : static_cast<std::uint64_t>(ns);
+  return fmt::format("{}{}.{:09d}", ns < 0 ? "-" : "", mag / 1000000000u, mag % 1000000000u);
+}
+
+bool parseStampNs(const std::string& text, std::int64_t& ns) {
+  size_t i = 0;
+  const bool neg = !text.empty() && text[0] == '-';
+  if (!text.empty() && (text[0] == '-' || text[0] == '+')) i = 1;
+  std::int64_t whole = 0, frac = 0;
+  int whole_digits = 0, frac_digits = 0;
+  bool round_up = false;
+  for (; i < text.size() && std::isdigit(static_cast<unsigned char>(text[i])); ++i, ++whole_digits)
+    if (whole_digits < 11) whole = whole * 10 + (text[i] - '0');  // more digits: refused below
+  if (i < text.size() && text[i] == '.') {
+    for (++i; i < text.size() && std::isdigit(static_cast<unsigned char>(text[i])); ++i) {
+      if (frac_digits < 9) {
+        frac = frac * 10 + (text[i] - '0');
+        ++frac_digits;
+      } else if (frac_digits++ == 9) {
+        round_up = text[i] >= '5';  // the 10th digit rounds; later ones cannot change a half-up
+      }
+    }
+  }
+  // An int64 of ns reaches 9.2e9 s (the year 2262): beyond it a stamp is refused, not wrapped.
+  const bool plain = i == text.size() && whole_digits + frac_digits > 0 && whole_digits <= 10 && whole < 9200000000;
+  if (plain) {
+    for (int k = std::min(frac_digits, 9); k < 9; ++k) frac *= 10;
+    const std::int64_t v = whole * 1000000000 + frac + (round_up ? 1 : 0);
+    ns = neg ? -v : v;
+    return true;
+  }
+  char* end = nullptr;
+  const double x = std::strtod(text.c_str(), &end);
+  if (end == text.c_str() || *end != '\0' || !std::isfinite(x) || std::abs(x) > 9.2e9) return false;
+  ns = secondsToNs(x);
+  return true;
+}
+
+double nsToSeconds(std::int64_t ns, std::int64_t origin_ns) {
+  const std::int64_t d = ns - origin_ns;
+  // Below 2^53 the difference is an exact double and one division rounds once; above it, the whole
+  // seconds and the fraction are converted apart (each exact) so that the error stays < 1 ulp.
+  if (std::abs(d) < (std::int64_t{1} << 53)) return static_cast<double>(d) / 1e9;
+  return static_cast<double>(d / 1000000000) + static_cast<double>(d % 1000000000) / 1e9;
+}
 
 namespace {
 // The 8 fields of a TUM line into v; "" when they parse, else what is wrong with them (the field
@@ -40,12 +93,13 @@ std::string parseTumFields(const std::string& line, double v[8]) {
 }
 }  // namespace
 
-std::vector<StampedPose> readTum(const std::string& path) {
+std::vector<StampedPose> readTum(const std::string& path, std::int64_t origin_ns) {
   std::ifstream in(path);
   if (!in) throw InputError(path + ": cannot open the trajectory file.");
   std::vector<StampedPose> out;
   std::string line;
   int n = 0;
+  std::int64_t prev_ns = 0;
   while (std::getline(in, line)) {
     ++n;
     size_t i = line.find_first_not_of(" \t\r");
@@ -55,16 +109,27 @@ std::vector<StampedPose> readTum(const std::string& path) {
     double v[8];
     if (const std::string bad = parseTumFields(line, v); !bad.empty())
       throw InputError(fmt::format("{}:{}: {}", path, n, bad));
+    // The stamp again, as text to integer ns: strtod's double has lost the ns at 1.4e9 s.
+    std::int64_t ns = 0;
+    std::istringstream first(line);
+    std::string stamp;
+    first >> stamp;
+    if (!parseStampNs(stamp, ns))
+      throw InputError(fmt::format("{}:{}: field 1 ('t') of 't x y z qx qy qz qw' is '{}', not a time in seconds "
+                                   "within 9.2e9 s.",
+                                   path, n, stamp));
     StampedPose p;
-    p.t = v[0];
+    p.t = nsToSeconds(ns, origin_ns);
     p.p = Vec3(v[1], v[2], v[3]);
     Quat q(v[7], v[4], v[5], v[6]);
     const double qn = q.norm();
     if (std::abs(qn - 1.0) > 1e-2)
       throw InputError(fmt::format("{}:{}: quaternion norm is {:.4f}, not 1.", path, n, qn));
     p.q = q.normalized();
-    if (!out.empty() && p.t <= out.back().t)
-      throw InputError(fmt::format("{}:{}: timestamps must increase ({} after {}).", path, n, p.t, out.back().t));
+    if (!out.empty() && ns <= prev_ns)
+      throw InputError(fmt::format("{}:{}: timestamps must increase ({} after {}).", path, n, stamp,
+                                   formatStamp(prev_ns, 0.0)));
+    prev_ns = ns;
     out.push_back(p);
   }
   return out;
@@ -144,22 +209,22 @@ std::string StreamedFile::abandon() {
   return tmp_;
 }
 
-std::string tumLine(const StampedPose& p) {
-  return fmt::format("{:.6f} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}", p.t, p.p.x(), p.p.y(), p.p.z(), p.q.x(),
+std::string tumLine(const StampedPose& p, std::int64_t origin_ns) {
+  return fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}", formatStamp(origin_ns, p.t), p.p.x(), p.p.y(), p.p.z(), p.q.x(),
                      p.q.y(), p.q.z(), p.q.w());
 }
 
-void writeTum(const std::string& path, const std::vector<StampedPose>& poses) {
+void writeTum(const std::string& path, const std::vector<StampedPose>& poses, std::int64_t origin_ns) {
   StreamedFile f(path, "trajectory file");
   f.line("# t x y z qx qy qz qw", false);
-  for (const auto& p : poses) f.line(tumLine(p));
+  for (const auto& p : poses) f.line(tumLine(p, origin_ns));
   f.finish();
 }
 
 static const std::vector<std::string> kCovHeader = {"t",   "pxx", "pxy", "pxz", "pyy", "pyz", "pzz",
                                                     "rxx", "rxy", "rxz", "ryy", "ryz", "rzz"};
 
-std::vector<PoseCovariance> readCovarianceCsv(const std::string& path) {
+std::vector<PoseCovariance> readCovarianceCsv(const std::string& path, std::int64_t origin_ns) {
   CsvReader r(path, kCovHeader);
   std::vector<PoseCovariance> out;
   std::vector<double> v;
@@ -172,7 +237,9 @@ std::vector<PoseCovariance> readCovarianceCsv(const std::string& path) {
     for (size_t i = 0; i < v.size(); ++i)
       if (!std::isfinite(v[i])) throw r.error(i, "is not a finite number.");
     PoseCovariance c;
-    c.t = v[0];
+    std::int64_t ns = 0;
+    if (!parseStampNs(r.field(0), ns)) throw r.error(0, "is not a time in seconds within 9.2e9 s.");
+    c.t = nsToSeconds(ns, origin_ns);
     c.P_pos = sym(&v[1]);
     c.P_rot = sym(&v[7]);
     out.push_back(c);
@@ -182,21 +249,22 @@ std::vector<PoseCovariance> readCovarianceCsv(const std::string& path) {
 
 std::string covarianceHeader() { return "t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz"; }
 
-std::string covarianceLine(const PoseCovariance& c) {
+std::string covarianceLine(const PoseCovariance& c, std::int64_t origin_ns) {
   const auto& P = c.P_pos;
   const auto& R = c.P_rot;
   // A covariance that overflowed (a prior of 1e308) is not a result: readers would take 'inf' as data.
   if (!P.allFinite() || !R.allFinite() || !std::isfinite(c.t))
     throw RunError(c.t, fmt::format("the pose covariance at t = {:.6f} s is not finite (a prior or noise figure too large?)", c.t));
-  return fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", c.t,
+  return fmt::format("{},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}",
+                     formatStamp(origin_ns, c.t),
                      P(0, 0), P(0, 1), P(0, 2), P(1, 1), P(1, 2), P(2, 2), R(0, 0), R(0, 1), R(0, 2), R(1, 1), R(1, 2),
                      R(2, 2));
 }
 
-void writeCovarianceCsv(const std::string& path, const std::vector<PoseCovariance>& covs) {
+void writeCovarianceCsv(const std::string& path, const std::vector<PoseCovariance>& covs, std::int64_t origin_ns) {
   StreamedFile f(path, "covariance file");
   f.line(covarianceHeader(), false);
-  for (const auto& c : covs) f.line(covarianceLine(c));
+  for (const auto& c : covs) f.line(covarianceLine(c, origin_ns));
   f.finish();
 }
 

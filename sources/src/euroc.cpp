@@ -298,9 +298,7 @@ class EurocSource final : public Source {
       return out;
     }
     if (fs::is_regular_file(gt_tum_)) {
-      out = readTum(gt_tum_);
-      const double o = static_cast<double>(origin_) / 1e9;
-      for (auto& p : out) p.t -= o;  // TUM files hold seconds since 1970
+      out = readTum(gt_tum_, origin_);  // seconds since 1970, rebased in integer ns
     }
     return out;
   }

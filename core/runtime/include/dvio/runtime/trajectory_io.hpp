@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -11,9 +12,27 @@
 
 namespace dvio {
 
-/// Reads a TUM file; '#' lines are comments.  Errors name the file and line.
-std::vector<StampedPose> readTum(const std::string& path);
-void writeTum(const std::string& path, const std::vector<StampedPose>& poses);
+// ---- the recording's clock (issue 23)
+// Internally a time is a double t in seconds after the source's DatasetMeta::time_origin_ns (0 for
+// a folder whose stamps are plain seconds), so that a 1.4e9 s epoch does not eat the double's
+// precision.  Output files carry the recording's own stamp, origin + t, written from integer ns
+// (the double sum would round to ~0.2 µs): evo and the recording's ground truth pair with it directly.
+
+/// t (s after the origin) in whole ns: round(t·1e9).
+std::int64_t secondsToNs(double t);
+/// The stamp origin_ns + round(t·1e9) as seconds with 9 fraction digits ("1403715273.262142976").
+std::string formatStamp(std::int64_t origin_ns, double t);
+/// A stamp's text as whole ns, exactly for plain decimals ("-12.5", "1403715273.262142976"; digits
+/// past the 9th are rounded); other number forms ("1.4e9") through strtod.  False if not a number.
+bool parseStampNs(const std::string& text, std::int64_t& ns);
+/// ns - origin_ns in seconds, the nearest double even when the difference exceeds 2^53 ns.
+double nsToSeconds(std::int64_t ns, std::int64_t origin_ns);
+
+/// Reads a TUM file; '#' lines are comments.  Errors name the file and line.  Times are the
+/// file's stamps less `origin_ns`, the subtraction made in integer ns.
+std::vector<StampedPose> readTum(const std::string& path, std::int64_t origin_ns = 0);
+/// Writes poses whose t is after `origin_ns` with the stamps origin_ns + t (formatStamp).
+void writeTum(const std::string& path, const std::vector<StampedPose>& poses, std::int64_t origin_ns = 0);
 
 /// Marginal pose covariance at one output time: position block (G frame, m^2) and orientation
 /// block (error θ of R = R̂ Exp(θ), IMU frame, rad^2).
@@ -61,14 +80,16 @@ class StreamedFile {
   size_t lines_ = 0;
 };
 
-/// The TUM line of one pose (no newline), as writeTum writes it.
-std::string tumLine(const StampedPose& p);
-/// The covariance CSV header and one row (no newline); a non-finite entry is an error.
+/// The TUM line of one pose (no newline), as writeTum writes it, stamped origin_ns + p.t.
+std::string tumLine(const StampedPose& p, std::int64_t origin_ns = 0);
+/// The covariance CSV header and one row (no newline), stamped origin_ns + c.t; a non-finite
+/// entry is an error.
 std::string covarianceHeader();
-std::string covarianceLine(const PoseCovariance& c);
+std::string covarianceLine(const PoseCovariance& c, std::int64_t origin_ns = 0);
 
-/// CSV: t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz (upper triangles).
-std::vector<PoseCovariance> readCovarianceCsv(const std::string& path);
-void writeCovarianceCsv(const std::string& path, const std::vector<PoseCovariance>& covs);
+/// CSV: t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz (upper triangles); t less origin_ns as
+/// in readTum.
+std::vector<PoseCovariance> readCovarianceCsv(const std::string& path, std::int64_t origin_ns = 0);
+void writeCovarianceCsv(const std::string& path, const std::vector<PoseCovariance>& covs, std::int64_t origin_ns = 0);
 
 }  // namespace dvio
