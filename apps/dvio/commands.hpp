@@ -30,6 +30,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g);
 Command addSweepCommand(CLI::App& app, GlobalOptions& g);
 Command addInfoCommand(CLI::App& app, GlobalOptions& g);
 Command addConvertCommand(CLI::App& app, GlobalOptions& g);
+Command addDeadReckonCommand(CLI::App& app, GlobalOptions& g);
 
 /// Registers in-process dataset schemes (synthetic:...) — defined with the simulator command.
 void registerBuiltinDatasetSchemes();

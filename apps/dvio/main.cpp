@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   commands.push_back(addSweepCommand(app, g));
   commands.push_back(addInfoCommand(app, g));
   commands.push_back(addConvertCommand(app, g));
+  commands.push_back(addDeadReckonCommand(app, g));
 
   try {
     app.parse(argc, argv);
