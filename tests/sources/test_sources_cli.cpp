@@ -7,6 +7,7 @@
 #include <cmath>
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <vector>
@@ -18,26 +19,38 @@
 
 namespace {
 
-/// Two TUM files agree to their printed precision: the same stamps, positions within one unit of
-/// the 6th decimal and quaternions within one unit of the 9th.  (A 15 Hz camera's stamps k/15 s
-/// are not whole nanoseconds, so a bag's ns stamps move them by < 0.5 ns and the last printed
-/// digit of a pose can flip.)
-void expectSameTrajectory(const std::string& a, const std::string& b, const std::string& what) {
+/// A stamp as dvio prints it ("SECONDS.NNNNNNNNN") in ns, by text alone.
+long long stampNs(const std::string& s) {
+  const size_t dot = s.find('.');
+  return std::stoll(s.substr(0, dot)) * 1000000000LL + std::stoll(s.substr(dot + 1));
+}
+
+/// Two TUM files agree to their printed precision: the same stamps, `offset_ns` apart (a bag
+/// written from a folder in plain seconds is stamped from 1700000000 s, and its run carries the
+/// bag's stamps), positions within one unit of the 6th decimal and quaternions within one unit of
+/// the 9th.  (A 15 Hz camera's stamps k/15 s are not whole nanoseconds, so a bag's ns stamps move
+/// them by < 0.5 ns and the last printed digit of a pose can flip.)
+void expectSameTrajectory(const std::string& a, const std::string& b, const std::string& what,
+                          long long offset_ns = 0) {
   std::istringstream ia(a), ib(b);
   std::string la, lb;
   long n = 0, exact = 0;
   while (std::getline(ia, la)) {
     ASSERT_TRUE(std::getline(ib, lb)) << what << ": shorter after " << n << " lines";
     ++n;
-    if (la == lb) {
-      ++exact;
-      continue;
-    }
     std::istringstream fa(la), fb(lb);
     std::string ta, tb;
     fa >> ta;
     fb >> tb;
-    ASSERT_EQ(ta, tb) << what << " line " << n;
+    if (ta == "#") {
+      ASSERT_EQ(la, lb) << what;
+      continue;
+    }
+    ASSERT_EQ(stampNs(tb) - stampNs(ta), offset_ns) << what << " line " << n << ": " << ta << " vs " << tb;
+    if (la.substr(ta.size()) == lb.substr(tb.size())) {
+      ++exact;
+      continue;
+    }
     for (int i = 0; i < 7; ++i) {
       double x = 0, y = 0;
       fa >> x;
@@ -79,11 +92,15 @@ TEST_F(SourcesCli, FolderToBagAndBackRunsToIdenticalTrajectories) {
     SCOPED_TRACE(c);
     const std::string folder = runCase(c, path("ds"), c + "_dir");
     ASSERT_GT(folder.size(), 1000u);
-    expectSameTrajectory(folder, runCase(c, path("lz4.bag"), c + "_lz4"), c + " lz4 bag");
-    expectSameTrajectory(folder, runCase(c, path("bz2.bag"), c + "_bz2"), c + " bz2 bag");
-    expectSameTrajectory(folder, runCase(c, path("back"), c + "_back"), c + " folder from the bag");
+    const long long bag_epoch = 1700000000LL * 1000000000LL;
+    const std::string lz4 = runCase(c, path("lz4.bag"), c + "_lz4");
+    expectSameTrajectory(folder, lz4, c + " lz4 bag", bag_epoch);
+    expectSameTrajectory(folder, runCase(c, path("bz2.bag"), c + "_bz2"), c + " bz2 bag", bag_epoch);
+    // The folder from the bag keeps the bag's clock (time_origin_ns in its meta.yaml).
+    expectSameTrajectory(folder, runCase(c, path("back"), c + "_back"), c + " folder from the bag", bag_epoch);
     if (c == "case06") {
-      EXPECT_EQ(runCase(c, path("lz4.bag"), c + "_lz4b"), folder);  // ns-exact stamps: bit for bit
+      EXPECT_EQ(runCase(c, path("lz4.bag"), c + "_lz4b"), lz4);  // ns-exact stamps: bit for bit
+      expectSameTrajectory(folder, lz4, c + " lz4 bag, every pose", bag_epoch);
     }
   }
 }
@@ -118,15 +135,27 @@ TEST_F(SourcesCli, BadBagsExitWith1NamingTheFile) {
 TEST_F(SourcesCli, EurocFixtureStartsStaticWithinTwoSecondsAndCase11HoldsStill) {
   const std::string fixture = DVIO_SOURCE_DIR "/../shared/data/euroc-v1-01-micro";
   if (!std::filesystem::exists(fixture)) GTEST_SKIP() << fixture << " is absent (the shared EuRoC fixture)";
-  auto firstPoses = [](const std::string& tum, double until) {
+  // The run writes the recording's clock (ns since 1970, docs/dataset.md "Time"); the checks
+  // below are in seconds after the first IMU sample, where the source puts t = 0.
+  const long long origin = [&] {
+    std::ifstream imu(fixture + "/mav0/imu0/data.csv");
+    std::string l;
+    while (std::getline(imu, l) && (l.empty() || l[0] == '#')) {
+    }
+    return std::stoll(l.substr(0, l.find(',')));
+  }();
+  auto firstPoses = [origin](const std::string& tum, double until) {
     std::vector<std::vector<double>> rows;
     std::istringstream in(tum);
     std::string l;
     while (std::getline(in, l)) {
       if (l.empty() || l[0] == '#') continue;
       std::istringstream f(l);
+      std::string stamp;
+      f >> stamp;
       std::vector<double> r(8);
-      for (double& v : r) f >> v;
+      r[0] = static_cast<double>(stampNs(stamp) - origin) / 1e9;
+      for (int i = 1; i < 8; ++i) f >> r[static_cast<size_t>(i)];
       if (r[0] <= until) rows.push_back(r);
     }
     return rows;
