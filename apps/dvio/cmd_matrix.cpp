@@ -75,8 +75,9 @@ std::vector<DatasetSpec> datasetsOf(const MatrixOptions& o) {
   return out;
 }
 
-/// The ground truth of each dataset as a TUM file: a folder's groundtruth.tum, or the in-process
-/// simulation of a URI written to OUT/groundtruth/ (so `dvio eval` can be pointed at it).
+/// The ground truth of each dataset as a TUM file in the runs' clock (origin + t): a folder's
+/// groundtruth.tum when its origin is 0, else the source's ground truth (an EuRoC folder, a bag, a
+/// URI's simulation) written to OUT/groundtruth/ (so `dvio eval` can be pointed at it).
 struct GroundTruth {
   std::string path;   ///< "" when the dataset has none
   std::string error;  ///< why, when it could not be had
