@@ -162,4 +162,23 @@ TEST_F(StampsCli, BagRunCarriesTheBagsHeaderStamps) {
   expectShifted(dir_tum, dvio::test::slurp(path("ebag.tum")), 1403715273262142976LL, "bag with an origin");
 }
 
+TEST_F(StampsCli, MatrixEvaluatesAFolderWithARecordingClockAsWithout) {
+  // The same data twice, the second with a recording clock: its runs write epoch stamps, and
+  // `dvio matrix` evaluates them against its ground truth in that clock, to the same figures.
+  ASSERT_EQ(run("sim --duration 30 --camera none --seed 4 -q --out " + path("plain")).code, 0);
+  std::filesystem::copy(path("plain"), path("epoch"), std::filesystem::copy_options::recursive);
+  std::ofstream(path("epoch/meta.yaml"), std::ios::app) << "time_origin_ns: 1403715273262142976\n";
+  const auto r = run("matrix " DVIO_SOURCE_DIR "/configs/case06.yaml --data " + path("plain") + " " + path("epoch") +
+                     " --out " + path("m"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const auto csv = rows(dvio::test::slurp(path("m/table.csv")), ',');
+  ASSERT_EQ(csv.size(), 3u);  // the header (starts with "case"), two runs
+  EXPECT_EQ(csv[1][4], "ok");
+  EXPECT_EQ(csv[2][4], "ok");
+  for (size_t c = 7; c < 12; ++c) EXPECT_EQ(csv[1][c], csv[2][c]) << "column " << c;  // rmse_x_m ... rmse_z_m
+  const auto gt = rows(dvio::test::slurp(path("m/groundtruth/epoch.tum")));
+  ASSERT_FALSE(gt.empty());
+  EXPECT_EQ(gt[0][0], "1403715273.262142976");
+}
+
 }  // namespace
