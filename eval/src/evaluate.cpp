@@ -457,8 +457,9 @@ std::string toJson(const EvalResult& r, int digits) {
   kv("interpolate", o.association.interpolate ? "true" : "false");
   kv("poses", fmt::format("{{\"gt\": {}, \"est\": {}, \"associated\": {}, \"alignment\": {}}}", r.n_gt, r.n_est,
                           r.n_pairs, r.n_align));
-  kv("t_first_s", jn(r.t_first));
-  kv("t_last_s", jn(r.t_last));
+  // Stamps in full: 9 significant digits of a 1.4e9 s epoch stamp would say nothing below 10 s.
+  kv("t_first_s", jsonNumber(r.t_first, 0));
+  kv("t_last_s", jsonNumber(r.t_last, 0));
   std::string rot = "[";
   for (int i = 0; i < 3; ++i)
     rot += fmt::format("{}[{}, {}, {}]", i ? ", " : "", jn(T.R(i, 0)), jn(T.R(i, 1)), jn(T.R(i, 2)));
