@@ -116,6 +116,16 @@ TEST_F(DeadReckonCli, TheDvlRatesHoldBoundsTheError) {
   EXPECT_NEAR(jsonNumber(r.out, "distance_m"), 62.5, 1.0);
   EXPECT_LT(jsonNumber(r.out, "final_horizontal_error_m"), 0.1);
   EXPECT_EQ(jsonNumber(r.out, "dvl_valid"), 1201.0);  // 300 s at 4 Hz, both ends
+  // The same data as a ROS1 bag: the same dead reckoning, in the bag's clock (1700000000 s + t
+  // for a folder in plain seconds, docs/dataset.md "Time").
+  ASSERT_EQ(run("convert " + path("ds") + " --to bag --out " + path("ds.bag") + " -q").code, 0);
+  const auto b = run("deadreckon --data " + path("ds.bag") + " --out " + path("bag.tum") + " --json --align none");
+  ASSERT_EQ(b.code, 0) << b.err;
+  EXPECT_NEAR(jsonNumber(b.out, "final_horizontal_error_m"), jsonNumber(r.out, "final_horizontal_error_m"), 1e-9);
+  const auto folder = readTum(path("dr.tum")), bag = readTum(path("bag.tum"));
+  ASSERT_EQ(folder.size(), bag.size());
+  ASSERT_TRUE(bag.count("1700000012.340000000")) << bag.begin()->first;
+  EXPECT_LT((bag.at("1700000012.340000000").p - folder.at("12.340000000").p).norm(), 1e-6);
 }
 
 TEST_F(DeadReckonCli, AGivenGyroBiasIsTakenOut) {
