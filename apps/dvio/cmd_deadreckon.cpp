@@ -118,7 +118,9 @@ DeadReckoning deadReckon(const Source& src, const std::vector<StampedPose>& gt, 
   const DatasetMeta& m = src.meta();
   ImuReaderPtr imu = src.openImu();
   StreamReaderPtr dvl = src.openStream(mtype::kDvl);
-  if (!dvl) throw InputError(fmt::format("{}: the source has no DVL stream, so there is nothing to dead-reckon with.", src.uri()));
+  if (!dvl)
+    throw InputError(
+        fmt::format("{}: the source has no DVL stream, so there is nothing to dead-reckon with.", src.uri()));
   ImuSample cur, nxt;
   if (!imu->next(cur)) throw InputError(fmt::format("{}: the IMU stream is empty.", src.uri()));
 
@@ -281,7 +283,8 @@ Command addDeadReckonCommand(CLI::App& app, GlobalOptions& g) {
           "start {}\n",
           src->uri(), src->kind(), dr.poses.size(), dr.poses.back().t - dr.poses.front().t, dr.dvl_valid,
           dr.dvl_invalid, dr.depth_from_pressure ? "from pressure" : "integrated",
-          dr.attitude_from_groundtruth ? "from the ground truth" : "level from the accelerometer, yaw 0 (no ground truth)");
+          dr.attitude_from_groundtruth ? "from the ground truth"
+                                       : "level from the accelerometer, yaw 0 (no ground truth)");
     if (f)
       std::cout << fmt::format("final horizontal error {:.2f} m of {:.0f} m ({:.2f} %)\n", f->horizontal, f->distance,
                                f->percent());

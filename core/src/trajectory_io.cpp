@@ -210,8 +210,8 @@ std::string StreamedFile::abandon() {
 }
 
 std::string tumLine(const StampedPose& p, std::int64_t origin_ns) {
-  return fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}", formatStamp(origin_ns, p.t), p.p.x(), p.p.y(), p.p.z(), p.q.x(),
-                     p.q.y(), p.q.z(), p.q.w());
+  return fmt::format("{} {:.6f} {:.6f} {:.6f} {:.9f} {:.9f} {:.9f} {:.9f}", formatStamp(origin_ns, p.t), p.p.x(),
+                     p.p.y(), p.p.z(), p.q.x(), p.q.y(), p.q.z(), p.q.w());
 }
 
 void writeTum(const std::string& path, const std::vector<StampedPose>& poses, std::int64_t origin_ns) {

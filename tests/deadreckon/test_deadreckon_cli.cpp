@@ -190,7 +190,8 @@ TEST_F(DeadReckonCli, AkitSegmentsGiveTheReadmeFigures) {
   } expected[] = {{"seg1", 0.77, 755}, {"seg2", 0.21, 669}, {"seg3", 0.19, 680}};
   for (const auto& e : expected) {
     SCOPED_TRACE(e.seg);
-    const auto r = run("deadreckon --data " + root + "/" + e.seg + " --json --out " + path(std::string(e.seg) + ".tum"));
+    const auto r =
+        run("deadreckon --data " + root + "/" + e.seg + " --json --out " + path(std::string(e.seg) + ".tum"));
     ASSERT_EQ(r.code, 0) << r.err;
     const double pct = jsonNumber(r.out, "final_horizontal_error_percent");
     std::cout << e.seg << ": final horizontal error " << jsonNumber(r.out, "final_horizontal_error_m") << " m of "

@@ -123,7 +123,8 @@ TEST(Stamps, CovarianceRoundTripAtEpochKeepsEveryNanosecond) {
   dvio::writeCovarianceCsv(path, covs, kEuroc);
   const std::vector<std::string> text = firstColumn(path, ',');
   ASSERT_EQ(text.size(), covs.size());
-  for (size_t k = 0; k < text.size(); ++k) EXPECT_EQ(text[k], byHand(kEuroc + static_cast<std::int64_t>(k) * 66666667LL));
+  for (size_t k = 0; k < text.size(); ++k)
+    EXPECT_EQ(text[k], byHand(kEuroc + static_cast<std::int64_t>(k) * 66666667LL));
   const std::vector<PoseCovariance> back = dvio::readCovarianceCsv(path, kEuroc);
   ASSERT_EQ(back.size(), covs.size());
   for (size_t k = 0; k < back.size(); ++k) {

@@ -69,8 +69,8 @@ void expectShifted(const std::string& a, const std::string& b, std::int64_t offs
   ASSERT_EQ(ra.size(), rb.size()) << what;
   ASSERT_GT(ra.size(), 10u) << what;
   for (size_t i = 0; i < ra.size(); ++i) {
-    ASSERT_EQ(stampNs(rb[i][0]) - stampNs(ra[i][0]), offset_ns) << what << " row " << i << ": " << ra[i][0] << " vs "
-                                                                << rb[i][0];
+    ASSERT_EQ(stampNs(rb[i][0]) - stampNs(ra[i][0]), offset_ns)
+        << what << " row " << i << ": " << ra[i][0] << " vs " << rb[i][0];
     for (int c = 1; c < 8; ++c)
       EXPECT_NEAR(std::stod(ra[i][c]), std::stod(rb[i][c]), c < 4 ? 1.5e-6 : 1.5e-9) << what << " row " << i;
   }
@@ -80,8 +80,8 @@ class StampsCli : public dvio::test::CliTest {};
 
 TEST_F(StampsCli, EurocRunIsInTheRecordingsClockAndEvalPairsItWithItsGroundTruth) {
   if (!std::filesystem::exists(kFixture + "/mav0")) GTEST_SKIP() << kFixture << " is absent (the shared EuRoC fixture)";
-  const auto r = run("run " DVIO_SOURCE_DIR "/configs/case08.yaml --data euroc:" + kFixture + " --out " + path("e.tum") +
-                     " --cov " + path("e.cov.csv") + " --json " + path("run.json") + " -q");
+  const auto r = run("run " DVIO_SOURCE_DIR "/configs/case08.yaml --data euroc:" + kFixture + " --out " +
+                     path("e.tum") + " --cov " + path("e.cov.csv") + " --json " + path("run.json") + " -q");
   ASSERT_NE(r.out.find("initialized   : t = 2.00 s"), std::string::npos) << r.out << r.err;
   const auto tum = rows(dvio::test::slurp(path("e.tum")));
   const auto cov = rows(dvio::test::slurp(path("e.cov.csv")), ',');
@@ -102,8 +102,8 @@ TEST_F(StampsCli, EurocRunIsInTheRecordingsClockAndEvalPairsItWithItsGroundTruth
   }
   // The recording's own ground truth (seconds since 1970) pairs with it directly, and gives the
   // run's own figures.
-  const auto e = run("eval --gt " + kFixture + "/groundtruth.tum --est " + path("e.tum") + " --cov " + path("e.cov.csv") +
-                     " --json");
+  const auto e = run("eval --gt " + kFixture + "/groundtruth.tum --est " + path("e.tum") + " --cov " +
+                     path("e.cov.csv") + " --json");
   ASSERT_EQ(e.code, 0) << e.err;
   const std::string run_json = dvio::test::slurp(path("run.json"));
   EXPECT_EQ(jsonNumber(e.out, "associated"), static_cast<double>(tum.size())) << e.out;  // every pose paired
@@ -154,11 +154,15 @@ TEST_F(StampsCli, BagRunCarriesTheBagsHeaderStamps) {
   // its bag, whose header stamps are origin + t.
   std::ofstream(path("ds/meta.yaml"), std::ios::app) << "time_origin_ns: 1403715273262142976\n";
   ASSERT_EQ(run("run " DVIO_SOURCE_DIR "/configs/case06.yaml --no-eval -q --data " + path("ds") + " --out " +
-                path("epoch.tum")).code, 0);
+                path("epoch.tum"))
+                .code,
+            0);
   expectShifted(dir_tum, dvio::test::slurp(path("epoch.tum")), 1403715273262142976LL, "folder with an origin");
   ASSERT_EQ(run("convert " + path("ds") + " --to bag --out " + path("e.bag") + " -q").code, 0);
   ASSERT_EQ(run("run " DVIO_SOURCE_DIR "/configs/case06.yaml --no-eval -q --data " + path("e.bag") + " --out " +
-                path("ebag.tum")).code, 0);
+                path("ebag.tum"))
+                .code,
+            0);
   expectShifted(dir_tum, dvio::test::slurp(path("ebag.tum")), 1403715273262142976LL, "bag with an origin");
 }
 
