@@ -12,6 +12,11 @@
 #include "dvio/error.hpp"
 
 namespace dvio::eval {
+
+namespace {
+/// Stamps above this (2001-09-09) are read as seconds since 1970, below as seconds from a start.
+constexpr double kEpochStampSeconds = 1e9;
+}  // namespace
 namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
@@ -109,10 +114,20 @@ EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<Stampe
   r.n_gt = gt.size();
   r.n_est = est.size();
   const std::vector<PosePair> pairs = associate(gt, est, options.association);
-  if (pairs.empty())
+  if (pairs.empty()) {
+    // One file in seconds since 1970 and the other in seconds from a start: two clocks, which no
+    // tolerance bridges (an estimate written before outputs carried the recording's clock).
+    const bool epoch_est = !est.empty() && est.front().t > kEpochStampSeconds;
+    const bool epoch_gt = !gt.empty() && gt.front().t > kEpochStampSeconds;
+    const std::string clocks =
+        epoch_est == epoch_gt
+            ? std::string()
+            : fmt::format("; the {} is in seconds since 1970 and the {} is not: they are in two clocks",
+                          epoch_est ? "estimate" : "ground truth", epoch_est ? "ground truth" : "estimate");
     throw InputError(
-        fmt::format("{}: no pose lies within {} s of a ground-truth pose of {} (estimate {}, ground truth {}).",
-                    options.est_name, options.association.max_dt, options.gt_name, spanOf(est), spanOf(gt)));
+        fmt::format("{}: no pose lies within {} s of a ground-truth pose of {} (estimate {}, ground truth {}{}).",
+                    options.est_name, options.association.max_dt, options.gt_name, spanOf(est), spanOf(gt), clocks));
+  }
   r.n_pairs = pairs.size();
   r.t_first = pairs.front().t;
   r.t_last = pairs.back().t;

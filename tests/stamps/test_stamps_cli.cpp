@@ -4,6 +4,7 @@
 // the recording's own groundtruth.tum, and the ATE is the one `dvio run` printed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
@@ -183,6 +184,31 @@ TEST_F(StampsCli, MatrixEvaluatesAFolderWithARecordingClockAsWithout) {
   const auto gt = rows(dvio::test::slurp(path("m/groundtruth/epoch.tum")));
   ASSERT_FALSE(gt.empty());
   EXPECT_EQ(gt[0][0], "1403715273.262142976");
+}
+
+TEST_F(StampsCli, EvalReadsEpochAndSmallStampsAndNamesAClockMismatch) {
+  // The same 40 poses on a 20 m parabola, in seconds from the start and in seconds since 1970.
+  std::string small = "# t x y z qx qy qz qw\n", epoch = small;
+  for (int k = 0; k < 40; ++k) {
+    const std::string pose = " " + std::to_string(0.5 * k) + " " + std::to_string(0.01 * k * k) + " 0 0 0 0 1\n";
+    small += std::to_string(k / 2) + (k % 2 ? ".500000000" : ".000000000") + pose;
+    epoch += std::to_string(1403715273 + k / 2) + (k % 2 ? ".762142976" : ".262142976") + pose;
+  }
+  write("small.tum", small);
+  write("epoch.tum", epoch);
+  for (const char* name : {"small", "epoch"}) {
+    const std::string f = name;
+    const auto r = run("eval --gt " + path(f + ".tum") + " --est " + path(f + ".tum") + " --json");
+    EXPECT_EQ(r.code, 0) << f << ": " << r.err;
+    EXPECT_EQ(jsonNumber(r.out, "associated"), 40.0) << f;
+    EXPECT_EQ(jsonNumber(r.out, "rmse_3d_m"), 0.0) << f;
+  }
+  const auto r = run("eval --gt " + path("epoch.tum") + " --est " + path("small.tum"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("the ground truth is in seconds since 1970 and the estimate is not: they are in two clocks"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 }
 
 }  // namespace
