@@ -178,6 +178,7 @@ namespace {
 constexpr long kMinRecoveryUpdates = 3;
 constexpr double kMaxRecoveryFactor = 1e8;
 constexpr double kEscalationRuns = 6.0;
+constexpr double kCoInflation = 4.0;
 }  // namespace
 
 double FilterCore::recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks, const std::vector<int>& owner,
@@ -264,8 +265,12 @@ bool FilterCore::recoverFromRejections(const std::vector<VariablePtr>& vars, con
     return false;
   }
   Eigen::VectorXd d = Eigen::VectorXd::Ones(state_.dim());
+  // The set that admits the residual gets k; the rest of what the sensor observes is doubted too
+  // (the state was wrong, and one update's residual does not show an attitude or bias error that
+  // only grows over the next seconds), by at most kCoInflation.
   for (std::size_t a = 0; a < nv; ++a)
-    if (best_set[a]) d.segment(vars[a]->index(), vars[a]->size()).setConstant(std::sqrt(ev.factor));
+    d.segment(vars[a]->index(), vars[a]->size())
+        .setConstant(std::sqrt(best_set[a] ? ev.factor : std::min(ev.factor, kCoInflation)));
   Eigen::MatrixXd& Pm = state_.mutableCovariance();
   Pm = d.asDiagonal() * Pm * d.asDiagonal();
   ++st.recoveries;

@@ -53,6 +53,9 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     s.add("estimate_scale", false, "estimate the DVL scale factor");
     s.add("sigma_scale", 0.05, "", "prior sigma of the scale factor");
     s.add("estimate_time_offset", false, "estimate the DVL-IMU time offset t_d");
+    s.add("estimate_searched_time_offset", true,
+          "when the recording gives no DVL time offset and the initializer searched it, estimate t_d from the "
+          "search's result and sigma (a clock found from 20 s of data is refined by the whole run)");
     s.add("sigma_time_offset", 0.1, "s", "prior sigma of the time offset");
     s.add("angular_accel_window", 0.1, "s",
           "span of the gyro difference giving the angular acceleration in the time-offset Jacobian; 0 neglects it");
@@ -138,6 +141,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     est_trans_ = p.get<bool>("estimate_translation");
     est_scale_ = p.get<bool>("estimate_scale");
     est_td_ = p.get<bool>("estimate_time_offset");
+    est_searched_td_ = p.get<bool>("estimate_searched_time_offset");
     // Registered under what they are (the DVL frame's extrinsic, ...), not only by name.
     using K = dvio::CalibrationKind;
     if (est_rot_) registerAs(k, K::ExtrinsicRotation, R_DtoI_, p.positive("sigma_rotation"));
@@ -332,6 +336,12 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     const auto sg = init->references.find("time_offset_sigma." + frame_);
     std::string prior;
     if (sg != init->references.end()) td_sigma_init_ = sg->second;
+    // A searched offset (the recording did not give one) becomes a calibration variable from here.
+    if (!est_td_ && est_searched_td_ && sg != init->references.end()) {
+      est_td_ = true;
+      mutable_kernel_->registerCalibration(*this, {dvio::CalibrationKind::TimeOffset, frame_}, td_,
+                                           Eigen::MatrixXd::Identity(1, 1) * sigma_td_ * sigma_td_);
+    }
     if (est_td_ && td_->inState()) {
       const double sigma = sg != init->references.end() ? std::max(sg->second, 1e-4) : sigma_td_;
       mutable_kernel_->resetPrior(td_, Eigen::MatrixXd::Constant(1, 1, sigma * sigma));
@@ -351,7 +361,8 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   std::shared_ptr<dvio::RotationVar> R_DtoI_;
   std::shared_ptr<dvio::Vec3Var> p_ID_;
   std::shared_ptr<dvio::ScalarVar> scale_, td_;
-  bool est_rot_ = false, est_trans_ = false, est_scale_ = false, est_td_ = false;
+  bool est_rot_ = false, est_trans_ = false, est_scale_ = false, est_searched_td_ = true;
+  mutable bool est_td_ = false;  ///< may turn on at the initialization (estimate_searched_time_offset)
   Eigen::MatrixXd R_noise_ = Eigen::MatrixXd::Identity(3, 3);
   double max_speed_ = 5.0, alpha_window_ = 0.1, chi2_multiplier_ = -1.0;
   double late_tolerance_ = 0.3;
