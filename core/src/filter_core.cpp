@@ -132,7 +132,7 @@ UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eige
     if (!(res.chi2 <= res.threshold)) {
       ++st.rejected;
       if (st.reject_run++ == 0) st.reject_run_start = state_.time;
-      if (!recoverFromRejections(vars, H, r, R, res, st, who)) return res;
+      if (!o.measurement || !recoverFromRejections(vars, H, r, R, res, st, who)) return res;
       innovation(PHt, S);
       ldlt.compute(S);
       if (ldlt.info() != Eigen::Success || !ldlt.isPositive())

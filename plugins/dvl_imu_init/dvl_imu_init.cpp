@@ -327,6 +327,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     // Gyro-compensated: a hovering vehicle still rolls and pitches a little (dvl_imu_init_core.hpp).
     di::DvlAidedOptions o = opt_;
     o.bg_prior = mean.mean_w;
+    o.hold_rate = mean.mean_w;
+    o.bg_prior_sigma = 1e-2;  // weak, around the mean rate: a still vehicle's mean rate is its bias
     o.bg_hold_sigma = meanRateSigma(imu[n - 1].t - imu[0].t);
     // In a static window nothing sees the heading: the bias about the vertical is the mean rate.
     o.up_hint = mean.up_I;
@@ -410,14 +412,19 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     // 1e-6): centring the prior there puts the turn into the bias and the heading runs away.
     opt_.bg_prior.setZero();
     opt_.bg_prior_sigma = bg_prior_sigma_ > 0.0 ? bg_prior_sigma_ : sig_bg_;
-    opt_.bg_hold_sigma = 0.0;
+    // A vehicle that held its attitude on average (the mean rate is consistent with the fit under
+    // that prior) has its mean rate for bias, about the vertical too (DvlAidedOptions::hold_rate).
+    Vec3 mw = Vec3::Zero();
+    for (std::size_t i = 0; i < n; ++i) mw += imu[i].w;
+    opt_.hold_rate = mw / static_cast<double>(n);
+    opt_.bg_hold_sigma = meanRateSigma(imu[n - 1].t - imu[0].t);
     findTimeOffset(imu, n);
     const double td = searched_ ? td_found_.t_d : dvl_td_;
     const double t0 = imu[0].t, t = imu[n - 1].t;
     const std::vector<di::DvlSampleI> dvl = shiftedDvl(td, t0, t);
     if (static_cast<int>(dvl.size()) < min_dvl_) return std::nullopt;
     di::DvlAidedAlignment a = solver_.solve(imu, n, dvl.data(), dvl.size(), opt_);
-    if (a.ok && !bias_figure_given_) a = refitWithEmpiricalVerticalPrior(a, imu, n, dvl);
+    if (a.ok && !a.attitude_held && !bias_figure_given_) a = refitWithEmpiricalVerticalPrior(a, imu, n, dvl);
     const double gn = a.g0.norm();
     ++attempts_;
     if (!a.ok || std::abs(gn - gravity_) > gravity_tol_ * gravity_) {

@@ -166,6 +166,10 @@ struct DvlAidedOptions {
   /// the component about the vertical that the gravity direction cannot see.  0 disables it.
   double bg_hold_sigma = 1e-4;            ///< rad/s
   double hold_chi2 = 11.34;               ///< chi-square 99% with 3 dof
+  /// The rate the tight prior is centred on (the window's mean rate); NaN: bg_prior.  With the
+  /// weak prior centred at zero (the turn-on bias), the test above only passes when the mean rate
+  /// could be the bias: a turning vehicle's could not.
+  Vec3 hold_rate = Vec3::Constant(std::numeric_limits<double>::quiet_NaN());
   /// For a window in which the heading cannot be seen (a static window): the bias component along
   /// up_hint (the vertical in the IMU frame) keeps the mean rate with this sigma.  0: not used.
   double bg_prior_sigma_vertical = 0.0;   ///< rad/s
@@ -194,10 +198,13 @@ class DvlAidedSolver {
                           const DvlAidedOptions& opt) {
     DvlAidedAlignment weak = solveWithPrior(imu, n, dvl, nd, opt, opt.bg_prior_sigma);
     if (!weak.ok || !(opt.bg_hold_sigma > 0.0)) return weak;
-    const Vec3 d = weak.bg - opt.bg_prior;
+    const Vec3 rate = opt.hold_rate.allFinite() ? opt.hold_rate : opt.bg_prior;
+    const Vec3 d = weak.bg - rate;
     const Mat3 C = weak.bg_cov + Mat3::Identity() * opt.bg_hold_sigma * opt.bg_hold_sigma;
     if (d.dot(C.ldlt().solve(d)) > opt.hold_chi2) return weak;
-    DvlAidedAlignment held = solveWithPrior(imu, n, dvl, nd, opt, opt.bg_hold_sigma);
+    DvlAidedOptions held_opt = opt;
+    held_opt.bg_prior = rate;
+    DvlAidedAlignment held = solveWithPrior(imu, n, dvl, nd, held_opt, opt.bg_hold_sigma);
     if (!held.ok) return solveWithPrior(imu, n, dvl, nd, opt, opt.bg_prior_sigma);  // (keeps its heights)
     held.attitude_held = true;
     return held;
@@ -463,7 +470,8 @@ inline TimeOffsetSearch searchTimeOffset(DvlAidedSolver& solver, const ImuSample
 /// fast, x_{k+1} − x_k is the difference of two noise samples, so std(Δx)/√2 is the per-sample
 /// noise σ_d, and σ_d / √rate the density the filter uses.  Vibration (rotors, thrusters, sea
 /// state) shows here as it does in the filter's innovations: it is noise to a model that does not
-/// describe it.  Returns the largest axis.
+/// describe it (the real EuRoC rig: 12-15x its data sheet).  A pure tone counts too, which makes
+/// the filter conservative where such a tone integrates to little.  Returns the largest axis.
 struct ImuScatter {
   double gyro_density = 0.0;   ///< rad/s/sqrt(Hz)
   double accel_density = 0.0;  ///< m/s^2/sqrt(Hz)
@@ -488,10 +496,8 @@ inline ImuScatter imuScatter(const ImuSample* imu, std::size_t n) {
   }
   out.span = imu[n - 1].t - imu[0].t;
   const double rate = m / std::max(out.span, 1e-9);
-  const double gyro_sd = std::sqrt(sw.maxCoeff() / (m - 1.0) / 2.0);
-  const double accel_sd = std::sqrt(sa.maxCoeff() / (m - 1.0) / 2.0);
-  out.gyro_density = gyro_sd / std::sqrt(rate);
-  out.accel_density = accel_sd / std::sqrt(rate);
+  out.gyro_density = std::sqrt(sw.maxCoeff() / (m - 1.0) / 2.0) / std::sqrt(rate);
+  out.accel_density = std::sqrt(sa.maxCoeff() / (m - 1.0) / 2.0) / std::sqrt(rate);
   out.samples = n;
   return out;
 }

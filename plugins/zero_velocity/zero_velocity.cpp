@@ -305,6 +305,7 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     const zv::VelocityUpdate u = zv::velocityUpdate(s.imu.v->value());
     dvio::UpdateOptions opt;
     opt.who = instanceName() + ".velocity";
+    opt.measurement = false;  // a hypothesis (the vehicle is still): never a gate recovery
     // Gated by the kernel (filter.chi2_percentile): a vehicle that is in fact moving, or whose
     // estimate has drifted, fails r^T (P_v + sigma_v^2 I)^-1 r <= chi2_3.
     lin_v_.reset(3);
@@ -348,6 +349,7 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     lin_imu_.noise() = R;
     dvio::UpdateOptions opt;
     opt.who = instanceName() + ".imu";
+    opt.measurement = false;  // a hypothesis (the vehicle is still): never a gate recovery
     const dvio::UpdateResult res = k.update(lin_imu_, opt);
     ++(res.accepted ? imu_accepted_ : imu_rejected_);
   }

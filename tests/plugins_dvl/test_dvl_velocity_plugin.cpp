@@ -72,7 +72,8 @@ TEST(DvlVelocityPlugin, DeclaresItsRoleAndParameters) {
   lp.plugin->declare(s);
   const auto* sigma = s.find("sigma");
   ASSERT_NE(sigma, nullptr);
-  EXPECT_EQ(std::get<std::vector<double>>(*sigma->default_value), (std::vector<double>{0.05, 0.05, 0.05}));
+  // Empty: the recording's own figure (meta.yaml noise.dvl_velocity_sigma), issue 23.
+  EXPECT_TRUE(std::get<std::vector<double>>(*sigma->default_value).empty());
   EXPECT_EQ(sigma->unit, "m/s");
   for (const char* k : {"estimate_rotation", "estimate_translation", "estimate_scale", "estimate_time_offset",
                         "sigma_rotation", "sigma_translation", "sigma_scale", "sigma_time_offset", "R_DtoI", "p_ID"})
@@ -363,3 +364,44 @@ TEST(DvlVelocityPlugin, JacobianOfTheUpdateMatchesTheSdksNumericJacobian) {
 }
 
 }  // namespace
+
+/// Issue 23: the DVL's noise is the recording's (meta.yaml noise.dvl_velocity_sigma) unless the config
+/// sets it, and with the DVL's period known its ping-interval average adds dh/dt dh/dtᵀ · T²/12.
+TEST(DvlVelocityPlugin, NoiseComesFromTheRecordingAndCarriesItsPingAverage) {
+  AnalyticMotion m = richMotion();
+  for (const bool period_known : {false, true}) {
+    auto lp = dvio::test::loadPlugin("dvl_velocity");
+    TestKernel k;
+    configureMeta(k);
+    k.mutableMeta().dvl_velocity_sigma = 0.02;
+    k.mutableMeta().dvl_rate = 1.0;
+    if (period_known) k.mutableMeta().given["rates.dvl"] = "meta.yaml:4";
+    k.setImuFunction(imuOf(m));
+    lp.plugin->setInstanceName("dvl_velocity");
+    lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_velocity"), k);
+    const double t_stamp = 12.3, t = t_stamp + 0.2;
+    holdTruth(k, m, t);
+    lp.plugin->onMeasurement(sampleAt(m, k.meta().imu_T_dvl.R(), k.meta().imu_T_dvl.p, t, t_stamp), k);
+    ASSERT_EQ(k.updates, 1);
+    Eigen::Matrix3d expected = Eigen::Matrix3d::Identity() * 0.02 * 0.02;
+    if (period_known) {
+      const auto s = m.at(t);
+      dvio::dvl::DvlModelInput in;
+      in.R_ItoG = s.R;
+      in.v_G = s.v;
+      in.w_m = m.imu(t).w;
+      in.bg = m.bg;
+      in.R_DtoI = k.meta().imu_T_dvl.R();
+      in.p_ID = k.meta().imu_T_dvl.p;
+      in.a_m = m.imu(t).a;
+      in.ba = m.ba;
+      const auto out = dvio::dvl::evaluateDvl(in);
+      expected += out.H_td * out.H_td.transpose() / 12.0;  // T = 1 s
+      EXPECT_GT(out.H_td.norm(), 0.01);                     // the motion accelerates: the term is seen
+    }
+    EXPECT_LT((k.lastUpdate().R - expected).norm(), 1e-9) << "period known: " << period_known;
+    bool said = false;
+    for (const auto& l : k.setup_notes) said = said || l.find("sigma = [0.020, 0.020, 0.020] m/s") != std::string::npos;
+    EXPECT_TRUE(said);
+  }
+}

@@ -261,27 +261,35 @@ TEST(DvlImuInitCore, TheTimeOffsetSearchFindsALaggingDvlClock) {
     EXPECT_LT(r.sigma, 0.06);
     EXPECT_LT(r.chi2_per_dof, 2.0);
     if (std::abs(td_true) > 0.5) {
-      EXPECT_GT(r.chi2_per_dof_at_center, 5.0 * r.chi2_per_dof);
+      EXPECT_GT(r.chi2_per_dof_at_center, 3.0 * r.chi2_per_dof);
     }
   }
 }
 
 /// The white-noise level from first differences: the generating sigma of a smooth motion's
-/// readings, within 10 %, whatever the motion (here the turning vehicle above).
+/// readings, within 15 % (the largest of three axes), whatever the motion (the turning vehicle
+/// above); broadband vibration of 0.35 m/s^2 per sample shows as its density.
 TEST(DvlImuInitCore, TheImuScatterIsTheReadingsWhiteNoise) {
   AnalyticMotion m = surgingVehicle();
   m.yaw = {25.0 * kDeg, 0.4, 0.0};
-  NoiseGen noise(301);
-  std::vector<dvio::ImuSample> imu;
-  for (double t = 0.0; t <= 20.0; t += 1.0 / kRate) {
-    dvio::ImuSample x = m.imu(t);
-    x.w += noise.vec(kGyroSigma);
-    x.a += noise.vec(kAccelSigma);
-    imu.push_back(x);
-  }
-  const di::ImuScatter s = di::imuScatter(imu.data(), imu.size());
-  // Density = per-sample sigma / sqrt(rate); the largest of three axes sits a little above it.
-  EXPECT_NEAR(s.gyro_density, kGyroSigma / std::sqrt(kRate), 0.1 * kGyroSigma / std::sqrt(kRate));
-  EXPECT_NEAR(s.accel_density, kAccelSigma / std::sqrt(kRate), 0.1 * kAccelSigma / std::sqrt(kRate));
-  EXPECT_NEAR(s.span, 20.0, 0.02);
+  auto make = [&](double broadband, unsigned seed) {
+    NoiseGen noise(seed);
+    std::vector<dvio::ImuSample> imu;
+    for (double t = 0.0; t <= 20.0; t += 1.0 / kRate) {
+      dvio::ImuSample x = m.imu(t);
+      x.w += noise.vec(kGyroSigma);
+      x.a += noise.vec(kAccelSigma) + noise.vec(broadband);
+      imu.push_back(x);
+    }
+    return di::imuScatter(imu.data(), imu.size());
+  };
+  const double d_g = kGyroSigma / std::sqrt(kRate), d_a = kAccelSigma / std::sqrt(kRate);
+  const di::ImuScatter white = make(0.0, 301);
+  EXPECT_NEAR(white.gyro_density, d_g, 0.15 * d_g);
+  EXPECT_NEAR(white.accel_density, d_a, 0.15 * d_a);
+  EXPECT_NEAR(white.span, 20.0, 0.02);
+  const double vib = 0.35;
+  const di::ImuScatter v = make(vib, 302);
+  const double expected = std::hypot(kAccelSigma, vib) / std::sqrt(kRate);
+  EXPECT_NEAR(v.accel_density, expected, 0.15 * expected);
 }

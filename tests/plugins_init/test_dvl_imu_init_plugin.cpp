@@ -28,6 +28,12 @@ void configureMeta(TestKernel& k) {
   meta.imu_T_dvl.q = Quat(dvio::rotationFromRpy(0.0, 0.0, 45.0 * kDeg));
   meta.imu_T_dvl.p = Vec3(0.15, 0.0, 0.20);
   meta.dvl_velocity_sigma = 0.05;
+  // These DVLs share the IMU's clock, and the description says so: no time-offset search (the
+  // search has its own tests, test_dvl_imu_init_core and tests/realdata).
+  meta.time_offset_dvl = 0.0;
+  meta.given["time_offsets.dvl"] = "test meta";
+  // The vehicles' MEMS gyros have biases of 1-2e-3 rad/s per axis: their turn-on bias figure.
+  meta.imu_gyro_bias = 2e-3;
 }
 
 struct Feed {
@@ -37,7 +43,8 @@ struct Feed {
 
 /// Feeds IMU (100 Hz), DVL (4 Hz) and pressure (2 Hz) in time order, asking for the initial state
 /// after each item, until it comes or `t_end` is reached.
-Feed run(dvio::Plugin& p, TestKernel& k, const AnalyticMotion& m, double t_end, unsigned seed) {
+/// `dvl_lag`: the DVL's samples are stamped this much before the IMU time they hold (t_d).
+Feed run(dvio::Plugin& p, TestKernel& k, const AnalyticMotion& m, double t_end, unsigned seed, double dvl_lag = 0.0) {
   NoiseGen noise(seed);
   const Mat3 R_DtoI = k.meta().imu_T_dvl.R();
   const Vec3 p_ID = k.meta().imu_T_dvl.p;
@@ -55,7 +62,7 @@ Feed run(dvio::Plugin& p, TestKernel& k, const AnalyticMotion& m, double t_end, 
       init->addImu(s);
       ++i;
     } else if (t == tj) {
-      const auto s = m.at(tj);
+      const auto s = m.at(tj + dvl_lag);
       const Vec3 v = R_DtoI.transpose() * (s.R.transpose() * s.v + s.w.cross(p_ID)) + noise.vec(0.05);
       p.onMeasurement(dvio::DvlVelocity(tj, v, true), k);
       ++j;
@@ -275,3 +282,27 @@ TEST(DvlImuInitPlugin, RejectsBadParameters) {
 }
 
 }  // namespace
+
+/// Issue 23: a DVL whose clock the description does not give is searched for, found, and handed
+/// on: the DVL stamps of the driving vehicle lag by 0.7 s.
+TEST(DvlImuInitPlugin, AMovingStartFindsAnUnknownDvlClockAndHandsItOn) {
+  TestKernel k;
+  configureMeta(k);
+  k.mutableMeta().given.erase("time_offsets.dvl");
+  auto lp = configured(k, {});
+  AnalyticMotion m = drivingVehicle();
+  m.yaw = {20.0 * kDeg, 0.3, 0.0};  // a turning vehicle: the offset shows in the fit
+  const Feed f = run(*lp.plugin, k, m, 60.0, 5, /*dvl_lag=*/0.7);
+  ASSERT_TRUE(f.result);
+  EXPECT_EQ(f.result->method, "dvl-aided");
+  ASSERT_EQ(f.result->references.count("time_offset.dvl"), 1u);
+  ASSERT_EQ(f.result->references.count("time_offset_sigma.dvl"), 1u);
+  const double td = f.result->references.at("time_offset.dvl"), sigma = f.result->references.at("time_offset_sigma.dvl");
+  EXPECT_NEAR(td, 0.7, 0.15);
+  EXPECT_LT(std::abs(td - 0.7), 3.0 * sigma) << "sigma " << sigma;
+  EXPECT_LT(sigma, 0.2);
+  EXPECT_NEAR(k.reports.at("init.dvl_time_offset_s"), f.result->references.at("time_offset.dvl"), 1e-12);
+  bool said = false;
+  for (const auto& l : k.setup_notes) said = said || l.find("DVL time offset") != std::string::npos;
+  EXPECT_TRUE(said);
+}

@@ -82,6 +82,10 @@ dvio::Dataset makeDataset(const Scene& sc, unsigned seed, Vec3* bg_out = nullptr
 dvio::RunConfig zuptConfig(const std::string& extra = "") {
   const dvio::ConfigNode root = dvio::parseConfigText(
       "init: { type: dvl_imu_init }\n"
+      // The scenes' vibration is a pure two-tone sinusoid (it integrates to millimetres per second):
+      // the consistency checked here is against the densities the data were made with, so the
+      // run keeps them instead of the scatter it measures (imu.noise_from_data, docs/config.md).
+      "imu: { noise_from_data: false }\n"
       "plugins:\n"
       "  zero_velocity: { streams: [features]" + extra + " }\n"
       "output: { rate: 10 }\n",

@@ -63,6 +63,10 @@ struct UpdateOptions {
   double chi2_percentile = -1.0;  ///< e.g. 0.95
   double chi2_multiplier = -1.0;  ///< threshold = multiplier * quantile
   std::string who;                ///< for statistics and log lines
+  /// A sensor's measurement (true) or a hypothesis the plugin makes about the motion (false: a
+  /// zero-velocity pseudo-measurement).  The kernel's gate recovery (docs/reliability.md) acts
+  /// only on measurements: a rejected hypothesis means the hypothesis is wrong, not the state.
+  bool measurement = true;
 };
 
 struct UpdateResult {
