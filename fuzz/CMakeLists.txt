@@ -2,10 +2,11 @@
 # programs that .ci/run runs for a bounded time from corpus/; in the ordinary build they replay
 # corpus/ and regressions/ (every input that ever crashed or hung) under ctest, and so does
 # libFuzzer in a DVIO_FUZZ tree with tests.
-# csv, meta, config: the kernel's readers; bag, json: the recording sources (sources/, dvio_sources).
+# csv, meta, config: the kernel's readers; bag, json, bag_container: the recording sources
+# (sources/, dvio_sources; bag: messages on a well-formed container, bag_container: the container).
 set(DVIO_FUZZ_TARGETS csv meta config)
 if(TARGET dvio_sources)
-  list(APPEND DVIO_FUZZ_TARGETS bag json)
+  list(APPEND DVIO_FUZZ_TARGETS bag json bag_container)
 endif()
 foreach(t IN LISTS DVIO_FUZZ_TARGETS)
   if(DVIO_FUZZ)
@@ -29,7 +30,7 @@ foreach(t IN LISTS DVIO_FUZZ_TARGETS)
   endif()
   target_link_libraries(fuzz_${t} PRIVATE dvio::core dvio_warnings)
 endforeach()
-foreach(t bag json)
+foreach(t bag json bag_container)
   if(TARGET fuzz_${t})
     target_link_libraries(fuzz_${t} PRIVATE dvio_sources)
   endif()

@@ -7,20 +7,15 @@
 // the bag is opened without a topics: section (its own /dvio/meta, standard topics) and read
 // through: every stream, the camera images, the ground truth.  So dvio's part of bag reading is
 // fuzzed — the definition parser, the decoder, the adapters, the image conversion, the meta text,
-// the stamps — on a well-formed container: Debian's rosbag_storage does not survive a corrupted
-// container (a chunk index pointing outside its chunk is a SEGV in Bag::readHeaderFromBuffer;
-// docs/reliability.md, "Fuzzing"), which dvio cannot fix from outside.
+// the stamps — on a well-formed container (fuzz_bag_container mutates the container itself).
 // Besides "only dvio::Error", the readers' promises are checked: IMU stamps strictly increase,
 // every stamp is finite.
-#include <cmath>
 #include <map>
 
-#include "dvio/camera_frame.hpp"
 #include "dvio/sources/sources.hpp"
-#include "fuzz_common.hpp"
+#include "fuzz_bag_read.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  using dvio::fuzz::expectOnlyDvioErrors;
   const std::string all(reinterpret_cast<const char*>(data), size);
   const std::string sep = "\n---8<---\n", defend = "\n%%\n";
   const std::string path = (dvio::fuzz::scratch() / "fuzz.bag").string();
@@ -51,40 +46,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return 0;  // rosbag_storage refuses the names (not the reader under test)
   }
 
-  dvio::SourcePtr src;
-  expectOnlyDvioErrors([&] {
-    dvio::SourceOptions o;
-    o.need_meta = false;  // a bag without /dvio/meta still lists and reads (dvio info, convert)
-    src = dvio::sources::openBag(path, o);
-  });
-  if (!src) return 0;
-  expectOnlyDvioErrors([&] { (void)dvio::sources::bagTopics(*src); });
-  std::vector<dvio::StreamInfo> streams;
-  expectOnlyDvioErrors([&] { streams = src->streams(); });
-  for (const dvio::StreamInfo& s : streams) {
-    expectOnlyDvioErrors([&] {
-      if (s.type == dvio::kImuStream) {
-        dvio::ImuReaderPtr r = src->openImu();
-        dvio::ImuSample x;
-        double prev = -INFINITY;
-        // Bounded: each next() consumes at least one message of a finite bag.
-        while (r->next(x)) {
-          if (!std::isfinite(x.t) || !(x.t > prev)) std::abort();
-          prev = x.t;
-        }
-        return;
-      }
-      dvio::StreamReaderPtr r = src->openStream(s.type);
-      if (!r) return;
-      while (dvio::MeasurementPtr m = r->next()) {
-        if (!std::isfinite(m->t)) std::abort();
-        if (const auto* f = dynamic_cast<const dvio::CameraFrame*>(m.get())) (void)f->image();
-      }
-    });
-  }
-  expectOnlyDvioErrors([&] {
-    for (const dvio::StampedPose& p : src->groundtruth())
-      if (!std::isfinite(p.t)) std::abort();
-  });
+  dvio::fuzz::readWholeBag(path);
   return 0;
 }

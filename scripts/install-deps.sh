@@ -9,7 +9,8 @@ PKGS=(g++ cmake ninja-build pkg-config
       # libFuzzer targets (fuzz/, run for a bounded time by .ci/run)
       clang-14 libfuzzer-14-dev libclang-rt-14-dev
       # recordings (sources/): ROS1 bags without ROS, Water Linked JSON logs
-      librosbag-storage-dev libroslz4-dev libroscpp-core-dev libconsole-bridge-dev libboost-filesystem-dev
+      # (bag_file.cpp reads bags itself: libbz2-dev and libroslz4-dev decompress their chunks)
+      librosbag-storage-dev libroslz4-dev libbz2-dev libroscpp-core-dev libconsole-bridge-dev libboost-filesystem-dev
       pluginlib-dev libclass-loader-dev librcpputils-dev librcutils-dev libament-index-cpp-dev libtinyxml2-dev
       # JSON (Water Linked logs; reading saved evaluation results, eval/src/results_io.cpp)
       nlohmann-json3-dev)

@@ -23,6 +23,7 @@ struct ConvertOptions {
   std::string source, out, to = "dir", compression = "lz4", config;
   std::vector<std::string> sets;
   int jobs = 1;
+  int chunk_kb = 768;
 };
 }  // namespace
 
@@ -34,6 +35,9 @@ Command addConvertCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--out", o->out, "Output dataset folder, or the .bag file with --to bag")->required();
   sub->add_option("--to", o->to, "Output format")->check(CLI::IsMember({"dir", "bag"}));
   sub->add_option("--compression", o->compression, "Bag chunk compression")->check(CLI::IsMember({"lz4", "bz2", "none"}));
+  sub->add_option("--chunk-kb", o->chunk_kb, "Bag chunk size before compression, KiB (rosbag record's --chunksize)")
+      ->check(CLI::Range(1, 1 << 20))
+      ->capture_default_str();
   sub->add_option("--config", o->config, "Config whose 'topics:' section maps a bag's topics to streams");
   sub->add_option("--set", o->sets, "Override a config key (with --config)");
   sub->add_option("-j,--jobs", o->jobs, "Threads writing images")->check(CLI::Range(1, 256));
@@ -48,6 +52,7 @@ Command addConvertCommand(CLI::App& app, GlobalOptions& g) {
         throw UsageError(fmt::format("--out '{}' should end in .bag with --to bag.", o->out));
       sources::BagWriteOptions bo;
       bo.compression = o->compression;
+      bo.chunk_bytes = static_cast<std::uint32_t>(o->chunk_kb) * 1024u;
       sources::writeBag(*src, o->out, bo);
     } else {
       Dataset ds = readAll(*src);

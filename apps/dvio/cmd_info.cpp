@@ -55,6 +55,8 @@ Command addInfoCommand(CLI::App& app, GlobalOptions& g) {
     ConfigNode topics;
     SourcePtr src = openForTools(o->source, o->config, o->sets, topics);
     std::cout << fmt::format("source:   {} ({})\n", src->uri(), src->kind());
+    // What a damaged recording lost (a bag without index, dropped messages), as `dvio run` says it.
+    for (const std::string& w : src->warnings()) std::cout << fmt::format("warning:  {}.\n", w);
     if (src->meta().time_origin_ns != 0)
       std::cout << fmt::format("t = 0 at: {} ns (time_origin_ns; stamps below are seconds after it)\n",
                                src->meta().time_origin_ns);

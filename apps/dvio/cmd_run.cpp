@@ -97,6 +97,7 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
     RunSummary sum;
     std::vector<StampedPose> gt;
     std::string source;
+    std::vector<std::string> source_warnings;
     try {
       // The estimator (and with it every plugin library) lives only in this scope; nothing that a
       // plugin created escapes it.
@@ -110,6 +111,14 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
       est.setKeepTrajectory(!o->no_eval);
       est.open(o->data);
       source = est.source().uri();
+      // A damaged recording that the source could still read (a bag cut off while recording, read
+      // up to its last complete chunk; dropped messages) is a warning, and under --strict a refusal.
+      source_warnings = est.source().warnings();
+      for (const std::string& w : source_warnings) log.log(LogLevel::Warn, "source", w + ".");
+      if (o->strict && !source_warnings.empty())
+        throw InputError(fmt::format("{}: the recording is damaged or incomplete ({}) and --strict is set.", source,
+                                     source_warnings.size() == 1 ? "1 warning"
+                                                                 : fmt::format("{} warnings", source_warnings.size())));
       const bool show = !g.quiet && isatty(STDOUT_FILENO);
       sum = est.run([&](double f) {
         if (show) {
@@ -146,9 +155,9 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
         log.log(LogLevel::Warn, "eval", e.what());
       }
     }
-    std::cout << formatRunReport(o->config, source, traj, sum, ate ? &*ate : nullptr);
+    std::cout << formatRunReport(o->config, source, traj, sum, ate ? &*ate : nullptr, source_warnings);
     if (json_file.isOpen()) {
-      json_file.line(runJson(o->config, source, sum, ate ? &*ate : nullptr));
+      json_file.line(runJson(o->config, source, sum, ate ? &*ate : nullptr, source_warnings));
       json_file.finish();
     }
     if (!sum.ok) {

@@ -43,16 +43,18 @@ std::vector<std::string> healthWarnings(const RunSummary& sum) {
   return w;
 }
 
-std::string runStatus(const RunSummary& sum) {
+std::string runStatus(const RunSummary& sum, const std::vector<std::string>& source_warnings) {
   if (!sum.ok) return fmt::format("failed at t = {:.2f} s: {}", sum.fail_time, sum.failure);
-  return healthWarnings(sum).empty() ? "ok" : "ok, with warnings";
+  return healthWarnings(sum).empty() && source_warnings.empty() ? "ok" : "ok, with warnings";
 }
 
 std::string formatRunReport(const std::string& config, const std::string& source, const std::string& traj,
-                            const RunSummary& sum, const eval::EvalResult* ate) {
+                            const RunSummary& sum, const eval::EvalResult* ate,
+                            const std::vector<std::string>& source_warnings) {
   std::string s;
   s += fmt::format("dvio run {} on {}\n", config, source);
-  s += fmt::format("  status        : {}\n", runStatus(sum));
+  s += fmt::format("  status        : {}\n", runStatus(sum, source_warnings));
+  for (const auto& w : source_warnings) s += fmt::format("  warning       : {}\n", w);
   for (const auto& w : healthWarnings(sum)) s += fmt::format("  warning       : {}\n", w);
   if (!sum.init_method.empty()) s += fmt::format("  initialized   : t = {:.2f} s ({} method)\n", sum.init_time, sum.init_method);
   for (const auto& line : sum.setup) s += fmt::format("  setup         : {}\n", line);
@@ -78,7 +80,7 @@ std::string formatRunReport(const std::string& config, const std::string& source
 }
 
 std::string runJson(const std::string& config, const std::string& source, const RunSummary& sum,
-                    const eval::EvalResult* ate) {
+                    const eval::EvalResult* ate, const std::vector<std::string>& source_warnings) {
   std::ostringstream f;
   auto esc = [](const std::string& x) {
     std::string o;
@@ -97,9 +99,10 @@ std::string runJson(const std::string& config, const std::string& source, const 
   f << fmt::format("  \"config\": \"{}\",\n  \"dataset\": \"{}\",\n", esc(config), esc(source));
   f << fmt::format("  \"ok\": {},\n  \"fail_time\": {},\n  \"failure\": \"{}\",\n", sum.ok ? "true" : "false",
                    num(sum.fail_time), esc(sum.failure));
-  f << fmt::format("  \"status\": \"{}\",\n  \"warnings\": [", esc(runStatus(sum)));
+  f << fmt::format("  \"status\": \"{}\",\n  \"warnings\": [", esc(runStatus(sum, source_warnings)));
   {
-    const auto w = healthWarnings(sum);
+    std::vector<std::string> w = source_warnings;
+    for (const auto& h : healthWarnings(sum)) w.push_back(h);
     for (size_t i = 0; i < w.size(); ++i) f << (i ? ", " : "") << "\"" << esc(w[i]) << "\"";
   }
   f << "],\n  \"updates\": {";

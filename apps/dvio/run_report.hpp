@@ -25,13 +25,15 @@ constexpr double kMaxWindowNisPerDof = 3.0;
 constexpr double kMaxInnovationAutocorrelation = 0.15;
 constexpr double kMinAutocorrelationSigma = 4.0;
 std::vector<std::string> healthWarnings(const RunSummary& sum);
-/// "ok", "ok, with warnings" or "failed at t = ... s: ...".
-std::string runStatus(const RunSummary& sum);
+/// "ok", "ok, with warnings" or "failed at t = ... s: ...".  `source_warnings`: what the source
+/// left out of a damaged recording (Source::warnings), which also makes the status "with warnings".
+std::string runStatus(const RunSummary& sum, const std::vector<std::string>& source_warnings = {});
 std::string formatRunReport(const std::string& config, const std::string& source, const std::string& traj,
-                            const RunSummary& sum, const eval::EvalResult* ate);
+                            const RunSummary& sum, const eval::EvalResult* ate,
+                            const std::vector<std::string>& source_warnings = {});
 /// The JSON summary `dvio run --json` writes.
 std::string runJson(const std::string& config, const std::string& source, const RunSummary& sum,
-                    const eval::EvalResult* ate);
+                    const eval::EvalResult* ate, const std::vector<std::string>& source_warnings = {});
 /// Where `dvio run` writes: --out / --cov win; with --out and no --cov, a covariance the config
 /// asks for goes beside the trajectory as STEM.cov.csv.
 struct RunOutputs {

@@ -19,6 +19,16 @@ namespace fs = std::filesystem;
 
 bool Source::has(const std::string& type) const { return info(type).has_value(); }
 
+std::function<bool(StampedPose&)> Source::groundtruthStream() const {
+  auto all = std::make_shared<const std::vector<StampedPose>>(groundtruth());
+  auto next = std::make_shared<std::size_t>(0);
+  return [all, next](StampedPose& p) {
+    if (*next >= all->size()) return false;
+    p = (*all)[(*next)++];
+    return true;
+  };
+}
+
 std::optional<StreamInfo> Source::info(const std::string& type) const {
   for (auto& s : streams())
     if (s.type == type) return s;

@@ -1,7 +1,10 @@
-// ROS1 bags as streaming sources (docs/dataset.md "ROS1 bags", docs/config.md "topics"), read with
-// Debian's rosbag_storage (no ROS master, no catkin; bz2 and lz4 chunks) and decoded from the
-// message definitions the bag stores, so a bag from a driver whose package is not installed reads.
+// ROS1 bags as streaming sources (docs/dataset.md "ROS1 bags", docs/config.md "topics"): the
+// container is read and checked by dvio (bag_file.cpp; no ROS master, no catkin; bz2 and lz4
+// chunks; a bag without index read chunk by chunk) and messages are decoded from the message
+// definitions the bag stores, so a bag from a driver whose package is not installed reads.
 #include "bag.hpp"
+
+#include "bag_file.hpp"
 
 #include <fmt/format.h>
 
@@ -12,8 +15,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <queue>
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
 #include <set>
 #include <sstream>
 
@@ -139,36 +140,13 @@ std::string describe(const std::exception& e) {
   return w;
 }
 
-// ------------------------------------------------------------------ the bag, opened
-/// One open bag with the translation of rosbag's exceptions into one-sentence errors.
-struct OpenBag {
-  explicit OpenBag(const std::string& path) : path(path) {
-    std::error_code ec;
-    if (!fs::is_regular_file(path, ec)) throw InputError(path + ": no such bag file.");
-    try {
-      bag.open(path, rosbag::bagmode::Read);
-    } catch (const rosbag::BagUnindexedException&) {
-      throw InputError(fmt::format("{}: the bag has no index (cut off while recording?); 'rosbag reindex' can "
-                                   "rebuild it on a copy.",
-                                   path));
-    } catch (const std::exception& e) {
-      const std::string w = describe(e);
-      if (w.find("Error reading from file") != std::string::npos)
-        throw InputError(fmt::format("{}: the bag ends early (cut off while recording or copying?): {}.", path, w));
-      throw InputError(fmt::format("{}: not a readable ROS1 bag ({}).", path, w));
-    }
-  }
-  std::string path;
-  rosbag::Bag bag;
-};
-
-
 }  // namespace
 
 // ------------------------------------------------------------------ BagSource
 struct BagSource::Impl {
   std::string path;
-  std::unique_ptr<OpenBag> index;  ///< for listing; readers open their own
+  std::shared_ptr<const bagfile::BagIndex> index;  ///< shared by the readers, each with its own file handle
+  std::vector<std::string> warnings;
   std::vector<BagTopic> topics;
   std::map<std::string, Binding> bindings;  ///< by stream
   std::map<std::string, ros::SchemaPtr> schemas;  ///< by topic
@@ -182,57 +160,45 @@ namespace {
 /// that a stream whose header stamps are a little out of receive order still reads in time order.
 class TopicReader {
  public:
-  TopicReader(const std::string& path, const Binding& b, ros::SchemaPtr schema, std::int64_t origin)
-      : bag_(path), b_(b), schema_(std::move(schema)), origin_(origin),
-        file_(std::make_shared<const std::string>(fmt::format("{} {}", path, b.topic))) {
-    try {
-      view_ = std::make_unique<rosbag::View>(bag_.bag, rosbag::TopicQuery(b.topic));
-      it_ = view_->begin();
-    } catch (const std::exception& e) {
-      throw InputError(fmt::format("{}: cannot read the topic's messages: {}.", errWhere(path, b), describe(e)));
-    }
-  }
+  TopicReader(std::shared_ptr<const bagfile::BagIndex> index, const Binding& b, ros::SchemaPtr schema,
+              std::int64_t origin)
+      : path_(index->path), cursor_(index, b.topic), b_(b), schema_(std::move(schema)), origin_(origin),
+        file_(std::make_shared<const std::string>(fmt::format("{} {}", path_, b.topic))) {}
   /// Next message (decoded) and its stamp in ns; false at the end.
   bool next(ros::Message& m, std::int64_t& ns) {
     try {
-      if (it_ == view_->end()) return false;
-      const rosbag::MessageInstance& mi = *it_;
-      buf_.resize(mi.size());
-      ::ros::serialization::OStream os(buf_.data(), static_cast<uint32_t>(buf_.size()));
-      mi.write(os);
-      ros::decode(*schema_, buf_.data(), buf_.size(), m);
-      ns = static_cast<std::int64_t>(mi.getTime().toNSec());
+      const std::uint8_t* data = nullptr;
+      std::size_t size = 0;
+      if (!cursor_.next(data, size, ns)) return false;
+      ros::decode(*schema_, data, size, m);
       ++count_;
-      ++it_;
     } catch (const InputError&) {
       throw;
     } catch (const std::exception& e) {
-      throw InputError(fmt::format("{}: message {} cannot be read: {}.", errWhere(bag_.path, b_), count_ + 1, describe(e)));
+      throw InputError(fmt::format("{}: message {} cannot be read: {}.", errWhere(path_, b_), count_ + 1, describe(e)));
     }
     if (!b_.receive_time) {
       const ros::Value* st = m.find("header.stamp");
       if (!st)
         throw InputError(fmt::format("{}: the message has no header stamp; set 'stamps: receive' for this topic.",
-                                     errWhere(bag_.path, b_)));
+                                     errWhere(path_, b_)));
       ns = st->i;
     }
     return true;
   }
   double seconds(std::int64_t ns) const { return static_cast<double>(ns - origin_) / 1e9; }
   Origin origin() const { return Origin{file_, 0}; }
-  const std::string& path() const { return bag_.path; }
+  const std::string& path() const { return path_; }
   const Binding& binding() const { return b_; }
   long count() const { return count_; }
 
  private:
-  OpenBag bag_;
+  std::string path_;
+  bagfile::TopicCursor cursor_;
   Binding b_;
   ros::SchemaPtr schema_;
   std::int64_t origin_;
   std::shared_ptr<const std::string> file_;
-  std::unique_ptr<rosbag::View> view_;
-  rosbag::View::iterator it_;
-  std::vector<std::uint8_t> buf_;
   long count_ = 0;
 };
 
@@ -395,6 +361,64 @@ class BagImuReader final : public ImuReader {
   bool have_ = false;
 };
 
+/// The bag's topics: type and definition of each topic's first connection, counts and receive
+/// spans of the messages the index holds.
+std::vector<BagTopic> listTopics(const bagfile::BagIndex& idx) {
+  std::vector<BagTopic> out;
+  for (const auto& [topic, entries] : idx.by_topic) {
+    BagTopic t;
+    t.topic = topic;
+    for (const bagfile::Connection& c : idx.connections)
+      if (c.topic == topic) {
+        t.type = c.type;
+        t.definition = c.definition;
+        break;
+      }
+    t.count = entries.size();
+    if (!entries.empty()) {
+      t.first_receive_ns = entries.front().ns;
+      t.last_receive_ns = entries.back().ns;
+    }
+    out.push_back(t);
+  }
+  return out;
+}
+
+/// What the container reader left out, one line per kind: a bag read without its index (the span
+/// read and the bytes lost), messages with an invalid receive time (the count, per topic).
+std::vector<std::string> containerWarnings(const bagfile::BagIndex& idx, std::int64_t origin) {
+  std::vector<std::string> out;
+  if (!idx.indexed) {
+    std::int64_t first = -1, last = -1;
+    for (const auto& [topic, e] : idx.by_topic)
+      if (!e.empty()) {
+        first = first < 0 ? e.front().ns : std::min(first, e.front().ns);
+        last = std::max(last, e.back().ns);
+      }
+    const bagfile::Recovery& r = idx.recovery;
+    const std::uint64_t lost = r.file_bytes - r.read_bytes;
+    const std::string span =
+        first < 0 ? std::string("no messages")
+                  : fmt::format("t = {:.3f} .. {:.3f} s", static_cast<double>(first - origin) / 1e9,
+                                static_cast<double>(last - origin) / 1e9);
+    out.push_back(fmt::format("{}: the bag has no index ({}): read chunk by chunk up to its last complete chunk, {} "
+                              "chunk{}, {}; {} of {} bytes ({:.1f} %) after byte {} are lost",
+                              idx.path, r.why, r.chunks, r.chunks == 1 ? "" : "s", span, lost, r.file_bytes,
+                              r.file_bytes ? 100.0 * static_cast<double>(lost) / static_cast<double>(r.file_bytes) : 0.0,
+                              r.read_bytes));
+  }
+  long n = 0;
+  std::vector<std::string> per;
+  for (const auto& [topic, k] : idx.invalid_time) {
+    n += k;
+    per.push_back(fmt::format("{} on {}", k, topic));
+  }
+  if (n > 0)
+    out.push_back(fmt::format("{}: {} message{} with a receive time of 0 (not a valid ROS time) left out: {}", idx.path,
+                              n, n == 1 ? "" : "s", fmt::join(per, ", ")));
+  return out;
+}
+
 std::string scalar(const ConfigNode& n, const std::string& key) {
   if (n.kind != ConfigNode::Kind::Scalar)
     throw InputError(fmt::format("{}: key 'topics.{}' should be a topic name.", n.where(), key));
@@ -406,30 +430,8 @@ std::string scalar(const ConfigNode& n, const std::string& key) {
 BagSource::BagSource(const std::string& path, const SourceOptions& opt) : impl_(std::make_unique<Impl>()) {
   Impl& I = *impl_;
   I.path = path;
-  I.index = std::make_unique<OpenBag>(path);
-  std::map<std::string, const rosbag::ConnectionInfo*> by_topic;
-  std::unique_ptr<rosbag::View> all;
-  try {
-    all = std::make_unique<rosbag::View>(I.index->bag);
-    for (const rosbag::ConnectionInfo* c : all->getConnections()) by_topic.emplace(c->topic, c);
-    for (const auto& [topic, c] : by_topic) {
-      BagTopic t;
-      t.topic = topic;
-      t.type = c->datatype;
-      t.definition = c->msg_def;
-      rosbag::View v(I.index->bag, rosbag::TopicQuery(topic));
-      t.count = v.size();
-      if (t.count > 0) {
-        t.first_receive_ns = static_cast<std::int64_t>(v.getBeginTime().toNSec());
-        t.last_receive_ns = static_cast<std::int64_t>(v.getEndTime().toNSec());
-      }
-      I.topics.push_back(t);
-    }
-  } catch (const InputError&) {
-    throw;
-  } catch (const std::exception& e) {
-    throw InputError(fmt::format("{}: the bag's index cannot be read ({}).", path, describe(e)));
-  }
+  I.index = bagfile::readIndex(path);
+  I.topics = listTopics(*I.index);
   auto topicInfo = [&](const std::string& topic) -> const BagTopic* {
     for (const auto& t : I.topics)
       if (t.topic == topic) return &t;
@@ -452,7 +454,7 @@ BagSource::BagSource(const std::string& path, const SourceOptions& opt) : impl_(
       throw InputError(fmt::format("{}: topic '{}' has a message definition that cannot be parsed: {}.", path,
                                    kMetaTopic, describe(e)));
     }
-    TopicReader r(path, b, schema, 0);
+    TopicReader r(I.index, b, schema, 0);
     ros::Message m;
     std::int64_t ns = 0;
     if (r.next(m, ns)) {
@@ -562,16 +564,17 @@ BagSource::BagSource(const std::string& path, const SourceOptions& opt) : impl_(
                                  }()));
   // ---- the time origin: meta's (our bags), else the whole second at or before the bag's start
   I.origin = I.meta.time_origin_ns;
-  if (I.origin == 0 && all) {
-    try {
-      I.origin = static_cast<std::int64_t>(all->getBeginTime().sec) * 1000000000;
-    } catch (const std::exception&) {
-    }
+  if (I.origin == 0) {
+    std::int64_t begin = -1;
+    for (const auto& t : I.topics)
+      if (t.count > 0 && (begin < 0 || t.first_receive_ns < begin)) begin = t.first_receive_ns;
+    if (begin > 0) I.origin = begin / 1000000000 * 1000000000;
     I.meta.time_origin_ns = I.origin;
   }
+  I.warnings = containerWarnings(*I.index, I.origin);
   // ---- intrinsics from the first CameraInfo when mapped (sensor_msgs/CameraInfo: K row major, D plumb_bob)
   if (I.bindings.count("camera_info") && (topics && topics->find("camera_info"))) {
-    TopicReader r(path, I.bindings["camera_info"], I.schemas[I.bindings["camera_info"].topic], I.origin);
+    TopicReader r(I.index, I.bindings["camera_info"], I.schemas[I.bindings["camera_info"].topic], I.origin);
     ros::Message m;
     std::int64_t ns = 0;
     if (r.next(m, ns)) {
@@ -599,6 +602,7 @@ const std::string& BagSource::uri() const { return impl_->path; }
 const DatasetMeta& BagSource::meta() const { return impl_->meta; }
 std::string BagSource::directory() const { return fs::path(impl_->path).parent_path().string(); }
 const std::vector<BagTopic>& BagSource::topics() const { return impl_->topics; }
+std::vector<std::string> BagSource::warnings() const { return impl_->warnings; }
 std::map<std::string, std::string> BagSource::bindings() const {
   std::map<std::string, std::string> out;
   for (const auto& [s, b] : impl_->bindings) out[s] = b.topic;
@@ -633,21 +637,21 @@ ImuReaderPtr BagSource::openImu() const {
   auto it = impl_->bindings.find(kImuStream);
   if (it == impl_->bindings.end()) throw InputError(impl_->path + ": the bag has no IMU topic (topics.imu).");
   return std::make_unique<BagImuReader>(
-      std::make_unique<TopicReader>(impl_->path, it->second, impl_->schemas.at(it->second.topic), impl_->origin));
+      std::make_unique<TopicReader>(impl_->index, it->second, impl_->schemas.at(it->second.topic), impl_->origin));
 }
 
 StreamReaderPtr BagSource::openStream(const std::string& type) const {
   auto it = impl_->bindings.find(type);
   if (it == impl_->bindings.end() || type == kImuStream || type == "groundtruth" || type == "camera_info") return nullptr;
   return std::make_unique<BagStreamReader>(
-      std::make_unique<TopicReader>(impl_->path, it->second, impl_->schemas.at(it->second.topic), impl_->origin), type);
+      std::make_unique<TopicReader>(impl_->index, it->second, impl_->schemas.at(it->second.topic), impl_->origin), type);
 }
 
 std::vector<StampedPose> BagSource::groundtruth() const {
   std::vector<StampedPose> out;
   auto it = impl_->bindings.find("groundtruth");
   if (it == impl_->bindings.end()) return out;
-  TopicReader r(impl_->path, it->second, impl_->schemas.at(it->second.topic), impl_->origin);
+  TopicReader r(impl_->index, it->second, impl_->schemas.at(it->second.topic), impl_->origin);
   ros::Message m;
   std::int64_t ns = 0;
   const std::string base = it->second.type == "geometry_msgs/PoseStamped" ? "pose" : "pose.pose";

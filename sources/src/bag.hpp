@@ -30,6 +30,7 @@ class BagSource final : public Source {
   ImuReaderPtr openImu() const override;
   StreamReaderPtr openStream(const std::string& type) const override;
   std::vector<StampedPose> groundtruth() const override;
+  std::vector<std::string> warnings() const override;
 
   const std::vector<BagTopic>& topics() const;
   std::map<std::string, std::string> bindings() const;  ///< stream -> topic

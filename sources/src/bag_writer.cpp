@@ -3,6 +3,9 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <functional>
+#include <map>
+#include <memory>
 #include <ros/serialization.h>
 #include <rosbag/bag.h>
 
@@ -137,6 +140,144 @@ void BagWriter::write(const std::string& topic, const std::string& type, const s
 
 void BagWriter::close() { impl_->bag.close(); }
 
+namespace {
+
+/// One measurement as its standard message (docs/dataset.md §3c), header stamp = receive time.
+void encodeMeasurement(const std::string& st, const Measurement& m, TopicWriter& w, std::int64_t ns,
+                       const StreamReader& r) {
+  ros::Encoder& e = w.begin();
+  if (st == mtype::kDvl) {
+    const auto& d = as<DvlVelocity>(m, st);
+    e.header(w.seq(), ns, "dvl");
+    e.f64(d.v.x()), e.f64(d.v.y()), e.f64(d.v.z());
+    e.f64(0.0), e.f64(0.0), e.f64(0.0);
+    // Invalid: covariance[0] = -1; no covariance: all zero.
+    for (int i = 0; i < 36; ++i) {
+      const int rr = i / 6, cc = i % 6;
+      double x = (rr < 3 && cc < 3) ? d.cov(rr, cc) : 0.0;
+      if (!d.valid && i == 0) x = -1.0;
+      e.f64(x);
+    }
+  } else if (st == mtype::kDvlBeams) {
+    const auto& d = as<DvlBeamRanges>(m, st);
+    e.header(w.seq(), ns, "dvl");
+    for (double x : d.range) e.f64(x);
+  } else if (st == mtype::kPressure) {
+    const auto& d = as<PressureReading>(m, st);
+    e.header(w.seq(), ns, "pressure");
+    e.f64(d.pascal);
+    e.f64(0.0);
+  } else if (st == mtype::kFeatures) {
+    const auto& d = as<FeatureFrame>(m, st);
+    e.header(w.seq(), ns, "camera");
+    e.u32(static_cast<std::uint32_t>(d.observations.size()));
+    for (const auto& o : d.observations) e.i64(o.id);
+    e.u32(static_cast<std::uint32_t>(d.observations.size()));
+    for (const auto& o : d.observations) e.f64(o.u);
+    e.u32(static_cast<std::uint32_t>(d.observations.size()));
+    for (const auto& o : d.observations) e.f64(o.v);
+  } else {
+    const auto& d = as<CameraFrame>(m, st);
+    const cv::Mat img = d.image();
+    if (img.empty() || img.type() != CV_8UC1)
+      throw InputError(fmt::format("{}: the camera frame at t = {:.6f} s has no 8-bit grey image to write.",
+                                   r.origin().str(), m.t));
+    e.header(w.seq(), ns, "camera");
+    e.u32(static_cast<std::uint32_t>(img.rows));
+    e.u32(static_cast<std::uint32_t>(img.cols));
+    e.string("mono8");
+    e.u8(0);
+    e.u32(static_cast<std::uint32_t>(img.cols));
+    e.u32(static_cast<std::uint32_t>(img.rows * img.cols));
+    for (int y = 0; y < img.rows; ++y) e.raw(img.ptr(y), static_cast<size_t>(img.cols));
+  }
+  w.write(ns);
+}
+
+/// One topic being written: `next` loads its stream's next message and gives its receive time
+/// (false at the end), `write` writes the loaded one.
+struct Feed {
+  std::int64_t ns = 0;
+  std::function<bool(std::int64_t&)> next;
+  std::function<void()> write;
+};
+
+/// The feeds of every stream the bag takes: the IMU, the standard streams, the ground truth.
+std::vector<Feed> feedsOf(const Source& src, rosbag::Bag& bag, std::int64_t origin) {
+  std::vector<Feed> feeds;
+  {
+    auto w = std::make_shared<TopicWriter>(bag, "/imu", "sensor_msgs/Imu");
+    std::shared_ptr<ImuReader> r = src.openImu();
+    auto s = std::make_shared<ImuSample>();
+    Feed f;
+    f.next = [r, s, origin](std::int64_t& ns) {
+      if (!r->next(*s)) return false;
+      ns = toNs(s->t, origin);
+      return true;
+    };
+    f.write = [w, s, origin]() {
+      const std::int64_t ns = toNs(s->t, origin);
+      ros::Encoder& e = w->begin();
+      e.header(w->seq(), ns, "imu");
+      e.f64(0.0), e.f64(0.0), e.f64(0.0), e.f64(1.0);  // orientation unknown:
+      e.f64(-1.0);                                     // covariance[0] = -1 (sensor_msgs convention)
+      for (int i = 1; i < 9; ++i) e.f64(0.0);
+      e.f64(s->w.x()), e.f64(s->w.y()), e.f64(s->w.z());
+      for (int i = 0; i < 9; ++i) e.f64(0.0);
+      e.f64(s->a.x()), e.f64(s->a.y()), e.f64(s->a.z());
+      for (int i = 0; i < 9; ++i) e.f64(0.0);
+      w->write(ns);
+    };
+    feeds.push_back(f);
+  }
+  static const std::map<std::string, std::pair<const char*, const char*>> topics = {
+      {mtype::kDvl, {"/dvl/twist", "geometry_msgs/TwistWithCovarianceStamped"}},
+      {mtype::kDvlBeams, {"/dvl/beams", "dvio_msgs/DvlBeamRanges"}},
+      {mtype::kPressure, {"/pressure", "sensor_msgs/FluidPressure"}},
+      {mtype::kCamera, {"/camera/image", "sensor_msgs/Image"}},
+      {mtype::kFeatures, {"/features", "dvio_msgs/FeatureFrame"}}};
+  for (const StreamInfo& info : src.streams()) {
+    auto t = topics.find(info.type);
+    if (t == topics.end()) continue;  // the IMU; plugin-defined streams have no standard message
+    std::shared_ptr<StreamReader> r = src.openStream(info.type);
+    if (!r) continue;
+    auto w = std::make_shared<TopicWriter>(bag, t->second.first, t->second.second);
+    auto m = std::make_shared<MeasurementPtr>();
+    const std::string st = info.type;
+    Feed f;
+    f.next = [r, m, origin](std::int64_t& ns) {
+      *m = r->next();
+      if (!*m) return false;
+      ns = toNs((*m)->t, origin);
+      return true;
+    };
+    f.write = [r, m, w, st, origin]() { encodeMeasurement(st, **m, *w, toNs((*m)->t, origin), *r); };
+    feeds.push_back(f);
+  }
+  auto gt = std::make_shared<std::function<bool(StampedPose&)>>(src.groundtruthStream());
+  auto p = std::make_shared<StampedPose>();
+  auto w = std::make_shared<std::unique_ptr<TopicWriter>>();  // made at the first pose: no topic without one
+  Feed f;
+  f.next = [gt, p, origin](std::int64_t& ns) {
+    if (!(*gt)(*p)) return false;
+    ns = toNs(p->t, origin);
+    return true;
+  };
+  f.write = [&bag, w, p, origin]() {
+    if (!*w) *w = std::make_unique<TopicWriter>(bag, "/groundtruth", "geometry_msgs/PoseStamped");
+    const std::int64_t ns = toNs(p->t, origin);
+    ros::Encoder& e = (*w)->begin();
+    e.header((*w)->seq(), ns, "world");
+    e.f64(p->p.x()), e.f64(p->p.y()), e.f64(p->p.z());
+    e.f64(p->q.x()), e.f64(p->q.y()), e.f64(p->q.z()), e.f64(p->q.w());
+    (*w)->write(ns);
+  };
+  feeds.push_back(f);
+  return feeds;
+}
+
+}  // namespace
+
 void writeBag(const Source& src, const std::string& path, const BagWriteOptions& opt) {
   DatasetMeta meta = src.meta();
   // ROS time 0 is "no time": simulated data (t from 0) is placed at a fixed epoch, which the meta
@@ -168,99 +309,21 @@ void writeBag(const Source& src, const std::string& path, const BagWriteOptions&
       w.begin().string(metaYaml(meta));
       w.write(toNs(t0, origin));
     }
-    {
-      TopicWriter w(bag, "/imu", "sensor_msgs/Imu");
-      ImuReaderPtr r = src.openImu();
-      ImuSample s;
-      while (r->next(s)) {
-        const std::int64_t ns = toNs(s.t, origin);
-        ros::Encoder& e = w.begin();
-        e.header(w.seq(), ns, "imu");
-        e.f64(0.0), e.f64(0.0), e.f64(0.0), e.f64(1.0);  // orientation unknown:
-        e.f64(-1.0);                                     // covariance[0] = -1 (sensor_msgs convention)
-        for (int i = 1; i < 9; ++i) e.f64(0.0);
-        e.f64(s.w.x()), e.f64(s.w.y()), e.f64(s.w.z());
-        for (int i = 0; i < 9; ++i) e.f64(0.0);
-        e.f64(s.a.x()), e.f64(s.a.y()), e.f64(s.a.z());
-        for (int i = 0; i < 9; ++i) e.f64(0.0);
-        w.write(ns);
-      }
+    // Then every stream merged in time, as a recorder writes them: each chunk holds a stretch of
+    // time of every topic, so a bag cut short loses its end, not some topics.  Equal times go in
+    // the order of the feeds (the IMU first).
+    std::vector<Feed> feeds = feedsOf(src, bag, origin);
+    std::vector<bool> live(feeds.size());
+    for (size_t i = 0; i < feeds.size(); ++i) live[i] = feeds[i].next(feeds[i].ns);
+    while (true) {
+      size_t k = feeds.size();
+      for (size_t i = 0; i < feeds.size(); ++i)
+        if (live[i] && (k == feeds.size() || feeds[i].ns < feeds[k].ns)) k = i;
+      if (k == feeds.size()) break;
+      feeds[k].write();
+      live[k] = feeds[k].next(feeds[k].ns);
     }
-    for (const StreamInfo& info : src.streams()) {
-      if (info.type == kImuStream) continue;
-      StreamReaderPtr r = src.openStream(info.type);
-      if (!r) continue;
-      const std::string& st = info.type;
-      std::unique_ptr<TopicWriter> w;
-      if (st == mtype::kDvl) w = std::make_unique<TopicWriter>(bag, "/dvl/twist", "geometry_msgs/TwistWithCovarianceStamped");
-      else if (st == mtype::kDvlBeams) w = std::make_unique<TopicWriter>(bag, "/dvl/beams", "dvio_msgs/DvlBeamRanges");
-      else if (st == mtype::kPressure) w = std::make_unique<TopicWriter>(bag, "/pressure", "sensor_msgs/FluidPressure");
-      else if (st == mtype::kCamera) w = std::make_unique<TopicWriter>(bag, "/camera/image", "sensor_msgs/Image");
-      else if (st == mtype::kFeatures) w = std::make_unique<TopicWriter>(bag, "/features", "dvio_msgs/FeatureFrame");
-      else continue;  // plugin-defined streams have no standard message
-      while (MeasurementPtr m = r->next()) {
-        const std::int64_t ns = toNs(m->t, origin);
-        ros::Encoder& e = w->begin();
-        if (st == mtype::kDvl) {
-          const auto& d = as<DvlVelocity>(*m, st);
-          e.header(w->seq(), ns, "dvl");
-          e.f64(d.v.x()), e.f64(d.v.y()), e.f64(d.v.z());
-          e.f64(0.0), e.f64(0.0), e.f64(0.0);
-          // Invalid: covariance[0] = -1; no covariance: all zero.
-          for (int i = 0; i < 36; ++i) {
-            const int rr = i / 6, cc = i % 6;
-            double x = (rr < 3 && cc < 3) ? d.cov(rr, cc) : 0.0;
-            if (!d.valid && i == 0) x = -1.0;
-            e.f64(x);
-          }
-        } else if (st == mtype::kDvlBeams) {
-          const auto& d = as<DvlBeamRanges>(*m, st);
-          e.header(w->seq(), ns, "dvl");
-          for (double x : d.range) e.f64(x);
-        } else if (st == mtype::kPressure) {
-          const auto& d = as<PressureReading>(*m, st);
-          e.header(w->seq(), ns, "pressure");
-          e.f64(d.pascal);
-          e.f64(0.0);
-        } else if (st == mtype::kFeatures) {
-          const auto& d = as<FeatureFrame>(*m, st);
-          e.header(w->seq(), ns, "camera");
-          e.u32(static_cast<std::uint32_t>(d.observations.size()));
-          for (const auto& o : d.observations) e.i64(o.id);
-          e.u32(static_cast<std::uint32_t>(d.observations.size()));
-          for (const auto& o : d.observations) e.f64(o.u);
-          e.u32(static_cast<std::uint32_t>(d.observations.size()));
-          for (const auto& o : d.observations) e.f64(o.v);
-        } else {
-          const auto& d = as<CameraFrame>(*m, st);
-          const cv::Mat img = d.image();
-          if (img.empty() || img.type() != CV_8UC1)
-            throw InputError(fmt::format("{}: the camera frame at t = {:.6f} s has no 8-bit grey image to write.",
-                                         r->origin().str(), m->t));
-          e.header(w->seq(), ns, "camera");
-          e.u32(static_cast<std::uint32_t>(img.rows));
-          e.u32(static_cast<std::uint32_t>(img.cols));
-          e.string("mono8");
-          e.u8(0);
-          e.u32(static_cast<std::uint32_t>(img.cols));
-          e.u32(static_cast<std::uint32_t>(img.rows * img.cols));
-          for (int y = 0; y < img.rows; ++y) e.raw(img.ptr(y), static_cast<size_t>(img.cols));
-        }
-        w->write(ns);
-      }
-    }
-    const std::vector<StampedPose> gt = src.groundtruth();
-    if (!gt.empty()) {
-      TopicWriter w(bag, "/groundtruth", "geometry_msgs/PoseStamped");
-      for (const StampedPose& p : gt) {
-        const std::int64_t ns = toNs(p.t, origin);
-        ros::Encoder& e = w.begin();
-        e.header(w.seq(), ns, "world");
-        e.f64(p.p.x()), e.f64(p.p.y()), e.f64(p.p.z());
-        e.f64(p.q.x()), e.f64(p.q.y()), e.f64(p.q.z()), e.f64(p.q.w());
-        w.write(ns);
-      }
-    }
+    feeds.clear();  // the writers before the bag closes
     bag.close();
   } catch (const dvio::Error&) {
     throw;

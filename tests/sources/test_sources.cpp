@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "dvio/camera_frame.hpp"
@@ -506,6 +507,71 @@ std::string readFile(const std::string& p) {
 }
 void writeFile(const std::string& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
+
+// ------------------------------------------------------------------ the container, walked by the test
+// A minimal walk of a bag's top-level records, written here from the format's description
+// (wiki.ros.org/Bags/Format/2.0) and independent of sources/src/bag_file.cpp: what a cut-off bag
+// must give back is computed from it.
+std::uint32_t le32(const std::string& b, size_t at) {
+  std::uint32_t v = 0;
+  for (int i = 3; i >= 0; --i) v = v << 8 | static_cast<unsigned char>(b[at + static_cast<size_t>(i)]);
+  return v;
+}
+/// The header fields of the record at `at` of `b` (none when it does not fit).
+std::map<std::string, std::string> fieldsAt(const std::string& b, size_t at, size_t& end) {
+  std::map<std::string, std::string> f;
+  if (at + 4 > b.size()) return f;
+  const std::uint32_t hl = le32(b, at);
+  if (at + 8 + hl > b.size()) return f;
+  const size_t dl = le32(b, at + 4 + hl);
+  if (at + 8 + hl + dl > b.size()) return f;
+  for (size_t p = at + 4; p < at + 4 + hl;) {
+    const std::uint32_t n = le32(b, p);
+    const std::string kv = b.substr(p + 4, n);
+    f[kv.substr(0, kv.find('='))] = kv.substr(kv.find('=') + 1);
+    p += 4 + n;
+  }
+  end = at + 8 + hl + dl;
+  return f;
+}
+/// Byte of the first chunk record (after the version line and the 4096-byte bag header).
+size_t firstChunkRecord(const std::string& b) {
+  size_t end = 0;
+  fieldsAt(b, 13, end);
+  return end;
+}
+struct CompleteChunks {
+  size_t end = 0;      ///< end of the last complete record (a chunk, its index records, index records)
+  long messages = 0;   ///< message data records in complete (uncompressed) chunks
+  long chunks = 0;
+};
+/// The complete chunks of the first `size` bytes of an uncompressed bag.
+CompleteChunks completeChunks(const std::string& all, size_t size) {
+  const std::string b = all.substr(0, size);
+  CompleteChunks c;
+  size_t at = firstChunkRecord(b);
+  c.end = at;
+  while (true) {
+    size_t end = 0;
+    const auto f = fieldsAt(b, at, end);
+    if (f.empty()) break;
+    const std::string op = f.at("op");
+    if (op == "\x05") {  // (connection and chunk info records of a cut index section count as read)
+      ++c.chunks;
+      const size_t data = end - le32(b, at + 4 + le32(b, at));
+      for (size_t p = data; p < end;) {
+        size_t e = 0;
+        const std::string inner = b.substr(0, end);
+        const auto g = fieldsAt(inner, p, e);
+        if (g.at("op") == "\x02") ++c.messages;
+        p = e;
+      }
+    }
+    c.end = at = end;
+  }
+  return c;
+}
+
 TEST_F(Bag, BadBagsAreOneSentenceErrorsNamingFileAndTopic) {
   const fs::path d = scratch("bad");
   SourcePtr mem = memorySource(std::make_shared<const Dataset>(sampleDataset()));
@@ -515,11 +581,7 @@ TEST_F(Bag, BadBagsAreOneSentenceErrorsNamingFileAndTopic) {
   o.chunk_bytes = 1024;
   sources::writeBag(*mem, good, o);
   const std::string bytes = readFile(good);
-
-  // Cut off while recording: no index.
-  const std::string cut = (d / "cut.bag").string();
-  writeFile(cut, bytes.substr(0, bytes.size() / 2));
-  expectInputError([&] { readAll(*openSource(cut)); }, {cut});
+  const size_t chunk = firstChunkRecord(bytes);
 
   // Not a bag at all.
   const std::string text = (d / "text.bag").string();
@@ -529,7 +591,6 @@ TEST_F(Bag, BadBagsAreOneSentenceErrorsNamingFileAndTopic) {
   // A chunk of garbage: the bytes of a chunk's body overwritten.
   {
     std::string g = bytes;
-    const size_t chunk = g.find("op=\x05");
     ASSERT_NE(chunk, std::string::npos);
     for (size_t i = chunk + 200; i < std::min(g.size(), chunk + 900); ++i) g[i] = static_cast<char>((i * 131) & 0xff);
     const std::string garbage = (d / "garbage.bag").string();
@@ -545,9 +606,169 @@ TEST_F(Bag, BadBagsAreOneSentenceErrorsNamingFileAndTopic) {
     ASSERT_GT(n, 0u);
     const std::string unknown = (d / "unknown.bag").string();
     writeFile(unknown, g);
-    const std::string m = expectInputError([&] { readAll(*openSource(unknown)); }, {unknown});
-    EXPECT_NE(m.find("topic"), std::string::npos) << m;
+    // Found when the bag is opened, at the first chunk's byte.
+    expectInputError([&] { readAll(*openSource(unknown)); },
+                     {unknown, fmt::format("at byte {}", chunk), "compression 'zip'"});
   }
+  fs::remove_all(d);
+}
+
+
+TEST_F(Bag, CutOffBagsReadUpToTheirLastCompleteChunk) {
+  const fs::path d = scratch("cut");
+  const Dataset a = sampleDataset();
+  SourcePtr mem = memorySource(std::make_shared<const Dataset>(a));
+  const std::string whole = (d / "whole.bag").string();
+  sources::BagWriteOptions o;
+  o.compression = "none";  // so that the test's own walk can count the messages of each chunk
+  o.chunk_bytes = 1024;
+  sources::writeBag(*mem, whole, o);
+  const std::string bytes = readFile(whole);
+  const Dataset all = readAll(*openSource(whole));
+  long previous = 0;
+  for (const int pct : {30, 60, 90}) {
+    SCOPED_TRACE(pct);
+    const size_t size = bytes.size() * static_cast<size_t>(pct) / 100;
+    const CompleteChunks want = completeChunks(bytes, size);
+    ASSERT_GT(want.chunks, 0);
+    const std::string cut = (d / fmt::format("cut{}.bag", pct)).string();
+    writeFile(cut, bytes.substr(0, size));
+    SourcePtr src = openSource(cut);
+    long messages = 0;
+    for (const auto& t : sources::bagTopics(*src)) messages += t.count;
+    EXPECT_EQ(messages, want.messages);
+    EXPECT_GE(messages, previous);
+    previous = messages;
+    // What is read is the whole bag's beginning, value for value.
+    const Dataset b = readAll(*src);
+    ASSERT_GT(b.imu.size(), 0u);
+    ASSERT_LE(b.imu.size(), all.imu.size());  // all of them when the cut falls in the index
+    if (pct < 90) EXPECT_LT(b.imu.size(), all.imu.size());
+    for (size_t i = 0; i < b.imu.size(); ++i) {
+      EXPECT_EQ(b.imu[i].t, all.imu[i].t);
+      EXPECT_EQ(b.imu[i].w, all.imu[i].w);
+    }
+    double last = b.imu.back().t;
+    for (const auto& [k, v] : b.streams)
+      if (!v.empty()) last = std::max(last, v.back()->t);
+    for (const auto& g : b.groundtruth) last = std::max(last, g.t);
+    // One warning: why, the span read and the bytes lost.
+    const std::vector<std::string> w = src->warnings();
+    ASSERT_EQ(w.size(), 1u);
+    EXPECT_NE(w[0].find(cut + ": the bag has no index"), std::string::npos) << w[0];
+    EXPECT_NE(w[0].find(fmt::format(" .. {:.3f} s", last)), std::string::npos) << w[0];
+    EXPECT_NE(w[0].find(fmt::format("{} of {} bytes", size - want.end, size)), std::string::npos) << w[0];
+    EXPECT_NE(w[0].find(fmt::format("{} chunk{},", want.chunks, want.chunks == 1 ? "" : "s")), std::string::npos) << w[0];
+  }
+  // The same with lz4 chunks (decompressed to find their messages): a prefix of the whole bag.
+  o.compression = "lz4";
+  const std::string lz4 = (d / "whole_lz4.bag").string();
+  sources::writeBag(*mem, lz4, o);
+  const std::string lb = readFile(lz4);
+  const std::string cut = (d / "cut_lz4.bag").string();
+  writeFile(cut, lb.substr(0, lb.size() * 6 / 10));
+  const Dataset c = readAll(*openSource(cut));
+  ASSERT_GT(c.imu.size(), 10u);
+  ASSERT_LT(c.imu.size(), all.imu.size());
+  for (size_t i = 0; i < c.imu.size(); ++i) EXPECT_EQ(c.imu[i].a, all.imu[i].a);
+  // An intact bag has no warning.
+  EXPECT_TRUE(openSource(whole)->warnings().empty());
+  fs::remove_all(d);
+}
+
+TEST_F(Bag, BrokenContainersAreOneSentenceErrorsWithTheByte) {
+  // The bag that crashed rosbag_storage (an index entry outside its chunk), kept from fuzzing.
+  const std::string planted = DVIO_SOURCE_DIR "/fuzz/regressions/bag_container/chunk_index_outside_chunk.bag";
+  SourceOptions so;
+  so.need_meta = false;
+  const std::string m = expectInputError([&] { readAll(*openSource(planted, so)); },
+                                         {planted + ": not a readable ROS1 bag: at byte ", "outside its chunk"});
+  EXPECT_EQ(std::count(m.begin(), m.end(), '\n'), 0) << m;
+  EXPECT_EQ(m.back(), '.') << m;
+
+  const fs::path d = scratch("broken");
+  SourcePtr mem = memorySource(std::make_shared<const Dataset>(sampleDataset()));
+  const std::string good = (d / "good.bag").string();
+  sources::BagWriteOptions o;
+  o.compression = "bz2";
+  o.chunk_bytes = 1024;
+  sources::writeBag(*mem, good, o);
+  const std::string bytes = readFile(good);
+  const size_t chunk = firstChunkRecord(bytes);
+  auto broken = [&](const std::string& name, std::string b, const std::vector<std::string>& parts) {
+    const std::string p = (d / name).string();
+    writeFile(p, b);
+    std::vector<std::string> with = parts;
+    with.push_back(p + ": not a readable ROS1 bag: ");
+    expectInputError([&] { readAll(*openSource(p)); }, with);
+  };
+  auto put32 = [](std::string& b, size_t at, std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) b[at + static_cast<size_t>(i)] = static_cast<char>((v >> (8 * i)) & 0xff);
+  };
+  {  // a chunk's header length beyond the file
+    std::string b = bytes;
+    put32(b, chunk, 0x7fffffff);
+    broken("header_len.bag", b, {fmt::format("at byte {}", chunk)});
+  }
+  {  // the first chunk's data length one byte short: its index data is looked for a byte early
+    std::string b = bytes;
+    const size_t dl = chunk + 4 + le32(b, chunk);
+    const size_t end = dl + 4 + le32(b, dl);
+    put32(b, dl, le32(b, dl) - 1);
+    broken("data_len.bag", b, {fmt::format("at byte {}", end - 1)});
+  }
+  {  // a bz2 chunk whose data is garbage
+    std::string b = bytes;
+    const size_t data = chunk + 8 + le32(b, chunk);
+    for (size_t i = data + 10; i < data + 60; ++i) b[i] = static_cast<char>(i * 7);
+    broken("bz2.bag", b, {fmt::format("at byte {}", chunk), "does not decompress"});
+  }
+  {  // the version line
+    broken("version.bag", "#ROSBAG V1.2\n" + bytes.substr(13), {"at byte 0", "version line is '#ROSBAG V1.2'"});
+  }
+  fs::remove_all(d);
+}
+
+TEST_F(Bag, MessagesWithAnInvalidReceiveTimeAreCountedNotPrinted) {
+  const fs::path d = scratch("t0");
+  const std::string bag = (d / "t0.bag").string();
+  {
+    sources::BagWriter w(bag, "none");
+    const std::string type = "geometry_msgs/PoseStamped";
+    for (int k = 0; k < 3; ++k) {
+      ros::Encoder e;
+      e.u32(static_cast<std::uint32_t>(k + 11));                // header.seq
+      e.u32(static_cast<std::uint32_t>(1700000000 + k));       // header.stamp
+      e.u32(123456789u);
+      e.string("map");
+      for (double v : {1.5 + k, -2.25, 0.75, 0.125, 0.25, 0.5, 0.8}) e.f64(v);
+      // The first message at 1 ns, patched to 0 below (rosbag_storage refuses to write t = 0).
+      w.write("/ground_truth", type, ros::definitionOf(type), k == 0 ? 1 : 1700000000LL * 1000000000LL + k * 1000000000LL,
+              e.buf);
+    }
+    w.close();
+  }
+  std::string b = readFile(bag);
+  const std::string one_ns("\x00\x00\x00\x00\x01\x00\x00\x00", 8), zero(8, '\0');
+  size_t patched = 0;
+  for (size_t p = b.find(one_ns); p != std::string::npos; p = b.find(one_ns, p + 8), ++patched) b.replace(p, 8, zero);
+  ASSERT_GE(patched, 2u);  // the message record and its index entry (and the chunk's start time)
+  writeFile(bag, b);
+  testing::internal::CaptureStderr();
+  SourceOptions so;
+  so.need_meta = false;
+  SourcePtr src = openSource(bag, so);
+  const auto topics = sources::bagTopics(*src);
+  const std::vector<StampedPose> gt = src->groundtruth();
+  const std::string printed = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(printed, "");
+  ASSERT_EQ(topics.size(), 1u);
+  EXPECT_EQ(topics[0].count, 2);
+  EXPECT_EQ(gt.size(), 2u);
+  const std::vector<std::string> w = src->warnings();
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("1 message with a receive time of 0"), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("1 on /ground_truth"), std::string::npos) << w[0];
   fs::remove_all(d);
 }
 

@@ -88,17 +88,56 @@ TEST_F(SourcesCli, FolderToBagAndBackRunsToIdenticalTrajectories) {
   }
 }
 
-TEST_F(SourcesCli, BadBagsExitWith1NamingTheFile) {
-  ASSERT_EQ(run("sim --duration 10 --camera none -q --out " + path("ds")).code, 0);
-  ASSERT_EQ(run("convert " + path("ds") + " --to bag --out " + path("ok.bag")).code, 0);
+TEST_F(SourcesCli, CutOffBagRunsUpToItsLastChunkAndBrokenBagsExitWith1) {
+  ASSERT_EQ(run("sim --duration 40 --camera none --seed 2 -q --out " + path("ds")).code, 0);
+  // Chunks of 32 KiB (about 2 s of data each), so that a cut loses little.
+  ASSERT_EQ(run("convert " + path("ds") + " --to bag --chunk-kb 32 --out " + path("ok.bag")).code, 0);
   const std::string bytes = dvio::test::slurp(path("ok.bag"));
-  write("cut.bag", bytes.substr(0, bytes.size() / 3));
-  for (const std::string cmd : {"info", "run " DVIO_SOURCE_DIR "/configs/case06.yaml -q --no-eval --out " }) {
-    const std::string args = cmd == "info" ? "info " + path("cut.bag")
-                                           : cmd + path("x.tum") + " --cov " + path("x.cov") + " --data " + path("cut.bag");
+  write("cut.bag", bytes.substr(0, bytes.size() * 6 / 10));
+  const std::string run_args = "run " DVIO_SOURCE_DIR "/configs/case06.yaml -q --no-eval --out ";
+  // dvio info and dvio run read the cut bag up to its last complete chunk and say so.
+  auto i = run("info " + path("cut.bag"));
+  EXPECT_EQ(i.code, 0) << i.err;
+  EXPECT_NE(i.out.find("warning:  " + path("cut.bag") + ": the bag has no index"), std::string::npos) << i.out;
+  auto whole = run(run_args + path("whole.tum") + " --data " + path("ok.bag"));
+  ASSERT_EQ(whole.code, 0) << whole.err;
+  auto cut = run(run_args + path("cut.tum") + " --data " + path("cut.bag"));
+  ASSERT_EQ(cut.code, 0) << cut.err;
+  for (const std::string* text : {&cut.err, &cut.out}) {
+    EXPECT_NE(text->find(path("cut.bag") + ": the bag has no index"), std::string::npos) << *text;
+    EXPECT_NE(text->find(" bytes ("), std::string::npos) << *text;
+    EXPECT_NE(text->find("are lost"), std::string::npos) << *text;
+  }
+  EXPECT_NE(cut.out.find("status        : ok, with warnings"), std::string::npos) << cut.out;
+  // The same trajectory as the whole bag's, pose for pose, up to the last second of the cut one
+  // (the run's end differs: the streams end there).
+  std::istringstream a(dvio::test::slurp(path("whole.tum"))), b(dvio::test::slurp(path("cut.tum")));
+  std::vector<std::string> la, lb;
+  for (std::string l; std::getline(a, l);) la.push_back(l);
+  for (std::string l; std::getline(b, l);) lb.push_back(l);
+  ASSERT_GT(lb.size(), 100u);
+  ASSERT_LT(lb.size(), la.size());
+  const double t_end = std::stod(lb.back().substr(0, lb.back().find(' ')));
+  EXPECT_GT(t_end, 40.0 * 0.5);
+  size_t same = 0;
+  for (size_t k = 1; k < lb.size(); ++k) {
+    if (std::stod(lb[k].substr(0, lb[k].find(' '))) > t_end - 1.0) break;
+    EXPECT_EQ(lb[k], la[k]) << "pose " << k;
+    ++same;
+  }
+  EXPECT_GT(same, lb.size() * 9 / 10);
+  // --strict refuses the cut bag: exit 1, the file named, one line.
+  auto strict = run(run_args + path("s.tum") + " --strict --data " + path("cut.bag"));
+  EXPECT_EQ(strict.code, 1) << strict.err;
+  EXPECT_NE(strict.err.find("dvio: " + path("cut.bag") + ": the recording is damaged or incomplete"), std::string::npos)
+      << strict.err;
+
+  // A broken container: the planted fuzz finding, exit 1 with one sentence (no segfault).
+  const std::string planted = DVIO_SOURCE_DIR "/fuzz/regressions/bag_container/chunk_index_outside_chunk.bag";
+  for (const std::string& args : {"info " + planted, run_args + path("p.tum") + " --data " + planted}) {
     const auto r = run(args);
     EXPECT_EQ(r.code, 1) << args << "\n" << r.err;
-    EXPECT_NE(r.err.find(path("cut.bag")), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(planted + ": not a readable ROS1 bag: at byte "), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
   // A mapped topic of the wrong type, from the config's topics: section.

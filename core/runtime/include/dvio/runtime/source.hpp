@@ -61,6 +61,16 @@ class Source {
   virtual StreamReaderPtr openStream(const std::string& type) const = 0;
   /// Ground truth (IMU pose in G), read on demand; empty when the source has none.
   virtual std::vector<StampedPose> groundtruth() const = 0;
+  /// The ground truth as a stream: each call of the function gives the next pose (false at the
+  /// end), so that `dvio run`'s evaluation holds no more of it than the poses need (issue 24).
+  /// The function does not depend on the source staying open.  The default reads groundtruth()
+  /// whole; the dataset folder reads its groundtruth.tum line by line.
+  virtual std::function<bool(StampedPose&)> groundtruthStream() const;
+  /// What the source had to leave out of a damaged recording, known when it was opened (a bag
+  /// read without its index up to its last complete chunk: the span read and the bytes lost;
+  /// messages dropped, with their count): one sentence each, without the final full stop.  `dvio
+  /// run` and `dvio info` print them as warnings, and `dvio run --strict` refuses such a source.
+  virtual std::vector<std::string> warnings() const { return {}; }
 
   bool has(const std::string& type) const;
   /// The StreamInfo of `type` (none when the source does not hold it).
