@@ -40,15 +40,12 @@ int main(int argc, char** argv) {
     for (auto& c : commands)
       if (c.sub && c.sub->parsed()) return c.run();
   } catch (const dvio::UsageError& e) {
+    // Command-line misuse, a --set value included: whatever is wrong with a value given on the
+    // command line is thrown as a UsageError where it is found (dvio::failAt, Params::invalid).
     std::cerr << "dvio: " << e.what() << "\n";
     return 2;
-  } catch (const dvio::InputError& e) {
-    // A value given with --set is command-line input: whatever is wrong with it (syntax, unknown
-    // key, type, range), the exit status is the usage one (docs/reliability.md).
-    const std::string m = e.what();
-    std::cerr << "dvio: " << m << "\n";
-    return m.rfind("--set ", 0) == 0 || m.rfind("command line (", 0) == 0 ? 2 : 1;
   } catch (const dvio::Error& e) {
+    // InputError (rejected input), RunError (a failed run) and the rest of dvio's errors.
     std::cerr << "dvio: " << e.what() << "\n";
     return 1;
   } catch (const std::exception& e) {

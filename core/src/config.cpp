@@ -43,6 +43,11 @@ bool ConfigNode::erase(const std::string& key) {
     }
   return false;
 }
+void failAt(const ConfigNode& n, const std::string& message) {
+  if (n.command_line) throw UsageError(message);
+  throw InputError(message);
+}
+
 std::string ConfigNode::where() const {
   if (line > 0) return fmt::format("{}:{}", file, line);
   return file;
@@ -145,14 +150,14 @@ ConfigNode loadRecursive(const std::string& path, std::vector<std::string>& stac
   else if (inc->kind == ConfigNode::Kind::Seq)
     for (const auto& e : inc->seq) files.push_back(&e);
   else
-    throw InputError(fmt::format("{}: key 'include' must be a file name or a list of file names.", inc->where()));
+    failAt(*inc, fmt::format("{}: key 'include' must be a file name or a list of file names.", inc->where()));
   stack.push_back(key);
   ConfigNode base;
   base.kind = ConfigNode::Kind::Map;
   base.file = canon.string();
   for (const ConfigNode* f : files) {
     if (f->kind != ConfigNode::Kind::Scalar)
-      throw InputError(fmt::format("{}: 'include' entries must be file names.", f->where()));
+      failAt(*f, fmt::format("{}: 'include' entries must be file names.", f->where()));
     fs::path p = f->scalar;
     if (p.is_relative()) p = canon.parent_path() / p;
     merge(base, loadRecursive(p.string(), stack, f->where()));
@@ -194,11 +199,18 @@ void applyOverride(ConfigNode& root, const std::string& assignment) {
   const std::string path = assignment.substr(0, eq);
   const std::string text = assignment.substr(eq + 1);
   const std::string origin = "--set " + path;
-  ConfigNode value = parseConfigText(text.empty() ? "~" : text, origin);
+  ConfigNode value;
+  try {
+    value = parseConfigText(text.empty() ? "~" : text, origin);
+  } catch (const InputError& e) {
+    throw UsageError(e.what());  // the value's YAML is the command line's
+  }
   // Located by the override alone ("--set a.b: ..."): the line within its one-line text says nothing.
+  // Marked as the command line's: whatever is later found wrong with it is a usage error (failAt).
   std::function<void(ConfigNode&)> locate = [&](ConfigNode& n) {
     n.file = origin;
     n.line = 0;
+    n.command_line = true;
     for (auto& kv : n.map) locate(kv.second);
     for (auto& e : n.seq) locate(e);
   };
@@ -264,7 +276,7 @@ namespace {
                     : n.kind == ConfigNode::Kind::Map  ? "a map"
                     : n.kind == ConfigNode::Kind::Seq  ? "a list"
                                                        : "empty";
-  throw InputError(fmt::format("{}: key '{}' should be {} but is {}.", n.where(), key, want, got));
+  failAt(n, fmt::format("{}: key '{}' should be {} but is {}.", n.where(), key, want, got));
 }
 bool parseDouble(const std::string& s, double& v) {
   if (s.empty()) return false;
@@ -349,7 +361,7 @@ void checkKeys(const ConfigNode& map, const std::string& prefix, const std::vect
   for (const auto& kv : map.map) {
     if (std::find(allowed.begin(), allowed.end(), kv.first) != allowed.end()) continue;
     const std::string hint = didYouMean(kv.first, allowed);
-    throw InputError(fmt::format("{}: unknown key '{}{}'{}.", kv.second.where(), prefix, kv.first,
+    failAt(kv.second, fmt::format("{}: unknown key '{}{}'{}.", kv.second.where(), prefix, kv.first,
                                  hint.empty() ? std::string() : fmt::format(" (did you mean '{}'?)", hint)));
   }
 }
@@ -365,16 +377,16 @@ void checkRange(const ParamSpec& spec, const ParamValue& v, const ConfigNode& n,
   if (!spec.min && !spec.max) return;
   auto inside = [&](double x) { return (!spec.min || x >= *spec.min) && (!spec.max || x <= *spec.max); };
   auto bad = [&](const std::string& what, double x) {
-    return InputError(fmt::format("{}: key '{}'{} is {} but must lie in {}.", n.where(), key, what, Params::show(x),
-                                  rangeText(spec)));
+    failAt(n, fmt::format("{}: key '{}'{} is {} but must lie in {}.", n.where(), key, what, Params::show(x),
+                          rangeText(spec)));
   };
   if (const auto* d = std::get_if<double>(&v)) {
-    if (!inside(*d)) throw bad("", *d);
+    if (!inside(*d)) bad("", *d);
   } else if (const auto* i = std::get_if<std::int64_t>(&v)) {
-    if (!inside(static_cast<double>(*i))) throw bad("", static_cast<double>(*i));
+    if (!inside(static_cast<double>(*i))) bad("", static_cast<double>(*i));
   } else if (const auto* l = std::get_if<std::vector<double>>(&v)) {
     for (size_t k = 0; k < l->size(); ++k)
-      if (!inside((*l)[k])) throw bad(fmt::format(" element {}", k), (*l)[k]);
+      if (!inside((*l)[k])) bad(fmt::format(" element {}", k), (*l)[k]);
   }
 }
 
@@ -386,7 +398,7 @@ Params validateParams(const ParamSchema& schema, const ConfigNode* section, cons
   for (const auto& s : schema.specs()) allowed.push_back(s.name);
   if (section && !section->isNull()) {
     if (!section->isMap())
-      throw InputError(fmt::format("{}: '{}' should be a map of parameters.", section->where(), prefix));
+      failAt(*section, fmt::format("{}: '{}' should be a map of parameters.", section->where(), prefix));
     checkKeys(*section, prefix + ".", allowed);
   }
   for (const auto& spec : schema.specs()) {
@@ -394,7 +406,7 @@ Params validateParams(const ParamSchema& schema, const ConfigNode* section, cons
     const std::string key = prefix + "." + spec.name;
     if (!n) {
       if (!spec.default_value)
-        throw InputError(fmt::format("{}: '{}' requires key '{}' ({}).", (section ? *section : owner).where(), prefix,
+        failAt((section ? *section : owner), fmt::format("{}: '{}' requires key '{}' ({}).", (section ? *section : owner).where(), prefix,
                                      spec.name, spec.doc));
       out.set(spec.name, *spec.default_value, false);
       continue;
@@ -409,7 +421,7 @@ Params validateParams(const ParamSchema& schema, const ConfigNode* section, cons
         if (!spec.choices.empty() && std::find(spec.choices.begin(), spec.choices.end(), s) == spec.choices.end()) {
           std::string list;
           for (const auto& c : spec.choices) list += (list.empty() ? "" : ", ") + c;
-          throw InputError(fmt::format("{}: key '{}' is '{}' but must be one of: {}.", n->where(), key, s, list));
+          failAt(*n, fmt::format("{}: key '{}' is '{}' but must be one of: {}.", n->where(), key, s, list));
         }
         v = s;
         break;
@@ -417,7 +429,7 @@ Params validateParams(const ParamSchema& schema, const ConfigNode* section, cons
       case ParamType::DoubleList: {
         auto l = asDoubleList(*n, key);
         if (spec.list_size >= 0 && static_cast<int>(l.size()) != spec.list_size)
-          throw InputError(fmt::format("{}: key '{}' needs {} numbers but has {}.", n->where(), key, spec.list_size,
+          failAt(*n, fmt::format("{}: key '{}' needs {} numbers but has {}.", n->where(), key, spec.list_size,
                                        l.size()));
         v = l;
         break;
@@ -425,7 +437,7 @@ Params validateParams(const ParamSchema& schema, const ConfigNode* section, cons
       case ParamType::StringList: v = asStringList(*n, key); break;
     }
     checkRange(spec, v, *n, key);
-    out.set(spec.name, v, true, n->where());
+    out.set(spec.name, v, true, n->where(), n->command_line);
   }
   return out;
 }
@@ -503,10 +515,10 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
       rc.plugin_path.push_back(p.lexically_normal().string());
       if (n->kind == ConfigNode::Kind::Scalar) break;
     }
-    if (n->kind == ConfigNode::Kind::Map) throw InputError(fmt::format("{}: key 'plugin_path' should be a list of folders.", n->where()));
+    if (n->kind == ConfigNode::Kind::Map) failAt(*n, fmt::format("{}: key 'plugin_path' should be a list of folders.", n->where()));
   }
   if (const ConfigNode* n = root.find("imu")) {
-    if (!n->isMap()) throw InputError(fmt::format("{}: key 'imu' should be a map.", n->where()));
+    if (!n->isMap()) failAt(*n, fmt::format("{}: key 'imu' should be a map.", n->where()));
     checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk", "gyro_range", "accel_range"});
     if (const ConfigNode* c = n->find("gyro_range")) {
       rc.imu_limits.gyro_range = kernelNumber(*c, "imu.gyro_range");
@@ -528,21 +540,21 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
     get("accel_walk", rc.imu.accel_walk);
   }
   if (const ConfigNode* n = root.find("filter")) {
-    if (!n->isMap()) throw InputError(fmt::format("{}: key 'filter' should be a map.", n->where()));
+    if (!n->isMap()) failAt(*n, fmt::format("{}: key 'filter' should be a map.", n->where()));
     checkKeys(*n, "filter.",
               {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity", "imu_gap", "fej"});
     if (const ConfigNode* c = n->find("fej")) {
       if (c->kind != ConfigNode::Kind::Scalar ||
           !(c->scalar == "true" || c->scalar == "True" || c->scalar == "yes" || c->scalar == "on" ||
             c->scalar == "false" || c->scalar == "False" || c->scalar == "no" || c->scalar == "off"))
-        throw InputError(fmt::format("{}: key 'filter.fej' is '{}' but must be one of: true, false.", c->where(),
+        failAt(*c, fmt::format("{}: key 'filter.fej' is '{}' but must be one of: true, false.", c->where(),
                                      c->kind == ConfigNode::Kind::Scalar ? c->scalar : std::string("a list or map")));
       rc.filter.fej = asBool(*c, "filter.fej");
     }
     if (const ConfigNode* c = n->find("imu_gap")) {
       const std::string v = asString(*c, "filter.imu_gap");
       if (v != "report" && v != "stop")
-        throw InputError(fmt::format("{}: key 'filter.imu_gap' is '{}' but must be one of: report, stop.", c->where(), v));
+        failAt(*c, fmt::format("{}: key 'filter.imu_gap' is '{}' but must be one of: report, stop.", c->where(), v));
       rc.filter.stop_on_imu_gap = v == "stop";
     }
     if (const ConfigNode* c = n->find("chi2_percentile"))
@@ -557,9 +569,9 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   }
   if (const ConfigNode* n = root.find("init")) {
     if (!n->isNull()) {
-      if (!n->isMap()) throw InputError(fmt::format("{}: key 'init' should be a map with a 'type'.", n->where()));
+      if (!n->isMap()) failAt(*n, fmt::format("{}: key 'init' should be a map with a 'type'.", n->where()));
       const ConfigNode* t = n->find("type");
-      if (!t) throw InputError(fmt::format("{}: 'init' needs a 'type' naming the initializer plugin.", n->where()));
+      if (!t) failAt(*n, fmt::format("{}: 'init' needs a 'type' naming the initializer plugin.", n->where()));
       rc.init.instance = "init";
       rc.init.type = asString(*t, "init.type");
       rc.init.section = *n;
@@ -567,7 +579,7 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   }
   if (const ConfigNode* n = root.find("plugins")) {
     if (!n->isNull()) {
-      if (!n->isMap()) throw InputError(fmt::format("{}: key 'plugins' should be a map: instance name -> parameters.", n->where()));
+      if (!n->isMap()) failAt(*n, fmt::format("{}: key 'plugins' should be a map: instance name -> parameters.", n->where()));
       for (const auto& kv : n->map) {
         if (kv.second.isNull()) continue;  // `name: ~` drops the instance
         PluginInstanceConfig pc;
@@ -575,15 +587,15 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
         pc.type = kv.first;
         pc.section = kv.second;
         if (!kv.second.isMap())
-          throw InputError(fmt::format("{}: 'plugins.{}' should be a map of parameters ({{}} for defaults).",
-                                       kv.second.where(), kv.first));
+          failAt(kv.second, fmt::format("{}: 'plugins.{}' should be a map of parameters ({{}} for defaults).",
+                                        kv.second.where(), kv.first));
         if (const ConfigNode* t = kv.second.find("type")) pc.type = asString(*t, "plugins." + kv.first + ".type");
         rc.plugins.push_back(pc);
       }
     }
   }
   if (const ConfigNode* n = root.find("output")) {
-    if (!n->isMap()) throw InputError(fmt::format("{}: key 'output' should be a map.", n->where()));
+    if (!n->isMap()) failAt(*n, fmt::format("{}: key 'output' should be a map.", n->where()));
     checkKeys(*n, "output.", {"trajectory", "covariance", "rate"});
     auto path = [&](const ConfigNode& c, const std::string& key) {
       fs::path p = asString(c, key);

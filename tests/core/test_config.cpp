@@ -75,6 +75,30 @@ TEST_F(ConfigTest, SetOverridesNestedKeysListsAndRemovesPlugins) {
   EXPECT_THROW(loadRunConfig(c, {"no_equals_sign"}), UsageError);
 }
 
+TEST_F(ConfigTest, ErrorTypeFollowsWhereTheValueCameFrom) {
+  // Issue 24: the exit status comes from the error's type.  The same mistake written in a file
+  // is an InputError (rejected input, exit 1) and given with --set a UsageError (exit 2); the
+  // test looks at types only, not at any message's wording.
+  const std::string ok = write("ok.yaml", "output: { rate: 5 }\n");
+  const std::vector<std::pair<std::string, std::string>> mistakes = {
+      {"output: { rate: 1e308 }\n", "output.rate=1e308"},     // outside the declared range
+      {"output: { rate: fast }\n", "output.rate=fast"},       // wrong type
+      {"filter: { gravty: 9.8 }\n", "filter.gravty=9.8"},     // unknown key
+      {"filter: { imu_gap: maybe }\n", "filter.imu_gap=maybe"},  // not one of the choices
+      {"output: { rate: [1,\n", "output.rate=[1,"},          // YAML syntax
+  };
+  int k = 0;
+  for (const auto& [file_text, set] : mistakes) {
+    SCOPED_TRACE(set);
+    const std::string c = write("m" + std::to_string(k++) + ".yaml", file_text);
+    EXPECT_THROW(loadRunConfig(c, {}), InputError);
+    EXPECT_THROW(loadRunConfig(ok, {set}), UsageError);
+  }
+  // A --set that puts a good value over a bad file's leaves the file's error an InputError.
+  const std::string bad = write("bad.yaml", "output: { rate: 1e308 }\nfilter: { gravty: 9.8 }\n");
+  EXPECT_THROW(loadRunConfig(bad, {"output.rate=5"}), InputError);
+}
+
 TEST_F(ConfigTest, UnknownKeyNamesFileLineAndSuggestion) {
   const std::string c = write("case.yaml", "imu:\n  gyro_noise: 1e-4\n  gyro_nosie: 2e-4\n");
   const std::string e = errorOf([&] { loadRunConfig(c, {}); });
@@ -175,8 +199,10 @@ TEST_F(ConfigTest, PluginChecksNameFileLineAndKey) {
   const Params p = validateParams(schema, &sec, "plugins.dvl_aft", "dvl_aft", root);
   EXPECT_EQ(p.key("max_speed"), "plugins.dvl_aft.max_speed");
   EXPECT_EQ(p.where("max_speed"), file + ":5");
-  EXPECT_EQ(p.invalid("max_speed", "must exceed min_speed").what(),
+  EXPECT_EQ(errorOf([&] { throw p.invalid("max_speed", "must exceed min_speed"); }),
             file + ":5: key 'plugins.dvl_aft.max_speed' must exceed min_speed.");
+  // A value from a file is rejected input; the type says so, not the text.
+  EXPECT_THROW(p.positive("max_speed"), InputError);
   std::string e = errorOf([&] { p.positive("max_speed"); });
   EXPECT_EQ(e, file + ":5: key 'plugins.dvl_aft.max_speed' must be a positive number (got -1).");
   e = errorOf([&] { p.positiveList("sigma"); });
@@ -184,7 +210,8 @@ TEST_F(ConfigTest, PluginChecksNameFileLineAndKey) {
   // Defaulted: the section's line (where `dvl_aft:` is written).
   EXPECT_FALSE(p.given("scale"));
   EXPECT_EQ(p.where("scale"), file + ":3");
-  EXPECT_EQ(p.invalid("scale", "must be positive").what(), file + ":3: key 'plugins.dvl_aft.scale' must be positive.");
+  EXPECT_EQ(errorOf([&] { throw p.invalid("scale", "must be positive"); }),
+            file + ":3: key 'plugins.dvl_aft.scale' must be positive.");
 
   // A value from --set names the override.
   ConfigNode over = root;
@@ -192,6 +219,9 @@ TEST_F(ConfigTest, PluginChecksNameFileLineAndKey) {
   const Params q = validateParams(schema, over.find("plugins")->find("dvl_aft"), "plugins.dvl_aft", "dvl_aft", over);
   e = errorOf([&] { q.positive("scale"); });
   EXPECT_EQ(e, "--set plugins.dvl_aft.scale: key 'plugins.dvl_aft.scale' must be a positive number (got -2).");
+  // ... and is a usage error (exit 2) by its type, the plugin's own check as the declared range.
+  EXPECT_THROW(q.positive("scale"), UsageError);
+  EXPECT_THROW(q.positive("max_speed"), InputError);  // still the file's value
 
   // The initializer's section has the prefix "init"; a flow map is located at its key too.
   const std::string c2 = write("init.yaml", "init: { type: dvl_imu_init, static_window: 0 }\n");

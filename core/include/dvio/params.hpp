@@ -152,11 +152,14 @@ class Params {
   /// True when the user wrote the key (not defaulted).
   bool given(const std::string& name) const { return given_.count(name) > 0; }
 
-  /// `where`: "file:line" of the value, or of the section when the value is a default.
-  void set(const std::string& name, ParamValue v, bool given, std::string where = {}) {
+  /// `where`: "file:line" of the value, or of the section when the value is a default;
+  /// `command_line`: the value was given on the command line (--set).
+  void set(const std::string& name, ParamValue v, bool given, std::string where = {}, bool command_line = false) {
     values_[name] = std::move(v);
     if (given) given_[name] = true;
     if (!where.empty()) where_[name] = std::move(where);
+    if (command_line) command_line_[name] = true;
+    else command_line_.erase(name);
   }
   /// Where the section itself was written (used for defaulted keys).
   void setSectionWhere(std::string where) { section_where_ = std::move(where); }
@@ -172,11 +175,16 @@ class Params {
     auto it = where_.find(name);
     return it != where_.end() ? it->second : section_where_;
   }
-  /// The error to throw when a value fails a plugin's own check: one sentence
-  /// "FILE:LINE: key 'PREFIX.NAME' PROBLEM." (`problem` without the final full stop).
-  InputError invalid(const std::string& name, const std::string& problem) const {
+  /// The error for a value that fails a plugin's own check: one sentence
+  /// "FILE:LINE: key 'PREFIX.NAME' PROBLEM." (`problem` without the final full stop).  It throws
+  /// the error itself, of the type the value's origin calls for — a UsageError for a value given
+  /// on the command line (--set), an InputError for one from a file — so that `throw invalid(...)`
+  /// in a plugin exits with the right status (docs/reliability.md); it never returns.
+  [[noreturn]] InputError invalid(const std::string& name, const std::string& problem) const {
     const std::string at = where(name);
-    return InputError((at.empty() ? std::string() : at + ": ") + "key '" + key(name) + "' " + problem + ".");
+    const std::string m = (at.empty() ? std::string() : at + ": ") + "key '" + key(name) + "' " + problem + ".";
+    if (command_line_.count(name)) throw UsageError(m);
+    throw InputError(m);
   }
 
   // Common checks; each returns the value or throws invalid(...).
@@ -232,6 +240,7 @@ class Params {
   std::map<std::string, ParamValue> values_;
   std::map<std::string, bool> given_;
   std::map<std::string, std::string> where_;
+  std::map<std::string, bool> command_line_;
 };
 
 }  // namespace dvio

@@ -22,6 +22,9 @@ struct ConfigNode {
   std::vector<ConfigNode> seq;
   std::string file;
   int line = 0;
+  /// Given on the command line (--set): an error found in it is a usage error (exit 2), not
+  /// rejected input (exit 1).  See failAt.
+  bool command_line = false;
 
   bool isMap() const { return kind == Kind::Map; }
   bool isNull() const { return kind == Kind::Null; }
@@ -32,6 +35,11 @@ struct ConfigNode {
   /// "file:line" for messages.
   std::string where() const;
 };
+
+/// Throws the error for a bad value at `n`, `message` naming it: a UsageError when the value was
+/// given on the command line (n.command_line), else an InputError.  The exit status follows the
+/// type (apps/dvio/main.cpp, docs/reliability.md).
+[[noreturn]] void failAt(const ConfigNode& n, const std::string& message);
 
 /// Loads `path`, resolving `include:` (relative to the including file; cycles are errors) and
 /// merging: the including file's keys override the included ones, maps merge recursively.
