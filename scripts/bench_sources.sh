@@ -35,17 +35,20 @@ done
 
 [ "${DATA_ONLY:-0}" = 1 ] && exit 0  # DATA_ONLY=1: only write the data sets
 
-echo "## peak RSS of case 1 (dvio run configs/case01.yaml --no-eval), taskset -c 0, min of 2 runs"
-for m in 5 20 80; do
-  d="$work/features_${m}min"
-  best=""
-  for rep in 1 2; do
-    rss=$( { taskset -c 0 /usr/bin/time -f "%M %e" "$dvio" run "$here/configs/case01.yaml" --data "$d" --no-eval -q \
-               --out "$work/case01_${m}.tum" --cov "$work/case01_${m}.cov.csv" >/dev/null; } 2>&1 | tail -1)
-    kb=${rss%% *}
-    if [ -z "$best" ] || [ "$kb" -lt "${best%% *}" ]; then best="$rss"; fi
+# Without and with the evaluation (issue 24: the ATE streams with the run, so both stay flat).
+for eval_flag in --no-eval ""; do
+  echo "## peak RSS of case 1 (dvio run configs/case01.yaml ${eval_flag:-with the evaluation}), taskset -c 0, min of 2 runs"
+  for m in 5 20 80; do
+    d="$work/features_${m}min"
+    best=""
+    for rep in 1 2; do
+      rss=$( { taskset -c 0 /usr/bin/time -f "%M %e" "$dvio" run "$here/configs/case01.yaml" --data "$d" $eval_flag -q \
+                 --out "$work/case01_${m}.tum" --cov "$work/case01_${m}.cov.csv" >"$work/case01_${m}${eval_flag}.txt"; } 2>&1 | tail -1)
+      kb=${rss%% *}
+      if [ -z "$best" ] || [ "$kb" -lt "${best%% *}" ]; then best="$rss"; fi
+    done
+    echo "$m min: peak RSS $(( ${best%% *} / 1024 )) MB ($(( ${best%% *} )) KiB), wall ${best##* } s ($(du -sm "$d" | cut -f1) MB of data)"
   done
-  echo "$m min: peak RSS $(( ${best%% *} / 1024 )) MB, wall ${best##* } s ($(du -sm "$d" | cut -f1) MB of data)"
 done
 
 echo "## bag reading (dvio info: every message read and decoded), taskset -c 0, min of 3 runs"

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <memory>
+#include <optional>
 
 #include "commands.hpp"
 #include "dvio/error.hpp"
@@ -40,6 +42,19 @@ RunOutputs resolveRunOutputs(const std::string& out, const std::string& cov, con
 }
 
 namespace {
+/// The ATE table of a run, when it has ground truth and more than two poses; a figure that cannot
+/// be computed (no overlap in time, too few poses in the alignment window) is a warning.
+std::optional<eval::EvalResult> finishEvaluation(eval::StreamingEvaluator& ev, Logger& log) {
+  ev.drainGroundtruth();  // a ground-truth file that cannot be read fails the run, as it always did
+  if (ev.groundtruthCount() == 0 || ev.estimateCount() <= 2) return std::nullopt;
+  try {
+    return ev.finish();
+  } catch (const InputError& e) {
+    log.log(LogLevel::Warn, "eval", e.what());
+  }
+  return std::nullopt;
+}
+
 struct RunOptions {
   std::string config, data, out, cov, save_tracks, json;
   std::vector<std::string> sets;
@@ -95,20 +110,17 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
     if (cov_file.isOpen()) cov_file.line(covarianceHeader(), false);
 
     RunSummary sum;
-    std::vector<StampedPose> gt;
     std::string source;
     std::vector<std::string> source_warnings;
+    std::optional<eval::EvalResult> ate;
+    eval::EvalOptions eo;
+    eo.align = eval::parseAlignMode(o->align);
+    eo.align_window = o->align_window;
+    eo.nees_frame = eval::parseNeesFrame(o->nees_frame);
     try {
       // The estimator (and with it every plugin library) lives only in this scope; nothing that a
       // plugin created escapes it.
       Estimator est(cfg, log);
-      est.setPoseSink([&](const StampedPose& p, const PoseCovariance& c) {
-        const std::string cl = cov_file.isOpen() ? covarianceLine(c) : std::string();
-        if (traj_file.isOpen()) traj_file.line(tumLine(p));
-        if (cov_file.isOpen()) cov_file.line(cl);
-      });
-      // Without an evaluation nothing needs the poses after the run: they stream to the files.
-      est.setKeepTrajectory(!o->no_eval);
       est.open(o->data);
       source = est.source().uri();
       // A damaged recording that the source could still read (a bag cut off while recording, read
@@ -119,6 +131,19 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
         throw InputError(fmt::format("{}: the recording is damaged or incomplete ({}) and --strict is set.", source,
                                      source_warnings.size() == 1 ? "1 warning"
                                                                  : fmt::format("{} warnings", source_warnings.size())));
+      // The evaluation streams with the run (issue 24): each pose is associated with the ground
+      // truth as it is written, which is read only as far as the poses have come; nothing keeps
+      // the trajectory, so the memory does not grow with the run's length.
+      std::unique_ptr<eval::StreamingEvaluator> ev;
+      if (!o->no_eval)
+        ev = std::make_unique<eval::StreamingEvaluator>(eo, est.source().groundtruthStream(), false, true);
+      est.setPoseSink([&](const StampedPose& p, const PoseCovariance& c) {
+        const std::string cl = cov_file.isOpen() ? covarianceLine(c) : std::string();
+        if (traj_file.isOpen()) traj_file.line(tumLine(p));
+        if (cov_file.isOpen()) cov_file.line(cl);
+        if (ev) ev->add(p, &c);
+      });
+      est.setKeepTrajectory(false);
       const bool show = !g.quiet && isatty(STDOUT_FILENO);
       sum = est.run([&](double f) {
         if (show) {
@@ -127,8 +152,7 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
           std::fflush(stderr);
         }
       });
-      // Read after the run, and only for the ATE table: the run itself streams its input.
-      if (!o->no_eval) gt = est.source().groundtruth();
+      if (ev) ate = finishEvaluation(*ev, log);
       // A failed run (diverged) keeps its trajectory up to the failure under the final name: the
       // run says so and exits 1 (docs/config.md).
       if (traj_file.isOpen()) traj_file.finish();
@@ -143,18 +167,6 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
       throw;
     }
 
-    std::optional<eval::EvalResult> ate;
-    if (!o->no_eval && !gt.empty() && sum.trajectory.size() > 2) {
-      eval::EvalOptions eo;
-      eo.align = eval::parseAlignMode(o->align);
-      eo.align_window = o->align_window;
-      eo.nees_frame = eval::parseNeesFrame(o->nees_frame);
-      try {
-        ate = eval::evaluate(gt, sum.trajectory, eo, &sum.covariances);
-      } catch (const InputError& e) {
-        log.log(LogLevel::Warn, "eval", e.what());
-      }
-    }
     std::cout << formatRunReport(o->config, source, traj, sum, ate ? &*ate : nullptr, source_warnings);
     if (json_file.isOpen()) {
       json_file.line(runJson(o->config, source, sum, ate ? &*ate : nullptr, source_warnings));

@@ -735,6 +735,11 @@ class DirectorySource final : public Source {
   std::vector<StampedPose> groundtruth() const override {
     return exists("groundtruth.tum") ? readTum(file("groundtruth.tum")) : std::vector<StampedPose>{};
   }
+  std::function<bool(StampedPose&)> groundtruthStream() const override {
+    if (!exists("groundtruth.tum")) return [](StampedPose&) { return false; };
+    auto r = std::make_shared<TumReader>(file("groundtruth.tum"));
+    return [r](StampedPose& p) { return r->next(p); };
+  }
 
  private:
   std::string file(const std::string& name) const { return (fs::path(dir_) / name).string(); }

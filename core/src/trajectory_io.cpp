@@ -200,4 +200,49 @@ void writeCovarianceCsv(const std::string& path, const std::vector<PoseCovarianc
   f.finish();
 }
 
+// ------------------------------------------------------------------ streamed reading (issue 24)
+struct TumReader::Impl {
+  std::string path;
+  std::ifstream in;
+  int line_no = 0;
+  bool have = false;
+  double last = 0.0;
+};
+
+TumReader::TumReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  impl_->path = path;
+  impl_->in.open(path);
+  if (!impl_->in) throw InputError(path + ": cannot open the trajectory file.");
+}
+
+TumReader::~TumReader() = default;
+
+bool TumReader::next(StampedPose& p) {
+  Impl& I = *impl_;
+  std::string line;
+  while (std::getline(I.in, line)) {
+    ++I.line_no;
+    size_t i = line.find_first_not_of(" \t\r");
+    if (i == std::string::npos || line[i] == '#') continue;
+    for (char& c : line)
+      if (c == ',') c = ' ';
+    double v[8];
+    if (const std::string bad = parseTumFields(line, v); !bad.empty())
+      throw InputError(fmt::format("{}:{}: {}", I.path, I.line_no, bad));
+    p.t = v[0];
+    p.p = Vec3(v[1], v[2], v[3]);
+    Quat q(v[7], v[4], v[5], v[6]);
+    const double qn = q.norm();
+    if (std::abs(qn - 1.0) > 1e-2)
+      throw InputError(fmt::format("{}:{}: quaternion norm is {:.4f}, not 1.", I.path, I.line_no, qn));
+    p.q = q.normalized();
+    if (I.have && p.t <= I.last)
+      throw InputError(fmt::format("{}:{}: timestamps must increase ({} after {}).", I.path, I.line_no, p.t, I.last));
+    I.have = true;
+    I.last = p.t;
+    return true;
+  }
+  return false;
+}
+
 }  // namespace dvio

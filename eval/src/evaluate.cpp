@@ -2,8 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <iterator>
@@ -16,71 +14,18 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
 
-std::string spanOf(const std::vector<StampedPose>& v) {
-  return fmt::format("{:.3f} to {:.3f} s", v.front().t, v.back().t);
-}
-
-// Yaw + translation that puts the first estimated pose on the first ground-truth pose: the
-// filter's initial frame expressed in the ground truth's (see NeesFrame::kInitialPose).
-Similarity initialFrame(const PosePair& first) {
-  Similarity f;
-  const double dyaw = yawOf(first.gt.q.toRotationMatrix() * first.est.q.toRotationMatrix().transpose());
-  f.R = Eigen::AngleAxisd(dyaw, Vec3::UnitZ()).toRotationMatrix();
-  f.t = first.gt.p - f.R * first.est.p;
-  return f;
-}
-
-// Mean NEES over the poses that have a covariance row at the estimate's time (Bar-Shalom, Li &
-// Kirubarajan 2001; the consistency figure OpenVINS reports): position e_pᵀ P_pos⁻¹ e_p with the
-// covariance carried through the frame change (s² R P Rᵀ); orientation θᵀ P_rot⁻¹ θ with
-// θ = Log(R̂ᵀ R), the IMU-frame error of R = R̂ Exp(θ) (docs/conventions.md), which a global
-// rotation of the estimate leaves unchanged.
-NeesResult computeNees(const std::vector<PosePair>& pairs, const Similarity& frame,
-                       const std::vector<PoseCovariance>& cov_in, const EvalOptions& o, std::vector<PoseError>& poses) {
-  std::vector<PoseCovariance> cov = cov_in;
-  std::sort(cov.begin(), cov.end(), [](const PoseCovariance& a, const PoseCovariance& b) { return a.t < b.t; });
-  const Mat3& R = frame.R;
-  const double s2 = frame.s * frame.s;
-  double sum_p = 0.0, sum_r = 0.0;
-  std::size_t n = 0;
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
-    const PosePair& pair = pairs[k];
-    auto it = std::lower_bound(cov.begin(), cov.end(), pair.t, [](const PoseCovariance& c, double t) { return c.t < t; });
-    const PoseCovariance* c = nullptr;
-    double best = o.covariance_max_dt + 1e-12;
-    if (it != cov.end() && std::abs(it->t - pair.t) <= best) {
-      c = &*it;
-      best = std::abs(it->t - pair.t);
-    }
-    if (it != cov.begin() && std::abs(std::prev(it)->t - pair.t) <= best) c = &*std::prev(it);
-    if (!c) continue;
-
-    const Mat3 P_pos = s2 * R * c->P_pos * R.transpose();
-    const Eigen::LLT<Mat3> llt_p(P_pos);
-    if (!P_pos.allFinite() || llt_p.info() != Eigen::Success)
-      throw InputError(
-          fmt::format("{}: the position covariance at t = {:.6f} s is not positive definite.", o.cov_name, c->t));
-    const Eigen::LLT<Mat3> llt_r(c->P_rot);
-    if (!c->P_rot.allFinite() || llt_r.info() != Eigen::Success)
-      throw InputError(
-          fmt::format("{}: the orientation covariance at t = {:.6f} s is not positive definite.", o.cov_name, c->t));
-    const Vec3 e_p = frame.apply(pair.est.p) - pair.gt.p;
-    poses[k].nees_p = e_p.dot(llt_p.solve(e_p));
-    sum_p += poses[k].nees_p;
-    const Vec3 theta = logQuat(frame.apply(pair.est.q).conjugate() * pair.gt.q);
-    poses[k].nees_r = theta.dot(llt_r.solve(theta));
-    sum_r += poses[k].nees_r;
-    ++n;
+// The covariance row of the estimate at time t: the nearest within covariance_max_dt (a tie to
+// the earlier row); null when none is that close.
+const PoseCovariance* covarianceAt(const std::vector<PoseCovariance>& sorted, double t, const EvalOptions& o) {
+  auto it = std::lower_bound(sorted.begin(), sorted.end(), t, [](const PoseCovariance& c, double x) { return c.t < x; });
+  const PoseCovariance* c = nullptr;
+  double best = o.covariance_max_dt + 1e-12;
+  if (it != sorted.end() && std::abs(it->t - t) <= best) {
+    c = &*it;
+    best = std::abs(it->t - t);
   }
-  if (n == 0)
-    throw InputError(fmt::format("{}: no covariance row has the timestamp (within {} s) of an associated pose of {}.",
-                                 o.cov_name, o.covariance_max_dt, o.est_name));
-  NeesResult out;
-  out.frame = o.nees_frame;
-  out.poses = n;
-  out.position = sum_p / static_cast<double>(n);
-  out.orientation = sum_r / static_cast<double>(n);
-  return out;
+  if (it != sorted.begin() && std::abs(std::prev(it)->t - t) <= best) c = &*std::prev(it);
+  return c;
 }
 
 }  // namespace
@@ -97,166 +42,23 @@ const char* neesFrameName(NeesFrame frame) {
 
 EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est, const EvalOptions& options,
                     const std::vector<PoseCovariance>* cov) {
-  if (!(options.align_window >= 0.0))
-    throw UsageError(
-        fmt::format("the alignment window must be 0 (whole run) or positive, not {} s.", options.align_window));
-  if (gt.empty()) throw InputError(options.gt_name + ": the ground-truth trajectory has no poses.");
-  if (est.empty()) throw InputError(options.est_name + ": the estimated trajectory has no poses.");
-
-  EvalResult r;
-  r.options = options;
-  r.align_used = options.align;
-  r.n_gt = gt.size();
-  r.n_est = est.size();
-  const std::vector<PosePair> pairs = associate(gt, est, options.association);
-  if (pairs.empty())
-    throw InputError(
-        fmt::format("{}: no pose lies within {} s of a ground-truth pose of {} (estimate {}, ground truth {}).",
-                    options.est_name, options.association.max_dt, options.gt_name, spanOf(est), spanOf(gt)));
-  r.n_pairs = pairs.size();
-  r.t_first = pairs.front().t;
-  r.t_last = pairs.back().t;
-  for (const PosePair& p : pairs) r.extent = std::max(r.extent, (p.gt.p - pairs.front().gt.p).norm());
-  r.is_static = r.extent < options.min_travel;
-
-  // Alignment fitted over the first `align_window` seconds only, then applied to the whole run
-  // (paper Sec. V-B: 90 s, about 10 m, at the beginning).
-  std::vector<Vec3> win_est, win_gt;
-  double win_extent = 0.0;
-  for (const PosePair& p : pairs) {
-    if (options.align_window > 0.0 && p.t - r.t_first > options.align_window + 1e-9) break;
-    win_est.push_back(p.est.p);
-    win_gt.push_back(p.gt.p);
-    win_extent = std::max(win_extent, (p.gt.p - pairs.front().gt.p).norm());
-  }
-  const bool fits_rotation = options.align == AlignMode::kSe3 || options.align == AlignMode::kSim3 ||
-                             options.align == AlignMode::kPosYaw;
-  const int need = minimumAlignmentPoses(options.align);
-  if (static_cast<int>(win_est.size()) < need)
-    throw InputError(fmt::format(
-        "{}: only {} associated pose(s) lie in the alignment window (the first {} s), but {} alignment needs at "
-        "least {}.",
-        options.est_name, win_est.size(), options.align_window, alignModeName(options.align), need));
-  const bool static_window = fits_rotation && win_extent < options.min_travel;
-  if (!static_window && (options.align == AlignMode::kSe3 || options.align == AlignMode::kSim3)) {
-    // The paper's window is the start of a straight transect: nearly collinear points leave the
-    // rotation about the path to the noise (Umeyama's rank condition barely holds).
-    Vec3 mu = Vec3::Zero();
-    for (const Vec3& p : win_gt) mu += p;
-    mu /= static_cast<double>(win_gt.size());
-    Mat3 scatter = Mat3::Zero();
-    for (const Vec3& p : win_gt) scatter.noalias() += (p - mu) * (p - mu).transpose();
-    const Vec3 lambda = Eigen::SelfAdjointEigenSolver<Mat3>(scatter).eigenvalues();  // ascending
-    if (lambda(1) < kStraightWindowRatio * lambda(2))
-      r.warnings.push_back(fmt::format(
-          "the ground truth in the alignment window is nearly a straight line (second/first principal variance "
-          "{:.1e}), so the {} rotation about it is poorly determined; posyaw or a longer window is safer.",
-          lambda(2) > 0.0 ? lambda(1) / lambda(2) : 0.0, alignModeName(options.align)));
-  }
-  if (r.is_static)
-    r.warnings.push_back(fmt::format(
-        "the ground truth is static or nearly static (it moves at most {:.3f} m from its first pose, below {:g} m), "
-        "so no drift percentage is given.",
-        r.extent, options.min_travel));
-  if (static_window) {
-    // A rotation fitted to positions that do not move is fitted to noise: take the first pose's
-    // orientation instead (evo's --align_origin).
-    r.align_used = AlignMode::kOrigin;
-    r.warnings.push_back(fmt::format(
-        "the ground truth in the alignment window moves at most {:.3f} m (below {:g} m), so no {} rotation is "
-        "fitted to it: the estimate is aligned by its first pose (origin) instead.",
-        win_extent, options.min_travel, alignModeName(options.align)));
-  }
-  r.n_align = r.align_used == AlignMode::kNone ? 0 : r.align_used == AlignMode::kOrigin ? 1 : win_est.size();
-  if (r.align_used != AlignMode::kNone && r.align_used != AlignMode::kOrigin &&
-      win_est.size() < options.few_alignment_poses)
-    r.warnings.push_back(fmt::format(
-        "only {} poses lie in the alignment window (the first {:g} s), so the {} fit rests on few points; a longer "
-        "--align-window is safer.",
-        win_est.size(), options.align_window, alignModeName(r.align_used)));
-  try {
-    if (r.align_used != AlignMode::kOrigin)
-      r.alignment = align(r.align_used, win_est, win_gt);
-    else if (options.align == AlignMode::kPosYaw)  // keep posyaw's promise: no roll or pitch moved
-      r.alignment = initialFrame(pairs.front());
-    else
-      r.alignment = alignOrigin(pairs.front().est.p, pairs.front().est.q, pairs.front().gt.p, pairs.front().gt.q);
-  } catch (const InputError& e) {
-    throw InputError(options.est_name + ": " + e.what());
-  }
-
-  // Gaps in the association: steps much longer than the typical one (the estimate stopped, or
-  // no ground truth lay near it), over which no error is measured.
-  if (pairs.size() >= 3) {
-    std::vector<double> steps(pairs.size() - 1);
-    for (std::size_t i = 1; i < pairs.size(); ++i) steps[i - 1] = pairs[i].t - pairs[i - 1].t;
-    std::vector<double> sorted = steps;
-    std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-    const double median = sorted[sorted.size() / 2];
-    const double limit = options.gap_factor * median;
-    std::size_t n_gaps = 0, worst = 0;
-    for (std::size_t i = 0; i < steps.size(); ++i)
-      if (steps[i] > limit) {
-        if (n_gaps == 0 || steps[i] > steps[worst]) worst = i;
-        ++n_gaps;
-      }
-    if (n_gaps > 0)
-      r.warnings.push_back(fmt::format(
-          "the association has {} gap(s) longer than {:g} times the median step of {:.3f} s (the longest {:.2f} s, "
-          "from t = {:.2f} s), over which no error is measured.",
-          n_gaps, options.gap_factor, median, steps[worst], pairs[worst].t));
-  }
-
-  // Errors of the aligned estimate.
-  r.poses.resize(pairs.size());
-  double sx = 0.0, sy = 0.0, sz = 0.0, s3 = 0.0, sum3 = 0.0, srot = 0.0;
-  const std::size_t n_in_window = r.align_used == AlignMode::kNone ? 0 : r.n_align;
-  for (std::size_t i = 0; i < pairs.size(); ++i) {
-    const PosePair& p = pairs[i];
-    PoseError& e = r.poses[i];
-    e.t = p.t;
-    e.p_gt = p.gt.p;
-    e.q_gt = p.gt.q;
-    e.p_est = r.alignment.apply(p.est.p);
-    e.q_est = r.alignment.apply(p.est.q);
-    e.e_p = e.p_est - e.p_gt;
-    e.e_rot = Eigen::AngleAxisd(e.q_gt.conjugate() * e.q_est).angle();  // in [0, π]
-    e.in_window = i < n_in_window;
-    sx += e.e_p.x() * e.e_p.x();
-    sy += e.e_p.y() * e.e_p.y();
-    sz += e.e_p.z() * e.e_p.z();
-    const double n3 = e.e_p.norm();
-    s3 += n3 * n3;
-    sum3 += n3;
-    srot += e.e_rot * e.e_rot;
-    if (n3 > r.max_3d) {
-      r.max_3d = n3;
-      r.t_max_3d = e.t;
-    }
-    r.max_rot_deg = std::max(r.max_rot_deg, e.e_rot * kRadToDeg);
-    if (i > 0) r.path_length += (p.gt.p - pairs[i - 1].gt.p).norm();
-    e.distance = r.path_length;
-  }
-  const double n = static_cast<double>(pairs.size());
-  r.rmse_x = std::sqrt(sx / n);
-  r.rmse_y = std::sqrt(sy / n);
-  r.rmse_z = std::sqrt(sz / n);
-  r.xy_paper = 0.5 * (r.rmse_x + r.rmse_y);  // paper Table II: (0.39 + 1.82) / 2 = 1.11
-  r.rmse_planar = std::sqrt((sx + sy) / n);
-  r.rmse_3d = std::sqrt(s3 / n);
-  r.mean_3d = sum3 / n;
-  r.rmse_rot_deg = std::sqrt(srot / n) * kRadToDeg;
-  r.final_error_3d = r.poses.back().e_p.norm();
-  r.final_error_xy = r.poses.back().errorXY();
-  if (r.path_length > 0.0 && !r.is_static) r.drift_percent = 100.0 * r.final_error_3d / r.path_length;
-
+  // The streaming evaluation fed from the vectors: one implementation for dvio eval and dvio run.
+  std::size_t next = 0;
+  StreamingEvaluator ev(
+      options,
+      [&](StampedPose& p) {
+        if (next >= gt.size()) return false;
+        p = gt[next++];
+        return true;
+      },
+      true, cov != nullptr);
+  std::vector<PoseCovariance> sorted;
   if (cov) {
-    const Similarity frame =
-        options.nees_frame == NeesFrame::kInitialPose ? initialFrame(pairs.front()) : r.alignment;
-    r.nees = computeNees(pairs, frame, *cov, options, r.poses);
-    r.has_nees = true;
+    sorted = *cov;
+    std::sort(sorted.begin(), sorted.end(), [](const PoseCovariance& a, const PoseCovariance& b) { return a.t < b.t; });
   }
-  return r;
+  for (const StampedPose& p : est) ev.add(p, cov ? covarianceAt(sorted, p.t, options) : nullptr);
+  return ev.finish();
 }
 
 std::string formatNumber(double v, int decimals) {

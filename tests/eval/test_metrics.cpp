@@ -121,6 +121,64 @@ TEST(Evaluate, PaperXYIsTheMeanOfTheAxisRmses) {
   EXPECT_NEAR(c1.rmse_planar, std::hypot(0.39, 1.82), 1e-12);
 }
 
+TEST(Evaluate, StreamingReadsTheGroundTruthOnlyAsFarAsThePosesAndMeasuresAsItGoes) {
+  // Issue 24: dvio run evaluates as it writes.  Ground truth at 100 Hz, estimates at 20 Hz with a
+  // 1.5 m offset after t = 120 s (rigidly moved, se3 over the first 90 s), and no estimate from
+  // 200 to 230 s (a gap in the association).
+  const auto gt = makeTrajectory(600.0, 100.0);
+  const Mat3 R = Eigen::AngleAxisd(-0.7, Vec3::UnitZ()).toRotationMatrix();
+  std::vector<StampedPose> est;
+  for (std::size_t i = 0; i < gt.size(); i += 5) {  // every 5th sample, stamped 3 ms late
+    StampedPose e = gt[i];
+    e.t += 0.003;
+    if (e.t > 200.0 && e.t < 230.0) continue;
+    if (e.t > 120.0) e.p += Vec3(0.0, 0.0, 1.5);
+    est.push_back(e);
+  }
+  est = transformed(est, R, Vec3(-4, 2, 1));
+  std::size_t pulled = 0;
+  StreamingEvaluator ev(
+      opts(AlignMode::kSe3),
+      [&](StampedPose& p) {
+        if (pulled >= gt.size()) return false;
+        p = gt[pulled++];
+        return true;
+      },
+      false, false);
+  for (const StampedPose& e : est) {
+    ev.add(e);
+    // Read up to the first sample after the pose, never further (100 Hz: t·100 + 1, rounded).
+    ASSERT_LE(pulled, static_cast<std::size_t>(std::floor(e.t * 100.0)) + 2) << "t = " << e.t;
+    ASSERT_GE(pulled, static_cast<std::size_t>(std::floor(e.t * 100.0)) + 1) << "t = " << e.t;
+  }
+  const EvalResult r = ev.finish();
+  EXPECT_EQ(r.n_gt, gt.size());
+  EXPECT_EQ(r.n_est, est.size());
+  EXPECT_EQ(r.n_pairs, est.size());  // every estimate is 3 ms from a ground-truth sample
+  EXPECT_TRUE(r.poses.empty());      // nothing per pose is kept
+  // Independent expectations: exact before 120 s, 1.5 m after, over the associated poses.
+  std::size_t after = 0;
+  for (const StampedPose& e : est) after += e.t > 120.0;
+  const double rmse = 1.5 * std::sqrt(static_cast<double>(after) / static_cast<double>(est.size()));
+  EXPECT_NEAR(r.rmse_3d, rmse, 1e-9);
+  EXPECT_NEAR(r.rmse_z, rmse, 1e-9);
+  EXPECT_NEAR(r.max_3d, 1.5, 1e-9);
+  EXPECT_NEAR(r.final_error_3d, 1.5, 1e-9);
+  EXPECT_NEAR(r.t_first, 0.003, 1e-12);
+  EXPECT_EQ(r.n_align, 1801u);  // 0.003 .. 90.003 s at 20 Hz
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_NE(r.warnings[0].find("1 gap(s)"), std::string::npos) << r.warnings[0];
+  EXPECT_NE(r.warnings[0].find("median step of 0.050 s"), std::string::npos) << r.warnings[0];
+  EXPECT_NE(r.warnings[0].find("from t = 199.95 s"), std::string::npos) << r.warnings[0];
+  // evaluate() on the whole vectors gives the same figures, bit for bit.
+  const EvalResult w = evaluate(gt, est, opts(AlignMode::kSe3));
+  EXPECT_EQ(w.rmse_3d, r.rmse_3d);
+  EXPECT_EQ(w.rmse_x, r.rmse_x);
+  EXPECT_EQ(w.max_rot_deg, r.max_rot_deg);
+  EXPECT_EQ(w.path_length, r.path_length);
+  EXPECT_EQ(w.poses.size(), est.size());
+}
+
 TEST(Evaluate, AlignmentIsFittedOnTheWindowAndAppliedToTheWholeRun) {
   // The estimate equals gt (rigidly moved) for the first 90 s, then a constant 2 m offset in y
   // appears.  Fitted on the window, the alignment is exact there and leaves the offset after it.

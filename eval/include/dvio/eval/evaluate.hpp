@@ -5,7 +5,9 @@
 #pragma once
 
 #include <cstddef>
+#include <functional>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -124,6 +126,40 @@ inline constexpr double kStraightWindowRatio = 1e-3;
 /// overlaps in time, when the alignment window holds too few poses, or when a covariance is bad.
 EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<StampedPose>& est,
                     const EvalOptions& options = {}, const std::vector<PoseCovariance>* cov = nullptr);
+
+/// The same evaluation as the poses stream in, with memory flat in the run's length (issue 24):
+/// `dvio run` feeds each pose as it is written, and the ground truth is pulled from `next_gt` as
+/// far as the poses need it.  Only the alignment window is held (the fit needs all of its pairs;
+/// the first `align_window` seconds), then every pair is measured and accumulated as it is
+/// associated; the association's gap check keeps the distinct step lengths with their counts
+/// (a handful for the run's fixed-rate pose clock) for its exact median.  `evaluate` is this class
+/// fed from vectors, so both give the same figures bit for bit.  With align_window 0 (the whole
+/// run) the window is the run, and the memory is the run's.
+class StreamingEvaluator {
+ public:
+  /// `next_gt` gives the ground truth in increasing time, false at its end.  `keep_poses` fills
+  /// EvalResult::poses (plots, saved results); `with_covariance`: the poses come with their
+  /// covariances and the NEES is computed.
+  StreamingEvaluator(const EvalOptions& options, std::function<bool(StampedPose&)> next_gt, bool keep_poses,
+                     bool with_covariance);
+  ~StreamingEvaluator();
+  StreamingEvaluator(const StreamingEvaluator&) = delete;
+  StreamingEvaluator& operator=(const StreamingEvaluator&) = delete;
+  /// The next estimated pose (increasing time) and its covariance (null: none at its time).
+  /// Never throws: what is wrong (bad ground truth, stamps not increasing) is thrown by finish().
+  void add(const StampedPose& est, const PoseCovariance* cov = nullptr);
+  /// Reads the rest of the ground truth (it is counted); done by finish() too.  Throws what the
+  /// ground truth's reader threw (a bad line of its file).
+  void drainGroundtruth();
+  std::size_t groundtruthCount() const;  ///< samples read so far
+  std::size_t estimateCount() const;
+  /// The result, exactly as evaluate() on the whole trajectories; its errors are evaluate()'s.
+  EvalResult finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 /// Human-readable table: one labelled metric per line with its unit, columns aligned.
 std::string formatTable(const EvalResult& r);

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -70,5 +71,21 @@ std::string covarianceLine(const PoseCovariance& c);
 /// CSV: t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz (upper triangles).
 std::vector<PoseCovariance> readCovarianceCsv(const std::string& path);
 void writeCovarianceCsv(const std::string& path, const std::vector<PoseCovariance>& covs);
+
+/// A TUM file read one pose at a time, by readTum's rules (comments, 8 numbers, a unit quaternion,
+/// increasing stamps; errors name the file and line): the ground truth of a long run streamed
+/// (issue 24).  next() gives false at the end.
+class TumReader {
+ public:
+  explicit TumReader(const std::string& path);
+  ~TumReader();
+  TumReader(const TumReader&) = delete;
+  TumReader& operator=(const TumReader&) = delete;
+  bool next(StampedPose& p);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace dvio
