@@ -212,8 +212,8 @@ Chunk readChunkHeader(const std::string& path, const Record& r) {
 }
 
 /// Decompresses chunk `c` into `out` (exactly c.size bytes, or an error naming the chunk).
-void decompress(const std::string& path, const File& f, const Chunk& c, std::vector<std::uint8_t>& out) {
-  std::vector<std::uint8_t> in(c.data_len);
+void decompress(const std::string& path, const File& f, const Chunk& c, Buffer& out) {
+  Buffer in(c.data_len);
   if (!f.read(c.data_pos, in.size(), in.data())) bad(path, atByte(c.pos), "the chunk's data cannot be read");
   if (c.compression == "none") {
     out.swap(in);
@@ -352,7 +352,7 @@ bool readIndexed(Builder& b, std::uint64_t index_pos, std::uint32_t conn_count, 
 
 /// The records of one decompressed chunk: connections and message data, as `rosbag reindex`
 /// finds them in a bag without index.
-void scanChunk(Builder& b, std::uint32_t k, const std::vector<std::uint8_t>& d) {
+void scanChunk(Builder& b, std::uint32_t k, const Buffer& d) {
   const Chunk& c = b.idx.chunks[k];
   for (std::size_t at = 0; at < d.size();) {
     const std::string where = fmt::format("in the chunk at byte {}, at offset {} of its data", c.pos, at);
@@ -375,7 +375,7 @@ void scanChunk(Builder& b, std::uint32_t k, const std::vector<std::uint8_t>& d) 
 void readUnindexed(Builder& b, std::uint64_t first) {
   const std::uint64_t size = b.file.size();
   std::uint64_t at = first, complete = first;
-  std::vector<std::uint8_t> d;
+  Buffer d;
   while (at < size) {
     std::optional<Record> r = b.file.record(at, UINT64_MAX);
     if (!r) break;  // cut off inside this record: what follows is lost

@@ -12,9 +12,33 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace dvio::sources::bagfile {
+
+/// Leaves the bytes it allocates uninitialized: a chunk buffer is sized from the chunk's header
+/// and then filled by the decompressor, so a corrupted size (up to 1 GiB) costs no memory that is
+/// not written.
+template <class T>
+struct UninitializedAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitializedAllocator<U>;
+  };
+  UninitializedAllocator() = default;
+  template <class U>
+  UninitializedAllocator(const UninitializedAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+using Buffer = std::vector<std::uint8_t, UninitializedAllocator<std::uint8_t>>;
 
 struct Connection {
   std::uint32_t id = 0;
@@ -81,7 +105,7 @@ class TopicCursor {
   std::size_t i_ = 0;
   std::unique_ptr<File> file_;
   std::int64_t loaded_ = -1;
-  std::vector<std::uint8_t> buf_;
+  Buffer buf_;
 };
 
 }  // namespace dvio::sources::bagfile
