@@ -64,6 +64,97 @@ struct RunOptions {
   std::string align = eval::alignModeName(eval::kDefaultAlign);
   std::string nees_frame = "initial";
 };
+
+/// `dvio run`: opens the outputs, runs the case, evaluates as it runs, prints the summary.
+int runCase(const RunOptions& o, const GlobalOptions& g) {
+  StderrLogger log(g.quiet ? LogLevel::Warn : parseLogLevel(g.log_level));
+  RunConfig cfg = loadRunConfig(o.config, o.sets);
+  if (!o.save_tracks.empty()) cfg.broadcast_params["save_tracks_dir"] = o.save_tracks;
+  const RunOutputs paths = resolveRunOutputs(o.out, o.cov, cfg.output.trajectory, cfg.output.covariance);
+  const std::string& traj = paths.trajectory;
+  const std::string& cov = paths.covariance;
+  // Opened before the data is read: an unwritable path fails now, not after the run.  The
+  // poses are streamed into PATH.partial as the run goes and renamed at the end.
+  StreamedFile traj_file, cov_file, json_file;
+  if (!traj.empty()) traj_file = StreamedFile(traj, "trajectory file");
+  if (!cov.empty()) cov_file = StreamedFile(cov, "covariance file");
+  if (!o.json.empty()) json_file = StreamedFile(o.json, "JSON summary");
+  if (traj_file.isOpen()) traj_file.line("# t x y z qx qy qz qw", false);
+  if (cov_file.isOpen()) cov_file.line(covarianceHeader(), false);
+
+  RunSummary sum;
+  std::string source;
+  std::vector<std::string> source_warnings;
+  std::optional<eval::EvalResult> ate;
+  eval::EvalOptions eo;
+  eo.align = eval::parseAlignMode(o.align);
+  eo.align_window = o.align_window;
+  eo.nees_frame = eval::parseNeesFrame(o.nees_frame);
+  try {
+    // The estimator (and with it every plugin library) lives only in this scope; nothing that a
+    // plugin created escapes it.
+    Estimator est(cfg, log);
+    est.open(o.data);
+    source = est.source().uri();
+    // A damaged recording that the source could still read (a bag cut off while recording, read
+    // up to its last complete chunk; dropped messages) is a warning, and under --strict a refusal.
+    source_warnings = est.source().warnings();
+    for (const std::string& w : source_warnings) log.log(LogLevel::Warn, "source", w + ".");
+    if (o.strict && !source_warnings.empty())
+      throw InputError(fmt::format("{}: the recording is damaged or incomplete ({}) and --strict is set.", source,
+                                   source_warnings.size() == 1 ? "1 warning"
+                                                               : fmt::format("{} warnings", source_warnings.size())));
+    // The evaluation streams with the run (issue 24): each pose is associated with the ground
+    // truth as it is written, which is read only as far as the poses have come; nothing keeps
+    // the trajectory, so the memory does not grow with the run's length.
+    std::unique_ptr<eval::StreamingEvaluator> ev;
+    if (!o.no_eval)
+      ev = std::make_unique<eval::StreamingEvaluator>(eo, est.source().groundtruthStream(), false, true);
+    est.setPoseSink([&](const StampedPose& p, const PoseCovariance& c) {
+      const std::string cl = cov_file.isOpen() ? covarianceLine(c) : std::string();
+      if (traj_file.isOpen()) traj_file.line(tumLine(p));
+      if (cov_file.isOpen()) cov_file.line(cl);
+      if (ev) ev->add(p, &c);
+    });
+    est.setKeepTrajectory(false);
+    const bool show = !g.quiet && isatty(STDOUT_FILENO);
+    sum = est.run([&](double f) {
+      if (show) {
+        std::fprintf(stderr, "\r  running %s: %3.0f%%", fs_basename(o.config).c_str(), 100.0 * f);
+        if (f >= 1.0) std::fprintf(stderr, "\n");
+        std::fflush(stderr);
+      }
+    });
+    if (ev) ate = finishEvaluation(*ev, log);
+    // A failed run (diverged) keeps its trajectory up to the failure under the final name: the
+    // run says so and exits 1 (docs/config.md).
+    if (traj_file.isOpen()) traj_file.finish();
+    if (cov_file.isOpen()) cov_file.finish();
+  } catch (...) {
+    for (StreamedFile* f : {&traj_file, &cov_file}) {
+      const std::string left = f->abandon();
+      if (!left.empty())
+        std::cerr << fmt::format("warning: run: the unfinished output is in {} ({} poses)\n", left, f->dataLines());
+    }
+    json_file.abandon();
+    throw;
+  }
+
+  std::cout << formatRunReport(o.config, source, traj, sum, ate ? &*ate : nullptr, source_warnings);
+  if (json_file.isOpen()) {
+    json_file.line(runJson(o.config, source, sum, ate ? &*ate : nullptr, source_warnings));
+    json_file.finish();
+  }
+  if (!sum.ok) {
+    std::cerr << fmt::format("dvio: {}: run failed at t = {:.2f} s: {}\n", o.config, sum.fail_time, sum.failure);
+    return 1;
+  }
+  if (o.strict && !healthWarnings(sum).empty()) {
+    std::cerr << fmt::format("dvio: {}: run ended 'ok, with warnings' and --strict is set.\n", o.config);
+    return 1;
+  }
+  return 0;
+}
 }  // namespace
 
 Command addRunCommand(CLI::App& app, GlobalOptions& g) {
@@ -93,95 +184,7 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
 
   Command c;
   c.sub = sub;
-  c.run = [o, &g]() -> int {
-    StderrLogger log(g.quiet ? LogLevel::Warn : parseLogLevel(g.log_level));
-    RunConfig cfg = loadRunConfig(o->config, o->sets);
-    if (!o->save_tracks.empty()) cfg.broadcast_params["save_tracks_dir"] = o->save_tracks;
-    const RunOutputs paths = resolveRunOutputs(o->out, o->cov, cfg.output.trajectory, cfg.output.covariance);
-    const std::string& traj = paths.trajectory;
-    const std::string& cov = paths.covariance;
-    // Opened before the data is read: an unwritable path fails now, not after the run.  The
-    // poses are streamed into PATH.partial as the run goes and renamed at the end.
-    StreamedFile traj_file, cov_file, json_file;
-    if (!traj.empty()) traj_file = StreamedFile(traj, "trajectory file");
-    if (!cov.empty()) cov_file = StreamedFile(cov, "covariance file");
-    if (!o->json.empty()) json_file = StreamedFile(o->json, "JSON summary");
-    if (traj_file.isOpen()) traj_file.line("# t x y z qx qy qz qw", false);
-    if (cov_file.isOpen()) cov_file.line(covarianceHeader(), false);
-
-    RunSummary sum;
-    std::string source;
-    std::vector<std::string> source_warnings;
-    std::optional<eval::EvalResult> ate;
-    eval::EvalOptions eo;
-    eo.align = eval::parseAlignMode(o->align);
-    eo.align_window = o->align_window;
-    eo.nees_frame = eval::parseNeesFrame(o->nees_frame);
-    try {
-      // The estimator (and with it every plugin library) lives only in this scope; nothing that a
-      // plugin created escapes it.
-      Estimator est(cfg, log);
-      est.open(o->data);
-      source = est.source().uri();
-      // A damaged recording that the source could still read (a bag cut off while recording, read
-      // up to its last complete chunk; dropped messages) is a warning, and under --strict a refusal.
-      source_warnings = est.source().warnings();
-      for (const std::string& w : source_warnings) log.log(LogLevel::Warn, "source", w + ".");
-      if (o->strict && !source_warnings.empty())
-        throw InputError(fmt::format("{}: the recording is damaged or incomplete ({}) and --strict is set.", source,
-                                     source_warnings.size() == 1 ? "1 warning"
-                                                                 : fmt::format("{} warnings", source_warnings.size())));
-      // The evaluation streams with the run (issue 24): each pose is associated with the ground
-      // truth as it is written, which is read only as far as the poses have come; nothing keeps
-      // the trajectory, so the memory does not grow with the run's length.
-      std::unique_ptr<eval::StreamingEvaluator> ev;
-      if (!o->no_eval)
-        ev = std::make_unique<eval::StreamingEvaluator>(eo, est.source().groundtruthStream(), false, true);
-      est.setPoseSink([&](const StampedPose& p, const PoseCovariance& c) {
-        const std::string cl = cov_file.isOpen() ? covarianceLine(c) : std::string();
-        if (traj_file.isOpen()) traj_file.line(tumLine(p));
-        if (cov_file.isOpen()) cov_file.line(cl);
-        if (ev) ev->add(p, &c);
-      });
-      est.setKeepTrajectory(false);
-      const bool show = !g.quiet && isatty(STDOUT_FILENO);
-      sum = est.run([&](double f) {
-        if (show) {
-          std::fprintf(stderr, "\r  running %s: %3.0f%%", fs_basename(o->config).c_str(), 100.0 * f);
-          if (f >= 1.0) std::fprintf(stderr, "\n");
-          std::fflush(stderr);
-        }
-      });
-      if (ev) ate = finishEvaluation(*ev, log);
-      // A failed run (diverged) keeps its trajectory up to the failure under the final name: the
-      // run says so and exits 1 (docs/config.md).
-      if (traj_file.isOpen()) traj_file.finish();
-      if (cov_file.isOpen()) cov_file.finish();
-    } catch (...) {
-      for (StreamedFile* f : {&traj_file, &cov_file}) {
-        const std::string left = f->abandon();
-        if (!left.empty())
-          std::cerr << fmt::format("warning: run: the unfinished output is in {} ({} poses)\n", left, f->dataLines());
-      }
-      json_file.abandon();
-      throw;
-    }
-
-    std::cout << formatRunReport(o->config, source, traj, sum, ate ? &*ate : nullptr, source_warnings);
-    if (json_file.isOpen()) {
-      json_file.line(runJson(o->config, source, sum, ate ? &*ate : nullptr, source_warnings));
-      json_file.finish();
-    }
-    if (!sum.ok) {
-      std::cerr << fmt::format("dvio: {}: run failed at t = {:.2f} s: {}\n", o->config, sum.fail_time, sum.failure);
-      return 1;
-    }
-    if (o->strict && !healthWarnings(sum).empty()) {
-      std::cerr << fmt::format("dvio: {}: run ended 'ok, with warnings' and --strict is set.\n", o->config);
-      return 1;
-    }
-    return 0;
-  };
+  c.run = [o, &g]() -> int { return runCase(*o, g); };
   return c;
 }
 

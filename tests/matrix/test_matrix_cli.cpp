@@ -377,7 +377,7 @@ TEST_F(MatrixCli, EmittedSlurmArrayReproducesTheLocalResults) {
 TEST_F(MatrixCli, SweepRejectsBadGridsBeforeRunning) {
   const std::string base = write("dr.yaml", kDeadReckoning);
   Result r = run("sweep --base " + base + " --grid plugins.dvl_velocity.sigmaa=1,2 --seeds 1 --out " + path("s"));
-  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.code, 2);  // a --grid value is the command line's, as a --set one (issue 24)
   EXPECT_NE(r.err.find("--grid plugins.dvl_velocity.sigmaa: unknown key 'plugins.dvl_velocity.sigmaa' (did you mean "
                        "'sigma'?)"),
             std::string::npos)
