@@ -2,6 +2,7 @@
 // message types, counts, rates, time span, gaps and out-of-order stamps.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 
@@ -56,7 +57,8 @@ Command addInfoCommand(CLI::App& app, GlobalOptions& g) {
     SourcePtr src = openForTools(o->source, o->config, o->sets, topics);
     std::cout << fmt::format("source:   {} ({})\n", src->uri(), src->kind());
     // What a damaged recording lost (a bag without index, dropped messages), as `dvio run` says it.
-    for (const std::string& w : src->warnings()) std::cout << fmt::format("warning:  {}.\n", w);
+    const std::vector<std::string> said = src->warnings();
+    for (const std::string& w : said) std::cout << fmt::format("warning:  {}.\n", w);
     if (src->meta().time_origin_ns != 0)
       std::cout << fmt::format("t = 0 at: {} ns (time_origin_ns; stamps below are seconds after it)\n",
                                src->meta().time_origin_ns);
@@ -85,6 +87,9 @@ Command addInfoCommand(CLI::App& app, GlobalOptions& g) {
       std::cout << fmt::format("span:     {:.3f} s .. {:.3f} s ({:.1f} s)\n", first, last, last - first);
     const size_t gt = src->groundtruth().size();
     std::cout << fmt::format("ground truth: {}\n", gt ? fmt::format("{} poses", gt) : std::string("none"));
+    // And what reading every stream through found (a file whose last line was cut off).
+    for (const std::string& w : src->warnings())
+      if (std::find(said.begin(), said.end(), w) == said.end()) std::cout << fmt::format("warning:  {}.\n", w);
     return 0;
   };
   return c;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -125,6 +126,12 @@ int runCase(const RunOptions& o, const GlobalOptions& g) {
         std::fflush(stderr);
       }
     });
+    // What the readers met on the way (a CSV file or log whose last line was cut off) is said now.
+    for (const std::string& w : est.source().warnings())
+      if (std::find(source_warnings.begin(), source_warnings.end(), w) == source_warnings.end()) {
+        log.log(LogLevel::Warn, "source", w + ".");
+        source_warnings.push_back(w);
+      }
     if (ev) ate = finishEvaluation(*ev, log);
     // A failed run (diverged) keeps its trajectory up to the failure under the final name: the
     // run says so and exits 1 (docs/config.md).
@@ -149,7 +156,7 @@ int runCase(const RunOptions& o, const GlobalOptions& g) {
     std::cerr << fmt::format("dvio: {}: run failed at t = {:.2f} s: {}\n", o.config, sum.fail_time, sum.failure);
     return 1;
   }
-  if (o.strict && !healthWarnings(sum).empty()) {
+  if (o.strict && (!healthWarnings(sum).empty() || !source_warnings.empty())) {
     std::cerr << fmt::format("dvio: {}: run ended 'ok, with warnings' and --strict is set.\n", o.config);
     return 1;
   }

@@ -479,21 +479,41 @@ std::vector<FolderStream>& folderStreams() {
 }
 
 /// Base of the CSV stream readers: the file, its CsvReader and the origin of the current row.
+/// What the readers of a folder left out of damaged files (a CSV file's cut-off last row), for
+/// Source::warnings(); shared by the source and its readers, which may outlive each other.
+struct FolderNotes {
+  std::mutex m;
+  std::vector<std::string> lines;
+  void add(const std::string& s) {
+    std::lock_guard<std::mutex> lk(m);
+    if (std::find(lines.begin(), lines.end(), s) == lines.end()) lines.push_back(s);
+  }
+};
+using FolderNotesPtr = std::shared_ptr<FolderNotes>;
+
 struct CsvStream {
-  CsvStream(const std::string& path, const std::vector<std::string>& cols)
-      : file(std::make_shared<const std::string>(path)), r(path, cols) {}
+  CsvStream(const std::string& path, const std::vector<std::string>& cols, FolderNotesPtr notes = {})
+      : file(std::make_shared<const std::string>(path)), r(path, cols), notes(std::move(notes)) {}
   Origin origin(long line) const { return Origin{file, line}; }
+  /// The next row into v; false at the end, where a cut-off last row is noted.
+  bool next() {
+    if (r.next(v)) return true;
+    if (notes && !r.cutOff().empty()) notes->add(r.cutOff());
+    return false;
+  }
   std::shared_ptr<const std::string> file;
   CsvReader r;
+  FolderNotesPtr notes;
   std::vector<double> v;
   double prev = std::numeric_limits<double>::quiet_NaN();
 };
 
 class ImuCsvReader final : public ImuReader {
  public:
-  explicit ImuCsvReader(const std::string& path) : c_(path, {"t", "wx", "wy", "wz", "ax", "ay", "az"}) {}
+  ImuCsvReader(const std::string& path, FolderNotesPtr notes)
+      : c_(path, {"t", "wx", "wy", "wz", "ax", "ay", "az"}, std::move(notes)) {}
   bool next(ImuSample& s) override {
-    if (!c_.r.next(c_.v)) return false;
+    if (!c_.next()) return false;
     const auto& v = c_.v;
     checkTime(c_.r, v[0], c_.prev, false);
     checkFinite(c_.r, v, 1, 7);
@@ -512,12 +532,13 @@ class ImuCsvReader final : public ImuReader {
 class RowCsvReader final : public StreamReader {
  public:
   using Make = std::function<MeasurementPtr(const CsvReader&, const std::vector<double>&)>;
-  RowCsvReader(const std::string& path, const std::vector<std::string>& cols, Make make, int string_col = -1)
-      : c_(path, cols), make_(std::move(make)) {
+  RowCsvReader(const std::string& path, const std::vector<std::string>& cols, Make make, int string_col = -1,
+               FolderNotesPtr notes = {})
+      : c_(path, cols, std::move(notes)), make_(std::move(make)) {
     if (string_col >= 0) c_.r.setStringColumn(static_cast<size_t>(string_col));
   }
   MeasurementPtr next() override {
-    if (!c_.r.next(c_.v)) return nullptr;
+    if (!c_.next()) return nullptr;
     checkTime(c_.r, c_.v[0], c_.prev, false);
     line_ = c_.r.line();
     return make_(c_.r, c_.v);
@@ -533,7 +554,9 @@ class RowCsvReader final : public StreamReader {
 /// features.csv: the rows sharing a stamp make one FeatureFrame (one row of look-ahead).
 class FeaturesCsvReader final : public StreamReader {
  public:
-  explicit FeaturesCsvReader(const std::string& path) : c_(path, {"t", "id", "u", "v"}) { advance(); }
+  FeaturesCsvReader(const std::string& path, FolderNotesPtr notes) : c_(path, {"t", "id", "u", "v"}, std::move(notes)) {
+    advance();
+  }
   MeasurementPtr next() override {
     if (!have_) return nullptr;
     const double t = c_.v[0];
@@ -549,7 +572,7 @@ class FeaturesCsvReader final : public StreamReader {
 
  private:
   void advance() {
-    have_ = c_.r.next(c_.v);
+    have_ = c_.next();
     if (!have_) return;
     const auto& v = c_.v;
     checkTime(c_.r, v[0], c_.prev, true);
@@ -598,6 +621,12 @@ std::pair<double, double> csvSpan(const std::string& path) {
   in.read(tail.data(), static_cast<std::streamsize>(tail.size()));
   double last = nan;
   size_t e = tail.size();
+  // A last line without its end of line may be a row cut off while being written: the span ends
+  // at the line before, as the reader may leave it out (CsvReader::cutOff).
+  if (e > 0 && tail[e - 1] != '\n') {
+    const size_t b = tail.rfind('\n');
+    e = b == std::string::npos ? 0 : b;
+  }
   while (e > 0) {
     const size_t b = tail.rfind('\n', e - 1);
     const size_t s0 = b == std::string::npos ? 0 : b + 1;
@@ -681,13 +710,14 @@ class DirectorySource final : public Source {
     return out;
   }
 
-  ImuReaderPtr openImu() const override { return std::make_unique<ImuCsvReader>(file("imu.csv")); }
+  ImuReaderPtr openImu() const override { return std::make_unique<ImuCsvReader>(file("imu.csv"), notes_); }
 
   StreamReaderPtr openStream(const std::string& type) const override {
     auto it = provider_.find(type);
     if (it == provider_.end()) return nullptr;
     const std::string path = file(it->second.first);
-    if (it->second.second) return it->second.second->open(path, meta_, type);
+    if (it->second.second)
+      return it->second.second->open(path, meta_, type, [n = notes_](const std::string& w) { n->add(w); });
     if (type == mtype::kDvl)
       return std::make_unique<RowCsvReader>(path, std::vector<std::string>{"t", "vx", "vy", "vz", "valid"},
                                             [](const CsvReader& r, const std::vector<double>& v) -> MeasurementPtr {
@@ -696,7 +726,8 @@ class DirectorySource final : public Source {
                                               const bool valid = v[4] == 1.0;
                                               if (valid) checkFinite(r, v, 1, 4);
                                               return std::make_shared<DvlVelocity>(v[0], Vec3(v[1], v[2], v[3]), valid);
-                                            });
+                                            },
+                                            -1, notes_);
     if (type == mtype::kDvlBeams)
       return std::make_unique<RowCsvReader>(
           path, std::vector<std::string>{"t", "r1", "r2", "r3", "r4"},
@@ -709,13 +740,15 @@ class DirectorySource final : public Source {
               range[i] = v[i + 1];
             }
             return std::make_shared<DvlBeamRanges>(v[0], range);
-          });
+          },
+          -1, notes_);
     if (type == mtype::kPressure)
       return std::make_unique<RowCsvReader>(path, std::vector<std::string>{"t", "pressure"},
                                             [](const CsvReader& r, const std::vector<double>& v) -> MeasurementPtr {
                                               checkFinite(r, v, 1, 2);
                                               return std::make_shared<PressureReading>(v[0], v[1]);
-                                            });
+                                            },
+                                            -1, notes_);
     if (type == mtype::kCamera) {
       const std::string dir = dir_;
       return std::make_unique<RowCsvReader>(
@@ -726,10 +759,16 @@ class DirectorySource final : public Source {
             const std::string full = (fs::path(dir) / rel).string();
             return std::make_shared<CameraFrame>(v[0], rel, [full]() { return cv::imread(full, cv::IMREAD_GRAYSCALE); });
           },
-          1);
+          1, notes_);
     }
-    if (type == mtype::kFeatures) return std::make_unique<FeaturesCsvReader>(path);
+    if (type == mtype::kFeatures) return std::make_unique<FeaturesCsvReader>(path, notes_);
     return nullptr;
+  }
+
+  /// The cut-off last rows the readers have met so far (a run asks again after reading).
+  std::vector<std::string> warnings() const override {
+    std::lock_guard<std::mutex> lk(notes_->m);
+    return notes_->lines;
   }
 
   std::vector<StampedPose> groundtruth() const override {
@@ -746,6 +785,7 @@ class DirectorySource final : public Source {
   bool exists(const std::string& name) const { return fs::is_regular_file(fs::path(dir_) / name); }
   std::string dir_;
   DatasetMeta meta_;
+  FolderNotesPtr notes_ = std::make_shared<FolderNotes>();
   std::vector<FolderStream> folder_;
   std::map<std::string, std::pair<std::string, const FolderStream*>> provider_;
 };

@@ -56,8 +56,10 @@ void registerRecordingSources() {
   wl.file = "dvl_a50.jsonl";
   wl.types = {mtype::kDvl, mtype::kDvlBeams};
   wl.format = "Water Linked JSON lines";
-  wl.open = [](const std::string& path, const DatasetMeta& meta, const std::string& type) {
+  wl.open = [](const std::string& path, const DatasetMeta& meta, const std::string& type,
+               const std::function<void(const std::string&)>& note) {
     JsonLogOptions o;
+    o.note = note;
     auto it = meta.extra.find("dvl_a50.skip_bad_lines");
     if (it != meta.extra.end()) {
       if (it->second != "true" && it->second != "false")

@@ -32,6 +32,7 @@ class WaterLinkedJsonReader final : public StreamReader {
     std::string line;
     while (std::getline(in_, line)) {
       ++line_no_;
+      const bool unterminated = in_.eof();  // getline met the end of the file before an end of line
       const bool last = in_.peek() == std::char_traits<char>::eof();
       while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
       if (line.empty()) continue;
@@ -39,6 +40,14 @@ class WaterLinkedJsonReader final : public StreamReader {
       if (j.is_discarded()) {
         // A log cut off while being written ends in half a line: say so.
         const bool truncated = last && line.front() == '{';
+        if (truncated && unterminated) {
+          // Being written when the log was cut off: the log is read up to the line before.
+          if (opt_.note)
+            opt_.note(fmt::format("{}:{}: the last line has no end of line and is not a whole JSON object: the log "
+                                  "was cut off while being written; it is read up to the line before",
+                                  *file_, line_no_));
+          return nullptr;
+        }
         bad(truncated ? "is cut off (the log ends in the middle of a JSON object)" : "is not JSON");
         continue;
       }

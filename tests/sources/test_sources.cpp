@@ -231,6 +231,23 @@ TEST_F(WaterLinked, ReportsDecodeInvalidAreCountedBadLinesAreErrorsOrSkipped) {
     }
     EXPECT_NE(msg.find(":4:"), std::string::npos) << msg;
   }
+  {  // issue 24: a last line without its end of line and not a whole object is left out and said
+    const fs::path d2 = scratch("wl_cut");
+    std::string cut_log = report(1638191471500000, 0.5, true, true) + "\n" + report(1638191471700000, 0.75, true, true) +
+                          "\n" + report(1638191471900000, 1.0, true, true).substr(0, 90);
+    writeText(d2 / "dvl_a50.jsonl", cut_log);
+    const std::string p2 = (d2 / "dvl_a50.jsonl").string();
+    sources::JsonLogOptions o;
+    std::vector<std::string> notes;
+    o.note = [&](const std::string& s) { notes.push_back(s); };
+    StreamReaderPtr r = sources::openWaterLinkedJson(p2, mtype::kDvl, origin, o);
+    long n = 0;
+    while (r->next()) ++n;
+    EXPECT_EQ(n, 2);
+    ASSERT_EQ(notes.size(), 1u);
+    EXPECT_NE(notes[0].find(p2 + ":3: the last line has no end of line"), std::string::npos) << notes[0];
+    fs::remove_all(d2);
+  }
   {  // ranges: beam_valid false is no return
     sources::JsonLogOptions o;
     o.skip_bad_lines = true;

@@ -1,12 +1,14 @@
 // `dvio info` / `dvio convert` / `dvio run` on recordings, as a user meets them: a dataset folder
 // converted to a bag (lz4 and bz2) and back gives identical trajectories; bad bags exit 1 with one
 // sentence naming the file.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <Eigen/Geometry>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <sstream>
 #include <vector>
@@ -148,6 +150,35 @@ TEST_F(SourcesCli, CutOffBagRunsUpToItsLastChunkAndBrokenBagsExitWith1) {
   EXPECT_NE(r.err.find("topic '/imu' is a sensor_msgs/Imu, which has no adapter to stream 'dvl'"), std::string::npos)
       << r.err;
   EXPECT_EQ(run("convert " + path("ds") + " --to bag --out " + path("nobag.txt")).code, 2);
+}
+
+// Issue 24: a dataset folder whose file ends in a row cut off while being written (no end of
+// line, not a whole row) is read up to the row before, with a warning naming the file and line;
+// --strict refuses it.
+TEST_F(SourcesCli, ACsvFileCutInItsLastRowIsReadUpToTheRowBefore) {
+  ASSERT_EQ(run("sim --duration 15 --camera none --seed 4 -q --out " + path("ds")).code, 0);
+  const std::string imu = path("ds") + "/imu.csv";
+  std::string text = dvio::test::slurp(imu);
+  ASSERT_EQ(text.back(), '\n');
+  const long rows = std::count(text.begin(), text.end(), '\n');
+  // Cut the last row after its third field: "t,wx,wy" without an end of line.
+  const size_t last = text.rfind('\n', text.size() - 2) + 1;
+  size_t cut = last;
+  for (int k = 0; k < 3; ++k) cut = text.find(',', cut) + 1;
+  text.resize(cut - 1);
+  std::ofstream(imu, std::ios::binary | std::ios::trunc) << text;
+  const std::string args = "run " DVIO_SOURCE_DIR "/configs/case06.yaml -q --no-eval --data " + path("ds") + " --out ";
+  const auto r = run(args + path("a.tum"));
+  EXPECT_EQ(r.code, 0) << r.err;
+  const std::string want = imu + ":" + std::to_string(rows) + ": the last line has no end of line and is not a whole row (3 of 7 fields)";
+  EXPECT_NE(r.err.find(want), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("status        : ok, with warnings"), std::string::npos) << r.out;
+  EXPECT_EQ(run(args + path("b.tum") + " --strict").code, 1);
+  const auto i = run("info " + path("ds"));
+  EXPECT_EQ(i.code, 0) << i.err;
+  EXPECT_NE(i.out.find("warning:  " + want), std::string::npos) << i.out;
+  // The IMU stream holds every whole row: rows - 2 (the header and the cut row).
+  EXPECT_NE(i.out.find(fmt::format(" {:>8} ", rows - 2)), std::string::npos) << i.out;
 }
 
 // Issue 13's check, exactly as a user types it: the real EuRoC fixture through the ASL reader, the

@@ -54,9 +54,20 @@ class CsvReader {
     std::string line;
     while (std::getline(in_, line)) {
       ++line_no_;
+      // A last line without its end of line was being written when the file was cut off (every
+      // row a logger writes ends in one).  When it is not a whole row it is left out, and said
+      // (cutOff()), instead of failing the whole file (issue 24).
+      const bool unterminated = in_.eof();
       strip(line);
       if (line.empty() || line[0] == '#') continue;
       fields_ = split(line);
+      if (unterminated && !wholeRow()) {
+        cut_ = path_ + ":" + std::to_string(line_no_) + ": the last line has no end of line and is not a whole row (" +
+               std::to_string(fields_.size()) + " of " + std::to_string(ncols_) +
+               " fields): the file was cut off while being written; it is read up to the line before";
+        fields_.clear();
+        return false;
+      }
       if (fields_.size() != ncols_)
         throw InputError(path_ + ":" + std::to_string(line_no_) + ": expected " + std::to_string(ncols_) +
                          " fields but found " + std::to_string(fields_.size()) + ".");
@@ -66,6 +77,10 @@ class CsvReader {
     }
     return false;
   }
+
+  /// "" or, when the file ended in a cut-off row that was left out, one sentence naming the file
+  /// and line (without the final full stop).
+  const std::string& cutOff() const { return cut_; }
 
   /// Raw text of field i of the current row (for string columns such as a file name).
   const std::string& field(size_t i) const { return fields_.at(i); }
@@ -90,6 +105,18 @@ class CsvReader {
       throw error(col, "is not a number: '" + printable(s) + "'.");
     }
     return v;
+  }
+
+  /// The current fields are a whole row: as many as the header's, each one a number (or a string
+  /// column, empty, nan).
+  bool wholeRow() const {
+    if (fields_.size() != ncols_) return false;
+    try {
+      for (size_t i = 0; i < ncols_; ++i) (void)number(fields_[i], i);
+    } catch (const InputError&) {
+      return false;
+    }
+    return true;
   }
 
   /// `s` with bytes that do not print (control characters, a stray byte order mark) shown as
@@ -146,6 +173,7 @@ class CsvReader {
   std::vector<bool> string_cols_;
   size_t ncols_ = 0;
   int line_no_ = 0;
+  std::string cut_;
 };
 
 }  // namespace dvio

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -28,6 +29,9 @@ struct JsonLogOptions {
   /// Lines that are not JSON, or not a velocity report of the protocol: error (false) or skipped
   /// and counted (true).
   bool skip_bad_lines = false;
+  /// Told (one sentence, no final full stop) when the log ends in a line cut off while being
+  /// written — no end of line and not a whole JSON object — which is then left out (issue 24).
+  std::function<void(const std::string&)> note;
 };
 struct JsonLogStats {
   long reports = 0;        ///< velocity reports read

@@ -31,7 +31,11 @@ struct FolderStream {
   std::string file;                ///< e.g. "dvl_a50.jsonl"
   std::vector<std::string> types;  ///< streams it provides, e.g. {"dvl", "dvl_beams"}
   std::string format;              ///< for `dvio info`, e.g. "Water Linked JSON lines"
-  std::function<StreamReaderPtr(const std::string& path, const DatasetMeta& meta, const std::string& type)> open;
+  /// `note` takes one sentence (no final full stop) about what the reader left out of a damaged
+  /// file (a last line cut off while being written); the folder's Source::warnings() lists it.
+  std::function<StreamReaderPtr(const std::string& path, const DatasetMeta& meta, const std::string& type,
+                                const std::function<void(const std::string&)>& note)>
+      open;
 };
 void registerFolderStream(const FolderStream& stream);
 
