@@ -457,8 +457,29 @@ TopicCursor::~TopicCursor() = default;
 
 void TopicCursor::load(std::uint32_t chunk) {
   if (loaded_ == chunk) return;
-  decompress(index_->path, *file_, index_->chunks.at(chunk), buf_);
+  buf_ = index_->cache->find(chunk);
+  if (!buf_) {
+    auto b = std::make_shared<Buffer>();
+    decompress(index_->path, *file_, index_->chunks.at(chunk), *b);
+    buf_ = b;
+    index_->cache->put(chunk, buf_);
+  }
   loaded_ = chunk;
+}
+
+std::shared_ptr<const Buffer> ChunkCache::find(std::uint32_t chunk) {
+  std::lock_guard<std::mutex> lk(m_);
+  for (const auto& [k, b] : recent_)
+    if (k == chunk) return b;
+  return nullptr;
+}
+
+void ChunkCache::put(std::uint32_t chunk, std::shared_ptr<const Buffer> data) {
+  std::lock_guard<std::mutex> lk(m_);
+  for (const auto& [k, b] : recent_)
+    if (k == chunk) return;  // another reader decompressed it meanwhile
+  recent_.emplace_back(chunk, std::move(data));
+  if (recent_.size() > kChunks) recent_.pop_front();
 }
 
 bool TopicCursor::next(const std::uint8_t*& data, std::size_t& size, std::int64_t& ns) {
@@ -467,11 +488,12 @@ bool TopicCursor::next(const std::uint8_t*& data, std::size_t& size, std::int64_
   load(e.chunk);
   const Chunk& c = index_->chunks[e.chunk];
   const std::string where = fmt::format("in the chunk at byte {}, at offset {} of its data", c.pos, e.offset);
-  std::optional<Record> r = recordIn(index_->path, buf_.data(), buf_.size(), e.offset, where);
+  const Buffer& buf = *buf_;
+  std::optional<Record> r = recordIn(index_->path, buf.data(), buf.size(), e.offset, where);
   if (!r) bad(index_->path, where, "an index entry points at a record that overruns its chunk");
   if (r->op != kOpMessage)
     bad(index_->path, where, fmt::format("an index entry points at a record of op 0x{:02x}, not a message", r->op));
-  data = buf_.data() + r->data_pos;
+  data = buf.data() + r->data_pos;
   size = r->data_len;
   ns = e.ns;
   return true;

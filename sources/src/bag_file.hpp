@@ -9,8 +9,10 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <utility>
 #include <vector>
@@ -69,6 +71,20 @@ struct Recovery {
   std::size_t chunks = 0;           ///< complete chunks read
 };
 
+/// The last few decompressed chunks, shared by the topic readers of one bag: they read the same
+/// stretch of time at once (every chunk holds every topic), so each chunk is decompressed about
+/// once instead of once per topic.  Bounded: kChunks buffers besides those a reader still holds.
+class ChunkCache {
+ public:
+  static constexpr std::size_t kChunks = 4;
+  std::shared_ptr<const Buffer> find(std::uint32_t chunk);
+  void put(std::uint32_t chunk, std::shared_ptr<const Buffer> data);
+
+ private:
+  std::mutex m_;
+  std::deque<std::pair<std::uint32_t, std::shared_ptr<const Buffer>>> recent_;
+};
+
 /// The bag's index, built from its index section or, without one, from its chunks; checked.
 struct BagIndex {
   std::string path;
@@ -81,6 +97,7 @@ struct BagIndex {
   std::map<std::string, long> invalid_time;
   bool indexed = true;
   Recovery recovery;  ///< when !indexed
+  std::shared_ptr<ChunkCache> cache = std::make_shared<ChunkCache>();
 };
 
 /// Opens and checks PATH; a bag that fails is an InputError "PATH: not a readable ROS1 bag: at
@@ -105,7 +122,7 @@ class TopicCursor {
   std::size_t i_ = 0;
   std::unique_ptr<File> file_;
   std::int64_t loaded_ = -1;
-  Buffer buf_;
+  std::shared_ptr<const Buffer> buf_;
 };
 
 }  // namespace dvio::sources::bagfile
