@@ -3,5 +3,6 @@ target_include_directories(test_sources PRIVATE ${PROJECT_SOURCE_DIR}/sources/sr
 dvio_add_test(test_source_interface SOURCES test_source_interface.cpp LIBRARIES dvio_core)
 if(TARGET dvio)
   dvio_add_test(test_sources_cli SOURCES test_sources_cli.cpp LIBRARIES dvio_sources LABEL e2e)
+  target_include_directories(test_sources_cli PRIVATE ${PROJECT_SOURCE_DIR}/sources/src)
   add_dependencies(test_sources_cli dvio)
 endif()

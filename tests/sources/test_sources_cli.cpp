@@ -17,6 +17,7 @@
 #include "dvio/sources/sources.hpp"
 
 #include "cli_test_fixture.hpp"
+#include "ros_msg.hpp"
 
 namespace {
 
@@ -150,6 +151,41 @@ TEST_F(SourcesCli, CutOffBagRunsUpToItsLastChunkAndBrokenBagsExitWith1) {
   EXPECT_NE(r.err.find("topic '/imu' is a sensor_msgs/Imu, which has no adapter to stream 'dvl'"), std::string::npos)
       << r.err;
   EXPECT_EQ(run("convert " + path("ds") + " --to bag --out " + path("nobag.txt")).code, 2);
+}
+
+// Issue 24: rosbag_storage printed "Error: Index entry for topic ... contains invalid time" for a
+// message received at t = 0 (once per reader) and dropped it silently.  dvio info prints no such
+// line; the message is left out and counted in one warning.
+TEST_F(SourcesCli, InfoOnABagWithAMessageAtTimeZeroPrintsNoLibraryLines) {
+  const std::string bag = path("t0.bag");
+  {
+    dvio::sources::BagWriter w(bag, "none");
+    const std::string type = "geometry_msgs/PoseStamped";
+    for (int k = 0; k < 3; ++k) {
+      dvio::sources::ros::Encoder e;
+      e.u32(static_cast<std::uint32_t>(k + 11));
+      e.u32(static_cast<std::uint32_t>(1700000000 + k));
+      e.u32(123456789u);
+      e.string("map");
+      for (double v : {1.5 + k, -2.25, 0.75, 0.125, 0.25, 0.5, 0.8}) e.f64(v);
+      // The first at 1 ns, patched to 0 below: rosbag_storage refuses to write t = 0.
+      w.write("/ground_truth", type, dvio::sources::ros::definitionOf(type),
+              k == 0 ? 1 : 1700000000LL * 1000000000LL + k * 1000000000LL, e.buf);
+    }
+    w.close();
+  }
+  std::string b = dvio::test::slurp(bag);
+  const std::string one_ns("\x00\x00\x00\x00\x01\x00\x00\x00", 8), zero(8, '\0');
+  for (size_t p = b.find(one_ns); p != std::string::npos; p = b.find(one_ns, p + 8)) b.replace(p, 8, zero);
+  std::ofstream(bag, std::ios::binary | std::ios::trunc) << b;
+  const auto r = run("info " + bag);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  for (const char* raw : {"Error:", "[ERROR]", "invalid time", "will not be loaded"}) {
+    EXPECT_EQ(r.out.find(raw), std::string::npos) << raw << "\n" << r.out;
+  }
+  EXPECT_NE(r.out.find("warning:  " + bag + ": 1 message with a receive time of 0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("ground truth: 2 poses"), std::string::npos) << r.out;
 }
 
 // Issue 24: a dataset folder whose file ends in a row cut off while being written (no end of
