@@ -1,6 +1,7 @@
 // `dvio info` / `dvio convert` / `dvio run` on recordings, as a user meets them: a dataset folder
 // converted to a bag (lz4 and bz2) and back gives identical trajectories; bad bags exit 1 with one
 // sentence naming the file.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -16,6 +17,7 @@
 #include "dvio/sources/sources.hpp"
 
 #include "cli_test_fixture.hpp"
+#include "ros_msg.hpp"
 
 namespace {
 
@@ -105,17 +107,56 @@ TEST_F(SourcesCli, FolderToBagAndBackRunsToIdenticalTrajectories) {
   }
 }
 
-TEST_F(SourcesCli, BadBagsExitWith1NamingTheFile) {
-  ASSERT_EQ(run("sim --duration 10 --camera none -q --out " + path("ds")).code, 0);
-  ASSERT_EQ(run("convert " + path("ds") + " --to bag --out " + path("ok.bag")).code, 0);
+TEST_F(SourcesCli, CutOffBagRunsUpToItsLastChunkAndBrokenBagsExitWith1) {
+  ASSERT_EQ(run("sim --duration 40 --camera none --seed 2 -q --out " + path("ds")).code, 0);
+  // Chunks of 32 KiB (about 2 s of data each), so that a cut loses little.
+  ASSERT_EQ(run("convert " + path("ds") + " --to bag --chunk-kb 32 --out " + path("ok.bag")).code, 0);
   const std::string bytes = dvio::test::slurp(path("ok.bag"));
-  write("cut.bag", bytes.substr(0, bytes.size() / 3));
-  for (const std::string cmd : {"info", "run " DVIO_SOURCE_DIR "/configs/case06.yaml -q --no-eval --out " }) {
-    const std::string args = cmd == "info" ? "info " + path("cut.bag")
-                                           : cmd + path("x.tum") + " --cov " + path("x.cov") + " --data " + path("cut.bag");
+  write("cut.bag", bytes.substr(0, bytes.size() * 6 / 10));
+  const std::string run_args = "run " DVIO_SOURCE_DIR "/configs/case06.yaml -q --no-eval --out ";
+  // dvio info and dvio run read the cut bag up to its last complete chunk and say so.
+  auto i = run("info " + path("cut.bag"));
+  EXPECT_EQ(i.code, 0) << i.err;
+  EXPECT_NE(i.out.find("warning:  " + path("cut.bag") + ": the bag has no index"), std::string::npos) << i.out;
+  auto whole = run(run_args + path("whole.tum") + " --data " + path("ok.bag"));
+  ASSERT_EQ(whole.code, 0) << whole.err;
+  auto cut = run(run_args + path("cut.tum") + " --data " + path("cut.bag"));
+  ASSERT_EQ(cut.code, 0) << cut.err;
+  for (const std::string* text : {&cut.err, &cut.out}) {
+    EXPECT_NE(text->find(path("cut.bag") + ": the bag has no index"), std::string::npos) << *text;
+    EXPECT_NE(text->find(" bytes ("), std::string::npos) << *text;
+    EXPECT_NE(text->find("are lost"), std::string::npos) << *text;
+  }
+  EXPECT_NE(cut.out.find("status        : ok, with warnings"), std::string::npos) << cut.out;
+  // The same trajectory as the whole bag's, pose for pose, up to the last second of the cut one
+  // (the run's end differs: the streams end there).
+  std::istringstream a(dvio::test::slurp(path("whole.tum"))), b(dvio::test::slurp(path("cut.tum")));
+  std::vector<std::string> la, lb;
+  for (std::string l; std::getline(a, l);) la.push_back(l);
+  for (std::string l; std::getline(b, l);) lb.push_back(l);
+  ASSERT_GT(lb.size(), 100u);
+  ASSERT_LT(lb.size(), la.size());
+  const double t_end = std::stod(lb.back().substr(0, lb.back().find(' ')));
+  EXPECT_GT(t_end, 40.0 * 0.5);
+  size_t same = 0;
+  for (size_t k = 1; k < lb.size(); ++k) {
+    if (std::stod(lb[k].substr(0, lb[k].find(' '))) > t_end - 1.0) break;
+    EXPECT_EQ(lb[k], la[k]) << "pose " << k;
+    ++same;
+  }
+  EXPECT_GT(same, lb.size() * 9 / 10);
+  // --strict refuses the cut bag: exit 1, the file named, one line.
+  auto strict = run(run_args + path("s.tum") + " --strict --data " + path("cut.bag"));
+  EXPECT_EQ(strict.code, 1) << strict.err;
+  EXPECT_NE(strict.err.find("dvio: " + path("cut.bag") + ": the recording is damaged or incomplete"), std::string::npos)
+      << strict.err;
+
+  // A broken container: the planted fuzz finding, exit 1 with one sentence (no segfault).
+  const std::string planted = DVIO_SOURCE_DIR "/fuzz/regressions/bag_container/chunk_index_outside_chunk.bag";
+  for (const std::string& args : {"info " + planted, run_args + path("p.tum") + " --data " + planted}) {
     const auto r = run(args);
     EXPECT_EQ(r.code, 1) << args << "\n" << r.err;
-    EXPECT_NE(r.err.find(path("cut.bag")), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(planted + ": not a readable ROS1 bag: at byte "), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
   }
   // A mapped topic of the wrong type, from the config's topics: section.
@@ -126,6 +167,70 @@ TEST_F(SourcesCli, BadBagsExitWith1NamingTheFile) {
   EXPECT_NE(r.err.find("topic '/imu' is a sensor_msgs/Imu, which has no adapter to stream 'dvl'"), std::string::npos)
       << r.err;
   EXPECT_EQ(run("convert " + path("ds") + " --to bag --out " + path("nobag.txt")).code, 2);
+}
+
+// Issue 24: rosbag_storage printed "Error: Index entry for topic ... contains invalid time" for a
+// message received at t = 0 (once per reader) and dropped it silently.  dvio info prints no such
+// line; the message is left out and counted in one warning.
+TEST_F(SourcesCli, InfoOnABagWithAMessageAtTimeZeroPrintsNoLibraryLines) {
+  const std::string bag = path("t0.bag");
+  {
+    dvio::sources::BagWriter w(bag, "none");
+    const std::string type = "geometry_msgs/PoseStamped";
+    for (int k = 0; k < 3; ++k) {
+      dvio::sources::ros::Encoder e;
+      e.u32(static_cast<std::uint32_t>(k + 11));
+      e.u32(static_cast<std::uint32_t>(1700000000 + k));
+      e.u32(123456789u);
+      e.string("map");
+      for (double v : {1.5 + k, -2.25, 0.75, 0.125, 0.25, 0.5, 0.8}) e.f64(v);
+      // The first at 1 ns, patched to 0 below: rosbag_storage refuses to write t = 0.
+      w.write("/ground_truth", type, dvio::sources::ros::definitionOf(type),
+              k == 0 ? 1 : 1700000000LL * 1000000000LL + k * 1000000000LL, e.buf);
+    }
+    w.close();
+  }
+  std::string b = dvio::test::slurp(bag);
+  const std::string one_ns("\x00\x00\x00\x00\x01\x00\x00\x00", 8), zero(8, '\0');
+  for (size_t p = b.find(one_ns); p != std::string::npos; p = b.find(one_ns, p + 8)) b.replace(p, 8, zero);
+  std::ofstream(bag, std::ios::binary | std::ios::trunc) << b;
+  const auto r = run("info " + bag);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  for (const char* raw : {"Error:", "[ERROR]", "invalid time", "will not be loaded"}) {
+    EXPECT_EQ(r.out.find(raw), std::string::npos) << raw << "\n" << r.out;
+  }
+  EXPECT_NE(r.out.find("warning:  " + bag + ": 1 message with a receive time of 0"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("ground truth: 2 poses"), std::string::npos) << r.out;
+}
+
+// Issue 24: a dataset folder whose file ends in a row cut off while being written (no end of
+// line, not a whole row) is read up to the row before, with a warning naming the file and line;
+// --strict refuses it.
+TEST_F(SourcesCli, ACsvFileCutInItsLastRowIsReadUpToTheRowBefore) {
+  ASSERT_EQ(run("sim --duration 15 --camera none --seed 4 -q --out " + path("ds")).code, 0);
+  const std::string imu = path("ds") + "/imu.csv";
+  std::string text = dvio::test::slurp(imu);
+  ASSERT_EQ(text.back(), '\n');
+  const long rows = std::count(text.begin(), text.end(), '\n');
+  // Cut the last row after its third field: "t,wx,wy" without an end of line.
+  const size_t last = text.rfind('\n', text.size() - 2) + 1;
+  size_t cut = last;
+  for (int k = 0; k < 3; ++k) cut = text.find(',', cut) + 1;
+  text.resize(cut - 1);
+  std::ofstream(imu, std::ios::binary | std::ios::trunc) << text;
+  const std::string args = "run " DVIO_SOURCE_DIR "/configs/case06.yaml -q --no-eval --data " + path("ds") + " --out ";
+  const auto r = run(args + path("a.tum"));
+  EXPECT_EQ(r.code, 0) << r.err;
+  const std::string want = imu + ":" + std::to_string(rows) + ": the last line has no end of line and is not a whole row (3 of 7 fields)";
+  EXPECT_NE(r.err.find(want), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("status        : ok, with warnings"), std::string::npos) << r.out;
+  EXPECT_EQ(run(args + path("b.tum") + " --strict").code, 1);
+  const auto i = run("info " + path("ds"));
+  EXPECT_EQ(i.code, 0) << i.err;
+  EXPECT_NE(i.out.find("warning:  " + want), std::string::npos) << i.out;
+  // The IMU stream holds every whole row: rows - 2 (the header and the cut row).
+  EXPECT_NE(i.out.find(fmt::format(" {:>8} ", rows - 2)), std::string::npos) << i.out;
 }
 
 // Issue 13's check, exactly as a user types it: the real EuRoC fixture through the ASL reader, the

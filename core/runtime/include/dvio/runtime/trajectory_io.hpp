@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -91,5 +92,21 @@ std::string covarianceLine(const PoseCovariance& c, std::int64_t origin_ns = 0);
 /// in readTum.
 std::vector<PoseCovariance> readCovarianceCsv(const std::string& path, std::int64_t origin_ns = 0);
 void writeCovarianceCsv(const std::string& path, const std::vector<PoseCovariance>& covs, std::int64_t origin_ns = 0);
+
+/// A TUM file read one pose at a time, by readTum's rules (comments, 8 numbers, a unit quaternion,
+/// increasing stamps; errors name the file and line): the ground truth of a long run streamed
+/// (issue 24).  next() gives false at the end.
+class TumReader {
+ public:
+  explicit TumReader(const std::string& path);
+  ~TumReader();
+  TumReader(const TumReader&) = delete;
+  TumReader& operator=(const TumReader&) = delete;
+  bool next(StampedPose& p);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace dvio
