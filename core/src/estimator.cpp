@@ -205,6 +205,9 @@ void Estimator::openChecked(SourcePtr source) {
   // estimator) before the caller's handler ends.
   try {
     configurePlugins();
+  } catch (const UsageError& e) {
+    // A plugin's check of a value given by --set: a usage error (exit 2), whatever checked it.
+    throw UsageError(std::string(e.what()));
   } catch (const InputError& e) {
     throw InputError(std::string(e.what()));
   } catch (const RunError& e) {

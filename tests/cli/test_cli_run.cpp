@@ -97,12 +97,10 @@ TEST_F(Cli, BadPluginValueExitsWith1NamingFileLineAndKey) {
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
 
   // A shared geometry parameter (dvio/param_geometry.hpp) and a relation of the initializer.
-  // Params::invalid throws a UsageError for this --set value, but Estimator::open (estimator.cpp,
-  // not part of issue 24's work) re-throws what a plugin's configure() throws as InputError or
-  // Error and so drops the type: a plugin's own check of a --set value exits 1 until it keeps
-  // UsageError as rethrowFromHost does (docs/reliability.md, exit codes).
+  // Params::invalid throws a UsageError for this --set value from the plugin's configure(), and
+  // Estimator::open keeps its type: a usage error (docs/reliability.md, exit codes).
   r = run("run " + ok + data + " --set plugins.pressure.R_DtoI=[0,0,1]");
-  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("key 'plugins.pressure.R_DtoI' needs 4 numbers (quaternion x, y, z, w)"), std::string::npos)
       << r.err;
   const std::string bad_init = write("bad_init.yaml",
