@@ -660,7 +660,9 @@ TEST_F(Bag, CutOffBagsReadUpToTheirLastCompleteChunk) {
     const Dataset b = readAll(*src);
     ASSERT_GT(b.imu.size(), 0u);
     ASSERT_LE(b.imu.size(), all.imu.size());  // all of them when the cut falls in the index
-    if (pct < 90) EXPECT_LT(b.imu.size(), all.imu.size());
+    if (pct < 90) {
+      EXPECT_LT(b.imu.size(), all.imu.size());
+    }
     for (size_t i = 0; i < b.imu.size(); ++i) {
       EXPECT_EQ(b.imu[i].t, all.imu[i].t);
       EXPECT_EQ(b.imu[i].w, all.imu[i].w);
