@@ -426,7 +426,6 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     di::DvlAidedAlignment a = solver_.solve(imu, n, dvl.data(), dvl.size(), opt_);
     if (a.ok && !a.attitude_held && !bias_figure_given_) a = refitWithEmpiricalVerticalPrior(a, imu, n, dvl);
     const double gn = a.g0.norm();
-    ++attempts_;
     if (!a.ok || std::abs(gn - gravity_) > gravity_tol_ * gravity_) {
       log(dvio::LogLevel::Debug, "DVL-aided alignment rejected at t = " + fmtNum(t) + " s: |g| " + fmtNum(gn, 4) +
                                      " m/s^2 (expected " + fmtNum(gravity_, 4) + "), " + std::to_string(a.dvl_used) +
@@ -675,7 +674,6 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   std::string sig_bg_from_;
   di::TimeOffsetSearch td_found_, td_first_;
   std::vector<di::DvlSampleI> td_scratch_;
-  int attempts_ = 0;
   double first_reject_t_ = -1.0, best_chi2_ = 0.0, best_k0_t_ = 0.0, best_td_ = 0.0;
   std::optional<di::DvlAidedAlignment> best_;
   std::string doubtful_;

@@ -147,6 +147,22 @@ TEST(DvlVelocityPlugin, ConfigOverridesMetaAndRejectsBadValues) {
 
 /// At the true state the residual vanishes, and the Jacobian columns the plugin hands the kernel
 /// are the model's blocks in the order of the variables it names.
+/// The model's input at the truth of motion m at time t, for the kernel's DVL extrinsic.
+dvio::dvl::DvlModelInput truthInput(const AnalyticMotion& m, const TestKernel& k, double t) {
+  const auto s = m.at(t);
+  dvio::dvl::DvlModelInput in;
+  in.R_ItoG = s.R;
+  in.v_G = s.v;
+  in.w_m = m.imu(t).w;
+  in.bg = m.bg;
+  in.R_DtoI = k.meta().imu_T_dvl.R();
+  in.p_ID = k.meta().imu_T_dvl.p;
+  in.a_m = m.imu(t).a;
+  in.ba = m.ba;
+  in.alpha = s.alpha;
+  return in;
+}
+
 TEST(DvlVelocityPlugin, UpdateAtTheTruthHasZeroResidualAndTheModelJacobian) {
   auto lp = dvio::test::loadPlugin("dvl_velocity");
   TestKernel k;
@@ -179,18 +195,7 @@ TEST(DvlVelocityPlugin, UpdateAtTheTruthHasZeroResidualAndTheModelJacobian) {
   for (size_t i = 0; i < 7; ++i) EXPECT_EQ(k.lastUpdate().variables[i]->name(), names[i]);
   ASSERT_EQ(k.lastUpdate().H.rows(), 3);
   ASSERT_EQ(k.lastUpdate().H.cols(), 17);
-  const auto s = m.at(t);
-  dvio::dvl::DvlModelInput in;
-  in.R_ItoG = s.R;
-  in.v_G = s.v;
-  in.w_m = m.imu(t).w;
-  in.bg = m.bg;
-  in.R_DtoI = R_DtoI;
-  in.p_ID = p_ID;
-  in.a_m = m.imu(t).a;
-  in.ba = m.ba;
-  in.alpha = s.alpha;
-  const auto out = dvio::dvl::evaluateDvl(in);
+  const auto out = dvio::dvl::evaluateDvl(truthInput(m, k, t));
   EXPECT_LT((k.lastUpdate().H.block<3, 3>(0, 0) - out.H_theta).norm(), 1e-12);
   EXPECT_LT((k.lastUpdate().H.block<3, 3>(0, 3) - out.H_v).norm(), 1e-12);
   EXPECT_LT((k.lastUpdate().H.block<3, 3>(0, 6) - out.H_bg).norm(), 1e-12);
@@ -385,16 +390,9 @@ TEST(DvlVelocityPlugin, NoiseComesFromTheRecordingAndCarriesItsPingAverage) {
     ASSERT_EQ(k.updates, 1);
     Eigen::Matrix3d expected = Eigen::Matrix3d::Identity() * 0.02 * 0.02;
     if (period_known) {
-      const auto s = m.at(t);
-      dvio::dvl::DvlModelInput in;
-      in.R_ItoG = s.R;
-      in.v_G = s.v;
-      in.w_m = m.imu(t).w;
-      in.bg = m.bg;
-      in.R_DtoI = k.meta().imu_T_dvl.R();
-      in.p_ID = k.meta().imu_T_dvl.p;
-      in.a_m = m.imu(t).a;
-      in.ba = m.ba;
+      // alpha is not used without an estimated t_d: the plugin's H_td has no lever-arm term then.
+      dvio::dvl::DvlModelInput in = truthInput(m, k, t);
+      in.alpha = Vec3::Zero();
       const auto out = dvio::dvl::evaluateDvl(in);
       expected += out.H_td * out.H_td.transpose() / 12.0;  // T = 1 s
       EXPECT_GT(out.H_td.norm(), 0.01);                     // the motion accelerates: the term is seen
