@@ -93,23 +93,22 @@ std::string parseTumFields(const std::string& line, double v[8]) {
 }
 }  // namespace
 
-std::vector<StampedPose> readTum(const std::string& path, std::int64_t origin_ns) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open the trajectory file.");
-  std::vector<StampedPose> out;
+namespace {
+/// The next pose row of a TUM file (comments and blank lines skipped; commas taken for spaces),
+/// its stamp read from the text to integer ns (strtod's double has lost the ns at 1.4e9 s) and
+/// checked to increase against `prev_ns`.  The one row parser of readTum and TumReader.
+bool nextTumRow(std::istream& in, const std::string& path, int& line_no, std::int64_t origin_ns, bool& have,
+                std::int64_t& prev_ns, StampedPose& p) {
   std::string line;
-  int n = 0;
-  std::int64_t prev_ns = 0;
   while (std::getline(in, line)) {
-    ++n;
+    ++line_no;
     size_t i = line.find_first_not_of(" \t\r");
     if (i == std::string::npos || line[i] == '#') continue;
     for (char& c : line)
       if (c == ',') c = ' ';
     double v[8];
     if (const std::string bad = parseTumFields(line, v); !bad.empty())
-      throw InputError(fmt::format("{}:{}: {}", path, n, bad));
-    // The stamp again, as text to integer ns: strtod's double has lost the ns at 1.4e9 s.
+      throw InputError(fmt::format("{}:{}: {}", path, line_no, bad));
     std::int64_t ns = 0;
     std::istringstream first(line);
     std::string stamp;
@@ -117,21 +116,34 @@ std::vector<StampedPose> readTum(const std::string& path, std::int64_t origin_ns
     if (!parseStampNs(stamp, ns))
       throw InputError(fmt::format("{}:{}: field 1 ('t') of 't x y z qx qy qz qw' is '{}', not a time in seconds "
                                    "within 9.2e9 s.",
-                                   path, n, stamp));
-    StampedPose p;
+                                   path, line_no, stamp));
     p.t = nsToSeconds(ns, origin_ns);
     p.p = Vec3(v[1], v[2], v[3]);
     Quat q(v[7], v[4], v[5], v[6]);
     const double qn = q.norm();
     if (std::abs(qn - 1.0) > 1e-2)
-      throw InputError(fmt::format("{}:{}: quaternion norm is {:.4f}, not 1.", path, n, qn));
+      throw InputError(fmt::format("{}:{}: quaternion norm is {:.4f}, not 1.", path, line_no, qn));
     p.q = q.normalized();
-    if (!out.empty() && ns <= prev_ns)
-      throw InputError(fmt::format("{}:{}: timestamps must increase ({} after {}).", path, n, stamp,
+    if (have && ns <= prev_ns)
+      throw InputError(fmt::format("{}:{}: timestamps must increase ({} after {}).", path, line_no, stamp,
                                    formatStamp(prev_ns, 0.0)));
+    have = true;
     prev_ns = ns;
-    out.push_back(p);
+    return true;
   }
+  return false;
+}
+}  // namespace
+
+std::vector<StampedPose> readTum(const std::string& path, std::int64_t origin_ns) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open the trajectory file.");
+  std::vector<StampedPose> out;
+  int line_no = 0;
+  bool have = false;
+  std::int64_t prev_ns = 0;
+  StampedPose p;
+  while (nextTumRow(in, path, line_no, origin_ns, have, prev_ns, p)) out.push_back(p);
   return out;
 }
 
@@ -274,7 +286,7 @@ struct TumReader::Impl {
   std::ifstream in;
   int line_no = 0;
   bool have = false;
-  double last = 0.0;
+  std::int64_t prev_ns = 0;
 };
 
 TumReader::TumReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
@@ -287,30 +299,7 @@ TumReader::~TumReader() = default;
 
 bool TumReader::next(StampedPose& p) {
   Impl& I = *impl_;
-  std::string line;
-  while (std::getline(I.in, line)) {
-    ++I.line_no;
-    size_t i = line.find_first_not_of(" \t\r");
-    if (i == std::string::npos || line[i] == '#') continue;
-    for (char& c : line)
-      if (c == ',') c = ' ';
-    double v[8];
-    if (const std::string bad = parseTumFields(line, v); !bad.empty())
-      throw InputError(fmt::format("{}:{}: {}", I.path, I.line_no, bad));
-    p.t = v[0];
-    p.p = Vec3(v[1], v[2], v[3]);
-    Quat q(v[7], v[4], v[5], v[6]);
-    const double qn = q.norm();
-    if (std::abs(qn - 1.0) > 1e-2)
-      throw InputError(fmt::format("{}:{}: quaternion norm is {:.4f}, not 1.", I.path, I.line_no, qn));
-    p.q = q.normalized();
-    if (I.have && p.t <= I.last)
-      throw InputError(fmt::format("{}:{}: timestamps must increase ({} after {}).", I.path, I.line_no, p.t, I.last));
-    I.have = true;
-    I.last = p.t;
-    return true;
-  }
-  return false;
+  return nextTumRow(I.in, I.path, I.line_no, 0, I.have, I.prev_ns, p);
 }
 
 }  // namespace dvio
