@@ -12,23 +12,15 @@
 #include "dvio/runtime/estimator.hpp"
 #include "dvio/sim/simulator.hpp"
 #include "dvl_imu_init_core.hpp"
+#include "case_config.hpp"
 #include "euroc_fixture.hpp"
 
 namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
-dvio::RunConfig caseConfig(const std::string& name, std::vector<std::string> sets = {}) {
-  sets.push_back("output.trajectory=~");
-  sets.push_back("output.covariance=~");
-  return dvio::loadRunConfig(std::string(DVIO_SOURCE_DIR) + "/configs/" + name + ".yaml", sets);
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += x + "\n";
-  return s;
-}
+using dvio::test::caseConfig;
+using dvio::test::joined;
 
 TEST(InitE2e, EurocCase08StartsByTheStaticMethodWithinTwoSeconds) {
   if (!dvio::test::eurocFixturePresent()) GTEST_SKIP() << "EuRoC fixture not found at " << dvio::test::eurocFixtureDir();

@@ -26,6 +26,7 @@
 #include "dvio/runtime/estimator.hpp"
 #include "dvio/runtime/trajectory_io.hpp"
 #include "dvio/sim/simulator.hpp"
+#include "case_config.hpp"
 #include "euroc_fixture.hpp"
 
 namespace fs = std::filesystem;
@@ -37,17 +38,8 @@ using dvio::Vec3;
 std::string akitDir(int seg) { return std::string(DVIO_SOURCE_DIR) + "/../shared/data/akit-snapir/seg" + std::to_string(seg); }
 bool akitPresent() { return fs::is_regular_file(akitDir(1) + "/imu.csv"); }
 
-dvio::RunConfig caseConfig(const std::string& name, std::vector<std::string> sets = {}) {
-  sets.push_back("output.trajectory=~");
-  sets.push_back("output.covariance=~");
-  return dvio::loadRunConfig(std::string(DVIO_SOURCE_DIR) + "/configs/" + name + ".yaml", sets);
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += x + "\n";
-  return s;
-}
+using dvio::test::caseConfig;
+using dvio::test::joined;
 
 double yawOf(const dvio::Quat& q) {
   const dvio::Mat3 R = q.toRotationMatrix();
