@@ -140,6 +140,15 @@ int runCase(const RunOptions& o, const GlobalOptions& g) {
     // run says so and exits 1 (docs/config.md).
     if (traj_file.isOpen()) traj_file.finish();
     if (cov_file.isOpen()) cov_file.finish();
+  } catch (const NotApplicableError& e) {
+    // Not a failure: nothing ran, so no output is left behind; the JSON says why (exit 3, main.cpp).
+    traj_file.abandon();
+    cov_file.abandon();
+    if (json_file.isOpen()) {
+      json_file.line(notApplicableJson(o.config, o.data.empty() ? cfg.dataset : o.data, e.reason, e.what()));
+      json_file.finish();
+    }
+    throw;
   } catch (...) {
     for (StreamedFile* f : {&traj_file, &cov_file}) {
       const std::string left = f->abandon();

@@ -45,6 +45,10 @@ int main(int argc, char** argv) {
     // command line is thrown as a UsageError where it is found (dvio::failAt, Params::invalid).
     std::cerr << "dvio: " << e.what() << "\n";
     return 2;
+  } catch (const dvio::NotApplicableError& e) {
+    // The case needs a stream the recording lacks: neither a failure nor bad input (exit 3).
+    std::cerr << "dvio: " << e.what() << "\n";
+    return 3;
   } catch (const dvio::Error& e) {
     // InputError (rejected input), RunError (a failed run) and the rest of dvio's errors.
     std::cerr << "dvio: " << e.what() << "\n";

@@ -86,21 +86,33 @@ std::string formatRunReport(const std::string& config, const std::string& source
   return s;
 }
 
+namespace {
+std::string jsonEscape(const std::string& x) {
+  std::string o;
+  for (char c : x) {
+    if (c == '"' || c == '\\') o.push_back('\\');
+    if (c == '\n') {
+      o += "\\n";
+      continue;
+    }
+    o.push_back(c);
+  }
+  return o;
+}
+}  // namespace
+
+std::string notApplicableJson(const std::string& config, const std::string& data, const std::string& reason,
+                              const std::string& message) {
+  // What `dvio matrix` reads for an "n/a (reason)" cell: not ok, not failed (docs/sweeps.md).
+  return fmt::format("{{\n  \"config\": \"{}\",\n  \"dataset\": \"{}\",\n  \"ok\": false,\n"
+                     "  \"status\": \"n/a\",\n  \"not_applicable\": \"{}\",\n  \"message\": \"{}\"\n}}",
+                     jsonEscape(config), jsonEscape(data), jsonEscape(reason), jsonEscape(message));
+}
+
 std::string runJson(const std::string& config, const std::string& source, const RunSummary& sum,
                     const eval::EvalResult* ate, const std::vector<std::string>& source_warnings) {
   std::ostringstream f;
-  auto esc = [](const std::string& x) {
-    std::string o;
-    for (char c : x) {
-      if (c == '"' || c == '\\') o.push_back('\\');
-      if (c == '\n') {
-        o += "\\n";
-        continue;
-      }
-      o.push_back(c);
-    }
-    return o;
-  };
+  const auto esc = jsonEscape;
   auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : std::string("null"); };
   f << "{\n";
   f << fmt::format("  \"config\": \"{}\",\n  \"dataset\": \"{}\",\n", esc(config), esc(source));

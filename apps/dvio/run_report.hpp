@@ -32,6 +32,10 @@ std::string formatRunReport(const std::string& config, const std::string& source
                             const RunSummary& sum, const eval::EvalResult* ate,
                             const std::vector<std::string>& source_warnings = {});
 /// The JSON summary `dvio run --json` writes.
+/// The `--json` summary of a case that does not apply to the recording (NotApplicableError):
+/// "ok": false, "status": "n/a", "not_applicable": the short reason ("no camera in seg2").
+std::string notApplicableJson(const std::string& config, const std::string& data, const std::string& reason,
+                              const std::string& message);
 std::string runJson(const std::string& config, const std::string& source, const RunSummary& sum,
                     const eval::EvalResult* ate, const std::vector<std::string>& source_warnings = {});
 /// Where `dvio run` writes: --out / --cov win; with --out and no --cov, a covariance the config

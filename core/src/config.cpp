@@ -505,8 +505,15 @@ RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
   RunConfig rc;
   rc.file = file;
   rc.root = root;
-  checkKeys(root, "", {"dataset", "plugin_path", "imu", "init", "filter", "plugins", "output", "topics"});
+  checkKeys(root, "",
+            {"dataset", "plugin_path", "imu", "init", "filter", "plugins", "output", "topics", "missing_streams"});
   if (const ConfigNode* n = root.find("topics")) rc.topics = *n;  // checked by the source that reads it
+  if (const ConfigNode* n = root.find("missing_streams")) {
+    const std::string v = asString(*n, "missing_streams");
+    if (v != "not_applicable" && v != "idle")
+      failAt(*n, fmt::format("{}: key 'missing_streams' is '{}' but must be one of: not_applicable, idle.", n->where(), v));
+    rc.idle_without_streams = v == "idle";
+  }
   const fs::path dir = fs::absolute(file).parent_path();
 
   if (const ConfigNode* n = root.find("dataset")) rc.dataset = asString(*n, "dataset");

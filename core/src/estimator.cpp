@@ -32,6 +32,8 @@ namespace {
     throw RunError(e.time, std::string(e.reason));
   } catch (const UsageError& e) {
     throw UsageError(std::string(e.what()));
+  } catch (const NotApplicableError& e) {
+    throw NotApplicableError(std::string(e.what()), std::string(e.reason));
   } catch (const InputError& e) {
     throw InputError(std::string(e.what()));
   } catch (const Error& e) {
@@ -393,6 +395,7 @@ void Estimator::bindSubscriptions() {
     }
     subs_.push_back(std::move(s));
   }
+  refuseInapplicableCase();
   for (auto& s : subs_) {
     if (s.ahead.empty()) {
       // A warning only when nothing at all reaches the plugin: a plugin that takes either of two
@@ -410,6 +413,50 @@ void Estimator::bindSubscriptions() {
       for (size_t i = 1; i < s.ahead.size(); ++i) dts.push_back(s.ahead[i].first->t - s.ahead[i - 1].first->t);
       s.gaps.setThreshold(silenceThreshold(dts));
     }
+  }
+}
+
+namespace {
+/// What a user calls the recording: the folder's or file's name ("seg2"), else the URI.
+std::string recordingName(const Source& src) {
+  std::string u = src.directory().empty() ? src.uri() : src.directory();
+  while (u.size() > 1 && u.back() == '/') u.pop_back();
+  if (u.rfind("synthetic:", 0) == 0) return u;
+  const std::string name = fs::path(u).filename().string();
+  return name.empty() ? u : name;
+}
+}  // namespace
+
+void Estimator::refuseInapplicableCase() const {
+  // A case knows what it needs (issue 26): a sensor plugin whose every subscribed stream is absent
+  // from the recording would sit idle, and the run would be an IMU-only run under the case's name
+  // (a visual case on a survey with no camera "diverged", or wrote two poses and said ok).  That
+  // is not a finding about the case, so it is not run; `missing_streams: idle` runs it anyway.
+  if (cfg_.idle_without_streams) return;
+  std::vector<const Plugin*> seen;
+  for (const auto& s : subs_) {
+    if (s.plugin == init_plugin_.get()) continue;
+    if (std::find(seen.begin(), seen.end(), s.plugin) != seen.end()) continue;
+    seen.push_back(s.plugin);
+    std::vector<std::string> types;
+    bool any = false;
+    for (const auto& o : subs_)
+      if (o.plugin == s.plugin) {
+        types.push_back(o.type);
+        any = any || !o.ahead.empty();
+      }
+    if (any) continue;
+    const std::string rec = recordingName(*source_);
+    std::string wanted;
+    for (size_t i = 0; i < types.size(); ++i)
+      wanted += (i == 0 ? "'" : i + 1 == types.size() ? "' or '" : "', '") + types[i];
+    wanted += "'";
+    const std::string label = cfg_.file.empty() ? std::string("the case") : cfg_.file;
+    throw NotApplicableError(
+        fmt::format("{}: the case does not apply to {}: plugin '{}' needs a {} stream and the recording has none "
+                    "(missing_streams: idle runs it with the plugin idle).",
+                    label, source_->uri(), s.plugin->instanceName(), wanted),
+        fmt::format("no {} in {}", types.front(), rec));
   }
 }
 
@@ -679,26 +726,64 @@ void Estimator::fail(RunSummary& sum, double t, const std::string& reason) {
 void Estimator::loop(RunSummary& sum, const std::function<void(double)>& progress, double t_begin, double t_end) {
   const double t0 = filter_->state().time;
   // Poses are written at each camera frame when a plugin consumes frames, else at output.rate.
+  // The frame clock never holds the output hostage (issue 26): while no frame has come for longer
+  // than the frame stream's dropout threshold (GapDetector: 10 frame periods, at least 1 s), the
+  // poses are written at output.rate, until frames come back.
   bool frame_output = false;
-  for (const auto& s : subs_)
-    if (s.plugin != init_plugin_.get() && (s.type == mtype::kCamera || s.type == mtype::kFeatures)) frame_output = true;
+  double frame_gap = std::numeric_limits<double>::infinity();
+  for (const auto& s : subs_) {
+    if (s.plugin == init_plugin_.get() || (s.type != mtype::kCamera && s.type != mtype::kFeatures)) continue;
+    frame_output = true;
+    if (!s.ahead.empty()) frame_gap = std::min(frame_gap, s.gaps.threshold());
+  }
+  if (!std::isfinite(frame_gap)) frame_gap = std::max(1.0, 2.0 / cfg_.output.rate);  // no frame at all
   PoseClock clock;
   clock.t0 = clock.next = t0;
   clock.dt = 1.0 / cfg_.output.rate;
   double next_progress = 0.0;
+  double last_frame_t = t0;
+  bool frames_silent = false;
+  int silences = 0;
 
   dropBeforeStart(t0, sum);
   record(sum);
   while (true) {
     double next_t = 0.0;
     Subscription* next = nextInTime(next_t);
-    if (!frame_output) writeClockPosesUntil(clock, next, next_t, sum);
+    if (frame_output) {
+      const double silence_t = last_frame_t + frame_gap;
+      const bool silent = next ? next_t > silence_t : imu_->covers(silence_t);
+      if (silent && !frames_silent) {
+        frames_silent = true;
+        const std::string msg = fmt::format(
+            "no camera frame since t = {:.2f} s: poses are written at output.rate ({:g} Hz) until frames come back",
+            last_frame_t, cfg_.output.rate);
+        log_.log(LogLevel::Warn, "kernel", msg);
+        if (++silences == 1) warnings_.push_back("kernel: " + msg);  // the summary names the first
+      }
+      if (frames_silent) {
+        // The clock resumes after the state's time: the filter never propagates backwards.
+        const double from = std::max(filter_->state().time, last_frame_t);
+        while (clock.next <= from) clock.next = clock.t0 + static_cast<double>(++clock.steps) * clock.dt;
+        writeClockPosesUntil(clock, next, next_t, sum);
+      }
+    } else {
+      writeClockPosesUntil(clock, next, next_t, sum);
+    }
     if (!next || !imu_->covers(next_t)) break;
     const MeasurementPtr m = next->pop();
     if (!deliver(*next, m, next_t, sum)) continue;
     // One pose per frame: a frame reaching two subscribers is recorded once (record() keeps one
     // pose per state time).
-    if (frame_output && (m->type == mtype::kCamera || m->type == mtype::kFeatures)) record(sum);
+    if (frame_output && (m->type == mtype::kCamera || m->type == mtype::kFeatures)) {
+      if (frames_silent) {
+        log_.log(LogLevel::Info, "kernel",
+                 fmt::format("camera frames are back at t = {:.2f} s: poses at each frame again", next_t));
+        frames_silent = false;
+      }
+      last_frame_t = next_t;
+      record(sum);
+    }
     if (progress && t_end > t_begin) {
       const double f = (filter_->state().time - t_begin) / (t_end - t_begin);
       if (f >= next_progress) {

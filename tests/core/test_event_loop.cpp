@@ -111,7 +111,10 @@ TEST_F(EventLoop, AFailedRunStillReportsThePluginStatistics) {
 
 TEST_F(EventLoop, WarnsOnlyWhenNothingReachesAPlugin) {
   StderrLogger log(LogLevel::Info);
-  Estimator est(config({"plugins.a.also=camera", "plugins.c={type: testsensor, stream: heading}"}), log);
+  // missing_streams: idle, or c (whose only stream is absent) would make the case not applicable.
+  Estimator est(config({"plugins.a.also=camera", "plugins.c={type: testsensor, stream: heading}",
+                        "missing_streams=idle"}),
+                log);
   est.open(staticDataset(3.0));
   ASSERT_TRUE(est.run().ok);
   std::string warn_a, warn_c, info_a;
@@ -122,6 +125,58 @@ TEST_F(EventLoop, WarnsOnlyWhenNothingReachesAPlugin) {
   EXPECT_FALSE(info_a.empty());  // a still gets its DVL: a note, not a warning
   EXPECT_TRUE(warn_a.empty()) << warn_a;
   EXPECT_FALSE(warn_c.empty());
+}
+
+TEST_F(EventLoop, ACaseWithAPluginNoneOfWhoseStreamsExistsIsNotApplicable) {
+  // Issue 26: c subscribes only to 'heading', which the recording lacks; a, with one of its two
+  // streams present, applies.  The refusal comes at open(), before anything runs.
+  StderrLogger log(LogLevel::Off);
+  Estimator est(config({"plugins.a.also=camera", "plugins.c={type: testsensor, stream: heading, also: camera}"}), log);
+  try {
+    est.open(staticDataset(3.0));
+    FAIL() << "open() accepted a case whose plugin 'c' has none of its streams";
+  } catch (const NotApplicableError& e) {
+    EXPECT_EQ(e.reason, "no heading in test:static");
+    EXPECT_EQ(std::string(e.what()),
+              "test.yaml: the case does not apply to test:static: plugin 'c' needs a 'heading' or 'camera' stream and "
+              "the recording has none (missing_streams: idle runs it with the plugin idle).");
+  }
+  // Without c the case applies.
+  Estimator ok(config({"plugins.a.also=camera"}), log);
+  EXPECT_NO_THROW(ok.open(staticDataset(3.0)));
+}
+
+TEST_F(EventLoop, PosesComeAtTheOutputRateWhenTheFramesStop) {
+  // Issue 26: a plugin consuming frames sets the pose clock to its frames; when they stop (20 Hz
+  // frames from 1.001 to 3.001 s of a 6 s run) the poses go on at output.rate (10 Hz, on the grid
+  // from the start at 1 s) once the frame watch's threshold (10 periods, at least 1 s) has passed.
+  StderrLogger log(LogLevel::Off);
+  Dataset ds = staticDataset(6.0);
+  auto& frames = ds.streams["features"];
+  for (int i = 0; i <= 40; ++i)
+    frames.push_back(std::make_shared<FeatureFrame>(i * 0.05 + 1.001, std::vector<FeatureObservation>{}));
+  Estimator est(config({"plugins.v={type: testsensor, stream: features}"}), log);
+  est.open(std::move(ds));
+  const RunSummary s = est.run();
+  ASSERT_TRUE(s.ok) << s.failure;
+  size_t framed = 0, clocked = 0;
+  for (size_t i = 0; i < s.trajectory.size(); ++i) {
+    const double t = s.trajectory[i].t;
+    if (t <= 3.001 + 1e-9) {
+      ++framed;
+      continue;
+    }
+    ++clocked;
+    EXPECT_GT(t, 4.0 - 1e-9);  // nothing before the silence was known (the DVL at 4.0 s came first)
+    if (s.trajectory[i - 1].t > 3.001 + 1e-9) {
+      EXPECT_NEAR(t - s.trajectory[i - 1].t, 0.1, 1e-9) << t;
+    }
+  }
+  EXPECT_EQ(framed, 42u);   // the pose at the start (1 s) and one per frame
+  EXPECT_EQ(clocked, 20u);  // 4.1, 4.2, ..., 6.0 s
+  EXPECT_NEAR(s.trajectory.back().t, 6.0, 1e-9);
+  ASSERT_FALSE(s.warnings.empty());
+  EXPECT_NE(s.warnings.front().find("no camera frame since t = 3.00 s"), std::string::npos) << s.warnings.front();
 }
 
 TEST_F(EventLoop, MissingInitializerIsAnInputError) {

@@ -95,7 +95,8 @@ TEST_F(SensorSetup, APresentSensorStillNeedsItsCalibration) {
 
 RunConfig testConfig(const std::string& extra) {
   const ConfigNode root = parseConfigText(
-      "init: { type: testinit, after: 1.0 }\nplugins: { a: { type: testsensor, stream: dvl } }\n" + extra, "setup.yaml");
+      "init: { type: testinit, after: 1.0 }\nplugins: { a: { type: testsensor, stream: dvl } }\n" + extra +
+          "\nmissing_streams: idle\n", "setup.yaml");
   return interpretRunConfig(root, "setup.yaml");
 }
 

@@ -97,10 +97,21 @@ TEST_F(StampsCli, EurocRunIsInTheRecordingsClockAndEvalPairsItWithItsGroundTruth
   EXPECT_TRUE(imu.count(first)) << tum[0][0];
   EXPECT_TRUE(cam.count(first)) << tum[0][0];
   EXPECT_EQ(tum[0][0], "1403715275.262142976");
+  // A pose at each frame while there are frames (4.7 s); after the last one the kernel writes
+  // them at output.rate (10 Hz, docs/config.md "Outputs") until the IMU-only run diverges.
+  const std::int64_t last_frame = *cam.rbegin();
+  size_t after = 0;
   for (size_t i = 0; i < tum.size(); ++i) {
     EXPECT_EQ(cov[i][0], tum[i][0]) << i;
-    EXPECT_TRUE(cam.count(stampNs(tum[i][0]))) << "pose " << i << " at " << tum[i][0] << " is not a camera stamp";
+    const std::int64_t t = stampNs(tum[i][0]);
+    if (t <= last_frame) {
+      EXPECT_TRUE(cam.count(t)) << "pose " << i << " at " << tum[i][0] << " is not a camera stamp";
+    } else if (i > 0 && stampNs(tum[i - 1][0]) > last_frame) {
+      ++after;
+      EXPECT_NEAR(static_cast<double>(t - stampNs(tum[i - 1][0])), 1e8, 1e3) << "pose " << i << " at " << tum[i][0];
+    }
   }
+  EXPECT_GT(after, 100u);
   // The recording's own ground truth (seconds since 1970) pairs with it directly, and gives the
   // run's own figures.
   const auto e = run("eval --gt " + kFixture + "/groundtruth.tum --est " + path("e.tum") + " --cov " +
@@ -120,8 +131,8 @@ TEST_F(StampsCli, EurocConvertedToAFolderAndABagRunsToTheSameStamps) {
   int k = 0;
   for (const std::string& data : {"euroc:" + kFixture, path("dir"), path("e.bag")}) {
     SCOPED_TRACE(data);
-    // Each run fails at 145 s (IMU only after the images end, see test_sources_cli) and keeps
-    // its trajectory up to there, in its own file.
+    // Each run fails (IMU only after the images end, see test_sources_cli) and keeps its
+    // trajectory up to there, in its own file.
     const std::string out = path("x" + std::to_string(k++) + ".tum");
     run("run " DVIO_SOURCE_DIR "/configs/case08.yaml --no-eval -q --data " + data + " --out " + out);
     const std::string tum = dvio::test::slurp(out);

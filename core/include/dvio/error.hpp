@@ -1,5 +1,6 @@
 // Errors that reach the user as one sentence.  InputError: a file, line and key/field at fault
-// (exit 1); UsageError: command-line misuse (exit 2); RunError: the run failed (diverged ...).
+// (exit 1); UsageError: command-line misuse (exit 2); RunError: the run failed (diverged ...);
+// NotApplicableError: the case needs a stream the recording lacks (exit 3).
 #pragma once
 
 #include <stdexcept>
@@ -25,6 +26,15 @@ class DVIO_VISIBLE UsageError : public Error {
   using Error::Error;
 };
 
+/// The case does not apply to the recording: one of its sensor plugins subscribes only to streams
+/// the recording does not have (the visual MSCKF on a survey without a camera).  Not a failure of
+/// the case, and not bad input either: `dvio run` exits 3, `dvio matrix` shows "n/a (reason)".
+class DVIO_VISIBLE NotApplicableError : public InputError {
+ public:
+  NotApplicableError(const std::string& message, const std::string& short_reason)
+      : InputError(message), reason(short_reason) {}
+  std::string reason;  ///< "no camera in seg2"
+};
 /// The filter could not go on (non-finite state, negative covariance, divergence guard).
 class DVIO_VISIBLE RunError : public Error {
  public:

@@ -137,6 +137,10 @@ struct RunConfig {
   /// kinds that need it (ROS bags), Null when absent.
   ConfigNode topics;
   ConfigNode root;  ///< merged tree, for printing
+  /// `missing_streams` (docs/config.md): a sensor plugin none of whose streams the recording has
+  /// makes the case not applicable (default, NotApplicableError, exit 3); `idle` runs it anyway,
+  /// the plugin receiving nothing.
+  bool idle_without_streams = false;
   /// Parameters given on the command line for every plugin that declares them (e.g.
   /// `--save-tracks DIR` -> save_tracks_dir); a plugin's own section wins.
   std::map<std::string, std::string> broadcast_params;

@@ -171,6 +171,7 @@ class Estimator final : public Kernel {
   void openChecked(SourcePtr source);
   void configurePlugins();
   void bindSubscriptions();
+  void refuseInapplicableCase() const;  // NotApplicableError: a sensor plugin with none of its streams
   StreamReaderPtr openSubscribedStream(const std::string& type);
   ImuNoise resolveImuNoise();
   /// imu.gyro_bias / imu.accel_bias: the config's, else meta.yaml's noise.gyro_bias / accel_bias.
