@@ -62,6 +62,22 @@ EvalResult evaluate(const std::vector<StampedPose>& gt, const std::vector<Stampe
   return ev.finish();
 }
 
+std::vector<std::size_t> associationGaps(const std::vector<PoseError>& poses, double gap_factor) {
+  std::vector<std::size_t> out;
+  if (poses.size() < 3) return out;
+  // The median as the evaluation takes it: the step of rank (n-1)/2 among the n - 1 steps.
+  std::vector<double> steps;
+  steps.reserve(poses.size() - 1);
+  for (std::size_t k = 0; k + 1 < poses.size(); ++k) steps.push_back(poses[k + 1].t - poses[k].t);
+  std::vector<double> sorted = steps;
+  const auto mid = sorted.begin() + static_cast<std::ptrdiff_t>((poses.size() - 1) / 2);
+  std::nth_element(sorted.begin(), mid, sorted.end());
+  const double limit = gap_factor * *mid;
+  for (std::size_t k = 0; k < steps.size(); ++k)
+    if (steps[k] > limit) out.push_back(k);
+  return out;
+}
+
 std::string formatNumber(double v, int decimals) {
   if (!std::isfinite(v)) return "n/a";
   return fmt::format("{:.{}f}", v, decimals);
@@ -180,11 +196,34 @@ std::vector<Row> tableRows(const EvalResult& r, bool per_estimate_labels, bool n
   return rows;
 }
 
-std::string posesLine(const EvalResult& r) {
+}  // namespace
+
+std::string describeAssociation(const EvalResult& r) {
   const EvalOptions& o = r.options;
-  return fmt::format("{} associated of {} estimated and {} ground truth ({}, |dt| <= {:g} s), {:.1f} to {:.1f} s",
-                     r.n_pairs, r.n_est, r.n_gt, o.association.interpolate ? "interpolated" : "nearest",
-                     o.association.max_dt, r.t_first, r.t_last);
+  const AssociationInfo& a = r.association;
+  switch (a.mode) {
+    case AssociationMode::kInterpolateEstimate:
+      return fmt::format(
+          "estimate interpolated at the ground truth's stamps, which are sparser (median step {:.3f} s, the "
+          "estimate's {:.3f} s), across estimate gaps up to {:.3f} s: {} interpolated, the others nearest with |dt| "
+          "<= {:g} s",
+          a.reference_period, a.estimate_period, a.interpolation_gap, r.n_interpolated, o.association.max_dt);
+    case AssociationMode::kInterpolateReference:
+      return fmt::format(
+          "ground truth interpolated at the estimate's stamps across ground-truth gaps up to {:.3f} s: {} "
+          "interpolated, the others nearest with |dt| <= {:g} s",
+          a.interpolation_gap, r.n_interpolated, o.association.max_dt);
+    case AssociationMode::kNearest:
+      break;
+  }
+  return fmt::format("nearest, |dt| <= {:g} s", o.association.max_dt);
+}
+
+namespace {
+
+std::string posesLine(const EvalResult& r) {
+  return fmt::format("{} associated of {} estimated and {} ground truth ({}), {:.1f} to {:.1f} s", r.n_pairs, r.n_est,
+                     r.n_gt, describeAssociation(r), r.t_first, r.t_last);
 }
 
 }  // namespace
@@ -258,6 +297,19 @@ std::string toJson(const EvalResult& r, int digits) {
   kv("align_window_s", jn(o.align_window));
   kv("max_dt_s", jn(o.association.max_dt));
   kv("interpolate", o.association.interpolate ? "true" : "false");
+  // Added with issue 26: the association's rule and what could be scored.
+  kv("max_interpolation_gap", o.association.max_interpolation_gap < 0.0 ? std::string("\"auto\"")
+                                                                         : jn(o.association.max_interpolation_gap));
+  kv("association",
+     fmt::format("{{\"mode\": {}, \"reference_period_s\": {}, \"estimate_period_s\": {}, "
+                 "\"interpolation_gap_s\": {}, \"interpolated\": {}}}",
+                 jsonString(associationModeName(r.association.mode)), jn(r.association.reference_period),
+                 jn(r.association.estimate_period), jn(r.association.interpolation_gap), r.n_interpolated));
+  kv("coverage", fmt::format("{{\"gt_in_estimate_span\": {}, \"estimate_in_gt_span\": {}, \"gt_span_s\": [{}, {}], "
+                             "\"estimate_span_s\": [{}, {}]}}",
+                             r.n_gt_in_span, r.n_est_in_span, jsonNumber(r.gt_first, 0), jsonNumber(r.gt_last, 0),
+                             jsonNumber(r.est_first, 0), jsonNumber(r.est_last, 0)));
+  kv("gap_factor", jn(o.gap_factor));
   kv("poses", fmt::format("{{\"gt\": {}, \"est\": {}, \"associated\": {}, \"alignment\": {}}}", r.n_gt, r.n_est,
                           r.n_pairs, r.n_align));
   // Stamps in full: 9 significant digits of a 1.4e9 s epoch stamp would say nothing below 10 s.

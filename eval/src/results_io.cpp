@@ -8,6 +8,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <tuple>
 
 #include "dvio/csv.hpp"
 #include "dvio/error.hpp"
@@ -115,6 +116,44 @@ EvalResult readAte(const Reader& rd, const json& j) {
   o.align_window = rd.num(j, "align_window_s");
   o.association.max_dt = rd.num(j, "max_dt_s");
   o.association.interpolate = rd.flag(j, "interpolate");
+  // Keys added with issue 26; results saved before them read with the old rule's meaning.
+  if (j.contains("max_interpolation_gap")) {
+    const json& g = j.at("max_interpolation_gap");
+    o.association.max_interpolation_gap = g.is_string() ? rd.parsed(j, "max_interpolation_gap", [](const std::string& t) {
+      return parseInterpolationGap(t, "max_interpolation_gap");
+    })
+                                                        : rd.num(j, "max_interpolation_gap");
+  }
+  if (j.contains("gap_factor")) o.gap_factor = rd.num(j, "gap_factor");
+  if (j.contains("association")) {
+    const json& a = rd.at(j, "association");
+    const std::string mode = rd.str(a, "mode");
+    bool known = false;
+    for (AssociationMode m : {AssociationMode::kNearest, AssociationMode::kInterpolateReference,
+                              AssociationMode::kInterpolateEstimate})
+      if (mode == associationModeName(m)) {
+        r.association.mode = m;
+        known = true;
+      }
+    if (!known) throw InputError(fmt::format("{}: key 'mode' should name an association rule, not '{}'.", rd.file, mode));
+    r.association.reference_period = rd.num(a, "reference_period_s");
+    r.association.estimate_period = rd.num(a, "estimate_period_s");
+    r.association.interpolation_gap = rd.num(a, "interpolation_gap_s");
+    r.n_interpolated = rd.count(a, "interpolated");
+  }
+  if (j.contains("coverage")) {
+    const json& c = rd.at(j, "coverage");
+    r.n_gt_in_span = rd.count(c, "gt_in_estimate_span");
+    r.n_est_in_span = rd.count(c, "estimate_in_gt_span");
+    for (const auto& [key, lo, hi] : {std::tuple<const char*, double*, double*>{"gt_span_s", &r.gt_first, &r.gt_last},
+                                      {"estimate_span_s", &r.est_first, &r.est_last}}) {
+      const json& v = rd.at(c, key);
+      if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number())
+        throw InputError(fmt::format("{}: key '{}' should be two numbers.", rd.file, key));
+      *lo = v[0].get<double>();
+      *hi = v[1].get<double>();
+    }
+  }
   o.min_travel = rd.num(j, "min_travel_m");
   const json& poses = rd.at(j, "poses");
   r.n_gt = rd.count(poses, "gt");

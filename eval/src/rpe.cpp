@@ -93,25 +93,60 @@ Stats statsOf(std::vector<double> v) {
   return s;
 }
 
-std::vector<std::pair<std::size_t, std::size_t>> rpePairIndices(const std::vector<PoseError>& poses,
-                                                                const RpeOptions& o) {
+namespace {
+
+void checkRpeOptions(const RpeOptions& o) {
   if (!(o.delta > 0.0) || !std::isfinite(o.delta))
     throw UsageError(fmt::format("--delta must be positive, not {}.", o.delta));
   if (o.unit == DeltaUnit::kFrames && o.delta != std::floor(o.delta))
     throw UsageError(fmt::format("--delta {} in frames must be a whole number.", o.delta));
   if (o.all_pairs && !(o.delta_tol >= 0.0))
     throw UsageError(fmt::format("--delta_tol must be 0 or positive, not {}.", o.delta_tol));
+}
+
+// The pairs among poses[begin, end) (indices into `poses`).
+void pairsIn(const std::vector<PoseError>& poses, std::size_t begin, std::size_t end, const RpeOptions& o,
+             std::vector<std::pair<std::size_t, std::size_t>>& out);
+
+}  // namespace
+
+std::vector<std::pair<std::size_t, std::size_t>> rpePairIndices(const std::vector<PoseError>& poses,
+                                                                const RpeOptions& o) {
+  checkRpeOptions(o);
   std::vector<std::pair<std::size_t, std::size_t>> out;
-  const std::size_t n = poses.size();
-  if (n < 2) return out;
+  pairsIn(poses, 0, poses.size(), o, out);
+  return out;
+}
+
+std::vector<std::pair<std::size_t, std::size_t>> rpePairIndices(const std::vector<PoseError>& poses,
+                                                                const RpeOptions& o,
+                                                                const std::vector<std::size_t>& gaps) {
+  checkRpeOptions(o);
+  std::vector<std::pair<std::size_t, std::size_t>> out;
+  // Each stretch between two gaps is paired on its own: a pair never reaches across one.
+  std::size_t begin = 0;
+  for (std::size_t k : gaps) {
+    pairsIn(poses, begin, k + 1, o, out);
+    begin = k + 1;
+  }
+  pairsIn(poses, begin, poses.size(), o, out);
+  return out;
+}
+
+namespace {
+
+void pairsIn(const std::vector<PoseError>& poses, std::size_t begin, std::size_t end, const RpeOptions& o,
+             std::vector<std::pair<std::size_t, std::size_t>>& out) {
+  const std::size_t n = end;
+  if (end < begin + 2) return;
   if (o.unit == DeltaUnit::kFrames) {
     const auto d = static_cast<std::size_t>(o.delta);
     if (o.all_pairs) {
-      for (std::size_t i = 0; i + d < n; ++i) out.emplace_back(i, i + d);
+      for (std::size_t i = begin; i + d < n; ++i) out.emplace_back(i, i + d);
     } else {
-      for (std::size_t i = 0; i + d < n; i += d) out.emplace_back(i, i + d);
+      for (std::size_t i = begin; i + d < n; i += d) out.emplace_back(i, i + d);
     }
-    return out;
+    return;
   }
   // Seconds or metres: the axis is non-decreasing along the poses.  A span counts as reaching the
   // delta within 1 ppm (timestamps and path sums carry rounding).
@@ -119,7 +154,7 @@ std::vector<std::pair<std::size_t, std::size_t>> rpePairIndices(const std::vecto
   if (o.all_pairs) {
     // evo: for each start, the later pose whose span is closest to delta, kept within the tolerance.
     const double tol = o.delta_tol * o.delta;
-    for (std::size_t i = 0; i + 1 < n; ++i) {
+    for (std::size_t i = begin; i + 1 < n; ++i) {
       const double target = axisOf(poses[i], i, o.unit) + o.delta;
       std::size_t lo = i + 1, hi = n;  // first k > i with axis >= target
       while (lo < hi) {
@@ -141,17 +176,18 @@ std::vector<std::pair<std::size_t, std::size_t>> rpePairIndices(const std::vecto
       }
       if (best < n && best_err <= tol + 1e-6 * o.delta) out.emplace_back(i, best);
     }
-    return out;
+    return;
   }
   // evo: consecutive pairs of the poses at which the span since the previous one reaches delta.
-  std::size_t last = 0;
-  for (std::size_t i = 1; i < n; ++i)
+  std::size_t last = begin;
+  for (std::size_t i = begin + 1; i < n; ++i)
     if (axisOf(poses[i], i, o.unit) - axisOf(poses[last], last, o.unit) >= reach) {
       out.emplace_back(last, i);
       last = i;
     }
-  return out;
 }
+
+}  // namespace
 
 std::vector<double> kittiSegmentLengths(double path_length) {
   std::vector<double> out;
@@ -169,8 +205,20 @@ RpeResult computeRpe(const EvalResult& ate, const RpeOptions& options) {
   RpeResult r;
   r.options = options;
   const std::vector<PoseError>& P = ate.poses;
+  // Neither a pair nor a segment reaches across a gap in the association (issue 26): over a gap
+  // the "1 frame" of a pair would be seconds or minutes of unmeasured motion.
+  const std::vector<std::size_t> gaps = associationGaps(P, ate.options.gap_factor);
+  // stretch_end[i]: one past the last pose of the gap-free stretch that holds pose i.
+  std::vector<std::size_t> stretch_end(P.size(), P.size());
+  {
+    std::size_t begin = 0;
+    for (std::size_t k : gaps) {
+      for (std::size_t i = begin; i <= k; ++i) stretch_end[i] = k + 1;
+      begin = k + 1;
+    }
+  }
   std::vector<double> et, er;
-  for (const auto& [i, j] : rpePairIndices(P, options)) {
+  for (const auto& [i, j] : rpePairIndices(P, options, gaps)) {
     RpePair p;
     p.i = i;
     p.j = j;
@@ -187,6 +235,10 @@ RpeResult computeRpe(const EvalResult& ate, const RpeOptions& options) {
   r.rot = statsOf(er);
   if (r.pairs.empty())
     r.warnings.push_back(fmt::format("no pair of associated poses is {} apart, so there is no RPE.", deltaText(options)));
+  if (!gaps.empty())
+    r.warnings.push_back(fmt::format(
+        "the association has {} gap(s) (steps longer than {:g} times the median step): no pair or segment spans one.",
+        gaps.size(), ate.options.gap_factor));
 
   if (ate.is_static) {
     r.warnings.push_back(fmt::format(
@@ -206,10 +258,16 @@ RpeResult computeRpe(const EvalResult& ate, const RpeOptions& options) {
     double st = 0.0, sr = 0.0;
     std::size_t j = 0;
     for (std::size_t i = 0; i < P.size(); ++i) {
-      // KITTI's lastFrameFromSegmentLength: the first pose at least L further along the path.
+      // KITTI's lastFrameFromSegmentLength: the first pose at least L further along the path,
+      // within the stretch (between gaps) that holds pose i.
+      const std::size_t end = stretch_end[i];
       j = std::max(j, i + 1);
-      while (j < P.size() && P[j].distance - P[i].distance < L * (1.0 - 1e-9)) ++j;
-      if (j >= P.size()) break;
+      while (j < end && P[j].distance - P[i].distance < L * (1.0 - 1e-9)) ++j;
+      if (j >= end) {
+        if (end == P.size()) break;
+        j = end;  // the next stretch starts its own search
+        continue;
+      }
       const auto [t, a] = relativeError(P[i], P[j]);
       st += t / L;
       sr += a / L;

@@ -1,6 +1,6 @@
-// The ATE as the poses stream in (StreamingEvaluator, evaluate.hpp): association by nearest
-// ground-truth sample with unique matches (association.cpp's rules, one pose at a time), the
-// alignment fitted once its window has closed, the errors and the NEES accumulated pair by pair.
+// The ATE as the poses stream in (StreamingEvaluator, evaluate.hpp): the association of
+// association.cpp (StreamingAssociator, one pose at a time), the alignment fitted once its window
+// has closed, the errors and the NEES accumulated pair by pair.
 // evaluate() feeds it from vectors, so there is one implementation of the figures.
 #include <fmt/format.h>
 
@@ -21,7 +21,6 @@ namespace dvio::eval {
 
 namespace {
 constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
-constexpr std::size_t kNone = std::numeric_limits<std::size_t>::max();
 
 // Yaw + translation that puts the first estimated pose on the first ground-truth pose: the
 // filter's initial frame expressed in the ground truth's (see NeesFrame::kInitialPose).
@@ -42,23 +41,15 @@ struct Pair {
 
 struct StreamingEvaluator::Impl {
   EvalOptions o;
-  std::function<bool(StampedPose&)> next_gt;
   bool keep_poses = false, with_cov = false;
-  std::exception_ptr fault;     ///< the first error of add(), thrown by finish()
-  std::exception_ptr gt_fault;  ///< the ground truth's reader failed
-
-  // ---- ground truth, a window around the current estimate (absolute indices)
-  std::deque<std::pair<std::size_t, StampedPose>> gt;
-  std::size_t gt_read = 0;
-  bool gt_done = false;
-  double gt_first = 0.0, gt_last = 0.0;
-  // ---- estimates and association
-  std::size_t n_est = 0;
-  double est_first = 0.0, est_last = 0.0;
-  std::optional<Pair> pending;  ///< the last pair, which the next estimate may still replace
-  std::size_t last_gt = kNone;
+  std::exception_ptr fault;  ///< the first error of add(), thrown by finish()
+  // ---- the association (association.cpp), and the covariances of the estimates it may still pair
+  std::unique_ptr<StreamingAssociator> assoc;
+  std::deque<std::pair<std::size_t, std::optional<PoseCovariance>>> covs;
+  std::vector<PosePair> out;  ///< pairs handed over by the associator, reused
+  bool drained = false;
   // ---- pairs
-  std::size_t n_pairs = 0;
+  std::size_t n_pairs = 0, n_interpolated = 0;
   std::optional<PosePair> first;
   double t_last = 0.0, extent = 0.0;
   std::map<double, std::size_t> steps;  ///< step between consecutive pairs -> count
@@ -81,87 +72,31 @@ struct StreamingEvaluator::Impl {
   std::size_t n_nees = 0;
   std::exception_ptr nees_fault;
 
-  bool pullGt() {
-    StampedPose s;
-    bool got = false;
-    if (!gt_done) {
-      try {
-        got = next_gt(s);
-      } catch (...) {
-        gt_fault = std::current_exception();  // a bad ground-truth file: its own error, first
-      }
+  /// The pairs the associator gave: each with the covariance of its estimate, then finalized.
+  void takePairs() {
+    for (PosePair& p : out) {
+      while (!covs.empty() && covs.front().first < p.est_index) covs.pop_front();
+      std::optional<PoseCovariance> c;
+      if (!covs.empty() && covs.front().first == p.est_index) c = covs.front().second;
+      finalize(Pair{std::move(p), std::move(c)});
     }
-    if (!got) {
-      gt_done = true;
-      return false;
-    }
-    if (gt_read > 0 && !(s.t > gt_last))
-      throw std::invalid_argument("associate: the ground-truth timestamps must increase (index " +
-                                  std::to_string(gt_read) + ").");
-    if (gt_read == 0) gt_first = s.t;
-    gt_last = s.t;
-    gt.emplace_back(gt_read++, s);
-    return true;
+    out.clear();
+    // Covariances no pair to come can use (the estimates before the oldest still pending).
+    const std::size_t oldest = assoc->oldestPendingEstimate();
+    while (!covs.empty() && covs.front().first < oldest) covs.pop_front();
   }
-  void associate(const StampedPose& e, const PoseCovariance* cov);
   void finalize(Pair&& pr);
   void closeWindow();
   void measure(const Pair& pr);
   EvalResult result();
 };
 
-// One estimate against the ground truth around it, by association.cpp's rules: the nearest
-// sample within max_dt (ties to the later one), each sample for one estimate only (the closer).
-void StreamingEvaluator::Impl::associate(const StampedPose& e, const PoseCovariance* cov) {
-  const double t = e.t;
-  while ((gt.empty() || gt.back().second.t < t) && pullGt()) {
-  }
-  // j: the first sample at or after t (or the end), j - 1 the one before; older ones are no more needed.
-  std::size_t at = 0;
-  while (at < gt.size() && gt[at].second.t < t) ++at;
-  while (at > 1) {
-    gt.pop_front();
-    --at;
-  }
-  const bool has_j = at < gt.size(), has_prev = at > 0;
-  const std::size_t estimate_index = n_est - 1;
-  auto withCov = [&](PosePair p) { return Pair{p, cov ? std::optional<PoseCovariance>(*cov) : std::nullopt}; };
-  if (o.association.interpolate && has_j && has_prev && gt[at].second.t > t &&
-      gt[at].second.t - gt[at - 1].second.t <= o.association.max_interpolation_gap) {
-    if (pending) finalize(std::move(*pending));
-    pending = withCov({t, interpolatePose(gt[at - 1].second, gt[at].second, t), e, estimate_index});
-    last_gt = kNone;
-    return;
-  }
-  std::size_t k = kNone;
-  double best = std::numeric_limits<double>::infinity();
-  const StampedPose* g = nullptr;
-  if (has_j && gt[at].second.t - t < best) {
-    best = gt[at].second.t - t;
-    k = gt[at].first;
-    g = &gt[at].second;
-  }
-  if (has_prev && t - gt[at - 1].second.t < best) {
-    best = t - gt[at - 1].second.t;
-    k = gt[at - 1].first;
-    g = &gt[at - 1].second;
-  }
-  // 1e-9 s slack: stamps printed with 6 decimals must not miss the tolerance by rounding.
-  if (k == kNone || best > o.association.max_dt + 1e-9) return;
-  if (k == last_gt && pending) {
-    if (best < std::abs(pending->p.gt.t - pending->p.t)) pending = withCov({t, *g, e, estimate_index});
-    return;
-  }
-  if (pending) finalize(std::move(*pending));
-  pending = withCov({t, *g, e, estimate_index});
-  last_gt = k;
-}
-
 // A pair that no later estimate can replace: counted, its step kept, then held in the alignment
 // window or measured.
 void StreamingEvaluator::Impl::finalize(Pair&& pr) {
   const PosePair& p = pr.p;
   if (!first) first = p;
+  n_interpolated += p.interpolated ? 1 : 0;
   if (n_pairs > 0) {
     const double step = p.t - prev_t;
     ++steps[step];
@@ -311,9 +246,17 @@ void StreamingEvaluator::Impl::measure(const Pair& pr) {
 EvalResult StreamingEvaluator::Impl::result() {
   EvalResult r;
   r.options = o;
-  r.n_gt = gt_read;
-  r.n_est = n_est;
+  r.n_gt = assoc->referenceCount();
+  r.n_est = assoc->estimateCount();
   r.n_pairs = n_pairs;
+  r.association = assoc->info();
+  r.n_interpolated = n_interpolated;
+  r.n_gt_in_span = assoc->referenceInEstimateSpan();
+  r.n_est_in_span = assoc->estimateInReferenceSpan();
+  r.gt_first = assoc->referenceFirst();
+  r.gt_last = assoc->referenceLast();
+  r.est_first = assoc->estimateFirst();
+  r.est_last = assoc->estimateLast();
   r.t_first = first->t;
   r.t_last = t_last;
   r.extent = extent;
@@ -348,8 +291,34 @@ EvalResult StreamingEvaluator::Impl::result() {
     if (n_gaps > 0)
       r.warnings.push_back(fmt::format(
           "the association has {} gap(s) longer than {:g} times the median step of {:.3f} s (the longest {:.2f} s, "
-          "from t = {:.2f} s), over which no error is measured.",
+          "from t = {:.2f} s), over which no error is measured and no RPE pair or segment reaches.",
           n_gaps, o.gap_factor, median, worst_step, worst_t));
+  }
+  // Coverage: a reference that starts after the estimate or ends before it leaves that part of
+  // the run unscored; so does an association that pairs fewer than half of what it could.
+  const double slack = std::max(kCoverageSlack, std::isfinite(r.association.reference_period)
+                                                    ? kAutoGapPeriods * r.association.reference_period
+                                                    : 0.0);
+  if (r.gt_first > r.est_first + slack)
+    r.warnings.push_back(fmt::format(
+        "the ground truth starts {:.1f} s after the estimate (at t = {:.2f} s, the estimate at t = {:.2f} s), so the "
+        "estimate from {:.2f} to {:.2f} s is not scored.",
+        r.gt_first - r.est_first, r.gt_first, r.est_first, r.est_first, r.gt_first));
+  if (r.gt_last < r.est_last - slack)
+    r.warnings.push_back(fmt::format(
+        "the ground truth ends {:.1f} s before the estimate (at t = {:.2f} s, the estimate at t = {:.2f} s), so the "
+        "estimate from {:.2f} to {:.2f} s is not scored.",
+        r.est_last - r.gt_last, r.gt_last, r.est_last, r.gt_last, r.est_last));
+  {
+    const bool by_reference = r.n_gt_in_span <= r.n_est_in_span;
+    const std::size_t could = by_reference ? r.n_gt_in_span : r.n_est_in_span;
+    if (2 * n_pairs < could)
+      r.warnings.push_back(fmt::format(
+          "only {} of the {} {} poses within the {}'s span ({:.2f} to {:.2f} s) are scored, fewer than half ({}); a "
+          "wider --t-max-diff or --max-interpolation-gap scores more.",
+          n_pairs, could, by_reference ? "ground-truth" : "estimated", by_reference ? "estimate" : "ground truth",
+          by_reference ? r.est_first : r.gt_first, by_reference ? r.est_last : r.gt_last,
+          associationModeName(r.association.mode)));
   }
   const double n = static_cast<double>(n_pairs);
   r.rmse_x = std::sqrt(sx / n);
@@ -388,7 +357,7 @@ StreamingEvaluator::StreamingEvaluator(const EvalOptions& options, std::function
     throw UsageError(
         fmt::format("the alignment window must be 0 (whole run) or positive, not {} s.", options.align_window));
   impl_->o = options;
-  impl_->next_gt = std::move(next_gt);
+  impl_->assoc = std::make_unique<StreamingAssociator>(options.association, std::move(next_gt));
   impl_->keep_poses = keep_poses;
   impl_->with_cov = with_covariance;
 }
@@ -397,15 +366,16 @@ StreamingEvaluator::~StreamingEvaluator() = default;
 
 void StreamingEvaluator::add(const StampedPose& est, const PoseCovariance* cov) {
   Impl& I = *impl_;
-  if (I.fault) return;
+  if (I.fault || I.drained) return;
   try {
-    if (I.n_est > 0 && !(est.t > I.est_last))
-      throw std::invalid_argument("associate: the estimate timestamps must increase (index " +
-                                  std::to_string(I.n_est) + ").");
-    if (I.n_est == 0) I.est_first = est.t;
-    I.est_last = est.t;
-    ++I.n_est;
-    I.associate(est, cov);
+    const std::size_t index = I.assoc->estimateCount();
+    // Only the covariances a pair may still take are held (Impl::takePairs).
+    if (I.with_cov && cov)
+      I.covs.emplace_back(index, *cov);
+    else
+      I.covs.emplace_back(index, std::nullopt);
+    I.assoc->add(est, I.out);
+    I.takePairs();
   } catch (...) {
     I.fault = std::current_exception();
   }
@@ -413,36 +383,35 @@ void StreamingEvaluator::add(const StampedPose& est, const PoseCovariance* cov) 
 
 void StreamingEvaluator::drainGroundtruth() {
   Impl& I = *impl_;
-  try {
-    // Counted, and checked for increasing stamps, as evaluate() checks the whole trajectory; only
-    // the last samples are kept.
-    while (!I.fault && I.pullGt())
-      while (I.gt.size() > 2) I.gt.pop_front();
-  } catch (...) {
-    I.fault = std::current_exception();
+  if (!I.drained && !I.fault) {
+    I.drained = true;
+    try {
+      // The last pairs, and the rest of the ground truth counted (and checked for increasing
+      // stamps, as evaluate() checks the whole trajectory); only the last samples are kept.
+      I.assoc->finish(I.out);
+      I.takePairs();
+    } catch (...) {
+      I.fault = std::current_exception();
+    }
   }
-  if (I.gt_fault) std::rethrow_exception(I.gt_fault);
+  if (const std::exception_ptr f = I.assoc->referenceFault()) std::rethrow_exception(f);
 }
 
-std::size_t StreamingEvaluator::groundtruthCount() const { return impl_->gt_read; }
-std::size_t StreamingEvaluator::estimateCount() const { return impl_->n_est; }
+std::size_t StreamingEvaluator::groundtruthCount() const { return impl_->assoc->referenceCount(); }
+std::size_t StreamingEvaluator::estimateCount() const { return impl_->assoc->estimateCount(); }
 
 EvalResult StreamingEvaluator::finish() {
   Impl& I = *impl_;
-  if (I.pending) {
-    I.finalize(std::move(*I.pending));
-    I.pending.reset();
-  }
   drainGroundtruth();
-  if (I.gt_fault) std::rethrow_exception(I.gt_fault);
-  if (I.gt_read == 0) throw InputError(I.o.gt_name + ": the ground-truth trajectory has no poses.");
-  if (I.n_est == 0) throw InputError(I.o.est_name + ": the estimated trajectory has no poses.");
+  const StreamingAssociator& A = *I.assoc;
+  if (A.referenceCount() == 0) throw InputError(I.o.gt_name + ": the ground-truth trajectory has no poses.");
+  if (A.estimateCount() == 0) throw InputError(I.o.est_name + ": the estimated trajectory has no poses.");
   if (I.fault) std::rethrow_exception(I.fault);
   if (I.n_pairs == 0) {
     // One file in seconds since 1970 and the other in seconds from a start: two clocks, which no
     // tolerance bridges (an estimate written before outputs carried the recording's clock).
     constexpr double kEpochStampSeconds = 1e9;  // 2001-09-09: above, a stamp is seconds since 1970
-    const bool epoch_est = I.est_first > kEpochStampSeconds, epoch_gt = I.gt_first > kEpochStampSeconds;
+    const bool epoch_est = A.estimateFirst() > kEpochStampSeconds, epoch_gt = A.referenceFirst() > kEpochStampSeconds;
     const std::string clocks =
         epoch_est == epoch_gt
             ? std::string()
@@ -451,7 +420,8 @@ EvalResult StreamingEvaluator::finish() {
     throw InputError(fmt::format(
         "{}: no pose lies within {} s of a ground-truth pose of {} (estimate {:.3f} to {:.3f} s, ground truth {:.3f} "
         "to {:.3f} s{}).",
-        I.o.est_name, I.o.association.max_dt, I.o.gt_name, I.est_first, I.est_last, I.gt_first, I.gt_last, clocks));
+        I.o.est_name, I.o.association.max_dt, I.o.gt_name, A.estimateFirst(), A.estimateLast(), A.referenceFirst(),
+        A.referenceLast(), clocks));
   }
   if (!I.window_closed) I.closeWindow();
   if (I.window_fault) std::rethrow_exception(I.window_fault);

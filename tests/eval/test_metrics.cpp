@@ -1,4 +1,5 @@
 // evaluate(): ATE metrics on trajectories whose errors are known in closed form.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -177,6 +178,54 @@ TEST(Evaluate, StreamingReadsTheGroundTruthOnlyAsFarAsThePosesAndMeasuresAsItGoe
   EXPECT_EQ(w.max_rot_deg, r.max_rot_deg);
   EXPECT_EQ(w.path_length, r.path_length);
   EXPECT_EQ(w.poses.size(), est.size());
+}
+
+TEST(Evaluate, AReferenceThatEndsEarlyOrStartsLateIsAWarningNamingTheSpan) {
+  const auto est = makeTrajectory(1000.0, 10.0);  // 0 ... 1000 s
+  std::vector<StampedPose> cut, late;
+  for (const auto& p : makeTrajectory(1000.0, 100.0)) {
+    if (p.t <= 900.0 + 1e-9) cut.push_back(p);
+    if (p.t >= 50.0 - 1e-9) late.push_back(p);
+  }
+  const EvalResult r = evaluate(cut, est, opts(AlignMode::kSe3));
+  ASSERT_EQ(r.warnings.size(), 1u);
+  EXPECT_EQ(r.warnings[0],
+            "the ground truth ends 100.0 s before the estimate (at t = 900.00 s, the estimate at t = 1000.00 s), so "
+            "the estimate from 900.00 to 1000.00 s is not scored.");
+  EXPECT_NE(toJson(r).find("ends 100.0 s before"), std::string::npos);
+  const EvalResult l = evaluate(late, est, opts(AlignMode::kSe3));
+  ASSERT_EQ(l.warnings.size(), 1u);
+  EXPECT_EQ(l.warnings[0],
+            "the ground truth starts 50.0 s after the estimate (at t = 50.00 s, the estimate at t = 0.00 s), so the "
+            "estimate from 0.00 to 50.00 s is not scored.");
+  // A reference covering the estimate, or ending within a second of it, gives none.
+  EXPECT_TRUE(evaluate(makeTrajectory(1000.0, 100.0), est, opts(AlignMode::kSe3)).warnings.empty());
+  std::vector<StampedPose> almost;
+  for (const auto& p : makeTrajectory(1000.0, 100.0))
+    if (p.t <= 999.5) almost.push_back(p);
+  EXPECT_TRUE(evaluate(almost, est, opts(AlignMode::kSe3)).warnings.empty());
+}
+
+TEST(Evaluate, FewerThanHalfOfTheReferenceScoredIsAWarning) {
+  // A 1 Hz reference against a 10 Hz estimate, the nearest rule alone (no interpolation): a
+  // reference pose gets a partner only when an estimate lies within 0.02 s of it.
+  std::vector<StampedPose> gt;
+  for (int k = 0; k < 300; ++k) gt.push_back(test::truePose(0.37 + 1.0025 * k));
+  const auto est = makeTrajectory(300.0, 10.0);
+  EvalOptions o = opts(AlignMode::kSe3);
+  o.association.max_interpolation_gap = 0.0;
+  const EvalResult r = evaluate(gt, est, o);
+  ASSERT_LT(2 * r.n_pairs, r.n_gt_in_span);
+  EXPECT_EQ(r.n_gt_in_span, 299u);  // the last, 0.37 + 1.0025 * 299 = 300.12 s, is after the estimate's end
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.back().find(fmt::format("only {} of the {} ground-truth poses within the estimate's span",
+                                               r.n_pairs, r.n_gt_in_span)),
+            std::string::npos)
+      << r.warnings.back();
+  // By default the estimate is interpolated there: every one is scored, no warning.
+  const EvalResult d = evaluate(gt, est, opts(AlignMode::kSe3));
+  EXPECT_EQ(d.n_pairs, d.n_gt_in_span);
+  EXPECT_TRUE(d.warnings.empty()) << d.warnings.front();
 }
 
 TEST(Evaluate, AlignmentIsFittedOnTheWindowAndAppliedToTheWholeRun) {

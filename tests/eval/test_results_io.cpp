@@ -174,7 +174,7 @@ TEST(Warnings, FewPosesAndGaps) {
   const EvalResult r = evaluate(gt, est, o);
   ASSERT_EQ(r.warnings.size(), 2u);
   EXPECT_NE(r.warnings[0].find("only 6 poses lie in the alignment window"), std::string::npos) << r.warnings[0];
-  EXPECT_NE(r.warnings[1].find("1 gap(s) longer than 10 times the median step of 2.000 s (the longest 34.00 s, "
+  EXPECT_NE(r.warnings[1].find("1 gap(s) longer than 2.5 times the median step of 2.000 s (the longest 34.00 s, "
                                "from t = 98.00 s)"),
             std::string::npos)
       << r.warnings[1];

@@ -200,6 +200,37 @@ TEST(RpeOptionsCheck, BadDeltasAreUsageErrors) {
   EXPECT_NE(r.warnings.front().find("no pair"), std::string::npos);
 }
 
+TEST_F(RpeBias, NoPairOrSegmentSpansAGapInTheAssociation) {
+  // No estimate from 100.0 to 130.0 s: the poses before (t = 0 ... 99.9 s, 1000 of them) and after
+  // (130.0 ... 200.0 s, 701) are two stretches.  A 1-frame pair across the hole would measure
+  // 30 s of bias (|b| 30.1 s = 0.7 m) as one frame.
+  std::vector<StampedPose> est;
+  for (const auto& p : vel_)
+    if (p.t < 100.0 - 1e-9 || p.t > 130.0 - 1e-9) est.push_back(p);
+  const EvalResult ate = unaligned(gt_, est);
+  ASSERT_EQ(ate.n_pairs, 1701u);
+  EXPECT_EQ(associationGaps(ate.poses, ate.options.gap_factor), std::vector<std::size_t>{999});
+  const RpeResult r = computeRpe(ate, {});
+  EXPECT_EQ(r.pairs.size(), 999u + 700u);
+  for (const RpePair& p : r.pairs) EXPECT_NEAR(p.t_j - p.t_i, 0.1, 1e-9) << p.t_i;
+  EXPECT_NEAR(r.trans.max, bias_.norm() * 0.1, 1e-9);
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.back().find("1 gap(s)"), std::string::npos) << r.warnings.back();
+  // KITTI: a start has a segment of length L when its stretch holds a pose L further; poses are
+  // 0.05 m apart, so a stretch of m poses gives m - L / 0.05 segments (none when it is shorter).
+  ASSERT_FALSE(r.segments.empty());
+  for (const RpeSegment& seg : r.segments) {
+    const auto steps = static_cast<std::size_t>(std::lround(seg.length / (kSpeed / kRate)));
+    auto starts = [steps](std::size_t m) { return m > steps ? m - steps : std::size_t{0}; };
+    EXPECT_EQ(seg.n, starts(1000) + starts(701)) << seg.length;
+    EXPECT_NEAR(seg.trans_percent, 100.0 * bias_.norm() / kSpeed, 1e-6) << seg.length;
+  }
+  // Without the hole every start but the last L / 0.05 has its segment.
+  const RpeResult full = computeRpe(unaligned(gt_, vel_), {});
+  for (const RpeSegment& seg : full.segments)
+    EXPECT_EQ(seg.n, 2001u - static_cast<std::size_t>(std::lround(seg.length / (kSpeed / kRate)))) << seg.length;
+}
+
 TEST(RpeStatic, NoSegmentDriftOnAStaticTrajectory) {
   std::vector<StampedPose> gt;
   for (int i = 0; i < 100; ++i) {

@@ -47,8 +47,10 @@ struct EvalOptions {
   /// Fewer poses than this in the alignment window give a warning (the fit rests on few points).
   std::size_t few_alignment_poses = 10;
   /// A step between consecutive associated poses longer than this many times their median step
-  /// is reported as a gap in the association.
-  double gap_factor = 10.0;
+  /// is a gap in the association (at least two poses missing there): reported, and no RPE pair or
+  /// KITTI segment spans one.  Below 2, a regular rate beating against the other's (a pose paired
+  /// every other time) would count.
+  double gap_factor = 2.5;
   AssociationOptions association;
   /// Largest |t_cov - t_est| for a covariance row to belong to an estimated pose (s).  The run
   /// writes both files at the same instants, so this only absorbs the printed precision.
@@ -90,6 +92,15 @@ struct EvalResult {
   std::size_t n_pairs = 0;  ///< associated poses (all metrics are over these)
   std::size_t n_align = 0;  ///< pairs inside the alignment window
   double t_first = 0.0, t_last = 0.0;
+  /// The association's rule (nearest, reference or estimate interpolated) and the periods it was
+  /// chosen from; how many pairs hold an interpolated pose.
+  AssociationInfo association;
+  std::size_t n_interpolated = 0;
+  /// What could be scored: the reference's poses within the estimate's span and the estimate's
+  /// within the reference's; and both spans (s).
+  std::size_t n_gt_in_span = 0, n_est_in_span = 0;
+  double gt_first = std::numeric_limits<double>::quiet_NaN(), gt_last = gt_first, est_first = gt_first,
+         est_last = gt_first;
   /// The alignment actually applied: options.align, or kOrigin when the window is static.
   AlignMode align_used = kDefaultAlign;
   Similarity alignment;
@@ -112,10 +123,20 @@ struct EvalResult {
   NeesResult nees;
 
   /// Non-fatal caveats about the figures (an se3/sim3 fit on a nearly straight window, a static
-  /// trajectory, few poses in the alignment window, gaps in the association), in that order; the
-  /// table and the JSON carry them.
+  /// trajectory, few poses in the alignment window, gaps in the association, a reference that
+  /// starts late or ends early, fewer than half the poses that could be scored), in that order;
+  /// the table and the JSON carry them.
   std::vector<std::string> warnings;
 };
+
+/// Indices k of the associated poses after which the association has a gap: the step from
+/// poses[k] to poses[k + 1] is longer than gap_factor times the median step (EvalOptions).  Empty
+/// for fewer than 3 poses.
+std::vector<std::size_t> associationGaps(const std::vector<PoseError>& poses, double gap_factor);
+
+/// A reference that starts or ends this far (s) beyond the estimate's span, or beyond
+/// kAutoGapPeriods of its own periods when those are longer, is reported.
+inline constexpr double kCoverageSlack = 1.0;
 
 /// Below this ratio of the second to the largest principal variance of the window's ground-truth
 /// positions, an se3/sim3 fit is flagged: the rotation about the path is then set by noise.
@@ -172,6 +193,9 @@ std::string toJson(const EvalResult& r, int digits = 9);
 /// "se3 over the first 90 s (900 poses): yaw ..., translation (...) m": the alignment used and
 /// its parameters, as the table prints it.
 std::string describeAlignment(const EvalResult& r);
+/// "nearest, |dt| <= 0.02 s", or which trajectory was interpolated at whose stamps, across which
+/// gaps, and how many pairs: the association used, as the table's poses line prints it.
+std::string describeAssociation(const EvalResult& r);
 
 /// Helpers shared by the eval tables and JSON writers (rpe.cpp, results_io.cpp).
 std::string formatNumber(double v, int decimals);  ///< fixed decimals, "n/a" when not finite

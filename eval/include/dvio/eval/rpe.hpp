@@ -80,13 +80,19 @@ struct RpeResult {
 /// Index pairs (i, j), i < j, of the poses by the delta (on the ground truth's times and path).
 std::vector<std::pair<std::size_t, std::size_t>> rpePairIndices(const std::vector<PoseError>& poses,
                                                                 const RpeOptions& options);
+/// The same within each stretch between the gaps (associationGaps: the step after poses[k] for
+/// each k listed, increasing), so that no pair spans a gap.
+std::vector<std::pair<std::size_t, std::size_t>> rpePairIndices(const std::vector<PoseError>& poses,
+                                                                const RpeOptions& options,
+                                                                const std::vector<std::size_t>& gaps);
 
 /// 1, 2 or 5 x 10^k, the largest step with 16 steps within the run: the lengths step, 2 step, ...,
 /// 8 step, each at most half the run, so that every length has many start poses (10, 20, ... 80 m
 /// on a 200 m run; KITTI's 100 ... 800 m on its kilometre-long sequences).  Empty below 1e-9 m.
 std::vector<double> kittiSegmentLengths(double path_length);
 
-/// RPE and KITTI segments over the aligned, associated poses of an ATE evaluation.  A static run
+/// RPE and KITTI segments over the aligned, associated poses of an ATE evaluation; no pair and no
+/// segment spans a gap in the association (associationGaps).  A static run
 /// (EvalResult::is_static) gets no segment table and a warning.  Throws dvio::UsageError on a
 /// non-positive delta (or a non-integer one in frames).
 RpeResult computeRpe(const EvalResult& ate, const RpeOptions& options = {});
