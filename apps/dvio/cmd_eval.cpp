@@ -11,6 +11,7 @@
 #include <set>
 #include <string>
 
+#include "association_options.hpp"
 #include "commands.hpp"
 #include "dvio/error.hpp"
 #include "dvio/eval/evaluate.hpp"
@@ -28,9 +29,8 @@ struct EvalCli {
   std::string align = eval::alignModeName(eval::kDefaultAlign);
   double align_window = eval::kDefaultAlignWindow;
   std::string nees_frame = "initial";
-  double max_dt = 0.02;
+  AssociationCli association;
   double min_travel = eval::EvalOptions{}.min_travel;
-  bool interpolate = false;
   bool json = false;
   bool rpe = false;
   eval::RpeOptions rpe_options;
@@ -128,11 +128,7 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
                   "seconds from the first associated pose used to fit the alignment (0 = the whole run)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  sub->add_option("--t-max-diff,--t_max_diff", o->max_dt, "largest timestamp difference of an associated pair (s)")
-      ->check(CLI::PositiveNumber)
-      ->capture_default_str();
-  sub->add_flag("--interpolate", o->interpolate,
-                "interpolate the ground truth at the estimate's timestamps instead of taking the nearest pose");
+  addAssociationOptions(sub, o->association);
   sub->add_option("--cov", o->cov,
                   "per-pose covariance CSV (t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz) for NEES, one per --est")
       ->expected(1, -1);
@@ -202,8 +198,7 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
             opt.align = eval::parseAlignMode(o->align);
             opt.align_window = o->align_window;
             opt.nees_frame = eval::parseNeesFrame(o->nees_frame);
-            opt.association.max_dt = o->max_dt;
-            opt.association.interpolate = o->interpolate;
+            opt.association = o->association.options();
             opt.min_travel = o->min_travel;
             opt.gt_name = o->gt;
             const std::vector<StampedPose> gt = readTum(o->gt);

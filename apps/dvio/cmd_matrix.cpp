@@ -34,6 +34,7 @@ struct MatrixOptions : BatchOptions {
   std::vector<std::string> configs, sets;
   std::string out;
   std::string baseline, baseline_scenario, write_baseline;
+  std::string plot_dataset;  ///< draw only this dataset's figures ("" = every dataset's)
 };
 
 struct DatasetSpec {
@@ -175,12 +176,28 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
                   "Scenario of the baseline file to compare with or write");
   sub->add_option("--write-baseline", o->write_baseline,
                   "Record these results as the baseline scenario in this file (scripts/regenerate-baseline.sh)");
+  sub->add_option("--plot-dataset,--plot_dataset", o->plot_dataset,
+                  "Draw trajectories.png and errors.png on this dataset only (its label: a folder's name, 'seed 3'); "
+                  "default: the first dataset's there, and every dataset's in plots/DATASET/");
   sub->add_flag("--quiet,-q", g.quiet, "No progress and no table on stdout");
 
   Command c;
   c.sub = sub;
   c.run = [o, &g]() -> int {
     const std::vector<DatasetSpec> datasets = datasetsOf(*o);
+    const eval::AssociationOptions association = o->association.options();
+    std::size_t plot_index = 0;  // the dataset of trajectories.png and errors.png
+    if (!o->plot_dataset.empty()) {
+      std::string labels;
+      plot_index = datasets.size();
+      for (std::size_t di = 0; di < datasets.size(); ++di) {
+        if (datasets[di].label == o->plot_dataset || datasets[di].file == o->plot_dataset) plot_index = di;
+        labels += (di ? ", " : "") + datasets[di].label;
+      }
+      if (plot_index == datasets.size())
+        throw UsageError(fmt::format("--plot-dataset {}: no such dataset in this matrix (it has: {}).",
+                                     o->plot_dataset, labels));
+    }
     // Cases are named after their file (case06.yaml -> case06), the columns of Table II.
     std::vector<std::string> names;
     for (const auto& cfg : o->configs) {
@@ -209,7 +226,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
       for (std::size_t di = 0; di < datasets.size(); ++di) {
         const fs::path dir = out / "runs" / fileSafe(names[ci]) / datasets[di].file;
         fs::create_directories(dir);
-        for (const char* f : {"traj.tum", "run.json"}) fs::remove(dir / f);
+        for (const char* f : {"traj.tum", "traj.tum.partial", "run.json"}) fs::remove(dir / f);
         fs::remove_all(dir / "eval");
         MatrixCell cell;
         cell.case_name = names[ci];
@@ -219,7 +236,8 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
         cell.trajectory = (dir / "traj.tum").string();
         ChildSpec s;
         s.argv = {exe};
-        for (auto& a : runArguments(cell.config, cell.dataset, o->align, o->align_window)) s.argv.push_back(std::move(a));
+        for (auto& a : runArguments(cell.config, cell.dataset, o->align, o->align_window, o->association))
+          s.argv.push_back(std::move(a));
         for (const auto& set : o->sets) {
           s.argv.push_back("--set");
           s.argv.push_back(set);
@@ -253,7 +271,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
         specs, jobs,
         [&](std::size_t i, const ChildOutcome& oc) {
           outcomes[i] = oc;
-          failed += oc.ok() ? 0 : 1;
+          failed += oc.ok() || oc.exit_code == kExitNotApplicable ? 0 : 1;  // n/a is not a failure
         },
         [&](std::size_t done, std::size_t running) { progress.update(done, failed, running); });
     progress.finish();
@@ -262,38 +280,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
     eval::EvalOptions eo;
     eo.align = eval::parseAlignMode(o->align);
     eo.align_window = o->align_window;
-    std::map<std::string, std::vector<StampedPose>> gt_cache;
-    const std::string plot_dataset = datasets.front().label;
-    for (std::size_t i = 0; i < cells.size(); ++i) {
-      MatrixCell& cell = cells[i];
-      const fs::path dir = fs::path(specs[i].cwd);
-      const RunRecord rec = readRunJson((dir / "run.json").string());
-      cell.verdict = judgeRun(outcomes[i], o->timeout, rec, readTextFile(specs[i].stderr_path));
-      cell.run_seconds = rec.wall_seconds;
-      const GroundTruth& gt = gts[cell_dataset[i]];
-      cell.groundtruth = gt.path;
-      if (!cell.verdict.ok) continue;
-      if (gt.path.empty()) {
-        cell.eval_note = gt.error;
-        continue;
-      }
-      try {
-        auto it = gt_cache.find(gt.path);
-        if (it == gt_cache.end()) it = gt_cache.emplace(gt.path, readTum(gt.path)).first;
-        eval::EvalOptions e = eo;
-        e.gt_name = gt.path;
-        e.est_name = cell.trajectory;
-        cell.ate = eval::evaluate(it->second, readTum(cell.trajectory), e);
-        cell.rpe = eval::computeRpe(*cell.ate);
-        // Kept per run for `dvio eval --compare` (docs/eval.md) before the per-pose data go.
-        eval::saveEvaluation((dir / "eval").string(), {cell.case_name, *cell.ate, cell.rpe});
-        cell.rpe->pairs.clear();
-        // Per-pose errors are kept only where they are drawn (they are large on long runs).
-        if (cell.dataset_label != plot_dataset) cell.ate->poses.clear();
-      } catch (const Error& e) {
-        cell.eval_note = e.what();
-      }
-    }
+    eo.association = association;
 
     MatrixInfo info;
     info.cases = names;
@@ -305,20 +292,111 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
             : fmt::format(
                   "Each estimate is aligned to the ground truth with {} over the first {:g} s (paper Sec. V-B).",
                   o->align, o->align_window);
+
+    // Dataset by dataset: its runs judged and evaluated, its figures drawn, then its per-pose
+    // errors dropped (they are large on long runs).
+    std::vector<std::string> figures;
+    for (std::size_t di = 0; di < datasets.size(); ++di) {
+      const GroundTruth& gt = gts[di];
+      std::vector<StampedPose> gt_poses;
+      std::string gt_error = gt.error;
+      if (!gt.path.empty()) {
+        try {
+          gt_poses = readTum(gt.path);
+        } catch (const Error& e) {
+          gt_error = e.what();
+        }
+      }
+      for (std::size_t i = 0; i < cells.size(); ++i) {
+        if (cell_dataset[i] != di) continue;
+        MatrixCell& cell = cells[i];
+        const fs::path dir = fs::path(specs[i].cwd);
+        const RunRecord rec = readRunJson((dir / "run.json").string());
+        cell.verdict = judgeRun(outcomes[i], o->timeout, rec, readTextFile(specs[i].stderr_path));
+        cell.run_seconds = rec.wall_seconds;
+        cell.groundtruth = gt.path;
+        if (cell.verdict.not_applicable) continue;
+        if (gt_poses.empty()) {
+          if (cell.verdict.ok) cell.eval_note = gt_error.empty() ? "the ground truth has no poses" : gt_error;
+          continue;
+        }
+        eval::EvalOptions e = eo;
+        e.gt_name = gt.path;
+        e.est_name = cell.trajectory;
+        if (cell.verdict.failed()) {
+          // Up to the failure: the trajectory the run kept (a crash leaves it as .partial), for
+          // the figures only.  Too short for the alignment's fit, it is placed by its first pose.
+          std::string traj = cell.trajectory;
+          if (!fs::is_regular_file(traj)) traj += ".partial";
+          if (!fs::is_regular_file(traj)) continue;
+          try {
+            const std::vector<StampedPose> est = readTum(traj);
+            try {
+              cell.partial = eval::evaluate(gt_poses, est, e);
+            } catch (const InputError&) {
+              e.align = eval::AlignMode::kOrigin;
+              cell.partial = eval::evaluate(gt_poses, est, e);
+            }
+          } catch (const Error&) {
+            // Nothing to draw (no pose, or none near the ground truth): the table says why it failed.
+          }
+          continue;
+        }
+        try {
+          cell.ate = eval::evaluate(gt_poses, readTum(cell.trajectory), e);
+          cell.rpe = eval::computeRpe(*cell.ate);
+          // Kept per run for `dvio eval --compare` (docs/eval.md) before the per-pose data go.
+          eval::saveEvaluation((dir / "eval").string(), {cell.case_name, *cell.ate, cell.rpe});
+          cell.rpe->pairs.clear();
+        } catch (const Error& ex) {
+          cell.eval_note = ex.what();
+        }
+      }
+      // The figures: trajectories.png and errors.png on the first (or the named) dataset, and
+      // with several datasets (none named) every dataset's in plots/DATASET/.
+      std::vector<fs::path> where;
+      if (di == plot_index) where.push_back(out);
+      if (o->plot_dataset.empty() && datasets.size() > 1) where.push_back(out / "plots" / datasets[di].file);
+      if (!where.empty()) {
+        const MatrixFigure top = matrixTopView(info, cells, datasets[di].label, gt_poses);
+        const MatrixFigure err =
+            matrixErrorFigure(info, cells, datasets[di].label, gt_poses.empty() ? 0.0 : gt_poses.front().t);
+        const cv::Mat top_img = drawMatrixFigure(top), err_img = drawMatrixFigure(err);
+        for (const fs::path& w : where) {
+          fs::create_directories(w);
+          eval::writeImage((w / "trajectories.png").string(), top_img);
+          eval::writeImage((w / "errors.png").string(), err_img);
+          // What each figure draws, as data (the ground truth, each run, where a failed one stopped).
+          writeTextFile((w / "trajectories.csv").string(), formatFigureCsv(top));
+          writeTextFile((w / "errors.csv").string(), formatFigureCsv(err));
+          figures.push_back(fs::relative(w / "trajectories.png", out).string());
+          figures.push_back(fs::relative(w / "errors.png", out).string());
+        }
+      }
+      for (std::size_t i = 0; i < cells.size(); ++i)
+        if (cell_dataset[i] == di) {
+          if (cells[i].ate) cells[i].ate->poses.clear();
+          cells[i].partial.reset();
+        }
+    }
+
     writeTextFile((out / "table.md").string(), formatMatrixMarkdown(info, cells));
     writeTextFile((out / "table.csv").string(), formatMatrixCsv(cells));
-    eval::writeImage((out / "trajectories.png").string(), drawMatrixTrajectories(info, cells, plot_dataset));
-    eval::writeImage((out / "errors.png").string(), drawMatrixErrors(info, cells, plot_dataset));
 
-    std::size_t n_failed = 0;
-    for (const auto& cell : cells) n_failed += cell.verdict.ok ? 0 : 1;
+    std::size_t n_failed = 0, n_na = 0;
+    for (const auto& cell : cells) {
+      n_failed += cell.verdict.failed() ? 1 : 0;
+      n_na += cell.verdict.not_applicable ? 1 : 0;
+    }
     if (!g.quiet) {
       std::cout << formatTableII(info, cells) << "\n" << formatRpeTableII(info, cells) << "\n";
       for (const auto& cell : cells)
         if (!cell.verdict.ok)
           std::cout << fmt::format("{} on {}: {}\n", cell.case_name, cell.dataset_label, cell.verdict.message);
-      std::cout << fmt::format("{} runs ({} failed); wrote {}/table.md, table.csv, trajectories.png, errors.png\n",
-                               cells.size(), n_failed, out.string());
+      std::string figs;
+      for (const auto& f : figures) figs += ", " + f;
+      std::cout << fmt::format("{} runs ({} failed, {} not applicable); wrote {}/table.md, table.csv{}\n", cells.size(),
+                               n_failed, n_na, out.string(), figs);
     }
 
     const std::vector<CaseResult> results = caseResults(info, cells);

@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 
+#include "association_options.hpp"
 #include "commands.hpp"
 #include "dvio/error.hpp"
 #include "dvio/eval/evaluate.hpp"
@@ -64,6 +65,7 @@ struct RunOptions {
   double align_window = eval::kDefaultAlignWindow;    // one default with `dvio eval`
   std::string align = eval::alignModeName(eval::kDefaultAlign);
   std::string nees_frame = "initial";
+  AssociationCli association;  // one set of association options with `dvio eval` (issue 26)
 };
 
 /// `dvio run`: opens the outputs, runs the case, evaluates as it runs, prints the summary.
@@ -91,6 +93,7 @@ int runCase(const RunOptions& o, const GlobalOptions& g) {
   eo.align = eval::parseAlignMode(o.align);
   eo.align_window = o.align_window;
   eo.nees_frame = eval::parseNeesFrame(o.nees_frame);
+  eo.association = o.association.options();
   try {
     // The estimator (and with it every plugin library) lives only in this scope; nothing that a
     // plugin created escapes it.
@@ -186,6 +189,7 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
                   "Frame of the NEES: initial (the filter's own frame, anchored at the first pose) or alignment "
                   "(the ATE alignment)")
       ->check(CLI::IsMember({"initial", "alignment"}));
+  addAssociationOptions(sub, o->association);
   sub->add_flag("--no-eval", o->no_eval, "Do not print the ATE table");
   sub->add_flag("--strict", o->strict,
                 "Exit 1 when the run ends 'ok, with warnings' (an update plugin far from a consistent filter)");

@@ -25,7 +25,11 @@ struct SweepOptions : BatchOptions {
   std::string base, out, collect, emit;
   std::vector<std::string> grid, sets, sbatch;
   bool retry_failed = false;
+  bool fresh = false;
 };
+
+/// What a sweep leaves in its folder (docs/sweeps.md), removed by --fresh; nothing else is touched.
+const char* const kSweepOutputs[] = {"runs", "manifest.tsv", "results.csv", "summary.md", "sweep.sbatch", "slurm"};
 
 /// results.csv and summary.md from whatever has finished; returns the number of missing runs.
 std::size_t collect(const std::string& dir, const SweepPlan& plan, bool print, bool quiet) {
@@ -35,22 +39,29 @@ std::size_t collect(const std::string& dir, const SweepPlan& plan, bool print, b
   writeTextFile((fs::path(dir) / "results.csv").string(), formatResultsCsv(plan, results));
   const std::string summary = formatSweepSummary(plan, results);
   writeTextFile((fs::path(dir) / "summary.md").string(), summary);
-  std::size_t missing = 0, failed = 0;
+  std::size_t missing = 0, ok = 0, warned = 0, failed = 0, na = 0;
   for (const auto& r : results) {
     missing += r.finished ? 0 : 1;
-    failed += r.finished && !r.verdict.ok ? 1 : 0;
+    if (!r.finished) continue;
+    ok += r.verdict.ok && !r.verdict.warned ? 1 : 0;
+    warned += r.verdict.ok && r.verdict.warned ? 1 : 0;
+    failed += r.verdict.failed() ? 1 : 0;
+    na += r.verdict.not_applicable ? 1 : 0;
   }
   if (print && !quiet) {
     std::cout << summary << "\n";
     for (const auto& r : results)
       if (r.finished && !r.verdict.ok) {
         std::string what;
-        for (const auto& [k, v] : r.run->params) what += fmt::format("{}={} ", k, v);
+        for (const auto& [k, v] : r.run->params)
+          if (!v.empty()) what += fmt::format("{}={} ", k, paramDisplay(v));
         std::cout << fmt::format("task {} ({}seed {}): {}\n", r.run->task, what,
                                  r.run->seed.empty() ? "-" : r.run->seed, r.verdict.message);
       }
-    std::cout << fmt::format("{} runs: {} ok, {} failed, {} not finished; wrote {}/results.csv and summary.md\n",
-                             results.size(), results.size() - failed - missing, failed, missing, dir);
+    std::cout << fmt::format(
+        "{} runs: {} ok, {} ok with warnings, {} failed, {} not applicable, {} not finished; wrote {}/results.csv and "
+        "summary.md\n",
+        results.size(), ok, warned, failed, na, missing, dir);
   }
   return missing;
 }
@@ -76,6 +87,9 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--sbatch", o->sbatch,
                   "With --emit slurm: an extra #SBATCH option, written --sbatch=--partition=short (repeatable)");
   sub->add_flag("--retry-failed", o->retry_failed, "Run again the runs that finished with a failure");
+  sub->add_flag("--fresh", o->fresh,
+                "Start over: remove this folder's earlier runs and results first (by default a rerun keeps the "
+                "results of earlier grids, merged by parameter point)");
   sub->add_option("--collect", o->collect, "Merge the finished runs of this sweep folder into results.csv and stop")
       ->excludes("--base")
       ->excludes("--grid")
@@ -101,6 +115,8 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
     def.sets = o->sets;
     def.align = o->align;
     def.align_window = o->align_window;
+    def.association = o->association;
+    (void)def.association.options();  // a bad --max-interpolation-gap is an error now, not in every run
     def.timeout = o->timeout;
     if (!o->data.empty()) {
       for (const auto& d : o->data) {
@@ -133,6 +149,29 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
     }
 
     const std::string dir = fs::absolute(o->out).lexically_normal().string();
+    if (o->fresh)
+      for (const char* f : kSweepOutputs) {
+        std::error_code ec;
+        fs::remove_all(fs::path(dir) / f, ec);
+        if (ec) throw InputError(fmt::format("--fresh: cannot remove {} ({}).", (fs::path(dir) / f).string(), ec.message()));
+      }
+    // The results of an earlier sweep in this folder stay in the tables (merged by parameter
+    // point) unless --fresh: a rerun with a smaller grid does not silently drop them.
+    const fs::path manifest = fs::path(dir) / "manifest.tsv";
+    SweepPlan all = plan;
+    std::size_t kept = 0;
+    if (fs::exists(manifest)) {
+      SweepPlan earlier;
+      try {
+        earlier = readManifest(manifest.string());
+      } catch (const InputError& e) {
+        throw InputError(std::string(e.what()) + " (--fresh starts the sweep folder over)");
+      }
+      all = mergeWithEarlier(plan, earlier, [&dir](const SweepRun& r) {
+        return readStatus((fs::path(dir) / "runs" / r.key / "status").string()).present;
+      });
+      kept = all.runs.size() - plan.runs.size();
+    }
     fs::create_directories(fs::path(dir) / "runs");
     std::vector<std::size_t> pending;
     std::size_t finished_ok = 0, finished_failed = 0;
@@ -142,14 +181,14 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
       if (readTextFile((rd / "config.yaml").string()) != r.config_yaml)
         writeTextFile((rd / "config.yaml").string(), r.config_yaml);
       const SweepResult prior = collectRun(dir, r);
-      if (prior.finished && (prior.verdict.ok || !o->retry_failed)) {
-        (prior.verdict.ok ? finished_ok : finished_failed) += 1;
+      if (prior.finished && (!prior.verdict.failed() || !o->retry_failed)) {
+        (prior.verdict.failed() ? finished_failed : finished_ok) += 1;
         continue;
       }
       if (prior.finished) fs::remove(rd / "status");
       pending.push_back(r.task);
     }
-    writeTextFile((fs::path(dir) / "manifest.tsv").string(), formatManifest(plan));
+    writeTextFile(manifest.string(), formatManifest(all));
 
     if (o->emit == "slurm") {
       fs::create_directories(fs::path(dir) / "slurm");
@@ -171,6 +210,9 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
     if (!g.quiet && (finished_ok + finished_failed) > 0)
       std::cout << fmt::format("{} of {} runs already finished ({} failed); running the other {}\n",
                                finished_ok + finished_failed, plan.runs.size(), finished_failed, pending.size());
+    if (!g.quiet && kept > 0)
+      std::cout << fmt::format(
+          "{} finished run(s) of an earlier grid in {} are kept in the tables (--fresh starts over)\n", kept, dir);
     const std::string exe = selfExecutable();
     std::vector<ChildSpec> specs;
     for (std::size_t t : pending) {
@@ -179,7 +221,8 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
       for (const char* f : {"traj.tum", "run.json"}) fs::remove(rd / f);
       ChildSpec s;
       s.argv.push_back(exe);
-      for (const auto& a : runArguments("config.yaml", r.dataset, def.align, def.align_window)) s.argv.push_back(a);
+      for (const auto& a : runArguments("config.yaml", r.dataset, def.align, def.align_window, def.association))
+        s.argv.push_back(a);
       s.cwd = rd.string();
       s.stdout_path = (rd / "stdout.log").string();
       s.stderr_path = (rd / "stderr.log").string();
@@ -192,13 +235,13 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
     runChildren(
         specs, jobs,
         [&](std::size_t i, const ChildOutcome& oc) {
-          failed += oc.ok() ? 0 : 1;
+          failed += oc.ok() || oc.exit_code == kExitNotApplicable ? 0 : 1;  // n/a is not a failure
           // The status file is the "finished" mark: written last, atomically.
           writeTextFile((fs::path(specs[i].cwd) / "status").string(), formatStatus(oc, def.timeout));
         },
         [&](std::size_t done, std::size_t running) { progress.update(done, failed, running); });
     progress.finish();
-    collect(dir, plan, true, g.quiet);
+    collect(dir, all, true, g.quiet);
     return 0;
   };
   return c;

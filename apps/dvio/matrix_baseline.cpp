@@ -72,12 +72,13 @@ Baseline readBaseline(const std::string& path) {
         BaselineEntry be;
         be.name = cname;
         const ConfigNode* st = e.find("status");
-        if (!st) throw InputError(fmt::format("{}: key '{}' needs a 'status' (ok or failed).", e.where(), q));
+        if (!st) throw InputError(fmt::format("{}: key '{}' needs a 'status' (ok, failed or n/a).", e.where(), q));
         const std::string status = asString(*st, q + ".status");
-        if (status != "ok" && status != "failed")
+        if (status != "ok" && status != "failed" && status != "n/a")
           throw InputError(
-              fmt::format("{}: key '{}.status' should be ok or failed but is '{}'.", st->where(), q, status));
+              fmt::format("{}: key '{}.status' should be ok, failed or n/a but is '{}'.", st->where(), q, status));
         be.ok = status == "ok";
+        be.not_applicable = status == "n/a";
         if (const ConfigNode* v = e.find("xy_rmse")) be.xy_rmse = asDouble(*v, q + ".xy_rmse");
         if (const ConfigNode* v = e.find("planar_rmse")) be.planar_rmse = asDouble(*v, q + ".planar_rmse");
         if (be.ok && !(std::isfinite(be.xy_rmse) && be.xy_rmse >= 0.0))
@@ -123,7 +124,7 @@ std::string formatBaseline(const Baseline& b) {
         s += fmt::format("      {}: {{ status: ok, xy_rmse: {:.6f}, planar_rmse: {:.6f} }}\n", e.name, e.xy_rmse,
                          e.planar_rmse);
       else
-        s += fmt::format("      {}: {{ status: failed }}\n", e.name);
+        s += fmt::format("      {}: {{ status: {} }}\n", e.name, e.not_applicable ? "n/a" : "failed");
     }
   }
   return s;
@@ -146,8 +147,26 @@ BaselineCheck compareWithBaseline(const std::vector<CaseResult>& results, const 
     const BaselineEntry* e = scenario.find(r.name);
     if (!e) {
       c.notes.push_back(
-          r.succeeded() ? fmt::format("{} has no baseline yet (XY RMSE {:.3f} m); {}.", r.name, r.xy_paper, regen)
-                        : fmt::format("{} has no baseline yet and failed ({}); {}.", r.name, r.first_failure, regen));
+          r.succeeded()          ? fmt::format("{} has no baseline yet (XY RMSE {:.3f} m); {}.", r.name, r.xy_paper, regen)
+          : r.allNotApplicable() ? fmt::format("{} has no baseline yet and does not apply here ({}); {}.", r.name,
+                                               r.not_applicable_reason, regen)
+                                 : fmt::format("{} has no baseline yet and failed ({}); {}.", r.name, r.first_failure,
+                                               regen));
+      continue;
+    }
+    // Not applicable, now or then: a case that used to succeed and no longer applies has lost
+    // its recordings (a regression); the other changes are notes.
+    if (r.allNotApplicable() || e->not_applicable) {
+      if (r.allNotApplicable() && e->ok)
+        c.regressions.push_back(fmt::format("{} used to succeed (XY RMSE {:.3f} m) and now does not apply: {}.",
+                                            r.name, e->xy_rmse, r.not_applicable_reason));
+      else if (r.allNotApplicable() && !e->not_applicable)
+        c.notes.push_back(fmt::format("{} now does not apply ({}) where the baseline has it failing; {}.", r.name,
+                                      r.not_applicable_reason, regen));
+      else if (!r.allNotApplicable())
+        c.notes.push_back(fmt::format("{} now runs ({}) where the baseline has it not applicable; {}.", r.name,
+                                      r.succeeded() ? fmt::format("XY RMSE {:.3f} m", r.xy_paper) : r.first_failure,
+                                      regen));
       continue;
     }
     if (e->ok && !r.succeeded()) {
@@ -185,6 +204,7 @@ std::vector<BaselineEntry> baselineEntries(const std::vector<CaseResult>& result
   for (const auto& r : results) {
     BaselineEntry e;
     e.name = r.name;
+    e.not_applicable = r.allNotApplicable();
     e.ok = r.succeeded() && std::isfinite(r.xy_paper);
     if (e.ok) {
       e.xy_rmse = r.xy_paper;

@@ -3,10 +3,11 @@
 // case.  `dvio matrix --baseline FILE` compares a fresh matrix with it; `--write-baseline FILE`
 // records the current results (scripts/regenerate-baseline.sh).
 //
-// A case regresses when it used to succeed and now fails, or when its XY RMSE — the paper's
-// RMSE(X-Y) = (RMSE(X) + RMSE(Y)) / 2, Table II — exceeds the recorded one by more than the
-// tolerance (25 % unless the file says otherwise).  Everything else (a new case, a case that now
-// succeeds, a large improvement) is a note asking for the baseline to be regenerated.
+// A case regresses when it used to succeed and now fails (or no longer applies to the recordings),
+// or when its XY RMSE — the paper's RMSE(X-Y) = (RMSE(X) + RMSE(Y)) / 2, Table II — exceeds the
+// recorded one by more than the tolerance (25 % unless the file says otherwise).  Everything else
+// (a new case, a case that now succeeds, a large improvement, a change between failing and not
+// applicable) is a note asking for the baseline to be regenerated.
 #pragma once
 
 #include <limits>
@@ -19,10 +20,18 @@ namespace dvio::app {
 struct CaseResult {
   std::string name;
   std::size_t runs = 0, ok = 0;
+  /// Runs on recordings the case does not apply to (a stream it needs is missing): neither ok nor
+  /// failed, and not counted in `applicable()`.
+  std::size_t not_applicable = 0;
+  std::string not_applicable_reason;  ///< of the first such run
   double xy_paper = std::numeric_limits<double>::quiet_NaN();     ///< mean over the datasets that ran
   double rmse_planar = std::numeric_limits<double>::quiet_NaN();  ///< likewise
   std::string first_failure;  ///< message of the first failed run ("" when none failed)
-  bool succeeded() const { return runs > 0 && ok == runs; }
+  std::size_t applicable() const { return runs - not_applicable; }
+  /// Every run it applies to succeeded (and it applies to one at least).
+  bool succeeded() const { return applicable() > 0 && ok == applicable(); }
+  /// It applies to none of the recordings.
+  bool allNotApplicable() const { return runs > 0 && not_applicable == runs; }
 };
 
 struct BaselineEntry {
@@ -30,6 +39,7 @@ struct BaselineEntry {
   bool ok = false;
   double xy_rmse = std::numeric_limits<double>::quiet_NaN();
   double planar_rmse = std::numeric_limits<double>::quiet_NaN();
+  bool not_applicable = false;  ///< `status: n/a`: the case applies to none of the scenario's recordings
 };
 
 struct BaselineScenario {

@@ -290,6 +290,7 @@ RunRecord readRunJson(const std::string& path) {
     r.ok = j["ok"].as<bool>();
     r.fail_time = num(j["fail_time"]);
     if (j["failure"] && j["failure"].IsScalar()) r.failure = j["failure"].as<std::string>();
+    if (j["not_applicable"] && j["not_applicable"].IsScalar()) r.not_applicable = j["not_applicable"].as<std::string>();
     if (j["warnings"] && j["warnings"].IsSequence())
       for (const auto& w : j["warnings"]) r.warnings.push_back(w.as<std::string>());
     r.wall_seconds = num(j["wall_seconds"]);
@@ -302,6 +303,12 @@ RunRecord readRunJson(const std::string& path) {
       r.xy_paper = num(a["xy_paper_m"]);
       r.rmse_planar = num(a["rmse_planar_m"]);
       r.rmse_3d = num(a["rmse_3d_m"]);
+      r.drift_percent = num(a["drift_percent"]);
+      const YAML::Node nees = a["nees"];
+      if (nees && nees.IsMap()) {
+        r.nees_position = num(nees["position"]);
+        r.nees_orientation = num(nees["orientation"]);
+      }
     }
   } catch (const std::exception&) {
     return RunRecord{};
@@ -341,6 +348,16 @@ RunVerdict judgeRun(int exit_code, int signal, bool timed_out, double timeout_s,
     const char* name = ::strsignal(signal);
     return fail(fmt::format("crashed (signal {}, {})", signal, name ? name : "unknown"));
   }
+  if (exit_code == kExitNotApplicable) {
+    // The case needs a stream the recording lacks: the JSON's short reason, else the sentence
+    // `dvio run` printed.
+    std::string why = json.present && !json.not_applicable.empty() ? json.not_applicable : lastErrorLine(stderr_text);
+    while (!why.empty() && (why.back() == '.' || why.back() == ' ')) why.pop_back();
+    v.not_applicable = true;
+    v.reason = why.empty() ? std::string("the case does not apply to this recording") : why;
+    v.message = "n/a (" + v.reason + ")";
+    return v;
+  }
   // A run that ended and said why: the filter's own account (divergence, non-finite state).
   if (json.present && !json.ok)
     return fail(json.failure.empty() ? std::string("the run reported a failure") : json.failure, json.fail_time);
@@ -351,10 +368,17 @@ RunVerdict judgeRun(int exit_code, int signal, bool timed_out, double timeout_s,
   if (!json.present) return fail("no run summary was written (run.json missing or unreadable)");
   v.ok = true;
   v.message = "ok";
+  v.warned = !json.warnings.empty();
   // The run's health warnings (docs/reliability.md) are shown with the run in every report.
   for (size_t i = 0; i < json.warnings.size(); ++i)
     v.message += (i == 0 ? ", with warnings: " : "; ") + json.warnings[i];
   return v;
+}
+
+std::string RunVerdict::status() const {
+  if (not_applicable) return "n/a";
+  if (!ok) return "failed";
+  return warned ? "ok, with warnings" : "ok";
 }
 
 RunVerdict judgeRun(const ChildOutcome& child, double timeout_s, const RunRecord& json,
@@ -496,9 +520,10 @@ void addBatchOptions(CLI::App* sub, BatchOptions& o, const std::string& seeds_he
   sub->add_option("--align", o.align, "Alignment for the ATE (as `dvio run`)")
       ->check(CLI::IsMember(eval::alignModeNames()))
       ->capture_default_str();
-  sub->add_option("--align-window", o.align_window, "Alignment window from the start (s; the paper: 90)")
+  sub->add_option("--align-window,--align_window", o.align_window, "Alignment window from the start (s; the paper: 90)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  addAssociationOptions(sub, o.association);
 }
 
 int batchJobs(const BatchOptions& o) {
@@ -506,9 +531,14 @@ int batchJobs(const BatchOptions& o) {
 }
 
 std::vector<std::string> runArguments(const std::string& config, const std::string& dataset, const std::string& align,
-                                      double align_window) {
-  return {"run",    config,     "--data",  dataset, "--out", "traj.tum",      "--json",
-          "run.json", "--quiet", "--align", align,   "--align-window", fmt::format("{}", align_window)};
+                                      double align_window, const AssociationCli& association) {
+  std::vector<std::string> a = {"run",      config,    "--data",  dataset, "--out",          "traj.tum",
+                                "--json",   "run.json", "--quiet", "--align", align, "--align-window",
+                                fmt::format("{}", align_window)};
+  // Only options that differ from the defaults are passed: a sweep's Slurm script stays as it was.
+  if (!association.isDefault())
+    for (auto& s : association.runArguments()) a.push_back(std::move(s));
+  return a;
 }
 
 }  // namespace dvio::app

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "association_options.hpp"
 #include "dvio/eval/alignment.hpp"
 
 namespace CLI {
@@ -30,10 +31,12 @@ struct BatchOptions {
   int jobs = 0;
   std::string align = eval::alignModeName(eval::kDefaultAlign);  // as `dvio run` and `dvio eval`
   double align_window = eval::kDefaultAlignWindow;
+  AssociationCli association;  // --t-max-diff, --interpolate, --max-interpolation-gap, as `dvio eval`
 };
 
-/// Declares --data, --seeds, --duration, --camera, --scenario, --jobs, --timeout, --align and
-/// --align-window on `sub` (the --seeds help differs between the two commands).
+/// Declares --data, --seeds, --duration, --camera, --scenario, --jobs, --timeout, --align,
+/// --align-window and the association options on `sub` (the --seeds help differs between the two
+/// commands).
 void addBatchOptions(CLI::App* sub, BatchOptions& o, const std::string& seeds_help);
 
 /// Jobs to run at once: --jobs, else the number of cores.
@@ -42,7 +45,11 @@ int batchJobs(const BatchOptions& o);
 /// Arguments of one `dvio run` child after the program name: the config, the dataset, the files it
 /// writes in its working directory (traj.tum, run.json) and the scoring options.
 std::vector<std::string> runArguments(const std::string& config, const std::string& dataset, const std::string& align,
-                                      double align_window);
+                                      double align_window, const AssociationCli& association = {});
+
+/// `dvio run`'s exit status for a case that does not apply to the recording (a plugin needs a
+/// stream the recording lacks): the run is "not applicable", neither ok nor failed.
+inline constexpr int kExitNotApplicable = 3;
 
 // ------------------------------------------------------------------ child processes
 struct ChildSpec {
@@ -108,12 +115,15 @@ struct RunRecord {
   bool ok = false;
   double fail_time = std::numeric_limits<double>::quiet_NaN();
   std::string failure;
+  std::string not_applicable;  ///< why the case does not apply to the recording ("no camera in seg2"), if so
   double wall_seconds = std::numeric_limits<double>::quiet_NaN();
   double end_time = std::numeric_limits<double>::quiet_NaN();
   std::vector<std::string> warnings;  ///< the run's health warnings ("ok, with warnings")
   bool has_ate = false;  ///< the "ate" block is present (the dataset had ground truth)
   double rmse_x = std::numeric_limits<double>::quiet_NaN(), rmse_y = rmse_x, xy_paper = rmse_x, rmse_planar = rmse_x,
          rmse_3d = rmse_x;
+  double drift_percent = rmse_x;  ///< final 3D error / distance travelled (%)
+  double nees_position = rmse_x, nees_orientation = rmse_x;
 };
 /// Reads the JSON that `dvio run --json` writes; a missing or unreadable file gives present = false.
 RunRecord readRunJson(const std::string& path);
@@ -121,9 +131,17 @@ RunRecord readRunJson(const std::string& path);
 /// The verdict on one run, from what the process did and what it wrote.
 struct RunVerdict {
   bool ok = false;
+  /// The case does not apply to the recording (`dvio run` exit status 3): neither ok nor failed.
+  bool not_applicable = false;
   double fail_time = std::numeric_limits<double>::quiet_NaN();  ///< when the filter failed, if known
   std::string reason;                                           ///< "" when ok
-  std::string message;  ///< "ok", "failed at t = 12.30 s: reason" or "failed: reason"
+  /// "ok", "ok, with warnings: ...", "n/a (no camera in seg2)", "failed at t = 12.30 s: reason" or
+  /// "failed: reason"
+  std::string message;
+  bool warned = false;  ///< ok, with warnings
+  bool failed() const { return !ok && !not_applicable; }
+  /// "ok", "ok, with warnings", "n/a" or "failed": the status column of the tables.
+  std::string status() const;
 };
 /// exit_code < 0 means "did not exit normally" (then `signal` or `timed_out` say why).
 RunVerdict judgeRun(int exit_code, int signal, bool timed_out, double timeout_s, const RunRecord& json,

@@ -41,6 +41,48 @@ MeanStd metricOf(const std::vector<const MatrixCell*>& cs, double (*get)(const e
 
 std::string num(double v, int decimals = 3) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : "–"; }
 
+std::size_t countNotApplicable(const std::vector<const MatrixCell*>& cs) {
+  std::size_t n = 0;
+  for (const auto* c : cs) n += c->verdict.not_applicable ? 1 : 0;
+  return n;
+}
+
+/// "n/a (no camera in seg2)" when the case applies to none of the datasets (the distinct reasons
+/// joined), "" otherwise.
+std::string notApplicableCell(const std::vector<const MatrixCell*>& cs) {
+  if (cs.empty() || countNotApplicable(cs) != cs.size()) return "";
+  std::vector<std::string> reasons;
+  for (const auto* c : cs)
+    if (std::find(reasons.begin(), reasons.end(), c->verdict.reason) == reasons.end())
+      reasons.push_back(c->verdict.reason);
+  std::string s;
+  for (const auto& r : reasons) s += (s.empty() ? "" : "; ") + r;
+  return "n/a (" + s + ")";
+}
+
+/// A Table II cell with no figure: n/a when the case applies to none of the datasets, "not
+/// evaluated" when none of its runs failed but none could be scored (no ground truth), else
+/// `otherwise` ("failed").
+std::string emptyCell(const std::vector<const MatrixCell*>& cs, const char* otherwise) {
+  const std::string na = notApplicableCell(cs);
+  if (!na.empty()) return na;
+  bool any_failed = false, any_ok = false;
+  for (const auto* c : cs) {
+    any_failed = any_failed || c->verdict.failed();
+    any_ok = any_ok || c->verdict.ok;
+  }
+  return any_ok && !any_failed ? std::string("not evaluated") : std::string(otherwise);
+}
+
+/// "2/2", "1/2, 1 n/a" (n/a runs are neither ok nor failed), "n/a".
+std::string runsOkCell(const std::vector<const MatrixCell*>& cs) {
+  const std::size_t na = countNotApplicable(cs);
+  if (!cs.empty() && na == cs.size()) return "n/a";
+  std::size_t ok = 0;
+  for (const auto* c : cs) ok += c->verdict.ok ? 1 : 0;
+  return fmt::format("{}/{}", ok, cs.size() - na) + (na > 0 ? fmt::format(", {} n/a", na) : std::string());
+}
+
 }  // namespace
 
 std::vector<CaseResult> caseResults(const MatrixInfo& info, const std::vector<MatrixCell>& cells) {
@@ -51,10 +93,13 @@ std::vector<CaseResult> caseResults(const MatrixInfo& info, const std::vector<Ma
     r.name = name;
     r.runs = cs.size();
     for (const auto* c : cs) {
-      if (c->verdict.ok)
+      if (c->verdict.ok) {
         ++r.ok;
-      else if (r.first_failure.empty())
+      } else if (c->verdict.not_applicable) {
+        if (r.not_applicable++ == 0) r.not_applicable_reason = c->dataset_label + ": " + c->verdict.reason;
+      } else if (r.first_failure.empty()) {
         r.first_failure = c->dataset_label + ": " + c->verdict.message;
+      }
     }
     r.xy_paper = metricOf(cs, kMetrics[2].get).mean;
     r.rmse_planar = metricOf(cs, kMetrics[3].get).mean;
@@ -77,16 +122,12 @@ std::string formatTableII(const MatrixInfo& info, const std::vector<MatrixCell>&
     s += fmt::format("| {} |", m.label);
     for (const auto& cs : per_case) {
       const MeanStd v = metricOf(cs, m.get);
-      s += " " + (v.n > 0 ? formatMeanStd(v) : std::string("failed")) + " |";
+      s += " " + mdCell(v.n > 0 ? formatMeanStd(v) : emptyCell(cs, "failed")) + " |";
     }
     s += "\n";
   }
   s += "| runs ok |";
-  for (const auto& cs : per_case) {
-    std::size_t ok = 0;
-    for (const auto* c : cs) ok += c->verdict.ok ? 1 : 0;
-    s += fmt::format(" {}/{} |", ok, cs.size());
-  }
+  for (const auto& cs : per_case) s += " " + runsOkCell(cs) + " |";
   s += "\n";
   return s;
 }
@@ -114,10 +155,11 @@ std::string formatRpeTableII(const MatrixInfo& info, const std::vector<MatrixCel
     s += fmt::format("| {} |", m.label);
     for (const auto& name : info.cases) {
       std::vector<double> v;
-      for (const auto* c : cellsOf(cells, name))
+      const auto cs = cellsOf(cells, name);
+      for (const auto* c : cs)
         if (c->verdict.ok && c->rpe && std::isfinite(m.get(*c->rpe))) v.push_back(m.get(*c->rpe));
       const MeanStd ms = meanStd(v);
-      s += " " + (ms.n > 0 ? formatMeanStd(ms) : std::string("–")) + " |";
+      s += " " + (ms.n > 0 ? formatMeanStd(ms) : notApplicableCell(cs).empty() ? std::string("–") : "n/a") + " |";
     }
     s += "\n";
   }
@@ -128,7 +170,9 @@ std::string formatMatrixMarkdown(const MatrixInfo& info, const std::vector<Matri
   std::string s = "# Case matrix: ATE RMSE per case (the paper's Table II)\n\n";
   s += info.datasets_line + "\n" + info.alignment_line + "\n";
   s += "Each cell is the mean ± sample standard deviation over the datasets on which the case ran; "
-       "\"failed\" when it ran on none.\n\n";
+       "\"failed\" when it ran on none; \"n/a (why)\" when it applies to none of them (the recording lacks a "
+       "stream the case needs). A run that does not apply is neither ok nor failed: \"runs ok\" counts the runs "
+       "that succeeded of those that apply.\n\n";
   s += formatTableII(info, cells);
   s += "\n## Relative pose error\n\n";
   s += "Beside Table II: the drift per distance over ground-truth segments of 8 lengths chosen to fit the run "
@@ -181,7 +225,7 @@ std::string formatMatrixCsv(const std::vector<MatrixCell>& cells) {
                                           c.config,
                                           c.dataset_label,
                                           c.dataset,
-                                          c.verdict.ok ? "ok" : "failed",
+                                          c.verdict.ok ? "ok" : c.verdict.not_applicable ? "n/a" : "failed",
                                           message,
                                           csvNumber(c.verdict.fail_time),
                                           m(&eval::EvalResult::rmse_x),
@@ -214,79 +258,219 @@ std::string alignmentTitle(const eval::EvalOptions& o) {
                      o.align_window > 0.0 ? fmt::format("the first {:g} s", o.align_window) : "the whole run");
 }
 
-std::vector<const MatrixCell*> evaluatedOn(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
-                                           const std::string& dataset_label) {
-  std::vector<const MatrixCell*> out;
+/// The runs on a dataset that can be drawn, in case order: a successful one with its ATE, a
+/// failed one with the evaluation of its trajectory up to the failure.
+struct Drawn {
+  const MatrixCell* cell;
+  const eval::EvalResult* r;
+  bool failed;
+};
+std::vector<Drawn> drawnOn(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
+                           const std::string& dataset_label) {
+  std::vector<Drawn> out;
   for (const auto& name : info.cases)
-    for (const auto* c : cellsOf(cells, name))
-      if (c->dataset_label == dataset_label && c->verdict.ok && c->ate) out.push_back(c);
+    for (const auto* c : cellsOf(cells, name)) {
+      if (c->dataset_label != dataset_label) continue;
+      if (c->verdict.ok && c->ate) out.push_back({c, &*c->ate, false});
+      if (c->verdict.failed() && c->partial && !c->partial->poses.empty()) out.push_back({c, &*c->partial, true});
+    }
   return out;
+}
+
+/// "case01: failed at t = 35.20 s" (the time the table gives), else the failure's reason.
+std::string failedLabel(const MatrixCell& c) {
+  if (std::isfinite(c.verdict.fail_time)) return fmt::format("{}: failed at t = {:.2f} s", c.case_name, c.verdict.fail_time);
+  std::string why = c.verdict.reason;
+  if (why.size() > 40) why = why.substr(0, 37) + "...";
+  return fmt::format("{}: failed ({})", c.case_name, why);
+}
+
+/// Every k-th point so that at most kFigurePointsPerSeries remain, the last one always kept.
+template <typename Get>
+void decimated(std::size_t n, Get&& get) {
+  if (n == 0) return;
+  const std::size_t step = std::max<std::size_t>(1, (n + kFigurePointsPerSeries - 2) / (kFigurePointsPerSeries - 1));
+  for (std::size_t i = 0; i < n; i += step) get(i);
+  if ((n - 1) % step != 0) get(n - 1);
+}
+
+/// The q-quantile (0..1) of the finite values.
+double quantileOf(std::vector<double> v, double q) {
+  v.erase(std::remove_if(v.begin(), v.end(), [](double x) { return !std::isfinite(x); }), v.end());
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
 }
 }  // namespace
 
-cv::Mat drawMatrixTrajectories(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
-                               const std::string& dataset_label) {
-  const auto cs = evaluatedOn(info, cells, dataset_label);
-  std::vector<eval::PlotTrack> tracks;
-  // Ground truth over the longest evaluated run (every run's ground truth is the same file).
-  const MatrixCell* longest = nullptr;
-  for (const auto* c : cs)
-    if (!longest || c->ate->poses.size() > longest->ate->poses.size()) longest = c;
-  eval::PlotTrack gt{"ground truth", {}, eval::kGtColor, 3};
-  if (longest)
-    for (const auto& e : longest->ate->poses) gt.p.push_back(e.p_gt);
-  tracks.push_back(gt);
-  std::size_t k = 0;
-  for (const auto* c : cs) {
-    eval::PlotTrack t{c->case_name, {}, eval::seriesColor(k++), 2};
-    t.p.reserve(c->ate->poses.size());
-    for (const auto& e : c->ate->poses) t.p.push_back(e.p_est);
-    tracks.push_back(std::move(t));
+const char* figureSeriesKindName(FigureSeries::Kind kind) {
+  switch (kind) {
+    case FigureSeries::Kind::kGroundTruth:
+      return "ground truth";
+    case FigureSeries::Kind::kOk:
+      return "ok";
+    case FigureSeries::Kind::kFailed:
+      return "failed";
   }
-  double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
-  for (const auto& tr : tracks)
-    for (const Vec3& p : tr.p) {
-      xmin = std::min(xmin, p.x());
-      xmax = std::max(xmax, p.x());
-      ymin = std::min(ymin, p.y());
-      ymax = std::max(ymax, p.y());
-    }
-  // Equal axis scales: the height follows the data's aspect ratio within readable limits.
-  const int width = 1200;
-  int height = 700;
-  if (xmax > xmin) {
-    const double span = std::max({xmax - xmin, ymax - ymin, 1e-3});
-    const double aspect = (ymax - ymin + 0.12 * span) / (xmax - xmin + 0.12 * span);
-    height = std::clamp(static_cast<int>(std::lround((width - 150) * aspect)) + 120, 420, 900);
-  }
-  const std::string how = cs.empty() ? std::string("no case ran") : alignmentTitle(cs.front()->ate->options);
-  return eval::drawTopView(tracks, fmt::format("Top view (x-y) on {}, estimates {}", dataset_label, how),
-                           {width, height});
+  return "?";
 }
 
-cv::Mat drawMatrixErrors(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
-                         const std::string& dataset_label) {
-  const auto cs = evaluatedOn(info, cells, dataset_label);
-  std::vector<eval::PlotCurve> curves;
-  std::size_t k = 0;
-  double t0 = 0.0, t1 = 0.0;
-  for (const auto* c : cs) {
-    eval::PlotCurve cv{c->case_name, {}, {}, eval::seriesColor(k++)};
-    cv.t.reserve(c->ate->poses.size());
-    cv.y.reserve(c->ate->poses.size());
-    for (const auto& e : c->ate->poses) {
-      cv.t.push_back(e.t);
-      cv.y.push_back(e.errorXY());
-      if (e.in_window) t1 = std::max(t1, e.t);
-    }
-    if (k == 1) t0 = c->ate->t_first;
-    t0 = std::min(t0, c->ate->t_first);
-    curves.push_back(std::move(cv));
+MatrixFigure matrixTopView(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
+                           const std::string& dataset_label, const std::vector<StampedPose>& groundtruth) {
+  MatrixFigure f;
+  f.top_view = true;
+  f.xlabel = "x [m]";
+  f.ylabel = "y [m]";
+  const auto drawn = drawnOn(info, cells, dataset_label);
+  // The ground truth whenever there is one: where the runs should have gone, even when none ran.
+  FigureSeries gt{"ground truth", FigureSeries::Kind::kGroundTruth, {}, {}, false};
+  decimated(groundtruth.size(), [&](std::size_t i) {
+    gt.x.push_back(groundtruth[i].p.x());
+    gt.y.push_back(groundtruth[i].p.y());
+  });
+  if (!gt.x.empty()) f.series.push_back(std::move(gt));
+  for (const Drawn& d : drawn) {
+    FigureSeries s{d.failed ? failedLabel(*d.cell) : d.cell->case_name,
+                   d.failed ? FigureSeries::Kind::kFailed : FigureSeries::Kind::kOk,
+                   {},
+                   {},
+                   d.failed};
+    const auto& P = d.r->poses;
+    decimated(P.size(), [&](std::size_t i) {
+      s.x.push_back(P[i].p_est.x());
+      s.y.push_back(P[i].p_est.y());
+    });
+    f.series.push_back(std::move(s));
   }
-  const bool shade = !cs.empty() && cs.front()->ate->options.align != eval::AlignMode::kNone && t1 > t0;
-  return eval::drawTimeSeries(curves, fmt::format("XY error over time on {} (ATE, per case)", dataset_label),
-                              "XY error (m)", {1200, 520}, shade ? t0 : 0.0, shade ? t1 : 0.0,
-                              shade ? "alignment" : "");
+  // The area: the ground truth and the successful runs, widened by the failed ones only as far as
+  // half the span beyond it.
+  double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
+  auto grow = [&](double x, double y) {
+    x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+  };
+  for (const auto& s : f.series)
+    if (s.kind != FigureSeries::Kind::kFailed)
+      for (std::size_t i = 0; i < s.x.size(); ++i) grow(s.x[i], s.y[i]);
+  if (std::isfinite(x0)) {
+    const double span = std::max({x1 - x0, y1 - y0, 1.0});
+    const double lx0 = x0 - 0.5 * span, lx1 = x1 + 0.5 * span, ly0 = y0 - 0.5 * span, ly1 = y1 + 0.5 * span;
+    for (const auto& s : f.series)
+      if (s.kind == FigureSeries::Kind::kFailed)
+        for (std::size_t i = 0; i < s.x.size(); ++i)
+          grow(std::clamp(s.x[i], lx0, lx1), std::clamp(s.y[i], ly0, ly1));
+  } else {
+    // Only failed runs (and no ground truth): their bulk, not a divergence's tail.
+    std::vector<double> xs, ys;
+    for (const auto& s : f.series) {
+      xs.insert(xs.end(), s.x.begin(), s.x.end());
+      ys.insert(ys.end(), s.y.begin(), s.y.end());
+    }
+    if (!xs.empty()) x0 = quantileOf(xs, 0.02), x1 = quantileOf(xs, 0.98), y0 = quantileOf(ys, 0.02), y1 = quantileOf(ys, 0.98);
+  }
+  if (std::isfinite(x0)) f.x0 = x0, f.x1 = x1, f.y0 = y0, f.y1 = y1;
+  std::string how;
+  for (const Drawn& d : drawn)
+    if (!d.failed) {
+      how = alignmentTitle(d.r->options);
+      break;
+    }
+  if (how.empty() && !drawn.empty()) how = alignmentTitle(drawn.front().r->options);
+  std::size_t n_failed = 0;
+  for (const Drawn& d : drawn) n_failed += d.failed ? 1 : 0;
+  f.title = drawn.empty() ? fmt::format("Top view (x-y) on {}: ground truth only, no case ran to compare", dataset_label)
+            : n_failed == drawn.size()
+                ? fmt::format("Top view (x-y) on {}: every run failed, drawn up to its failure ({})", dataset_label, how)
+                : fmt::format("Top view (x-y) on {}, estimates {}", dataset_label, how);
+  return f;
+}
+
+MatrixFigure matrixErrorFigure(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
+                               const std::string& dataset_label, double t0) {
+  MatrixFigure f;
+  f.xlabel = std::abs(t0) > 0.0 ? fmt::format("time since the ground truth's first pose (t = {:.2f} s) [s]", t0)
+                                : std::string("time since the ground truth's first pose [s]");
+  f.ylabel = "XY error (m)";
+  f.title = fmt::format("XY error over time on {} (ATE, per case)", dataset_label);
+  const auto drawn = drawnOn(info, cells, dataset_label);
+  double w0 = std::numeric_limits<double>::infinity(), w1 = -w0;
+  double ok_max = 0.0, failed_bulk = 0.0;
+  bool shade = false;
+  for (const Drawn& d : drawn) {
+    FigureSeries s{d.failed ? failedLabel(*d.cell) : d.cell->case_name,
+                   d.failed ? FigureSeries::Kind::kFailed : FigureSeries::Kind::kOk,
+                   {},
+                   {},
+                   d.failed};
+    const auto& P = d.r->poses;
+    std::vector<double> errors;
+    errors.reserve(P.size());
+    for (const auto& e : P) {
+      errors.push_back(e.errorXY());
+      // The window of the first successful run (they share the ground truth and its start).
+      if (!d.failed && !shade && e.in_window) {
+        w0 = std::min(w0, e.t - t0);
+        w1 = std::max(w1, e.t - t0);
+      }
+    }
+    if (!d.failed && std::isfinite(w1)) shade = d.r->options.align != eval::AlignMode::kNone;
+    decimated(P.size(), [&](std::size_t i) {
+      s.x.push_back(P[i].t - t0);
+      s.y.push_back(errors[i]);
+    });
+    if (d.failed)
+      failed_bulk = std::max(failed_bulk, quantileOf(errors, 0.9));
+    else
+      for (double e : errors) ok_max = std::max(ok_max, e);
+    f.series.push_back(std::move(s));
+  }
+  if (shade && w1 > w0) f.shade0 = w0, f.shade1 = w1;
+  // The value axis: up to the successful runs' largest error and most of the failed runs' (a
+  // divergence's last, huge errors are cut at the top, the failure marker on the edge).
+  const double top = std::max(ok_max, failed_bulk);
+  if (top > 0.0) f.y1 = top;
+  return f;
+}
+
+cv::Mat drawMatrixFigure(const MatrixFigure& f) {
+  std::size_t k = 0;
+  auto colour = [&k](const FigureSeries& s) {
+    return s.kind == FigureSeries::Kind::kGroundTruth ? eval::kGtColor : eval::seriesColor(k++);
+  };
+  if (f.top_view) {
+    std::vector<eval::PlotTrack> tracks;
+    for (const auto& s : f.series) {
+      eval::PlotTrack t{s.label, {}, colour(s), s.kind == FigureSeries::Kind::kGroundTruth ? 3 : 2, s.failure_marker};
+      for (std::size_t i = 0; i < s.x.size(); ++i) t.p.emplace_back(s.x[i], s.y[i], 0.0);
+      tracks.push_back(std::move(t));
+    }
+    // Equal axis scales: the height follows the data's aspect ratio within readable limits.
+    const int width = 1200;
+    int height = 700;
+    const bool ranged = std::isfinite(f.x0) && f.x1 >= f.x0;
+    if (ranged && f.x1 > f.x0) {
+      const double span = std::max({f.x1 - f.x0, f.y1 - f.y0, 1e-3});
+      const double aspect = (f.y1 - f.y0 + 0.12 * span) / (f.x1 - f.x0 + 0.12 * span);
+      height = std::clamp(static_cast<int>(std::lround((width - 150) * aspect)) + 120, 420, 900);
+    }
+    const eval::PlotRange range{f.x0, f.x1, f.y0, f.y1};
+    return eval::drawTopView(tracks, f.title, {width, height}, ranged ? &range : nullptr);
+  }
+  std::vector<eval::PlotCurve> curves;
+  for (const auto& s : f.series) curves.push_back({s.label, s.x, s.y, colour(s), s.failure_marker});
+  return eval::drawTimeSeries(curves, f.title, f.ylabel, {1200, 520}, f.shade0, f.shade1,
+                              f.shade1 > f.shade0 ? "alignment" : "", f.xlabel, f.y1);
+}
+
+std::string formatFigureCsv(const MatrixFigure& f) {
+  std::string s = f.top_view ? "series,label,kind,x_m,y_m,failure\n" : "series,label,kind,t_s,xy_error_m,failure\n";
+  for (std::size_t k = 0; k < f.series.size(); ++k) {
+    const FigureSeries& r = f.series[k];
+    for (std::size_t i = 0; i < r.x.size(); ++i)
+      s += fmt::format("{},{},{},{},{},{}\n", k, csvField(r.label), figureSeriesKindName(r.kind), csvNumber(r.x[i]),
+                       csvNumber(r.y[i]), r.failure_marker && i + 1 == r.x.size() ? 1 : 0);
+  }
+  return s;
 }
 
 }  // namespace dvio::app

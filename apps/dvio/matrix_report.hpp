@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "dvio/eval/evaluate.hpp"
+#include "dvio/measurement.hpp"
 #include "dvio/eval/rpe.hpp"
 #include "matrix_baseline.hpp"
 #include "matrix_common.hpp"
@@ -27,6 +28,9 @@ struct MatrixCell {
   std::optional<eval::EvalResult> ate;  ///< when the run succeeded and the dataset has ground truth
   std::optional<eval::RpeResult> rpe;   ///< with the ATE: RPE (1 frame) and the KITTI segment drift
   std::string eval_note;                ///< why there is no ATE although the run succeeded
+  /// A failed run's trajectory up to its failure, evaluated for the figures only (the tables say
+  /// "failed"): where it went wrong is what the figures show.
+  std::optional<eval::EvalResult> partial;
 };
 
 struct MatrixInfo {
@@ -52,11 +56,41 @@ std::string formatMatrixCsv(const std::vector<MatrixCell>& cells);
 /// Column names of table.csv, in order.
 const std::vector<std::string>& matrixCsvColumns();
 
-/// Fig. 6a: the ground truth of `dataset_label` and every case's aligned estimate on it.
-cv::Mat drawMatrixTrajectories(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
-                               const std::string& dataset_label);
-/// Fig. 6b: XY error over time of every case on `dataset_label`, the alignment window shaded.
-cv::Mat drawMatrixErrors(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
-                         const std::string& dataset_label);
+/// One drawn series of a matrix figure, with the data it is drawn from (written beside the PNG as
+/// CSV, so what a figure shows can be read back).
+struct FigureSeries {
+  enum class Kind { kGroundTruth, kOk, kFailed };
+  std::string label;  ///< legend text: "ground truth", "case06", "case01: failed at t = 35.20 s"
+  Kind kind = Kind::kOk;
+  std::vector<double> x, y;     ///< top view: east, north (m); errors: time (s), XY error (m)
+  bool failure_marker = false;  ///< a cross at the last point: where the run stopped
+};
+const char* figureSeriesKindName(FigureSeries::Kind kind);  ///< "ground truth", "ok", "failed"
+
+struct MatrixFigure {
+  bool top_view = false;
+  std::string title, xlabel, ylabel;
+  std::vector<FigureSeries> series;  ///< in drawing order; the ground truth first in a top view
+  double shade0 = 0.0, shade1 = 0.0;  ///< errors: the alignment window (shaded when shade1 > shade0)
+  /// The area shown: the ground truth's and the successful runs' (top view), their error range
+  /// (errors), so that a diverged run, kilometres off, does not shrink the others to a dot; it is
+  /// cut at the frame, its failure marker kept on the edge.  NaN: the data's own range.
+  double x0 = std::numeric_limits<double>::quiet_NaN(), x1 = x0, y0 = x0, y1 = x0;
+};
+
+/// Fig. 6a on `dataset_label`: its ground truth (`groundtruth`, drawn whenever it has poses, even
+/// when no case ran), every successful case's aligned estimate, and every failed run's up to its
+/// failure with a marker there and its failure time in the legend.
+MatrixFigure matrixTopView(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
+                           const std::string& dataset_label, const std::vector<StampedPose>& groundtruth);
+/// Fig. 6b: the XY error over time of the same runs, the time counted from `t0` (the ground
+/// truth's first stamp), the alignment window shaded.
+MatrixFigure matrixErrorFigure(const MatrixInfo& info, const std::vector<MatrixCell>& cells,
+                               const std::string& dataset_label, double t0);
+cv::Mat drawMatrixFigure(const MatrixFigure& figure);
+/// The figure's data: series,label,kind,x,y,failure (1 on a failure marker's point).
+std::string formatFigureCsv(const MatrixFigure& figure);
+/// At most this many points per series are drawn and written (the first and the last kept).
+inline constexpr std::size_t kFigurePointsPerSeries = 5000;
 
 }  // namespace dvio::app

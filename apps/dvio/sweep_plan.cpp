@@ -1,14 +1,21 @@
 #include "sweep_plan.hpp"
 
 #include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <set>
 #include <sstream>
+#include <tuple>
 
 #include "dvio/error.hpp"
+#include "dvio/plugin.hpp"
+#include "dvio/runtime/plugin_loader.hpp"
 
 namespace dvio::app {
 
@@ -130,8 +137,113 @@ void applyGridValue(ConfigNode& root, const std::string& key, const std::string&
 
 }  // namespace
 
+ParamLookup pluginParamLookup(const std::vector<std::string>& plugin_path) {
+  struct Cache {
+    std::unique_ptr<PluginLoader> loader;
+    std::map<std::string, std::optional<std::vector<ParamSpec>>> schemas;
+  };
+  auto cache = std::make_shared<Cache>();
+  cache->loader = std::make_unique<PluginLoader>(plugin_path);
+  return [cache](const std::string& type, const std::string& param) -> std::optional<ParamSpec> {
+    auto it = cache->schemas.find(type);
+    if (it == cache->schemas.end()) {
+      std::optional<std::vector<ParamSpec>> specs;
+      try {
+        ParamSchema schema;
+        cache->loader->create(type)->declare(schema);  // the instance goes before its library
+        specs = schema.specs();
+      } catch (const Error&) {
+        // Not loadable: the plugins' own check names it before any run starts.
+      }
+      it = cache->schemas.emplace(type, std::move(specs)).first;
+    }
+    if (!it->second) return std::nullopt;
+    for (const ParamSpec& p : *it->second)
+      if (p.name == param) return p;
+    return std::nullopt;
+  };
+}
+
+bool broadcastScalar(ConfigNode& root, const std::string& key, const ParamLookup& lookup) {
+  std::vector<std::string> parts;
+  for (std::size_t a = 0;;) {
+    const std::size_t b = key.find('.', a);
+    parts.push_back(key.substr(a, b == std::string::npos ? std::string::npos : b - a));
+    if (b == std::string::npos) break;
+    a = b + 1;
+  }
+  ConfigNode* section = nullptr;
+  std::string type, param;
+  if (parts.size() == 3 && parts[0] == "plugins") {
+    ConfigNode* plugins = root.find("plugins");
+    section = plugins && plugins->isMap() ? plugins->find(parts[1]) : nullptr;
+    type = parts[1];  // the instance's name, unless it says `type:`
+    param = parts[2];
+  } else if (parts.size() == 2 && parts[0] == "init") {
+    section = root.find("init");
+    param = parts[1];
+  } else {
+    return false;
+  }
+  if (!section || !section->isMap() || param == "type") return false;
+  if (const ConfigNode* t = section->find("type"); t && t->kind == ConfigNode::Kind::Scalar) type = t->scalar;
+  if (type.empty()) return false;
+  ConfigNode* n = section->find(param);
+  if (!n || n->kind != ConfigNode::Kind::Scalar) return false;
+  std::size_t used = 0;
+  try {
+    (void)std::stod(n->scalar, &used);
+  } catch (const std::exception&) {
+    return false;
+  }
+  if (used != n->scalar.size() || !lookup) return false;
+  const std::optional<ParamSpec> spec = lookup(type, param);
+  if (!spec || spec->type != ParamType::DoubleList) return false;
+  std::size_t count = 1;
+  if (spec->list_size > 0) {
+    count = static_cast<std::size_t>(spec->list_size);
+  } else if (spec->default_value) {
+    if (const auto* d = std::get_if<std::vector<double>>(&*spec->default_value); d && !d->empty()) count = d->size();
+  }
+  ConfigNode list = *n;  // keeps where it came from (`--grid KEY`), for the plugins' messages
+  list.kind = ConfigNode::Kind::Seq;
+  list.scalar.clear();
+  list.seq.assign(count, *n);
+  *n = std::move(list);
+  return true;
+}
+
+std::string paramDisplay(const std::string& yaml_value) {
+  YAML::Node n;
+  try {
+    n = YAML::Load(yaml_value);
+  } catch (const std::exception&) {
+    return yaml_value;
+  }
+  if (n.IsNull()) return "(removed)";
+  if (n.IsScalar()) return n.Scalar();
+  if (n.IsSequence()) {
+    std::vector<std::string> items;
+    for (const auto& e : n) {
+      if (!e.IsScalar()) return yaml_value;
+      items.push_back(e.Scalar());
+    }
+    if (!items.empty() && std::all_of(items.begin(), items.end(), [&](const std::string& x) { return x == items[0]; }))
+      return items[0];
+    std::string s = "[";
+    for (std::size_t i = 0; i < items.size(); ++i) s += (i ? ", " : "") + items[i];
+    return s + "]";
+  }
+  return yaml_value;
+}
+
 SweepPlan planSweep(const SweepDefinition& def) {
   SweepPlan plan;
+  // The keys given on the command line, whose scalars may be broadcast to list parameters.
+  std::vector<std::string> command_keys;
+  for (const auto& set : def.sets) command_keys.push_back(set.substr(0, set.find('=')));
+  for (const auto& a : def.grid) command_keys.push_back(a.key);
+  ParamLookup lookup = def.param_lookup;
   for (const auto& a : def.grid) {
     for (const auto& n : plan.param_names)
       if (n == a.key) throw UsageError(fmt::format("--grid {}: the key is swept twice.", a.key));
@@ -144,6 +256,8 @@ SweepPlan planSweep(const SweepDefinition& def) {
     for (const auto& s : def.sets) applyOverride(root, s);
     for (const auto& [k, v] : ps) applyGridValue(root, k, v);
     absolutizePluginPath(root);
+    if (!lookup) lookup = pluginParamLookup(interpretRunConfig(root, def.base).plugin_path);
+    for (const auto& k : command_keys) broadcastScalar(root, k, lookup);
     plan.points.push_back(interpretRunConfig(root, def.base));
     for (const auto& [seed, dataset] : def.datasets) {
       if (dataset.find_first_of("\t\n") != std::string::npos)
@@ -163,8 +277,8 @@ SweepPlan planSweep(const SweepDefinition& def) {
       run.config_yaml += toYaml(r);
       // The key covers everything the result depends on: the whole configuration (so editing the
       // base config re-runs), the dataset and how the ATE is computed.
-      run.key = hex16(fnv1a64(fmt::format("dvio-sweep/1\n{}\ndata={}\nalign={} window={}\n", toYaml(r), dataset,
-                                          def.align, def.align_window)));
+      run.key = hex16(fnv1a64(fmt::format("dvio-sweep/1\n{}\ndata={}\nalign={} window={}\n{}", toYaml(r), dataset,
+                                          def.align, def.align_window, def.association.keyText())));
       if (auto it = keys.find(run.key); it != keys.end())
         throw UsageError(
             fmt::format("runs {} and {} of the sweep are the same run (a grid value that changes nothing?).",
@@ -249,6 +363,45 @@ SweepPlan readManifest(const std::string& path) {
   return plan;
 }
 
+SweepPlan mergeWithEarlier(const SweepPlan& current, const SweepPlan& earlier,
+                           const std::function<bool(const SweepRun&)>& finished) {
+  SweepPlan m;
+  m.param_names = current.param_names;
+  for (const auto& n : earlier.param_names)
+    if (std::find(m.param_names.begin(), m.param_names.end(), n) == m.param_names.end()) m.param_names.push_back(n);
+  // A run's values in the merged columns' order, "" for a key its sweep did not vary.
+  auto normalized = [&m](const SweepRun& r) {
+    ParamSet out;
+    for (const auto& name : m.param_names) {
+      std::string v;
+      for (const auto& [k, val] : r.params)
+        if (k == name) v = val;
+      out.emplace_back(name, v);
+    }
+    return out;
+  };
+  m.points = current.points;
+  std::set<std::string> keys;
+  std::set<std::tuple<ParamSet, std::string, std::string>> points;
+  for (SweepRun r : current.runs) {
+    r.params = normalized(r);
+    keys.insert(r.key);
+    points.emplace(r.params, r.seed, r.dataset);
+    m.runs.push_back(std::move(r));
+  }
+  for (SweepRun r : earlier.runs) {
+    if (keys.count(r.key) || !finished(r)) continue;
+    r.params = normalized(r);
+    if (points.count({r.params, r.seed, r.dataset})) continue;  // superseded by this sweep's run
+    keys.insert(r.key);
+    points.emplace(r.params, r.seed, r.dataset);
+    r.task = m.runs.size();
+    r.config_yaml.clear();
+    m.runs.push_back(std::move(r));
+  }
+  return m;
+}
+
 // ------------------------------------------------------------------ status files
 std::string formatStatus(const ChildOutcome& o, double timeout_s) {
   return fmt::format("exit_code: {}\nsignal: {}\ntimed_out: {}\ntimeout_s: {}\nprocess_seconds: {:.3f}\n",
@@ -330,7 +483,8 @@ std::string formatSlurmScript(const SweepPlan& plan, const std::string& dir, con
   s += "cd \"$run\" || exit 1\n";
   s += "rm -f traj.tum run.json status.tmp\n";
   s += "start=$(date +%s.%N)\n";
-  const std::vector<std::string> args = runArguments("config.yaml", "DATA", def.align, def.align_window);
+  const std::vector<std::string> args =
+      runArguments("config.yaml", "DATA", def.align, def.align_window, def.association);
   std::string cmd;
   for (const auto& a : args) cmd += " " + (a == "DATA" ? std::string("\"$data\"") : shellQuote(a));
   const bool limit = def.timeout > 0.0;
@@ -372,25 +526,30 @@ SweepResult collectRun(const std::string& dir, const SweepRun& run) {
   return r;
 }
 
+std::string sweepStatus(const SweepResult& r) { return r.finished ? r.verdict.status() : "missing"; }
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// A parameter's cell: its value as it reads ("" when this run's sweep did not vary it).
+std::string paramCell(const std::string& v) { return v.empty() ? std::string("(base)") : paramDisplay(v); }
+}  // namespace
+
 std::string formatResultsCsv(const SweepPlan& plan, const std::vector<SweepResult>& results) {
   std::string s = "task,key";
   for (const auto& n : plan.param_names) s += "," + csvField(n);
-  s += ",seed,dataset,status,message,fail_time_s,rmse_x_m,rmse_y_m,xy_paper_m,rmse_planar_m,run_seconds,"
-       "process_seconds\n";
+  s += ",seed,dataset,status,message,fail_time_s,rmse_x_m,rmse_y_m,xy_paper_m,rmse_planar_m,rmse_3d_m,drift_percent,"
+       "nees_position,nees_orientation,run_seconds,process_seconds\n";
   for (const auto& r : results) {
     const SweepRun& run = *r.run;
     const bool ok = r.finished && r.verdict.ok;
-    auto m = [&](double v) { return csvNumber(ok && r.record.has_ate ? v : std::numeric_limits<double>::quiet_NaN()); };
+    auto m = [&](double v) { return csvNumber(ok && r.record.has_ate ? v : kNaN); };
     s += fmt::format("{},{}", run.task, run.key);
-    for (const auto& [k, v] : run.params) s += "," + csvField(v);
-    s += "," + csvField(run.seed) + "," + csvField(run.dataset) + "," +
-         (!r.finished ? "missing"
-          : ok        ? "ok"
-                      : "failed") +
-         "," + csvField(r.verdict.message) + "," + csvNumber(r.verdict.fail_time) + "," + m(r.record.rmse_x) + "," +
-         m(r.record.rmse_y) + "," + m(r.record.xy_paper) + "," + m(r.record.rmse_planar) + "," +
-         csvNumber(r.finished ? r.record.wall_seconds : std::numeric_limits<double>::quiet_NaN()) + "," +
-         csvNumber(r.status.process_seconds) + "\n";
+    for (const auto& [k, v] : run.params) s += "," + csvField(paramCell(v));
+    s += "," + csvField(run.seed) + "," + csvField(run.dataset) + "," + csvField(sweepStatus(r)) + "," +
+         csvField(r.verdict.message) + "," + csvNumber(r.verdict.fail_time) + "," + m(r.record.rmse_x) + "," +
+         m(r.record.rmse_y) + "," + m(r.record.xy_paper) + "," + m(r.record.rmse_planar) + "," + m(r.record.rmse_3d) +
+         "," + m(r.record.drift_percent) + "," + m(r.record.nees_position) + "," + m(r.record.nees_orientation) + "," +
+         csvNumber(r.finished ? r.record.wall_seconds : kNaN) + "," + csvNumber(r.status.process_seconds) + "\n";
   }
   return s;
 }
@@ -399,6 +558,7 @@ std::string formatSweepSummary(const SweepPlan& plan, const std::vector<SweepRes
   // Parameter sets in plan order; each gathers its seeds.
   std::vector<ParamSet> sets;
   std::vector<std::vector<const SweepResult*>> groups;
+  bool any_missing = false;
   for (const auto& r : results) {
     std::size_t g = 0;
     while (g < sets.size() && sets[g] != r.run->params) ++g;
@@ -407,6 +567,7 @@ std::string formatSweepSummary(const SweepPlan& plan, const std::vector<SweepRes
       groups.emplace_back();
     }
     groups[g].push_back(&r);
+    any_missing = any_missing || !r.finished;
   }
   std::string s = "|";
   std::string rule = "|";
@@ -414,29 +575,50 @@ std::string formatSweepSummary(const SweepPlan& plan, const std::vector<SweepRes
     s += " " + mdCell(n) + " |";
     rule += "---|";
   }
-  s += " runs ok | RMSE(X) (m) | RMSE(Y) (m) | RMSE(X-Y) (m) | RMSE planar (m) | run time (s) |\n";
-  rule += "---:|---:|---:|---:|---:|---:|\n";
+  // The runs by status: "ok, with warnings" is its own (a run whose update statistics are far
+  // from a consistent filter's), n/a (the case does not apply to the recording) is neither ok nor
+  // failed.  The figures are over the runs that finished, with warnings or not.
+  s += " ok | ok, with warnings | failed | n/a |";
+  rule += "---:|---:|---:|---:|";
+  if (any_missing) {
+    s += " not finished |";
+    rule += "---:|";
+  }
+  s += " RMSE(X) (m) | RMSE(Y) (m) | RMSE(X-Y) (m) | RMSE planar (m) | RMSE 3D (m) | final drift (%) | NEES position "
+       "| NEES orientation | run time (s) |\n";
+  rule += "---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   s += rule;
   for (std::size_t g = 0; g < sets.size(); ++g) {
-    std::vector<double> x, y, xy, pl, t;
-    std::size_t ok = 0, finished = 0;
+    std::vector<double> x, y, xy, pl, d3, drift, np, no, t;
+    std::size_t ok = 0, warned = 0, failed = 0, na = 0, missing = 0;
     for (const auto* r : groups[g]) {
-      finished += r->finished ? 1 : 0;
-      if (!(r->finished && r->verdict.ok)) continue;
-      ++ok;
+      if (!r->finished) {
+        ++missing;
+        continue;
+      }
+      if (r->verdict.not_applicable) ++na;
+      if (r->verdict.failed()) ++failed;
+      if (!r->verdict.ok) continue;
+      (r->verdict.warned ? warned : ok) += 1;
       t.push_back(r->record.wall_seconds);
       if (!r->record.has_ate) continue;
       x.push_back(r->record.rmse_x);
       y.push_back(r->record.rmse_y);
       xy.push_back(r->record.xy_paper);
       pl.push_back(r->record.rmse_planar);
+      d3.push_back(r->record.rmse_3d);
+      drift.push_back(r->record.drift_percent);
+      np.push_back(r->record.nees_position);
+      no.push_back(r->record.nees_orientation);
     }
     s += "|";
-    for (const auto& [k, v] : sets[g]) s += " " + mdCell(v) + " |";
-    std::string runs = fmt::format("{}/{}", ok, groups[g].size());
-    if (finished < groups[g].size()) runs += fmt::format(" ({} missing)", groups[g].size() - finished);
-    s += fmt::format(" {} | {} | {} | {} | {} | {} |\n", runs, formatMeanStd(meanStd(x)), formatMeanStd(meanStd(y)),
-                     formatMeanStd(meanStd(xy)), formatMeanStd(meanStd(pl)), formatMeanStd(meanStd(t), 2));
+    for (const auto& [k, v] : sets[g]) s += " " + mdCell(paramCell(v)) + " |";
+    s += fmt::format(" {} | {} | {} | {} |", ok, warned, failed, na);
+    if (any_missing) s += fmt::format(" {} |", missing);
+    s += fmt::format(" {} | {} | {} | {} | {} | {} | {} | {} | {} |\n", formatMeanStd(meanStd(x)),
+                     formatMeanStd(meanStd(y)), formatMeanStd(meanStd(xy)), formatMeanStd(meanStd(pl)),
+                     formatMeanStd(meanStd(d3)), formatMeanStd(meanStd(drift)), formatMeanStd(meanStd(np), 2),
+                     formatMeanStd(meanStd(no), 2), formatMeanStd(meanStd(t), 2));
   }
   return s;
 }

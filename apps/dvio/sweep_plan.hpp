@@ -11,10 +11,14 @@
 //   results.csv, summary.md (collect), sweep.sbatch + slurm/ (--emit slurm)
 #pragma once
 
+#include <functional>
 #include <limits>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "dvio/params.hpp"
 
 #include "dvio/runtime/config.hpp"
 #include "matrix_common.hpp"
@@ -35,6 +39,24 @@ using ParamSet = std::vector<std::pair<std::string, std::string>>;  ///< key -> 
 /// Cartesian product, the first axis varying slowest; one empty set when there is no axis.
 std::vector<ParamSet> cartesianProduct(const std::vector<GridAxis>& axes);
 
+/// The declaration of parameter `param` of plugin `type`; nullopt when unknown (the plugin cannot
+/// be loaded or has no such parameter: the plugins' own check reports that before any run).
+using ParamLookup = std::function<std::optional<ParamSpec>(const std::string& type, const std::string& param)>;
+/// Looks the declarations up in the plugins themselves (PluginLoader over `plugin_path` and the
+/// default folders), each plugin loaded once.
+ParamLookup pluginParamLookup(const std::vector<std::string>& plugin_path);
+
+/// A scalar number given for a list parameter (a per-axis sigma) becomes that list with the
+/// number in every place: `list_size` copies, else as many as the default has, else one (the
+/// plugins read a one-element list as "every axis").  Keys `plugins.INSTANCE.PARAM` and
+/// `init.PARAM`; true when `root` was changed.
+bool broadcastScalar(ConfigNode& root, const std::string& key, const ParamLookup& lookup);
+
+/// How a grid value prints in the tables: a list whose entries are all equal as that entry
+/// (`[0.05,0.05,0.05]` -> `0.05`), other lists as `[0.1, 0.2, 0.3]`, `~` as `(removed)`, a
+/// scalar as it is.
+std::string paramDisplay(const std::string& yaml_value);
+
 struct SweepDefinition {
   std::string base;  ///< base config path
   std::vector<GridAxis> grid;
@@ -42,7 +64,10 @@ struct SweepDefinition {
   std::vector<std::pair<std::string, std::string>> datasets;  ///< (seed or "", dataset spec)
   std::string align = "se3";
   double align_window = 90.0;
-  double timeout = 0.0;  ///< per run, s (0 = none)
+  AssociationCli association;  ///< as `dvio eval` (passed to every run)
+  double timeout = 0.0;        ///< per run, s (0 = none)
+  /// For broadcasting scalars to list parameters; empty: the plugins' own declarations.
+  ParamLookup param_lookup;
 };
 
 struct SweepRun {
@@ -70,6 +95,15 @@ SweepPlan planSweep(const SweepDefinition& def);
 /// manifest.tsv
 std::string formatManifest(const SweepPlan& plan);
 SweepPlan readManifest(const std::string& path);
+
+/// The plan of a rerun with the runs an earlier sweep in the same folder finished kept (merged by
+/// parameter point): the current plan's runs first (task ids 0..n-1, as its Slurm array uses
+/// them), then every finished earlier run that is neither the same run (same key) nor the same
+/// parameter point (same values, seed and dataset: the current run supersedes it).  Grid keys only
+/// one of the two sweeps varies are columns of both; a run that did not vary one shows "" there.
+/// `finished(run)` says whether an earlier run has finished.
+SweepPlan mergeWithEarlier(const SweepPlan& current, const SweepPlan& earlier,
+                           const std::function<bool(const SweepRun&)>& finished);
 
 /// The status file a finished run leaves (also written by the sbatch script).
 struct RunStatus {
@@ -103,8 +137,12 @@ struct SweepResult {
   RunStatus status;
 };
 SweepResult collectRun(const std::string& dir, const SweepRun& run);
+/// "ok", "ok, with warnings", "failed", "n/a" or "missing".
+std::string sweepStatus(const SweepResult& r);
 std::string formatResultsCsv(const SweepPlan& plan, const std::vector<SweepResult>& results);
-/// Mean ± std over the seeds of each parameter set (Markdown).
+/// Mean ± std over the seeds of each parameter set (Markdown): the runs by status (ok, ok with
+/// warnings, failed, n/a), then RMSE X / Y / X-Y / planar / 3D, final drift and NEES over the runs
+/// that finished (with warnings or not).
 std::string formatSweepSummary(const SweepPlan& plan, const std::vector<SweepResult>& results);
 
 }  // namespace dvio::app

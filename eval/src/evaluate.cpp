@@ -201,18 +201,21 @@ std::vector<Row> tableRows(const EvalResult& r, bool per_estimate_labels, bool n
 std::string describeAssociation(const EvalResult& r) {
   const EvalOptions& o = r.options;
   const AssociationInfo& a = r.association;
+  // How many pairs hold an interpolated pose, and that the rest fell back to the nearest rule.
+  const std::size_t nearest = r.n_pairs - std::min(r.n_pairs, r.n_interpolated);
+  const std::string split =
+      nearest == 0 ? fmt::format("all {} interpolated", r.n_pairs)
+                   : fmt::format("{} interpolated, {} nearest with |dt| <= {:g} s", r.n_interpolated, nearest,
+                                 o.association.max_dt);
   switch (a.mode) {
     case AssociationMode::kInterpolateEstimate:
       return fmt::format(
           "estimate interpolated at the ground truth's stamps, which are sparser (median step {:.3f} s, the "
-          "estimate's {:.3f} s), across estimate gaps up to {:.3f} s: {} interpolated, the others nearest with |dt| "
-          "<= {:g} s",
-          a.reference_period, a.estimate_period, a.interpolation_gap, r.n_interpolated, o.association.max_dt);
+          "estimate's {:.3f} s), across estimate gaps up to {:.3f} s: {}",
+          a.reference_period, a.estimate_period, a.interpolation_gap, split);
     case AssociationMode::kInterpolateReference:
-      return fmt::format(
-          "ground truth interpolated at the estimate's stamps across ground-truth gaps up to {:.3f} s: {} "
-          "interpolated, the others nearest with |dt| <= {:g} s",
-          a.interpolation_gap, r.n_interpolated, o.association.max_dt);
+      return fmt::format("ground truth interpolated at the estimate's stamps across its gaps up to {:.3f} s: {}",
+                         a.interpolation_gap, split);
     case AssociationMode::kNearest:
       break;
   }

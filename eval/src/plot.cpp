@@ -110,7 +110,7 @@ void drawAxes(cv::Mat& img, const Axes& ax, const std::string& title, const std:
 }
 
 struct LegendEntry {
-  enum Kind { kLine, kMarker, kPatch };
+  enum Kind { kLine, kMarker, kPatch, kCross };
   std::string label;
   cv::Scalar color;
   Kind kind = kLine;
@@ -156,6 +156,13 @@ std::pair<std::size_t, std::size_t> bestSlot(const Axes& ax, cv::Size size,
   return {best, load};
 }
 
+// The failure marker: a cross, 8 px from the centre to each tip.
+void drawCross(cv::Mat& img, cv::Point c, const cv::Scalar& color) {
+  const int d = 8;
+  cv::line(img, c + cv::Point(-d, -d), c + cv::Point(d, d), color, 3, cv::LINE_AA);
+  cv::line(img, c + cv::Point(-d, d), c + cv::Point(d, -d), color, 3, cv::LINE_AA);
+}
+
 void drawLegendAt(cv::Mat& img, const cv::Rect& r, const std::vector<LegendEntry>& entries) {
   if (entries.empty()) return;
   cv::rectangle(img, r, kWhite, cv::FILLED);
@@ -166,6 +173,9 @@ void drawLegendAt(cv::Mat& img, const cv::Rect& r, const std::vector<LegendEntry
     switch (entries[i].kind) {
       case LegendEntry::kMarker:
         cv::circle(img, (a + b) / 2, 7, entries[i].color, 2, cv::LINE_AA);
+        break;
+      case LegendEntry::kCross:
+        drawCross(img, (a + b) / 2, entries[i].color);
         break;
       case LegendEntry::kPatch:
         cv::rectangle(img, a - cv::Point(0, 7), b + cv::Point(0, 7), entries[i].color, cv::FILLED);
@@ -185,16 +195,68 @@ cv::Rect plotBox(cv::Size size) {
   return {left, top, std::max(10, size.width - left - right), std::max(10, size.height - top - bottom)};
 }
 
+// An end marker at a data point, moved onto the frame's edge when the point lies outside it.
+void drawEndMarker(cv::Mat& img, const Axes& ax, const cv::Point2d& data, const cv::Scalar& color) {
+  cv::Point2d p = ax.toPixel(data.x, data.y);
+  if (!std::isfinite(p.x) || !std::isfinite(p.y)) return;
+  p.x = std::clamp(p.x, static_cast<double>(ax.box.x), static_cast<double>(ax.box.x + ax.box.width));
+  p.y = std::clamp(p.y, static_cast<double>(ax.box.y), static_cast<double>(ax.box.y + ax.box.height));
+  drawCross(img, {cvRound(p.x), cvRound(p.y)}, color);
+}
+
+// Clips the segment a-b to `r` (Liang-Barsky, in doubles); false when nothing of it is inside.
+bool clipSegment(const cv::Rect2d& r, cv::Point2d& a, cv::Point2d& b) {
+  double t0 = 0.0, t1 = 1.0;
+  const double dx = b.x - a.x, dy = b.y - a.y;
+  const double p[4] = {-dx, dx, -dy, dy};
+  const double q[4] = {a.x - r.x, r.x + r.width - a.x, a.y - r.y, r.y + r.height - a.y};
+  for (int i = 0; i < 4; ++i) {
+    if (p[i] == 0.0) {
+      if (q[i] < 0.0) return false;
+      continue;
+    }
+    const double t = q[i] / p[i];
+    if (p[i] < 0.0)
+      t0 = std::max(t0, t);
+    else
+      t1 = std::min(t1, t);
+    if (t0 > t1) return false;
+  }
+  const cv::Point2d a0 = a;
+  a = a0 + t0 * cv::Point2d(dx, dy);
+  b = a0 + t1 * cv::Point2d(dx, dy);
+  return true;
+}
+
 void drawPolyline(cv::Mat& img, const Axes& ax, const std::vector<cv::Point2d>& px, const cv::Scalar& color,
                   int thickness) {
   if (px.size() < 2) return;
-  std::vector<cv::Point> pts;
-  pts.reserve(px.size());
-  for (const auto& p : px) pts.emplace_back(cvRound(p.x * kSub), cvRound(p.y * kSub));
   cv::Mat clip = img(ax.box);  // lines stay inside the frame
-  const cv::Point off(cvRound(ax.box.x * kSub), cvRound(ax.box.y * kSub));
-  for (auto& p : pts) p -= off;
-  cv::polylines(clip, pts, false, color, thickness, cv::LINE_AA, kShift);
+  const cv::Point2d off(ax.box.x, ax.box.y);
+  // Points far outside the frame (a diverged run, kilometres off) are clipped in doubles first:
+  // their fixed-point pixel coordinates would overflow an int.
+  const cv::Rect2d near(-20.0, -20.0, ax.box.width + 40.0, ax.box.height + 40.0);
+  auto fixed = [](const cv::Point2d& p) { return cv::Point(cvRound(p.x * kSub), cvRound(p.y * kSub)); };
+  std::vector<cv::Point> run;
+  auto flush = [&] {
+    if (run.size() >= 2) cv::polylines(clip, run, false, color, thickness, cv::LINE_AA, kShift);
+    run.clear();
+  };
+  for (std::size_t i = 0; i + 1 < px.size(); ++i) {
+    cv::Point2d a = px[i] - off, b = px[i + 1] - off;
+    if (!std::isfinite(a.x) || !std::isfinite(a.y) || !std::isfinite(b.x) || !std::isfinite(b.y)) {
+      flush();
+      continue;
+    }
+    if (near.contains(a) && near.contains(b)) {
+      if (run.empty()) run.push_back(fixed(a));
+      run.push_back(fixed(b));
+      continue;
+    }
+    flush();
+    if (clipSegment(near, a, b)) cv::line(clip, fixed(a), fixed(b), color, thickness, cv::LINE_AA, kShift);
+  }
+  flush();
 }
 
 }  // namespace
@@ -208,27 +270,36 @@ cv::Scalar seriesColor(std::size_t i) {
   return palette[i % palette.size()];
 }
 
-cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& title, cv::Size size) {
+cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& title, cv::Size size,
+                    const PlotRange* range) {
   cv::Mat img(size, CV_8UC3, kWhite);
   double xmin = std::numeric_limits<double>::infinity(), xmax = -xmin, ymin = xmin, ymax = -xmin;
-  for (const auto& tr : tracks)
-    for (const Vec3& p : tr.p) {
-      xmin = std::min(xmin, p.x());
-      xmax = std::max(xmax, p.x());
-      ymin = std::min(ymin, p.y());
-      ymax = std::max(ymax, p.y());
-    }
-  if (!std::isfinite(xmin)) xmin = ymin = 0.0, xmax = ymax = 1.0;
+  if (range) {
+    xmin = range->x0, xmax = range->x1, ymin = range->y0, ymax = range->y1;
+  } else {
+    for (const auto& tr : tracks)
+      for (const Vec3& p : tr.p) {
+        xmin = std::min(xmin, p.x());
+        xmax = std::max(xmax, p.x());
+        ymin = std::min(ymin, p.y());
+        ymax = std::max(ymax, p.y());
+      }
+  }
+  if (!std::isfinite(xmin) || !std::isfinite(xmax) || !std::isfinite(ymin) || !std::isfinite(ymax))
+    xmin = ymin = 0.0, xmax = ymax = 1.0;
   std::vector<LegendEntry> legend;
   std::vector<std::vector<cv::Point2d>> lines;
+  bool any_marker = false;
   for (const auto& tr : tracks) {
     legend.push_back({tr.label, tr.color, LegendEntry::kLine});
     lines.emplace_back();
     lines.back().reserve(tr.p.size());
     for (const Vec3& p : tr.p) lines.back().emplace_back(p.x(), p.y());
+    any_marker = any_marker || (tr.end_marker && !tr.p.empty());
   }
   const bool has_start = !tracks.empty() && !tracks.front().p.empty();
   if (has_start) legend.push_back({"start", kBlack, LegendEntry::kMarker});
+  if (any_marker) legend.push_back({"failure", kBlack, LegendEntry::kCross});
   const cv::Size lsize = legendSize(legend);
 
   // Equal scale on both axes (a top view must not distort shapes), 6% margin around the data;
@@ -267,13 +338,15 @@ cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& tit
     const cv::Point2d s = ax.toPixel(tracks.front().p.front().x(), tracks.front().p.front().y());
     cv::circle(img, {cvRound(s.x * kSub), cvRound(s.y * kSub)}, 7 * 16, kBlack, 2, cv::LINE_AA, kShift);
   }
+  for (const auto& tr : tracks)
+    if (tr.end_marker && !tr.p.empty()) drawEndMarker(img, ax, {tr.p.back().x(), tr.p.back().y()}, tr.color);
   drawLegendAt(img, legendSlots(ax, lsize)[slot], legend);
   return img;
 }
 
 cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& ylabel,
                        cv::Size size, double shade_t0, double shade_t1, const std::string& shade_label,
-                       const std::string& xlabel) {
+                       const std::string& xlabel, double y_limit) {
   cv::Mat img(size, CV_8UC3, kWhite);
   double tmin = std::numeric_limits<double>::infinity(), tmax = -tmin, ymin = 0.0, ymax = 0.0;
   for (const auto& c : curves) {
@@ -287,11 +360,13 @@ cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& 
         ymax = std::max(ymax, y);
       }
   }
+  if (std::isfinite(y_limit) && y_limit > ymin) ymax = y_limit;
   if (!std::isfinite(tmin)) tmin = 0.0, tmax = 1.0;
   if (tmax <= tmin) tmax = tmin + 1.0;
   if (ymax <= ymin) ymax = ymin + 1.0;
   std::vector<LegendEntry> legend;
   std::vector<std::vector<cv::Point2d>> lines;
+  bool any_marker = false;
   for (const auto& c : curves) {
     legend.push_back({c.label, c.color, LegendEntry::kLine});
     lines.emplace_back();
@@ -299,9 +374,11 @@ cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& 
     lines.back().reserve(n);
     for (std::size_t i = 0; i < n; ++i)
       if (std::isfinite(c.y[i])) lines.back().emplace_back(c.t[i], c.y[i]);
+    any_marker = any_marker || (c.end_marker && !lines.back().empty());
   }
   const bool shaded = shade_t1 > shade_t0;
   if (shaded && !shade_label.empty()) legend.push_back({shade_label, kShade, LegendEntry::kPatch});
+  if (any_marker) legend.push_back({"failure", kBlack, LegendEntry::kCross});
   const cv::Size lsize = legendSize(legend);
 
   Axes ax;
@@ -331,6 +408,8 @@ cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& 
     for (const auto& p : lines[k]) px.push_back(ax.toPixel(p.x, p.y));
     drawPolyline(img, ax, px, curves[k].color, 2);
   }
+  for (std::size_t k = 0; k < curves.size(); ++k)
+    if (curves[k].end_marker && !lines[k].empty()) drawEndMarker(img, ax, lines[k].back(), curves[k].color);
   drawLegendAt(img, legendSlots(ax, lsize)[slot], legend);
   return img;
 }

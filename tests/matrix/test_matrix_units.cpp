@@ -12,7 +12,13 @@
 #include <set>
 #include <sstream>
 
+#include <fmt/format.h>
+
+#include <opencv2/imgproc.hpp>
+
 #include "dvio/error.hpp"
+#include "dvio/eval/plot.hpp"
+#include "dvio/runtime/config.hpp"
 #include "matrix_baseline.hpp"
 #include "matrix_common.hpp"
 #include "matrix_report.hpp"
@@ -452,6 +458,395 @@ TEST(Report, TableTwoIsMeanAndSpreadPerCaseAndFailuresAreRows) {
   EXPECT_EQ(rows[3][5], "failed: c.yaml: diverged, badly | really");
   EXPECT_DOUBLE_EQ(std::stod(rows[2][9]), 0.4);  // xy_paper_m of case01 seed 2
   EXPECT_EQ(rows[3][9], "");
+}
+
+
+// ------------------------------------------------------------------ not applicable (issue 26 item 1's interface)
+TEST_F(TempDir, ExitThreeIsNotApplicableNeitherOkNorFailed) {
+  // `dvio run` exits 3 when the case needs a stream the recording lacks; its JSON names the reason.
+  const std::string na = write("na.json", R"({"config": "case01.yaml", "ok": false, "not_applicable": "no camera in seg2",
+  "fail_time": null, "failure": "", "ate": null})");
+  const RunRecord rec = readRunJson(na);
+  ASSERT_TRUE(rec.present);
+  EXPECT_EQ(rec.not_applicable, "no camera in seg2");
+  const RunVerdict v = judgeRun(3, 0, false, 0, rec, "dvio: case01.yaml: the visual_msckf plugin needs a camera.\n");
+  EXPECT_TRUE(v.not_applicable);
+  EXPECT_FALSE(v.ok);
+  EXPECT_FALSE(v.failed());
+  EXPECT_EQ(v.message, "n/a (no camera in seg2)");
+  EXPECT_EQ(v.status(), "n/a");
+  // Without a JSON the sentence on stderr is the reason (its full stop dropped).
+  const RunVerdict s = judgeRun(3, 0, false, 0, RunRecord{},
+                                "warning: x\ndvio: case01.yaml: the visual_msckf plugin needs a camera stream, which "
+                                "seg2 does not have.\n");
+  EXPECT_TRUE(s.not_applicable);
+  EXPECT_EQ(s.message, "n/a (case01.yaml: the visual_msckf plugin needs a camera stream, which seg2 does not have)");
+  // A run killed by its time limit or a signal failed, whatever it would have exited with.
+  EXPECT_TRUE(judgeRun(3, 0, true, 5, rec, "").failed());
+  EXPECT_TRUE(judgeRun(-1, 11, false, 0, rec, "").failed());
+  // Exit 1 with the same JSON is a failure, not n/a.
+  EXPECT_TRUE(judgeRun(1, 0, false, 0, rec, "dvio: failed\n").failed());
+  // The status words of the tables.
+  RunVerdict ok = judgeRun(0, 0, false, 0, readRunJson(write("ok.json", R"({"ok": true, "warnings": []})")), "");
+  EXPECT_EQ(ok.status(), "ok");
+  ok = judgeRun(0, 0, false, 0, readRunJson(write("w.json", R"({"ok": true, "warnings": ["pressure: NIS"]})")), "");
+  EXPECT_EQ(ok.status(), "ok, with warnings");
+  EXPECT_TRUE(ok.ok);
+}
+
+namespace {
+MatrixCell notApplicable(const std::string& c, const std::string& d, const std::string& why) {
+  MatrixCell m;
+  m.case_name = c;
+  m.dataset_label = d;
+  RunRecord rec;
+  rec.present = true;
+  rec.not_applicable = why;
+  m.verdict = judgeRun(3, 0, false, 0, rec, "");
+  return m;
+}
+}  // namespace
+
+TEST(Report, NotApplicableCellsAreCountedApartFromFailures) {
+  MatrixInfo info;
+  info.cases = {"case06", "case01", "case03"};
+  info.datasets = {"seg1", "seg2"};
+  std::vector<MatrixCell> cells = {cell("case06", "seg1", 0.3, 0.1),
+                                   cell("case06", "seg2", 0.5, 0.3),
+                                   notApplicable("case01", "seg1", "no camera in seg1"),
+                                   notApplicable("case01", "seg2", "no camera in seg2"),
+                                   cell("case03", "seg1", 0.2, 0.2),
+                                   notApplicable("case03", "seg2", "no camera in seg2")};
+  const std::string t = formatTableII(info, cells);
+  EXPECT_NE(t.find("| RMSE(X) | 0.400 ± 0.141 | n/a (no camera in seg1; no camera in seg2) | 0.200 |"),
+            std::string::npos)
+      << t;
+  // runs ok: the runs that succeeded of those that apply; n/a runs are neither.
+  EXPECT_NE(t.find("| runs ok | 2/2 | n/a | 1/1, 1 n/a |"), std::string::npos) << t;
+  const std::string md = formatMatrixMarkdown(info, cells);
+  EXPECT_NE(md.find("| case01 | seg2 | n/a (no camera in seg2) |"), std::string::npos) << md;
+
+  std::stringstream csv(formatMatrixCsv(cells));
+  std::string line;
+  std::vector<std::vector<std::string>> rows;
+  while (std::getline(csv, line)) rows.push_back(splitCsvLine(line));
+  ASSERT_EQ(rows.size(), 7u);
+  EXPECT_EQ(rows[4][4], "n/a");
+  EXPECT_EQ(rows[4][5], "n/a (no camera in seg2)");
+  EXPECT_EQ(rows[4][9], "");  // no figures
+
+  const auto results = caseResults(info, cells);
+  ASSERT_EQ(results.size(), 3u);
+  EXPECT_TRUE(results[0].succeeded());
+  EXPECT_TRUE(results[1].allNotApplicable());
+  EXPECT_FALSE(results[1].succeeded());
+  EXPECT_EQ(results[1].not_applicable, 2u);
+  EXPECT_EQ(results[1].first_failure, "");
+  EXPECT_TRUE(results[2].succeeded());  // it ran where it applies
+  EXPECT_EQ(results[2].applicable(), 1u);
+
+  // In a baseline: n/a is a status of its own; a case that used to succeed and no longer
+  // applies regresses, one that stays n/a passes.
+  const auto entries = baselineEntries(results);
+  ASSERT_EQ(entries.size(), 3u);
+  EXPECT_TRUE(entries[1].not_applicable);
+  EXPECT_FALSE(entries[1].ok);
+  BaselineScenario sc;
+  sc.name = "real";
+  sc.expect = entries;
+  EXPECT_TRUE(compareWithBaseline(results, sc, 0.25).passed());
+  sc.expect[1] = {"case01", true, 0.3, 0.4};
+  const BaselineCheck c = compareWithBaseline(results, sc, 0.25);
+  ASSERT_EQ(c.regressions.size(), 1u);
+  EXPECT_NE(c.regressions[0].find("case01 used to succeed (XY RMSE 0.300 m) and now does not apply: seg1: no camera"),
+            std::string::npos)
+      << c.regressions[0];
+}
+
+TEST_F(TempDir, BaselineReadsAndWritesNotApplicable) {
+  Baseline b;
+  BaselineScenario s;
+  s.name = "real";
+  s.expect = {{"case01", false, std::nan(""), std::nan(""), true}, {"case06", true, 1.2, 1.9}};
+  b.scenarios = {s};
+  const std::string text = formatBaseline(b);
+  EXPECT_NE(text.find("case01: { status: n/a }"), std::string::npos) << text;
+  const Baseline r = readBaseline(write("b.yaml", text));
+  ASSERT_NE(r.find("real"), nullptr);
+  EXPECT_TRUE(r.find("real")->expect[0].not_applicable);
+  EXPECT_FALSE(r.find("real")->expect[1].not_applicable);
+}
+
+// ------------------------------------------------------------------ the matrix figures (issue 26 item 3)
+namespace {
+/// A run's evaluation whose aligned estimate is `est` (x, y) on a ground truth along y = 0.
+eval::EvalResult drawnRun(const std::vector<Vec3>& est, double t0) {
+  eval::EvalResult r;
+  for (std::size_t i = 0; i < est.size(); ++i) {
+    eval::PoseError e;
+    e.t = t0 + static_cast<double>(i);
+    e.p_gt = Vec3(static_cast<double>(i), 0.0, 0.0);
+    e.p_est = est[i];
+    e.e_p = e.p_est - e.p_gt;
+    e.in_window = i < 5;
+    r.poses.push_back(e);
+  }
+  r.n_pairs = est.size();
+  return r;
+}
+
+MatrixCell failedCell(const std::string& c, const std::string& d, double fail_time, const std::vector<Vec3>& est) {
+  MatrixCell m;
+  m.case_name = c;
+  m.dataset_label = d;
+  RunRecord rec;
+  rec.present = true;
+  rec.failure = "diverged: speed 482.80 m/s";
+  rec.fail_time = fail_time;
+  m.verdict = judgeRun(1, 0, false, 0, rec, "");
+  m.partial = drawnRun(est, 1000.0);
+  return m;
+}
+}  // namespace
+
+TEST(Figures, EveryRunFailedStillDrawsTheGroundTruthAndEachRunUpToItsFailure) {
+  MatrixInfo info;
+  info.cases = {"case06", "case01"};
+  std::vector<StampedPose> gt;
+  for (int i = 0; i <= 100; ++i) {
+    StampedPose p;
+    p.t = 1000.0 + i;
+    p.p = Vec3(i, 0.0, 0.0);
+    gt.push_back(p);
+  }
+  // case06 follows the ground truth for 30 s; case01 drifts 1 m/s sideways, then diverges to
+  // kilometres in its last poses.
+  std::vector<Vec3> a, b;
+  for (int i = 0; i <= 30; ++i) a.emplace_back(i, 0.5, 0.0);
+  for (int i = 0; i <= 40; ++i) b.emplace_back(i, i < 38 ? 1.0 * i : 1e4 * i, 0.0);
+  const std::vector<MatrixCell> cells = {failedCell("case06", "seg1", 1030.0, a), failedCell("case01", "seg1", 1040.0, b),
+                                         cell("case06", "seg2", 0.1, 0.1)};
+  const MatrixFigure top = matrixTopView(info, cells, "seg1", gt);
+  ASSERT_EQ(top.series.size(), 3u);
+  EXPECT_EQ(top.series[0].kind, FigureSeries::Kind::kGroundTruth);
+  EXPECT_EQ(top.series[0].x.size(), gt.size());
+  EXPECT_DOUBLE_EQ(top.series[0].x.back(), 100.0);
+  EXPECT_EQ(top.series[1].label, "case06: failed at t = 1030.00 s");
+  EXPECT_EQ(top.series[1].kind, FigureSeries::Kind::kFailed);
+  EXPECT_TRUE(top.series[1].failure_marker);
+  EXPECT_EQ(top.series[1].x.size(), a.size());  // up to the failure, every pose
+  EXPECT_DOUBLE_EQ(top.series[1].x.back(), 30.0);
+  EXPECT_EQ(top.series[2].label, "case01: failed at t = 1040.00 s");
+  EXPECT_DOUBLE_EQ(top.series[2].y.back(), 4e5);
+  EXPECT_NE(top.title.find("every run failed"), std::string::npos) << top.title;
+  // The area is the ground truth's, widened by the failed runs only as far as half its span: the
+  // divergence does not shrink the rest to a dot.
+  EXPECT_DOUBLE_EQ(top.x0, 0.0);
+  EXPECT_DOUBLE_EQ(top.x1, 100.0);
+  EXPECT_DOUBLE_EQ(top.y1, 50.0);
+  // The CSV carries the same points; the failure marker is the last point of each failed run.
+  std::stringstream csv(formatFigureCsv(top));
+  std::string line;
+  std::getline(csv, line);
+  EXPECT_EQ(line, "series,label,kind,x_m,y_m,failure");
+  std::size_t rows = 0, markers = 0;
+  std::vector<std::string> last;
+  while (std::getline(csv, line)) {
+    const auto f = splitCsvLine(line);
+    ++rows;
+    if (f[5] == "1") {
+      ++markers;
+      last = f;
+    }
+  }
+  EXPECT_EQ(rows, gt.size() + a.size() + b.size());
+  EXPECT_EQ(markers, 2u);
+  EXPECT_EQ(last[1], "case01: failed at t = 1040.00 s");
+  EXPECT_EQ(std::stod(last[4]), 4e5);
+
+  // Drawn: the ground truth's colour is there in quantity, and so are both runs' (the legend's
+  // samples alone are far fewer pixels).
+  const cv::Mat img = drawMatrixFigure(top);
+  auto count = [&img](const cv::Scalar& c) {
+    cv::Mat mask;
+    cv::inRange(img, c - cv::Scalar(12, 12, 12), c + cv::Scalar(12, 12, 12), mask);
+    return cv::countNonZero(mask);
+  };
+  EXPECT_GT(count(eval::kGtColor), 2000);
+  EXPECT_GT(count(eval::seriesColor(0)), 600);
+  EXPECT_GT(count(eval::seriesColor(1)), 600);
+
+  // The errors figure: time from the ground truth's first pose (1000 s), the failed runs up to
+  // their failure, the value axis not stretched to the divergence.
+  const MatrixFigure err = matrixErrorFigure(info, cells, "seg1", 1000.0);
+  ASSERT_EQ(err.series.size(), 2u);
+  EXPECT_DOUBLE_EQ(err.series[0].x.front(), 0.0);
+  EXPECT_DOUBLE_EQ(err.series[0].x.back(), 30.0);
+  EXPECT_TRUE(err.series[1].failure_marker);
+  EXPECT_NE(err.xlabel.find("time since the ground truth's first pose (t = 1000.00 s)"), std::string::npos);
+  EXPECT_LT(err.y1, 100.0);
+  EXPECT_FALSE(drawMatrixFigure(err).empty());
+
+  // No run at all on a dataset: the ground truth alone, and the title says so.
+  const MatrixFigure none = matrixTopView(info, {}, "seg3", gt);
+  ASSERT_EQ(none.series.size(), 1u);
+  EXPECT_NE(none.title.find("ground truth only"), std::string::npos) << none.title;
+}
+
+// ------------------------------------------------------------------ sweep tables (issue 26 item 5)
+TEST(SweepTables, ParametersPrintAsValues) {
+  EXPECT_EQ(paramDisplay("[0.05,0.05,0.05]"), "0.05");
+  EXPECT_EQ(paramDisplay("[0.05, 0.05, 0.05]"), "0.05");
+  EXPECT_EQ(paramDisplay("[0.1,0.2,0.3]"), "[0.1, 0.2, 0.3]");
+  EXPECT_EQ(paramDisplay("0.5"), "0.5");
+  EXPECT_EQ(paramDisplay("~"), "(removed)");
+  EXPECT_EQ(paramDisplay("{}"), "{}");
+}
+
+TEST_F(TempDir, AScalarForAListParameterIsBroadcast) {
+  const std::string base = write("base.yaml",
+                                 "init: { type: dvl_imu_init }\n"
+                                 "plugins: { dvl_velocity: { sigma: [0.05, 0.05, 0.05] }, kf: { type: keyframe } }\n");
+  // A lookup standing in for the plugins' declarations: dvl_velocity.sigma any length (empty
+  // default), keyframe.axes exactly 3, init.prior 2 by its default.
+  const ParamLookup lookup = [](const std::string& type, const std::string& param) -> std::optional<ParamSpec> {
+    if (type == "dvl_velocity" && param == "sigma")
+      return ParamSchema::spec("sigma", ParamType::DoubleList, ParamValue(std::vector<double>{}), "m/s", "");
+    if (type == "keyframe" && param == "axes") {
+      ParamSpec s = ParamSchema::spec("axes", ParamType::DoubleList, ParamValue(std::vector<double>{}), "", "");
+      s.list_size = 3;
+      return s;
+    }
+    if (type == "dvl_imu_init" && param == "prior")
+      return ParamSchema::spec("prior", ParamType::DoubleList, ParamValue(std::vector<double>{1, 2}), "", "");
+    if (type == "dvl_velocity" && param == "scale") return ParamSchema::spec("scale", ParamType::Double, 1.0, "", "");
+    return std::nullopt;
+  };
+  ConfigNode root = loadConfigFile(base);
+  applyOverride(root, "plugins.dvl_velocity.sigma=0.2");
+  applyOverride(root, "plugins.kf.axes=0.5");
+  applyOverride(root, "init.prior=7");
+  applyOverride(root, "plugins.dvl_velocity.scale=1.1");
+  EXPECT_TRUE(broadcastScalar(root, "plugins.dvl_velocity.sigma", lookup));
+  EXPECT_TRUE(broadcastScalar(root, "plugins.kf.axes", lookup));  // an instance of type keyframe
+  EXPECT_TRUE(broadcastScalar(root, "init.prior", lookup));
+  EXPECT_FALSE(broadcastScalar(root, "plugins.dvl_velocity.scale", lookup));  // a number stays one
+  EXPECT_FALSE(broadcastScalar(root, "plugins.dvl_velocity.sigma", lookup));  // already a list
+  EXPECT_FALSE(broadcastScalar(root, "plugins.nothing.sigma", lookup));
+  const ConfigNode& p = *root.find("plugins");
+  EXPECT_EQ(asDoubleList(*p.find("dvl_velocity")->find("sigma"), "sigma"), (std::vector<double>{0.2}));
+  EXPECT_EQ(asDoubleList(*p.find("kf")->find("axes"), "axes"), (std::vector<double>{0.5, 0.5, 0.5}));
+  EXPECT_EQ(asDoubleList(*root.find("init")->find("prior"), "prior"), (std::vector<double>{7, 7}));
+  EXPECT_EQ(asDouble(*p.find("dvl_velocity")->find("scale"), "scale"), 1.1);
+
+  // In a sweep: the grid's scalar is broadcast in the run's config (which then runs alone), and
+  // `0.2` and `[0.2]` are one run.
+  SweepDefinition def;
+  def.base = base;
+  def.grid = {parseGridAxis("plugins.dvl_velocity.sigma=0.05,0.2")};
+  def.datasets = {{"1", "synthetic:icewater?seed=1"}};
+  def.param_lookup = lookup;
+  const SweepPlan plan = planSweep(def);
+  ASSERT_EQ(plan.runs.size(), 2u);
+  ASSERT_EQ(plan.points[1].plugins.size(), 2u);
+  EXPECT_EQ(asDoubleList(*plan.points[1].plugins[0].section.find("sigma"), "sigma"), (std::vector<double>{0.2}));
+  SweepDefinition listed = def;
+  listed.grid = {parseGridAxis("plugins.dvl_velocity.sigma=[0.05],[0.2]")};
+  EXPECT_EQ(planSweep(listed).runs[1].key, plan.runs[1].key);
+}
+
+TEST(SweepTables, SummaryCountsWarningsApartAndHasTheNewColumns) {
+  SweepPlan plan;
+  plan.param_names = {"plugins.dvl_velocity.sigma"};
+  for (std::size_t k = 0; k < 4; ++k) {
+    SweepRun r;
+    r.task = k;
+    r.key = fmt::format("{:016x}", k);
+    r.params = {{"plugins.dvl_velocity.sigma", k < 2 ? "[0.05,0.05,0.05]" : "0.2"}};
+    r.seed = std::to_string(1 + k % 2);
+    plan.runs.push_back(r);
+  }
+  std::vector<SweepResult> res(4);
+  for (std::size_t k = 0; k < 4; ++k) {
+    res[k].run = &plan.runs[k];
+    res[k].finished = true;
+    res[k].record.present = true;
+    res[k].record.ok = true;
+    res[k].record.has_ate = true;
+    res[k].record.rmse_x = res[k].record.rmse_y = 1.0;
+    res[k].record.xy_paper = 1.0;
+    res[k].record.rmse_planar = std::sqrt(2.0);
+    res[k].record.rmse_3d = k == 0 ? 2.0 : 4.0;
+    res[k].record.drift_percent = k == 0 ? 0.5 : 1.5;
+    res[k].record.nees_position = 3.0;
+    res[k].record.nees_orientation = 2.0;
+    res[k].record.wall_seconds = 1.0;
+  }
+  res[1].record.warnings = {"pressure: mean NIS 4.0 per degree of freedom"};
+  for (auto& r : res) r.verdict = judgeRun(0, 0, false, 0, r.record, "");
+  res[3].record.not_applicable = "no camera in seed 2";
+  res[3].verdict = judgeRun(3, 0, false, 0, res[3].record, "");
+  EXPECT_EQ(sweepStatus(res[0]), "ok");
+  EXPECT_EQ(sweepStatus(res[1]), "ok, with warnings");
+  EXPECT_EQ(sweepStatus(res[3]), "n/a");
+  const std::string s = formatSweepSummary(plan, res);
+  EXPECT_NE(s.find("| ok | ok, with warnings | failed | n/a | RMSE(X) (m) | RMSE(Y) (m) | RMSE(X-Y) (m) | RMSE planar "
+                   "(m) | RMSE 3D (m) | final drift (%) | NEES position | NEES orientation | run time (s) |"),
+            std::string::npos)
+      << s;
+  // sigma 0.05 (shown as the value, not the list): 1 ok, 1 with warnings, both in the figures:
+  // 3D RMSE 2 and 4 -> 3.000 ± 1.414, drift 0.5 and 1.5 -> 1.000 ± 0.707.
+  EXPECT_NE(s.find("| 0.05 | 1 | 1 | 0 | 0 | 1.000 ± 0.000 | 1.000 ± 0.000 | 1.000 ± 0.000 | 1.414 ± 0.000 | 3.000 ± "
+                   "1.414 | 1.000 ± 0.707 | 3.00 ± 0.00 | 2.00 ± 0.00 | 1.00 ± 0.00 |"),
+            std::string::npos)
+      << s;
+  EXPECT_NE(s.find("| 0.2 | 1 | 0 | 0 | 1 | 1.000 | 1.000 | 1.000 | 1.414 | 4.000 | 1.500 | 3.00 | 2.00 | 1.00 |"),
+            std::string::npos)
+      << s;
+  const std::string csv = formatResultsCsv(plan, res);
+  EXPECT_NE(csv.find(",rmse_3d_m,drift_percent,nees_position,nees_orientation,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("0000000000000001,0.05,2,,\"ok, with warnings\","), std::string::npos) << csv;
+  EXPECT_NE(csv.find("0000000000000003,0.2,2,,n/a,n/a (no camera in seed 2),"), std::string::npos) << csv;
+}
+
+TEST(SweepTables, ARerunKeepsTheEarlierGridsFinishedRuns) {
+  auto run = [](std::size_t task, const std::string& key, const std::string& sigma, const std::string& seed) {
+    SweepRun r;
+    r.task = task;
+    r.key = key;
+    r.params = {{"sigma", sigma}};
+    r.seed = seed;
+    r.dataset = "synthetic:icewater?seed=" + seed;
+    return r;
+  };
+  SweepPlan earlier;
+  earlier.param_names = {"sigma"};
+  earlier.runs = {run(0, "a000000000000000", "0.05", "1"), run(1, "b000000000000000", "0.2", "1"),
+                  run(2, "c000000000000000", "0.5", "1"), run(3, "d000000000000000", "1", "1")};
+  SweepPlan current;
+  current.param_names = {"sigma", "plugins.pressure"};
+  current.runs = {run(0, "a000000000000000", "0.05", "1"), run(1, "e000000000000000", "0.2", "1")};
+  for (auto& r : current.runs) r.params.emplace_back("plugins.pressure", "{}");
+  current.runs[1].params = {{"sigma", "0.2"}, {"plugins.pressure", ""}};  // the same point as b, a new key
+  // c finished; d did not.
+  const SweepPlan m = mergeWithEarlier(current, earlier, [](const SweepRun& r) { return r.key[0] != 'd'; });
+  EXPECT_EQ(m.param_names, (std::vector<std::string>{"sigma", "plugins.pressure"}));
+  ASSERT_EQ(m.runs.size(), 3u);  // a (this sweep's), e (supersedes b), c (kept); d never finished
+  EXPECT_EQ(m.runs[0].key, "a000000000000000");
+  EXPECT_EQ(m.runs[1].key, "e000000000000000");
+  EXPECT_EQ(m.runs[2].key, "c000000000000000");
+  EXPECT_EQ(m.runs[2].task, 2u);
+  EXPECT_EQ(m.runs[2].params, (ParamSet{{"sigma", "0.5"}, {"plugins.pressure", ""}}));
+  // The manifest holds them all, so --collect tabulates them all.
+  const SweepPlan back = [&] {
+    const fs::path p = fs::temp_directory_path() / ("dvio_merge_" + std::to_string(::getpid()) + ".tsv");
+    std::ofstream(p) << formatManifest(m);
+    SweepPlan b = readManifest(p.string());
+    fs::remove(p);
+    return b;
+  }();
+  ASSERT_EQ(back.runs.size(), 3u);
+  EXPECT_EQ(back.runs[2].params, m.runs[2].params);
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 // `dvio matrix` can draw several estimates into one figure with the same functions.
 #pragma once
 
+#include <limits>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -22,6 +23,7 @@ struct PlotTrack {
   std::vector<Vec3> p;  ///< positions; only x and y are drawn
   cv::Scalar color = kGtColor;
   int thickness = 2;
+  bool end_marker = false;  ///< a cross at the last position (where a failed run stopped)
 };
 
 struct PlotCurve {
@@ -29,16 +31,28 @@ struct PlotCurve {
   std::vector<double> t;
   std::vector<double> y;
   cv::Scalar color = kGtColor;
+  bool end_marker = false;  ///< a cross at the last point
 };
 
-/// Top view with equal scale on both axes; a circle marks where each track starts.
-cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& title, cv::Size size);
+/// The data range a figure shows (instead of all of its data): what leaves it is cut at the
+/// frame, and an end marker outside it is drawn on the frame's edge.
+struct PlotRange {
+  double x0 = 0.0, x1 = 1.0, y0 = 0.0, y1 = 1.0;
+};
+
+/// Top view with equal scale on both axes; a circle marks where the first track starts, a cross
+/// where a track with `end_marker` ends (legend "failure").  `range`: the area to fit (default:
+/// every track's).
+cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& title, cv::Size size,
+                    const PlotRange* range = nullptr);
 
 /// Curves over time; [shade_t0, shade_t1] (if t1 > t0) is shaded and labelled `shade_label`.
-/// `xlabel` names the abscissa when it is not time (e.g. distance travelled).
+/// `xlabel` names the abscissa when it is not time (e.g. distance travelled).  `y_limit` (when
+/// finite): the top of the value axis, values above it cut at the frame.
 cv::Mat drawTimeSeries(const std::vector<PlotCurve>& curves, const std::string& title, const std::string& ylabel,
                        cv::Size size, double shade_t0 = 0.0, double shade_t1 = 0.0,
-                       const std::string& shade_label = "", const std::string& xlabel = "time since start [s]");
+                       const std::string& shade_label = "", const std::string& xlabel = "time since start [s]",
+                       double y_limit = std::numeric_limits<double>::quiet_NaN());
 
 /// The `dvio eval --plot` figure, 1000 px wide: top view of ground truth and aligned estimate
 /// (height between the two limits below, following the data's aspect ratio), XY error below it.
