@@ -418,15 +418,18 @@ MatrixFigure matrixErrorFigure(const MatrixInfo& info, const std::vector<MatrixC
       s.x.push_back(P[i].t - t0);
       s.y.push_back(errors[i]);
     });
-    if (d.failed)
-      failed_bulk = std::max(failed_bulk, quantileOf(errors, 0.9));
-    else
+    if (d.failed) {
+      // All of it, unless its last errors run off (a divergence): then up to twice its bulk.
+      double most = 0.0;
+      for (double e : errors) most = std::max(most, e);
+      failed_bulk = std::max(failed_bulk, std::min(most, 2.0 * quantileOf(errors, 0.9)));
+    } else
       for (double e : errors) ok_max = std::max(ok_max, e);
     f.series.push_back(std::move(s));
   }
   if (shade && w1 > w0) f.shade0 = w0, f.shade1 = w1;
-  // The value axis: up to the successful runs' largest error and most of the failed runs' (a
-  // divergence's last, huge errors are cut at the top, the failure marker on the edge).
+  // The value axis: up to the successful runs' largest error and the failed runs' (a divergence's
+  // last, huge errors are cut at the top, the failure marker on the edge).
   const double top = std::max(ok_max, failed_bulk);
   if (top > 0.0) f.y1 = top;
   return f;

@@ -314,6 +314,44 @@ TEST_F(EvalCli, AssociationOptions) {
   EXPECT_NE(r.out.find("\"interpolate\": true"), std::string::npos);
 }
 
+TEST_F(EvalCli, ASparseReferenceIsScoredAtItsStampsAndAShortOneIsAWarning) {
+  // A 1 Hz reference that ends at 900 s, a 10 Hz estimate of the same motion to 1000 s.
+  std::vector<StampedPose> ref;
+  for (int k = 0; k <= 900; ++k) ref.push_back(test::truePose(1.0 * k));
+  writeTum(path("ref.tum"), ref);
+  writeTum(path("est10.tum"), test::makeTrajectory(1000.0, 10.0));
+  const std::string files = "eval --align none --gt " + path("ref.tum") + " --est " + path("est10.tum");
+  CliRun r = run(files + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  // Every reference pose is scored (all lie inside the estimate's span), at its own stamp.
+  EXPECT_EQ(jsonNumber(r.out, "associated"), 901.0) << r.out;
+  EXPECT_EQ(jsonNumber(r.out, "gt_in_estimate_span"), 901.0) << r.out;
+  EXPECT_NE(r.out.find("\"mode\": \"estimate interpolated\""), std::string::npos) << r.out;
+  EXPECT_NEAR(jsonNumber(r.out, "interpolation_gap_s"), 3.0, 1e-9);  // 3 reference periods
+  EXPECT_LT(jsonNumber(r.out, "rmse_3d_m"), 1e-9);  // the estimate has a pose at every reference stamp
+  const std::string warning =
+      "the ground truth ends 100.0 s before the estimate (at t = 900.00 s, the estimate at t = 1000.00 s), so the "
+      "estimate from 900.00 to 1000.00 s is not scored.";
+  EXPECT_NE(r.out.find(warning), std::string::npos) << r.out;
+  r = run(files);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("901 associated of 10001 estimated and 901 ground truth (estimate interpolated at the ground "
+                       "truth's stamps"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("  warning:   " + warning), std::string::npos) << r.out;
+  // The gap limit is an option (both spellings); 0 leaves the nearest rule alone.
+  r = run(files + " --max_interpolation_gap 0 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"mode\": \"nearest\""), std::string::npos) << r.out;
+  r = run(files + " --max-interpolation-gap 5 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NEAR(jsonNumber(r.out, "interpolation_gap_s"), 5.0, 1e-12);
+  r = run(files + " --max-interpolation-gap soon");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--max-interpolation-gap 'soon'"), std::string::npos) << r.err;
+}
+
 TEST_F(EvalCli, BadInputExitsOneWithASentenceNamingTheFile) {
   // Missing file.
   CliRun r = run("eval --gt " + path("nope.tum") + " --est " + path("est.tum"));

@@ -25,6 +25,7 @@
 #include <thread>
 
 #include "cli_test_fixture.hpp"
+#include "dvio/runtime/trajectory_io.hpp"
 
 namespace fs = std::filesystem;
 
@@ -260,6 +261,138 @@ TEST_F(MatrixCli, FailedCasesAreRowsAndTheOthersComplete) {
     EXPECT_EQ(row.at("message"), "failed: timed out after 0.5 s (killed)") << row.at("case");
 }
 
+TEST_F(MatrixCli, EveryCaseFailingOnTheFirstDatasetIsDrawnWithTheGroundTruth) {
+  // Two cases whose divergence guard is below the vehicle's speed: both fail within 40 s, on
+  // both seeds, after having written some poses.
+  const std::string early = write("early.yaml",
+                                  "init: { type: dvl_imu_init }\nfilter: { max_velocity: 0.05 }\nplugins: { dvl_velocity: {}, "
+                                  "pressure: {} }\n");
+  const std::string late = write("late.yaml",
+                                 "init: { type: dvl_imu_init }\nfilter: { max_velocity: 0.1 }\nplugins: { dvl_velocity: {}, "
+                                 "pressure: {} }\n");
+  const Result r =
+      run("matrix " + early + " " + late + " --seeds 1-2 --duration 40 --camera features --jobs 2 --out " + path("m"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  std::map<std::string, std::map<std::string, std::string>> seed1;
+  for (const auto& row : readCsv(dir_ / "m" / "table.csv"))
+    if (row.at("dataset") == "seed 1") seed1[row.at("case")] = row;
+  ASSERT_EQ(seed1.size(), 2u);
+  for (const auto& [c, row] : seed1) ASSERT_EQ(row.at("status"), "failed") << c << ": " << row.at("message");
+
+  // What trajectories.png draws, from its data: the ground truth of seed 1 end to end, and each
+  // failed run up to its last pose, marked, its failure time in the legend.
+  const auto gt = dvio::readTum(seed1["early"].at("groundtruth"));
+  ASSERT_FALSE(gt.empty());
+  const auto top = readCsv(dir_ / "m" / "trajectories.csv");
+  std::map<std::string, std::vector<std::map<std::string, std::string>>> series;
+  for (const auto& row : top) series[row.at("label")].push_back(row);
+  ASSERT_TRUE(series.count("ground truth")) << "no ground truth drawn";
+  const auto& g = series["ground truth"];
+  EXPECT_EQ(g.front().at("kind"), "ground truth");
+  EXPECT_NEAR(std::stod(g.front().at("x_m")), gt.front().p.x(), 1e-6);
+  EXPECT_NEAR(std::stod(g.back().at("y_m")), gt.back().p.y(), 1e-6);
+  for (const char* c : {"early", "late"}) {
+    char label[96];
+    std::snprintf(label, sizeof label, "%s: failed at t = %.2f s", c, std::stod(seed1[c].at("fail_time_s")));
+    ASSERT_TRUE(series.count(label)) << label << " not drawn; " << slurp(dir_ / "m" / "trajectories.csv").substr(0, 300);
+    const auto& s = series[label];
+    EXPECT_EQ(s.back().at("kind"), "failed");
+    EXPECT_EQ(s.back().at("failure"), "1");
+    std::size_t marks = 0;
+    for (const auto& row : s) marks += row.at("failure") == "1";
+    EXPECT_EQ(marks, 1u);
+    // The last drawn point is the run's last pose, aligned as `dvio eval` aligns it.
+    const std::string traj = seed1[c].at("trajectory");
+    const auto poses = dvio::readTum(traj);
+    EXPECT_EQ(s.size(), poses.size()) << c;
+    ASSERT_EQ(run("eval --gt " + seed1[c].at("groundtruth") + " --est " + traj + " --save " + path(c)).code, 0);
+    const auto saved = readCsv(path(c) + "/poses.csv");
+    EXPECT_NEAR(std::stod(s.back().at("x_m")), std::stod(saved.back().at("est_x")), 1e-6) << c;
+    EXPECT_NEAR(std::stod(s.back().at("y_m")), std::stod(saved.back().at("est_y")), 1e-6) << c;
+  }
+  // errors.png: the same runs, time counted from the ground truth's first pose.
+  const auto err = readCsv(dir_ / "m" / "errors.csv");
+  std::size_t failed_points = 0;
+  for (const auto& row : err) failed_points += row.at("kind") == "failed";
+  EXPECT_GT(failed_points, 20u);
+  // Drawn pixels: the ground truth's grey and both runs' colours fill more than a legend sample.
+  const cv::Mat img = cv::imread(path("m/trajectories.png"));
+  ASSERT_FALSE(img.empty());
+  auto pixels = [&img](const cv::Scalar& c) {
+    cv::Mat mask;
+    cv::inRange(img, c - cv::Scalar(12, 12, 12), c + cv::Scalar(12, 12, 12), mask);
+    return cv::countNonZero(mask);
+  };
+  EXPECT_GT(pixels(cv::Scalar(40, 40, 40)), 1500);    // eval::kGtColor
+  // (A legend sample is about 100 pixels; the early run's 4 s of track some 350.)
+  EXPECT_GT(pixels(cv::Scalar(180, 119, 31)), 200);  // eval::seriesColor(0)
+  EXPECT_GT(pixels(cv::Scalar(14, 127, 255)), 200);  // eval::seriesColor(1)
+  // Every dataset's figures, and one named dataset's alone.
+  for (const char* d : {"seed1", "seed2"})
+    for (const char* f : {"trajectories.png", "errors.png", "trajectories.csv", "errors.csv"})
+      EXPECT_TRUE(fs::is_regular_file(dir_ / "m" / "plots" / d / f)) << d << "/" << f;
+  const Result named = run("matrix " + early + " --seeds 1-2 --duration 40 --camera features --plot-dataset 'seed 2' "
+                           "--out " + path("n"));
+  ASSERT_EQ(named.code, 0) << named.err;
+  EXPECT_FALSE(fs::exists(dir_ / "n" / "plots"));
+  EXPECT_NE(slurp(dir_ / "n" / "trajectories.csv").find("early: failed"), std::string::npos);
+  const Result bad = run("matrix " + early + " --seeds 1 --duration 40 --plot-dataset seg9 --out " + path("b"));
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--plot-dataset seg9: no such dataset in this matrix (it has: seed 1)"), std::string::npos)
+      << bad.err;
+}
+
+TEST_F(MatrixCli, TheAssociationOptionsReachEveryRun) {
+  const std::string dr = write("dr.yaml", kDeadReckoning);
+  const Result m = run("matrix " + dr + " --seeds 1 --duration 30 --camera features --t_max_diff 0.005 "
+                       "--max-interpolation-gap 0 --out " + path("m"));
+  ASSERT_EQ(m.code, 0) << m.err;
+  const auto rows = readCsv(dir_ / "m" / "table.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  const fs::path run_dir = fs::path(rows[0].at("trajectory")).parent_path();
+  // The run's own evaluation (dvio run) and the matrix's (saved in eval/) used them.
+  for (const fs::path& f : {run_dir / "run.json", run_dir / "eval" / "summary.json"}) {
+    const YAML::Node j = YAML::LoadFile(f.string());
+    const YAML::Node a = j["ate"];
+    ASSERT_TRUE(a && a.IsMap()) << f;
+    EXPECT_DOUBLE_EQ(a["max_dt_s"].as<double>(), 0.005) << f;
+    EXPECT_DOUBLE_EQ(a["max_interpolation_gap"].as<double>(), 0.0) << f;
+  }
+  const Result s = run("sweep --base " + dr + " --seeds 1 --duration 30 --camera features --t-max-diff 0.005 --out " +
+                       path("s"));
+  ASSERT_EQ(s.code, 0) << s.err;
+  const auto sr = readCsv(dir_ / "s" / "results.csv");
+  ASSERT_EQ(sr.size(), 1u);
+  EXPECT_DOUBLE_EQ(YAML::LoadFile(path("s/runs/" + sr[0].at("key") + "/run.json"))["ate"]["max_dt_s"].as<double>(),
+                   0.005);
+  EXPECT_EQ(run("run " + dr + " --max-interpolation-gap -1 --no-eval").code, 2);
+}
+
+TEST_F(MatrixCli, CaseSixOnTheOneHertzReferenceOfSeg1IsScoredAtNearlyEveryPose) {
+  // ../shared/data beside the source tree, as the other real-data tests; DVIO_SHARED_DATA names
+  // it for a tree elsewhere (a git worktree).
+  const char* shared = std::getenv("DVIO_SHARED_DATA");
+  const fs::path seg1 = (shared ? fs::path(shared) : fs::path(DVIO_SOURCE_DIR) / ".." / "shared" / "data") /
+                        "akit-snapir" / "seg1";
+  if (!fs::is_regular_file(seg1 / "imu.csv")) GTEST_SKIP() << "A-KIT survey not found at " << seg1;
+  const Result r = run("matrix " + std::string(DVIO_SOURCE_DIR) + "/configs/case06.yaml --data " + seg1.string() +
+                       " --out " + path("m"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const auto rows = readCsv(dir_ / "m" / "table.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  ASSERT_EQ(rows[0].at("status"), "ok") << rows[0].at("message");
+  // The reference poses inside the estimate's span, counted here from the two files.
+  const auto gt = dvio::readTum(rows[0].at("groundtruth"));
+  const auto est = dvio::readTum(rows[0].at("trajectory"));
+  ASSERT_GT(est.size(), 100u);
+  std::size_t inside = 0;
+  for (const auto& p : gt) inside += p.t >= est.front().t && p.t <= est.back().t;
+  ASSERT_GT(inside, 300u);  // a 1 Hz reference over some 380 s
+  const std::size_t scored = std::stoul(rows[0].at("poses"));
+  EXPECT_GE(scored, static_cast<std::size_t>(std::ceil(0.95 * inside))) << scored << " of " << inside;
+  EXPECT_LE(scored, inside);
+}
+
 TEST_F(MatrixCli, MatrixUsageErrors) {
   const std::string dr = write("dr.yaml", kDeadReckoning);
   EXPECT_EQ(run("matrix " + dr).code, 2);  // --out is required
@@ -270,6 +403,56 @@ TEST_F(MatrixCli, MatrixUsageErrors) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("--seeds '3-1'"), std::string::npos) << r.err;
   EXPECT_EQ(run("matrix " + dr + " --seeds 1 --data " + path("x") + " --out " + path("m")).code, 2);
+}
+
+TEST_F(MatrixCli, SweepCountsWarningsApartBroadcastsAScalarSigmaAndKeepsEarlierResults) {
+  const std::string base = write("dr.yaml", kDeadReckoning);
+  // A scalar for the per-axis DVL sigma: 0.02 m/s is too small for this DVL (most updates are
+  // rejected: "ok, with warnings"), 0.05 m/s runs clean.
+  const std::string grid = " --grid plugins.dvl_velocity.sigma=0.02,0.05 --seeds 1 --duration 60 --camera features";
+  const Result r = run("sweep --base " + base + grid + " --jobs 2 --out " + path("s"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const auto rows = readCsv(dir_ / "s" / "results.csv");
+  ASSERT_EQ(rows.size(), 2u);
+  std::size_t ok = 0, warned = 0;
+  for (const auto& row : rows) {
+    // The status follows the run's own health warnings.
+    const YAML::Node j = YAML::LoadFile(path("s/runs/" + row.at("key") + "/run.json"));
+    ASSERT_TRUE(j["ok"].as<bool>()) << row.at("message");
+    EXPECT_EQ(row.at("status"), j["warnings"].size() > 0 ? "ok, with warnings" : "ok") << row.at("message");
+    ok += row.at("status") == "ok";
+    warned += row.at("status") == "ok, with warnings";
+    // The scalar was broadcast in the run's config, and the value prints as given.
+    const YAML::Node cfg = YAML::LoadFile(path("s/runs/" + row.at("key") + "/config.yaml"));
+    const YAML::Node sigma = cfg["plugins"]["dvl_velocity"]["sigma"];
+    ASSERT_TRUE(sigma.IsSequence());
+    EXPECT_EQ(sigma[0].as<double>(), std::stod(row.at("plugins.dvl_velocity.sigma")));
+    EXPECT_FALSE(row.at("rmse_3d_m").empty());
+    EXPECT_FALSE(row.at("drift_percent").empty());
+    EXPECT_FALSE(row.at("nees_position").empty());
+  }
+  EXPECT_EQ(ok, 1u);
+  EXPECT_EQ(warned, 1u);
+  const std::string md = slurp(dir_ / "s" / "summary.md");
+  EXPECT_NE(md.find("| plugins.dvl_velocity.sigma | ok | ok, with warnings | failed | n/a | "), std::string::npos) << md;
+  EXPECT_NE(md.find("| RMSE 3D (m) | final drift (%) | NEES position |"), std::string::npos) << md;
+  EXPECT_NE(md.find("\n| 0.02 | 0 | 1 | 0 | 0 | "), std::string::npos) << md;
+  EXPECT_NE(md.find("\n| 0.05 | 1 | 0 | 0 | 0 | "), std::string::npos) << md;
+  EXPECT_NE(r.out.find("2 runs: 1 ok, 1 ok with warnings, 0 failed, 0 not applicable, 0 not finished"),
+            std::string::npos)
+      << r.out;
+
+  // A rerun with a smaller grid keeps the earlier result; --fresh starts over.
+  const Result again = run("sweep --base " + base + " --grid plugins.dvl_velocity.sigma=0.05 --seeds 1 --duration 60 "
+                           "--camera features --out " + path("s"));
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.out.find("1 finished run(s) of an earlier grid"), std::string::npos) << again.out;
+  EXPECT_EQ(readCsv(dir_ / "s" / "results.csv").size(), 2u);
+  const Result fresh = run("sweep --base " + base + " --grid plugins.dvl_velocity.sigma=0.05 --seeds 1 --duration 60 "
+                           "--camera features --fresh --out " + path("s"));
+  ASSERT_EQ(fresh.code, 0) << fresh.err;
+  EXPECT_EQ(readCsv(dir_ / "s" / "results.csv").size(), 1u);
+  EXPECT_EQ(countStatusFiles(dir_ / "s"), 1u);
 }
 
 TEST_F(MatrixCli, PreseededSweepRunsOnlyTheMissingRuns) {
@@ -363,7 +546,9 @@ TEST_F(MatrixCli, EmittedSlurmArrayReproducesTheLocalResults) {
   EXPECT_NE(WEXITSTATUS(std::system(("SLURM_ARRAY_TASK_ID=9 bash " + script + " 2>/dev/null").c_str())), 0);
   const Result c = run("sweep --collect " + path("slurm"));
   ASSERT_EQ(c.code, 0) << c.err;
-  EXPECT_NE(c.out.find("4 runs: 4 ok, 0 failed, 0 not finished"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("4 runs: 4 ok, 0 ok with warnings, 0 failed, 0 not applicable, 0 not finished"),
+            std::string::npos)
+      << c.out;
   expectSameResults(dir_ / "local" / "results.csv", dir_ / "slurm" / "results.csv");
 
   // A finished task is not run twice; re-emitting after losing one run asks only for that one.
@@ -371,7 +556,9 @@ TEST_F(MatrixCli, EmittedSlurmArrayReproducesTheLocalResults) {
   fs::remove(dir_ / "slurm" / "runs" / key2 / "status");
   ASSERT_EQ(run("sweep --base " + base + " " + kGrid + " --emit slurm --out " + path("slurm")).code, 0);
   EXPECT_NE(slurp(script).find("#SBATCH --array=2\n"), std::string::npos) << slurp(script);
-  EXPECT_NE(run("sweep --collect " + path("slurm")).out.find("3 ok, 0 failed, 1 not finished"), std::string::npos);
+  EXPECT_NE(run("sweep --collect " + path("slurm")).out.find("3 ok, 0 ok with warnings, 0 failed, 0 not applicable, 1 "
+                                                             "not finished"),
+            std::string::npos);
 }
 
 TEST_F(MatrixCli, SweepRejectsBadGridsBeforeRunning) {
@@ -497,6 +684,8 @@ TEST_F(MatrixCli, RealSingleNodeSlurmRunsTheArray) {
   EXPECT_NE(out.find("Submitted batch job"), std::string::npos) << out;
   const Result c = run("sweep --collect " + path("slurm"));
   ASSERT_EQ(c.code, 0) << c.err;
-  EXPECT_NE(c.out.find("4 runs: 4 ok, 0 failed, 0 not finished"), std::string::npos) << c.out << out;
+  EXPECT_NE(c.out.find("4 runs: 4 ok, 0 ok with warnings, 0 failed, 0 not applicable, 0 not finished"),
+            std::string::npos)
+      << c.out << out;
   expectSameResults(dir_ / "local" / "results.csv", dir_ / "slurm" / "results.csv");
 }
