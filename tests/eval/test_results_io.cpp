@@ -59,6 +59,30 @@ TEST(ResultsIo, RoundTripGivesTheSameTables) {
   EXPECT_EQ(evaluationFolders(dir.parent_path().string()), std::vector<std::string>{dir.string()});
 }
 
+TEST(ResultsIo, TheAssociationRuleRoundTrips) {
+  // A 1 Hz reference against a 10 Hz estimate, the gap limit given: the saved result says which
+  // rule scored it, and how many pairs were interpolated, as the fresh one does.
+  std::vector<StampedPose> gt;
+  for (int k = 0; k < 120; ++k) gt.push_back(test::truePose(0.37 + 1.0025 * k));
+  const auto est = test::makeTrajectory(125.0, 10.0);
+  EvalOptions o;
+  o.association.max_interpolation_gap = 2.5;
+  SavedEvaluation e;
+  e.label = "sparse";
+  e.ate = evaluate(gt, est, o);
+  ASSERT_EQ(e.ate.association.mode, AssociationMode::kInterpolateEstimate);
+  ASSERT_EQ(e.ate.n_interpolated, 120u);
+  const fs::path dir = scratch("sparse");
+  saveEvaluation(dir.string(), e);
+  const SavedEvaluation back = loadEvaluation(dir.string());
+  EXPECT_EQ(back.ate.association.mode, AssociationMode::kInterpolateEstimate);
+  EXPECT_EQ(back.ate.options.association.max_interpolation_gap, 2.5);
+  EXPECT_EQ(back.ate.n_gt_in_span, e.ate.n_gt_in_span);
+  EXPECT_EQ(back.ate.est_last, e.ate.est_last);
+  EXPECT_EQ(formatTable(back.ate), formatTable(e.ate));
+  EXPECT_EQ(toJson(back.ate), toJson(e.ate));
+}
+
 TEST(ResultsIo, DamagedFilesAreNamed) {
   const auto gt = test::makeTrajectory(20.0, 10.0);
   SavedEvaluation e;
