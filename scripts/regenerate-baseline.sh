@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates tests/regression/baseline.yaml: runs the CI regression matrix (every scenario of the
 # baseline file: all configs/caseNN.yaml on a few minutes of the synthetic scenario in features
-# mode, and its render-mode case) and records each case's status and XY RMSE.  One command:
+# mode, its render-mode case, and the real recordings of ../shared/data: the A-KIT Snapir segments
+# and the EuRoC fixture) and records each case's status and XY RMSE (n/a where a case does not
+# apply, the failure time where it fails).  One command:
 #
 #   scripts/regenerate-baseline.sh            # builds into ${BUILD_DIR:-build} first
 #
@@ -18,5 +20,5 @@ fi
 # The test depends on dvio and every plugin, so this builds all that the runs load.
 cmake --build "$build" -j "${JOBS:-$(nproc)}" --target test_regression_matrix
 DVIO_UPDATE_BASELINE=1 "$build/tests/regression/test_regression_matrix" \
-  --gtest_filter='Regression.CasesMatchTheBaseline'
+  --gtest_filter='Regression.CasesMatchTheBaseline:Regression.RealRecordingsMatchTheBaseline'
 echo "regenerate-baseline: wrote $here/tests/regression/baseline.yaml"

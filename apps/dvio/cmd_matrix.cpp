@@ -5,6 +5,8 @@
 // itself goes on.  With --baseline it is also the regression check of tests/regression.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -125,9 +127,55 @@ std::string describeDatasets(const MatrixOptions& o, const std::vector<DatasetSp
                      o.camera.empty() ? std::string("as the scenario sets it") : o.camera);
 }
 
+/// A recording as a baseline records it: a path relative to the baseline file's folder (so the
+/// file means the same in every checkout), a URI's scheme kept ("euroc:PATH"); a name that is no
+/// path (synthetic:...) as given.
+std::string baselineDataEntry(const std::string& data, const std::string& baseline_file) {
+  const std::size_t colon = data.find(':');
+  const bool scheme = colon != std::string::npos && colon > 1 && data.find('/') > colon;
+  const std::string prefix = scheme ? data.substr(0, colon + 1) : std::string();
+  const std::string path = scheme ? data.substr(colon + 1) : data;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return data;
+  const fs::path dir = fs::absolute(baseline_file).parent_path();
+  return prefix + fs::relative(fs::weakly_canonical(path), fs::weakly_canonical(dir), ec).generic_string();
+}
+
+/// The other way: a baseline's `data:` entry as a path the matrix can open.
+std::string resolveBaselineData(const std::string& entry, const std::string& baseline_file) {
+  const std::size_t colon = entry.find(':');
+  const bool scheme = colon != std::string::npos && colon > 1 && entry.find('/') > colon;
+  const std::string prefix = scheme ? entry.substr(0, colon + 1) : std::string();
+  const fs::path path = scheme ? entry.substr(colon + 1) : entry;
+  if (entry.rfind("synthetic:", 0) == 0) return entry;
+  const fs::path full = path.is_absolute() ? path : fs::absolute(baseline_file).parent_path() / path;
+  return prefix + fs::weakly_canonical(full).string();
+}
+
 void checkScenarioMatches(const BaselineScenario& sc, const MatrixOptions& o, const std::string& file) {
   std::vector<std::string> diffs;
-  if (!o.data.empty()) diffs.push_back("this matrix ran on --data, the baseline on seeds");
+  if (!sc.data.empty() || !o.data.empty()) {
+    // Recordings: the same ones, in any order (seeds, duration and camera do not apply).
+    std::vector<std::string> here, there;
+    for (const auto& d : o.data) here.push_back(resolveBaselineData(baselineDataEntry(d, file), file));
+    for (const auto& d : sc.data) there.push_back(resolveBaselineData(d, file));
+    std::sort(here.begin(), here.end());
+    std::sort(there.begin(), there.end());
+    if (sc.data.empty()) {
+      diffs.push_back("this matrix ran on --data, the baseline on seeds");
+    } else if (o.data.empty()) {
+      diffs.push_back("this matrix ran on seeds, the baseline on recordings");
+    } else if (here != there) {
+      std::string a, b;
+      for (const auto& x : o.data) a += (a.empty() ? "" : ", ") + x;
+      for (const auto& x : sc.data) b += (b.empty() ? "" : ", ") + x;
+      diffs.push_back(fmt::format("--data {} here, {} there", a, b));
+    }
+    if (!diffs.empty())
+      throw UsageError(fmt::format("--baseline {}: scenario '{}' was recorded on other data ({}).", file, sc.name,
+                                   diffs.front()));
+    return;
+  }
   if (parseSeeds(o.seeds.empty() ? "1" : o.seeds) != parseSeeds(sc.seeds, file + " seeds"))
     diffs.push_back(fmt::format("seeds {} here, {} there", o.seeds.empty() ? "1" : o.seeds, sc.seeds));
   if (std::abs(o.duration - sc.duration) > 1e-9)
@@ -417,12 +465,16 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
       sc->seeds = o->seeds.empty() ? "1" : o->seeds;
       sc->duration = o->duration;
       sc->camera = o->camera;
+      sc->data.clear();
+      for (const auto& d : o->data) sc->data.push_back(baselineDataEntry(d, o->write_baseline));
       sc->expect = baselineEntries(results);
       writeTextFile(o->write_baseline, formatBaseline(b));
       if (!g.quiet) std::cout << fmt::format("wrote the baseline scenario '{}' to {}\n", name, o->write_baseline);
     }
     if (baseline) {
-      const BaselineCheck check = compareWithBaseline(results, *baseline->find(scenario), baseline->tolerance);
+      const BaselineScenario& sc = *baseline->find(scenario);
+      const BaselineCheck check =
+          compareWithBaseline(results, sc, std::isfinite(sc.tolerance) ? sc.tolerance : baseline->tolerance);
       // The verdict goes to stdout even with --quiet: it is what the caller asked for.
       std::cout << check.report(scenario);
       if (!check.passed()) return 1;

@@ -46,13 +46,18 @@ Baseline readBaseline(const std::string& path) {
   for (const auto& [name, n] : sc->map) {
     const std::string p = "scenarios." + name;
     if (!n.isMap()) throw InputError(fmt::format("{}: key '{}' should be a map.", n.where(), p));
-    checkKeys(n, p + ".", {"seeds", "duration", "camera", "cases", "timeout", "expect"});
+    checkKeys(n, p + ".", {"seeds", "duration", "camera", "cases", "timeout", "data", "tolerance", "expect"});
     BaselineScenario s;
     s.name = name;
     if (const ConfigNode* v = n.find("seeds")) s.seeds = asString(*v, p + ".seeds");
     if (const ConfigNode* v = n.find("duration")) s.duration = asDouble(*v, p + ".duration");
     if (const ConfigNode* v = n.find("camera")) s.camera = asString(*v, p + ".camera");
     if (const ConfigNode* v = n.find("timeout")) s.timeout = asDouble(*v, p + ".timeout");
+    if (const ConfigNode* v = n.find("data")) s.data = asStringList(*v, p + ".data");
+    if (const ConfigNode* v = n.find("tolerance")) {
+      s.tolerance = asDouble(*v, p + ".tolerance");
+      if (!(s.tolerance >= 0.0)) throw InputError(fmt::format("{}: key '{}.tolerance' must be >= 0.", v->where(), p));
+    }
     if (const ConfigNode* v = n.find("cases")) {
       if (v->kind == ConfigNode::Kind::Scalar) {
         if (v->scalar != "all")
@@ -68,7 +73,7 @@ Baseline readBaseline(const std::string& path) {
       for (const auto& [cname, e] : ex->map) {
         const std::string q = p + ".expect." + cname;
         if (!e.isMap()) throw InputError(fmt::format("{}: key '{}' should be a map with 'status'.", e.where(), q));
-        checkKeys(e, q + ".", {"status", "xy_rmse", "planar_rmse"});
+        checkKeys(e, q + ".", {"status", "xy_rmse", "planar_rmse", "fail_time"});
         BaselineEntry be;
         be.name = cname;
         const ConfigNode* st = e.find("status");
@@ -81,6 +86,7 @@ Baseline readBaseline(const std::string& path) {
         be.not_applicable = status == "n/a";
         if (const ConfigNode* v = e.find("xy_rmse")) be.xy_rmse = asDouble(*v, q + ".xy_rmse");
         if (const ConfigNode* v = e.find("planar_rmse")) be.planar_rmse = asDouble(*v, q + ".planar_rmse");
+        if (const ConfigNode* v = e.find("fail_time")) be.fail_time = asDouble(*v, q + ".fail_time");
         if (be.ok && !(std::isfinite(be.xy_rmse) && be.xy_rmse >= 0.0))
           throw InputError(
               fmt::format("{}: key '{}.xy_rmse' is required (a number >= 0) for a case with status ok.", e.where(), q));
@@ -98,14 +104,24 @@ std::string formatBaseline(const Baseline& b) {
   s += "# Written by `dvio matrix --write-baseline`: regenerate it with scripts/regenerate-baseline.sh\n";
   s += "# rather than editing the numbers.  A case regresses when it used to succeed and now fails, or\n";
   s += "# when its xy_rmse (the paper's RMSE(X-Y) = (RMSE X + RMSE Y) / 2, m) exceeds the value here by\n";
-  s += "# more than `tolerance` (a fraction).  `cases: all` runs every configs/caseNN.yaml.\n";
+  s += "# more than `tolerance` (a fraction; a scenario's own `tolerance` wins).  `cases: all` runs every\n";
+  s += "# configs/caseNN.yaml.  A scenario with `data:` runs on those recordings (paths relative to this\n";
+  s += "# file's folder; skipped where they are absent); `n/a`: the case does not apply to them; a failed\n";
+  s += "# case's `fail_time` regresses when it fails earlier by more than the tolerance.\n";
   s += fmt::format("tolerance: {:g}\n", b.tolerance);
   s += "scenarios:\n";
   for (const auto& sc : b.scenarios) {
     s += fmt::format("  {}:\n", sc.name);
-    s += fmt::format("    seeds: \"{}\"\n", sc.seeds);
-    s += fmt::format("    duration: {:g}\n", sc.duration);
-    if (!sc.camera.empty()) s += fmt::format("    camera: {}\n", sc.camera);
+    if (!sc.data.empty()) {
+      s += "    data: [";
+      for (std::size_t i = 0; i < sc.data.size(); ++i) s += (i ? ", " : "") + sc.data[i];
+      s += "]\n";
+    } else {
+      s += fmt::format("    seeds: \"{}\"\n", sc.seeds);
+      s += fmt::format("    duration: {:g}\n", sc.duration);
+      if (!sc.camera.empty()) s += fmt::format("    camera: {}\n", sc.camera);
+    }
+    if (std::isfinite(sc.tolerance)) s += fmt::format("    tolerance: {:g}\n", sc.tolerance);
     if (sc.all_cases) {
       s += "    cases: all\n";
     } else {
@@ -124,7 +140,9 @@ std::string formatBaseline(const Baseline& b) {
         s += fmt::format("      {}: {{ status: ok, xy_rmse: {:.6f}, planar_rmse: {:.6f} }}\n", e.name, e.xy_rmse,
                          e.planar_rmse);
       else
-        s += fmt::format("      {}: {{ status: {} }}\n", e.name, e.not_applicable ? "n/a" : "failed");
+        s += !e.not_applicable && std::isfinite(e.fail_time)
+                 ? fmt::format("      {}: {{ status: failed, fail_time: {:.2f} }}\n", e.name, e.fail_time)
+                 : fmt::format("      {}: {{ status: {} }}\n", e.name, e.not_applicable ? "n/a" : "failed");
     }
   }
   return s;
@@ -175,9 +193,18 @@ BaselineCheck compareWithBaseline(const std::vector<CaseResult>& results, const 
       continue;
     }
     if (!e->ok) {
-      if (r.succeeded())
+      if (r.succeeded()) {
         c.notes.push_back(fmt::format("{} now succeeds (XY RMSE {:.3f} m) where the baseline has it failing; {}.",
                                       r.name, r.xy_paper, regen));
+      } else if (std::isfinite(e->fail_time) && std::isfinite(r.first_fail_time) &&
+                 r.first_fail_time < e->fail_time * (1.0 - tolerance)) {
+        // A case known to fail here (a VIO whose images end) that now gives up sooner.
+        c.regressions.push_back(fmt::format(
+            "{} fails at t = {:.2f} s, {:.0f} % earlier than the baseline's {:.2f} s (more than the {:.0f} % allowed): "
+            "{}.",
+            r.name, r.first_fail_time, 100.0 * (1.0 - r.first_fail_time / e->fail_time), e->fail_time,
+            100.0 * tolerance, r.first_failure));
+      }
       continue;
     }
     const double limit = e->xy_rmse * (1.0 + tolerance);
@@ -206,6 +233,7 @@ std::vector<BaselineEntry> baselineEntries(const std::vector<CaseResult>& result
     e.name = r.name;
     e.not_applicable = r.allNotApplicable();
     e.ok = r.succeeded() && std::isfinite(r.xy_paper);
+    if (!e.ok && !e.not_applicable) e.fail_time = r.first_fail_time;
     if (e.ok) {
       e.xy_rmse = r.xy_paper;
       e.planar_rmse = r.rmse_planar;

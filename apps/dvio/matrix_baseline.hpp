@@ -27,6 +27,9 @@ struct CaseResult {
   double xy_paper = std::numeric_limits<double>::quiet_NaN();     ///< mean over the datasets that ran
   double rmse_planar = std::numeric_limits<double>::quiet_NaN();  ///< likewise
   std::string first_failure;  ///< message of the first failed run ("" when none failed)
+  /// The earliest failure time of its failed runs (NaN when none failed or the time is unknown):
+  /// on a recording where a case is known to fail (a VIO whose images end), how long it lasts.
+  double first_fail_time = std::numeric_limits<double>::quiet_NaN();
   std::size_t applicable() const { return runs - not_applicable; }
   /// Every run it applies to succeeded (and it applies to one at least).
   bool succeeded() const { return applicable() > 0 && ok == applicable(); }
@@ -40,6 +43,9 @@ struct BaselineEntry {
   double xy_rmse = std::numeric_limits<double>::quiet_NaN();
   double planar_rmse = std::numeric_limits<double>::quiet_NaN();
   bool not_applicable = false;  ///< `status: n/a`: the case applies to none of the scenario's recordings
+  /// `fail_time` of a failed case (s, optional): failing earlier than this by more than the
+  /// tolerance is a regression.
+  double fail_time = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct BaselineScenario {
@@ -50,6 +56,11 @@ struct BaselineScenario {
   bool all_cases = true;           ///< `cases: all`: every configs/caseNN.yaml
   std::vector<std::string> cases;  ///< when !all_cases
   double timeout = 0.0;            ///< per-run limit (s) the regression test passes to the matrix; 0 = none
+  /// `data:` recordings (the matrix's --data), relative to the baseline file's folder; empty: the
+  /// synthetic scenario with `seeds`, `duration`, `camera`.
+  std::vector<std::string> data;
+  /// The scenario's own `tolerance` (a fraction; NaN: the file's).
+  double tolerance = std::numeric_limits<double>::quiet_NaN();
   std::vector<BaselineEntry> expect;
   const BaselineEntry* find(const std::string& case_name) const;
 };

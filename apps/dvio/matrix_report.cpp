@@ -51,12 +51,25 @@ std::size_t countNotApplicable(const std::vector<const MatrixCell*>& cs) {
 /// joined), "" otherwise.
 std::string notApplicableCell(const std::vector<const MatrixCell*>& cs) {
   if (cs.empty() || countNotApplicable(cs) != cs.size()) return "";
-  std::vector<std::string> reasons;
-  for (const auto* c : cs)
-    if (std::find(reasons.begin(), reasons.end(), c->verdict.reason) == reasons.end())
-      reasons.push_back(c->verdict.reason);
+  // "no camera in seg1", "no camera in seg2" -> "no camera in seg1, seg2": one clause per missing
+  // stream, the recordings listed after it (a reason of another form is kept whole).
+  std::vector<std::pair<std::string, std::vector<std::string>>> reasons;
+  for (const auto* c : cs) {
+    const std::string& r = c->verdict.reason;
+    const std::size_t in = r.rfind(" in ");
+    const std::string what = in == std::string::npos ? r : r.substr(0, in);
+    const std::string where = in == std::string::npos ? std::string() : r.substr(in + 4);
+    auto it = std::find_if(reasons.begin(), reasons.end(), [&](const auto& x) { return x.first == what; });
+    if (it == reasons.end()) it = reasons.insert(reasons.end(), {what, {}});
+    if (!where.empty() && std::find(it->second.begin(), it->second.end(), where) == it->second.end())
+      it->second.push_back(where);
+  }
   std::string s;
-  for (const auto& r : reasons) s += (s.empty() ? "" : "; ") + r;
+  for (const auto& [what, where] : reasons) {
+    std::string list;
+    for (const auto& w : where) list += (list.empty() ? "" : ", ") + w;
+    s += (s.empty() ? "" : "; ") + what + (list.empty() ? "" : " in " + list);
+  }
   return "n/a (" + s + ")";
 }
 
@@ -97,8 +110,10 @@ std::vector<CaseResult> caseResults(const MatrixInfo& info, const std::vector<Ma
         ++r.ok;
       } else if (c->verdict.not_applicable) {
         if (r.not_applicable++ == 0) r.not_applicable_reason = c->dataset_label + ": " + c->verdict.reason;
-      } else if (r.first_failure.empty()) {
-        r.first_failure = c->dataset_label + ": " + c->verdict.message;
+      } else {
+        if (r.first_failure.empty()) r.first_failure = c->dataset_label + ": " + c->verdict.message;
+        if (std::isfinite(c->verdict.fail_time) && !(r.first_fail_time <= c->verdict.fail_time))
+          r.first_fail_time = c->verdict.fail_time;
       }
     }
     r.xy_paper = metricOf(cs, kMetrics[2].get).mean;

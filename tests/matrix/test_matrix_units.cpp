@@ -518,7 +518,7 @@ TEST(Report, NotApplicableCellsAreCountedApartFromFailures) {
                                    cell("case03", "seg1", 0.2, 0.2),
                                    notApplicable("case03", "seg2", "no camera in seg2")};
   const std::string t = formatTableII(info, cells);
-  EXPECT_NE(t.find("| RMSE(X) | 0.400 ± 0.141 | n/a (no camera in seg1; no camera in seg2) | 0.200 |"),
+  EXPECT_NE(t.find("| RMSE(X) | 0.400 ± 0.141 | n/a (no camera in seg1, seg2) | 0.200 |"),
             std::string::npos)
       << t;
   // runs ok: the runs that succeeded of those that apply; n/a runs are neither.
