@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.18)
-project(dvio VERSION 3.0.0 LANGUAGES CXX)
+project(dvio VERSION 4.0.0 LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

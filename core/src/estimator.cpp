@@ -363,6 +363,12 @@ void Estimator::configurePlugins() {
   if (init_plugin_) init_plugin_->configure(init_params_, *this);
   for (size_t i = 0; i < plugins_.size(); ++i) plugins_[i]->configure(params_[i], *this);
   configuring_ = false;
+  // The second phase of the life cycle: every plugin has registered what it owns, so each can now
+  // resolve what it uses from the others, once (a missing or mistyped calibration fails here).
+  binding_ = true;
+  if (init_plugin_) init_plugin_->bind(*this);
+  for (auto& p : plugins_) p->bind(*this);
+  binding_ = false;
   // Plugin-defined streams are opened per subscription (bindSubscriptions), now that their
   // readers are known; a required one that no source provides is an error here.
   for (const auto& r : readers_) {
@@ -534,7 +540,18 @@ void Estimator::summaryWarning(const Plugin& who, const std::string& message) {
   warnings_.push_back(fmt::format("{}: {}", who.instanceName(), message));
 }
 
-void Estimator::resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) { filter_->resetPrior(v, P0); }
+void Estimator::resetPrior(const VariableConstPtr& v, const Eigen::VectorXd& value, const Eigen::MatrixXd& P0) {
+  filter_->resetPrior(v, value, P0);
+}
+
+std::shared_ptr<const CalibrationSlot> Estimator::bindCalibrationSlot(const Plugin& who, const CalibrationKey& key,
+                                                                     const CalibrationUse& use) {
+  // Bound once, at start: a look-up from onMeasurement would be the polling bind() replaces.
+  if (!binding_)
+    throw Error(fmt::format("{}: bindCalibration() is only allowed in bind() (the {})", who.instanceName(),
+                            key.describe()));
+  return filter_->bindCalibration(who.instanceName(), key, use);
+}
 
 void Estimator::onRecovery(const FilterCore::Recovery& ev) {
   if (ev.failed) {

@@ -20,29 +20,30 @@ void FilterCore::setFirstEstimateJacobians(bool on) {
   prop_.setFirstEstimateJacobians(on);
   // With FEJ the IMU orientation, position and velocity keep their first estimate between
   // propagations (variable.hpp); its biases follow the current value.
-  for (const VariablePtr& v : {VariablePtr(state_.imu.q), VariablePtr(state_.imu.p), VariablePtr(state_.imu.v)})
-    v->setKeepsFirstEstimate(on);
-  for (const auto& [t, c] : state_.clones()) c->setKeepsFirstEstimate(on);
+  state_.imu.q->setKeepsFirstEstimate(key_, on);
+  state_.imu.p->setKeepsFirstEstimate(key_, on);
+  state_.imu.v->setKeepsFirstEstimate(key_, on);
+  for (const auto& [t, c] : state_.mutableClones(key_)) c->setKeepsFirstEstimate(key_, on);
 }
 
 void FilterCore::resetImuFirstEstimates() {
-  state_.imu.q->resetFirstEstimate();
-  state_.imu.p->resetFirstEstimate();
-  state_.imu.v->resetFirstEstimate();
-  state_.imu.bg->resetFirstEstimate();
-  state_.imu.ba->resetFirstEstimate();
+  state_.imu.q->resetFirstEstimate(key_);
+  state_.imu.p->resetFirstEstimate(key_);
+  state_.imu.v->resetFirstEstimate(key_);
+  state_.imu.bg->resetFirstEstimate(key_);
+  state_.imu.ba->resetFirstEstimate(key_);
 }
 
 void FilterCore::initialize(double t, const Quat& q, const Vec3& p, const Vec3& v, const Vec3& bg, const Vec3& ba,
                             const Eigen::Matrix<double, 15, 15>& P0) {
   state_.time = t;
-  state_.imu.q->setQuat(q);
-  state_.imu.p->setValue(p);
-  state_.imu.v->setValue(v);
-  state_.imu.bg->setValue(bg);
-  state_.imu.ba->setValue(ba);
-  state_.mutableCovariance().topLeftCorner<15, 15>() = P0;
-  for (const VariablePtr& var : state_.variables()) var->resetFirstEstimate();
+  state_.imu.q->setQuat(key_, q);
+  state_.imu.p->setValue(key_, p);
+  state_.imu.v->setValue(key_, v);
+  state_.imu.bg->setValue(key_, bg);
+  state_.imu.ba->setValue(key_, ba);
+  state_.mutableCovariance(key_).topLeftCorner<15, 15>() = P0;
+  for (const VariablePtr& var : state_.mutableVariables(key_)) var->resetFirstEstimate(key_);
   if (imu_) {
     imu_->fill(t);
     cursor_ = 0;
@@ -68,7 +69,7 @@ void FilterCore::propagateTo(double t) {
   cursor_ -= std::min(cursor_, gone);
 }
 
-UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
+UpdateResult FilterCore::update(const std::vector<VariableConstPtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
                                 const Eigen::Ref<const Eigen::VectorXd>& r, const Eigen::Ref<const Eigen::MatrixXd>& R,
                                 const UpdateOptions& o) {
   const std::string who = o.who.empty() ? std::string("update") : o.who;
@@ -143,18 +144,18 @@ UpdateResult FilterCore::update(const std::vector<VariablePtr>& vars, const Eige
   // K = P Hᵀ S⁻¹; x ← x ⊞ K r; P ← P − K S Kᵀ (= P − K (P Hᵀ)ᵀ), kept symmetric.
   const Eigen::MatrixXd Kt = ldlt.solve(PHt.transpose());  // m x n
   const Eigen::VectorXd dx = Kt.transpose() * r;
-  Eigen::MatrixXd& Pm = state_.mutableCovariance();
+  Eigen::MatrixXd& Pm = state_.mutableCovariance(key_);
   Pm.noalias() -= PHt * Kt;
   Pm = 0.5 * (Pm + Pm.transpose()).eval();
   for (int i = 0; i < n; ++i)
     if (!(Pm(i, i) >= 0.0) || !std::isfinite(Pm(i, i)))
       throw RunError(state_.time, fmt::format("covariance diagonal {} became {} after the update from {}", i,
                                               Pm(i, i), who));
-  state_.boxplus(dx);
+  state_.boxplus(key_, dx);
   // Variables that do not keep a first estimate (all of them with filter.fej: false; calibration
   // and biases with FEJ) are linearized at their new value from now on.
-  for (const VariablePtr& var : state_.variables())
-    if (!var->keepsFirstEstimate()) var->resetFirstEstimate();
+  for (const VariablePtr& var : state_.mutableVariables(key_))
+    if (!var->keepsFirstEstimate()) var->resetFirstEstimate(key_);
   res.accepted = true;
   ++st.accepted;
   st.chi2_sum += res.chi2;
@@ -203,7 +204,7 @@ double FilterCore::recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks, co
   return 0.0;
 }
 
-bool FilterCore::recoverFromRejections(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
+bool FilterCore::recoverFromRejections(const std::vector<VariableConstPtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
                                        const Eigen::Ref<const Eigen::VectorXd>& r,
                                        const Eigen::Ref<const Eigen::MatrixXd>& R, const UpdateResult& res,
                                        UpdateStats& st, const std::string& who) {
@@ -271,7 +272,7 @@ bool FilterCore::recoverFromRejections(const std::vector<VariablePtr>& vars, con
   for (std::size_t a = 0; a < nv; ++a)
     d.segment(vars[a]->index(), vars[a]->size())
         .setConstant(std::sqrt(best_set[a] ? ev.factor : std::min(ev.factor, kCoInflation)));
-  Eigen::MatrixXd& Pm = state_.mutableCovariance();
+  Eigen::MatrixXd& Pm = state_.mutableCovariance(key_);
   Pm = d.asDiagonal() * Pm * d.asDiagonal();
   ++st.recoveries;
   st.last_recovery_t = state_.time;
@@ -280,18 +281,23 @@ bool FilterCore::recoverFromRejections(const std::vector<VariablePtr>& vars, con
   return true;
 }
 
-void FilterCore::resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) {
+void FilterCore::resetPrior(const VariableConstPtr& cv, const Eigen::VectorXd& value, const Eigen::MatrixXd& P0) {
+  const VariablePtr v = cv ? state_.mutableVariable(key_, *cv) : nullptr;
   if (!v || !v->inState()) throw Error("resetPrior: the variable is not in the state");
   if (P0.rows() != v->size() || P0.cols() != v->size())
     throw Error(fmt::format("variable '{}': a {}x{} prior for size {}", v->name(), P0.rows(), P0.cols(), v->size()));
-  Eigen::MatrixXd& P = state_.mutableCovariance();
+  if (value.size() != v->valueVector().size())
+    throw Error(fmt::format("variable '{}': a value of {} numbers for a value of {}", v->name(), value.size(),
+                            v->valueVector().size()));
+  v->setValueVector(key_, value);
+  Eigen::MatrixXd& P = state_.mutableCovariance(key_);
   P.middleRows(v->index(), v->size()).setZero();
   P.middleCols(v->index(), v->size()).setZero();
   P.block(v->index(), v->index(), v->size(), v->size()) = P0;
-  v->resetFirstEstimate();
+  v->resetFirstEstimate(key_);
 }
 
-PoseVarPtr FilterCore::cloneCurrent() {
+PoseVarConstPtr FilterCore::cloneCurrent() {
   if (state_.clone(state_.time)) return state_.clone(state_.time);
   auto c = std::make_shared<PoseVar>(fmt::format("clone.{}", clone_counter_++), state_.time, state_.imu.q->quat(),
                                      state_.imu.p->value());
@@ -302,14 +308,14 @@ PoseVarPtr FilterCore::cloneCurrent() {
   cross.topRows(n) = P.leftCols(6);
   cross.bottomRows(6) = P.topLeftCorner(6, 6);
   // The clone's first estimate is the IMU's (FEJ): the propagated pose at the clone's time.
-  c->setFirstEstimate(state_.imu.q->fejQuat(), state_.imu.p->fej());
-  c->setKeepsFirstEstimate(opt_.fej);
-  state_.addVariable(c, cross);
-  state_.insertClone(c);
+  c->setFirstEstimate(key_, state_.imu.q->fejQuat(), state_.imu.p->fej());
+  c->setKeepsFirstEstimate(key_, opt_.fej);
+  state_.addVariable(key_, c, cross);
+  state_.insertClone(key_, c);
   return c;
 }
 
-PoseVarPtr FilterCore::offerFrame(ClonePolicy* policy, const FrameSummary& frame, int max_clones) {
+PoseVarConstPtr FilterCore::offerFrame(ClonePolicy* policy, const FrameSummary& frame, int max_clones) {
   if (!policy) {
     sliding_window_.setMaxClones(max_clones);
     policy = &sliding_window_;
@@ -324,7 +330,7 @@ int FilterCore::shrinkWindow(ClonePolicy* policy,
   while (policy->needsMarginalization(state_)) {
     if (++n > 1000) throw RunError(state_.time, "the clone policy never stops marginalizing (1000 clones in one frame)");
     const MarginalizationPlan plan = policy->planMarginalization(state_);
-    const PoseVarPtr leaving = state_.clone(plan.remove_time);
+    const PoseVarConstPtr leaving = state_.clone(plan.remove_time);
     if (!leaving)
       throw RunError(state_.time, fmt::format("the clone policy asked to remove a clone at t = {:.6f} s that is not in "
                                               "the window",
@@ -340,11 +346,11 @@ int FilterCore::shrinkWindow(ClonePolicy* policy,
   return n;
 }
 
-void FilterCore::marginalize(const VariablePtr& v) {
+void FilterCore::marginalize(const VariableConstPtr& v) {
   if (!v || !v->inState()) return;
   if (v == state_.imu.q || v == state_.imu.p || v == state_.imu.v || v == state_.imu.bg || v == state_.imu.ba)
     throw Error("the IMU state cannot be marginalized");
-  state_.removeVariable(v);
+  state_.removeVariable(key_, *v);
 }
 
 void FilterCore::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) {
@@ -356,20 +362,47 @@ void FilterCore::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P
   const int n = state_.dim();
   Eigen::MatrixXd cross = Eigen::MatrixXd::Zero(n + v->size(), v->size());
   cross.bottomRows(v->size()) = P0;
-  v->resetFirstEstimate();
-  state_.addVariable(v, cross);
-  state_.insertCalibration(v);
+  v->resetFirstEstimate(key_);
+  state_.addVariable(key_, v, cross);
+  state_.insertCalibration(key_, v);
 }
 
 void FilterCore::registerCalibration(const std::string& owner, const CalibrationKey& key, const VariablePtr& v,
                                      const Eigen::MatrixXd& P0) {
-  auto it = calib_roles_.find(key);
-  if (it != calib_roles_.end())
+  CalibrationRole& role = calib_roles_[key];
+  if (role.slot->variable)
     throw InputError(fmt::format("plugins '{}' and '{}' both estimate the {}; give one of them a frame of its own "
                                  "(its 'frame' parameter) or stop one estimating it.",
-                                 it->second.owner, owner, key.describe()));
+                                 role.slot->owner, owner, key.describe()));
+  // A registration after bind (dvl_velocity's searched time offset) meets the plugins that bound
+  // the key already: each of them must be able to read it as the type it asked for.
+  for (const auto& [user, use] : role.uses)
+    if (!use.accepts(*v)) throw calibrationTypeError(user, use, owner, *v, key);
   registerVariable(v, P0);
-  calib_roles_[key] = {v, owner};
+  role.slot->variable = v;
+  role.slot->owner = owner;
+}
+
+std::shared_ptr<const CalibrationSlot> FilterCore::bindCalibration(const std::string& user, const CalibrationKey& key,
+                                                                  const CalibrationUse& use) {
+  CalibrationRole& role = calib_roles_[key];
+  if (role.slot->variable && !use.accepts(*role.slot->variable))
+    throw calibrationTypeError(user, use, role.slot->owner, *role.slot->variable, key);
+  if (!role.slot->variable && use.required)
+    throw InputError(fmt::format("plugin '{}' needs the {}, but no plugin estimates it{}.", user, key.describe(),
+                                 use.expected_owner.empty()
+                                     ? std::string()
+                                     : fmt::format(" (it is '{}' that registers it, when configured to estimate it)",
+                                                   use.expected_owner)));
+  role.uses.emplace_back(user, use);
+  return role.slot;
+}
+
+InputError FilterCore::calibrationTypeError(const std::string& user, const CalibrationUse& use, const std::string& owner,
+                                            const Variable& v, const CalibrationKey& key) {
+  return InputError(fmt::format("plugin '{}' uses the {} as a {}, but plugin '{}' registers it as a {} ('{}'); the two "
+                                "plugins disagree on what it is.",
+                                user, key.describe(), use.type_name, owner, v.typeName(), v.name()));
 }
 
 void FilterCore::checkHealth(const std::string& context) const {

@@ -217,12 +217,13 @@ double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu,
 
   if (Phi_out) *Phi_out = PhiTot;
 
-  state.imu.q->setQuat(x.q);
-  state.imu.p->setValue(x.p);
-  state.imu.v->setValue(x.v);
+  const KernelAccess key;
+  state.imu.q->setQuat(key, x.q);
+  state.imu.p->setValue(key, x.p);
+  state.imu.v->setValue(key, x.v);
 
   // P ← [Φ P_II Φᵀ + Q, Φ P_IX; P_XI Φᵀ, P_XX]; the IMU block is always first (State).
-  Eigen::MatrixXd& P = state.mutableCovariance();
+  Eigen::MatrixXd& P = state.mutableCovariance(key);
   const int n = static_cast<int>(P.rows());
   const Mat15 PII = P.topLeftCorner<15, 15>();
   P.topLeftCorner<15, 15>() = PhiTot * PII * PhiTot.transpose() + QTot;

@@ -12,6 +12,8 @@
 
 namespace dvio::testing {
 
+KernelAccess kernelAccess() { return KernelAccess(); }
+
 LoadedPlugin loadPlugin(const std::string& path) {
   LoadedPlugin lp;
   lp.lib.load(path);
@@ -75,7 +77,15 @@ void TestKernel::setupNote(const Plugin& who, const std::string& line) {
 void TestKernel::summaryWarning(const Plugin& who, const std::string& message) {
   summary_warnings.push_back(who.instanceName() + ": " + message);
 }
-void TestKernel::resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) { impl_->core.resetPrior(v, P0); }
+void TestKernel::resetPrior(const VariableConstPtr& v, const Eigen::VectorXd& value, const Eigen::MatrixXd& P0) {
+  impl_->core.resetPrior(v, value, P0);
+}
+
+void TestKernel::setValue(const VariableConstPtr& v, const Eigen::VectorXd& value) {
+  const VariablePtr w = v ? impl_->core.state().mutableVariable(KernelAccess(), *v) : nullptr;
+  if (!w) throw Error("TestKernel::setValue: the variable is not in the state");
+  w->setValueVector(KernelAccess(), value);
+}
 
 void TestKernel::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) {
   impl_->core.registerVariable(v, P0);
@@ -88,7 +98,12 @@ void TestKernel::registerCalibration(const Plugin& who, const CalibrationKey& ke
   registered.push_back(v->name());
 }
 
-VariablePtr TestKernel::calibration(const CalibrationKey& key) const { return impl_->core.calibration(key); }
+std::shared_ptr<const CalibrationSlot> TestKernel::bindCalibrationSlot(const Plugin& who, const CalibrationKey& key,
+                                                                      const CalibrationUse& use) {
+  return impl_->core.bindCalibration(who.instanceName(), key, use);
+}
+
+VariableConstPtr TestKernel::calibration(const CalibrationKey& key) const { return impl_->core.calibration(key); }
 std::string TestKernel::calibrationOwner(const CalibrationKey& key) const {
   return impl_->core.calibrationOwner(key);
 }
@@ -108,9 +123,9 @@ UpdateResult TestKernel::update(const Linearization& lin, const UpdateOptions& o
   return last_.result;
 }
 
-PoseVarPtr TestKernel::cloneCurrent() { return impl_->core.cloneCurrent(); }
+PoseVarConstPtr TestKernel::cloneCurrent() { return impl_->core.cloneCurrent(); }
 
-PoseVarPtr TestKernel::offerFrame(const FrameSummary& frame, int max_clones) {
+PoseVarConstPtr TestKernel::offerFrame(const FrameSummary& frame, int max_clones) {
   return impl_->core.offerFrame(clone_policy_, frame, max_clones);
 }
 
@@ -122,13 +137,19 @@ int TestKernel::shrinkWindow(const std::function<void(const MarginalizationPlan&
   });
 }
 
-void TestKernel::marginalize(const VariablePtr& v) {
+void TestKernel::marginalize(const VariableConstPtr& v) {
   if (on_marginalize) on_marginalize(v);
   impl_->core.marginalize(v);
 }
 
 void TestKernel::configure(Plugin& plugin, const std::string& instance,
                            const std::map<std::string, ParamValue>& overrides) {
+  configureOnly(plugin, instance, overrides);
+  plugin.bind(*this);
+}
+
+void TestKernel::configureOnly(Plugin& plugin, const std::string& instance,
+                               const std::map<std::string, ParamValue>& overrides) {
   const Params params = makeParams(plugin, instance, overrides);
   plugin.setInstanceName(instance);
   plugin.configure(params, *this);
@@ -145,7 +166,7 @@ void TestKernel::setImuState(double t, const Quat& q, const Vec3& p, const Vec3&
   State& s = impl_->core.state();
   // FilterCore::initialize sets the values and first estimates and the IMU block; the IMU rows of
   // the rest are cleared so that the IMU is uncorrelated with the calibration.
-  Eigen::MatrixXd& P = s.mutableCovariance();
+  Eigen::MatrixXd& P = s.mutableCovariance(KernelAccess());
   P.topRows(15).setZero();
   P.leftCols(15).setZero();
   impl_->core.initialize(t, q, p, v, bg, ba, Eigen::Matrix<double, 15, 15>::Identity() * sigma * sigma);

@@ -109,12 +109,24 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
                          " interpolation, t_d " + fmtNum(time_offset_) + " s");
   }
 
+  /// The DVL and camera calibration other plugins estimate, bound once by what it is (the sensor
+  /// frame's extrinsic, time offset): an empty reference takes the fixed value (config or
+  /// meta.yaml), a variable of another type is an error at start.
+  void bind(dvio::Kernel& k) override {
+    using K = dvio::CalibrationKind;
+    dvl_R_ = k.bindCalibration<dvio::RotationVar>(*this, {K::ExtrinsicRotation, dvl_frame_});
+    dvl_p_ = k.bindCalibration<dvio::Vec3Var>(*this, {K::ExtrinsicTranslation, dvl_frame_});
+    dvl_td_ = k.bindCalibration<dvio::ScalarVar>(*this, {K::TimeOffset, dvl_frame_});
+    cam_R_ = k.bindCalibration<dvio::RotationVar>(*this, {K::ExtrinsicRotation, cam_frame_});
+    cam_p_ = k.bindCalibration<dvio::Vec3Var>(*this, {K::ExtrinsicTranslation, cam_frame_});
+  }
+
   double processingTime(const dvio::Measurement& m) const override { return m.t + timeOffset(); }
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
     const auto* b = dynamic_cast<const dvio::DvlBeamRanges*>(&m);
     if (b == nullptr) return;
-    lookUpCalibration(k);
+    adoptInitialTimeOffset(k);
     const auto cloud = en::cloudFromRanges(m.t + timeOffset(), b->range, beam_dirs_);
     if (cloud)
       enhancer_.addCloud(*cloud);
@@ -123,7 +135,7 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
   }
 
   bool refine(dvio::FeatureEstimate& f, const dvio::State& s, const dvio::Kernel& k) override {
-    lookUpCalibration(k);
+    adoptInitialTimeOffset(k);
     en::EnhancerExtrinsics ext = fixed_;
     if (dvl_R_) ext.imu_T_dvl.R = dvl_R_->R();
     if (dvl_p_) ext.imu_T_dvl.p = dvl_p_->value();
@@ -163,22 +175,13 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
  private:
   double timeOffset() const { return dvl_td_ ? dvl_td_->value()(0) : time_offset_; }
 
-  /// The DVL and camera calibration other plugins estimate, asked of the kernel by what it is (the
-  /// sensor frame's extrinsic, time offset); their registration order relative to this plugin is
-  /// free, so the lookup repeats until found.
-  void lookUpCalibration(const dvio::Kernel& k) {
-    using K = dvio::CalibrationKind;
-    if (!dvl_R_) dvl_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(k.calibration({K::ExtrinsicRotation, dvl_frame_}));
-    if (!dvl_p_) dvl_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(k.calibration({K::ExtrinsicTranslation, dvl_frame_}));
-    if (!dvl_td_) dvl_td_ = std::dynamic_pointer_cast<dvio::ScalarVar>(k.calibration({K::TimeOffset, dvl_frame_}));
-    // One DVL clock: the offset the initializer used (meta.yaml's or its search's) unless given here.
-    if (!td_adopted_ && !td_given_ && k.initialState() != nullptr) {
-      td_adopted_ = true;
-      const auto it = k.initialState()->references.find("time_offset." + dvl_frame_);
-      if (it != k.initialState()->references.end()) time_offset_ = it->second;
-    }
-    if (!cam_R_) cam_R_ = std::dynamic_pointer_cast<dvio::RotationVar>(k.calibration({K::ExtrinsicRotation, cam_frame_}));
-    if (!cam_p_) cam_p_ = std::dynamic_pointer_cast<dvio::Vec3Var>(k.calibration({K::ExtrinsicTranslation, cam_frame_}));
+  /// One DVL clock: the offset the initializer used (meta.yaml's or its search's) unless given
+  /// here, taken once after the initialization (which comes after bind()).
+  void adoptInitialTimeOffset(const dvio::Kernel& k) {
+    if (td_adopted_ || td_given_ || k.initialState() == nullptr) return;
+    td_adopted_ = true;
+    const auto it = k.initialState()->references.find("time_offset." + dvl_frame_);
+    if (it != k.initialState()->references.end()) time_offset_ = it->second;
   }
 
   en::FeatureEnhancer enhancer_;
@@ -187,9 +190,9 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
   double time_offset_ = 0.0;
   bool td_given_ = false, td_adopted_ = false;
   std::string dvl_frame_ = "dvl", cam_frame_ = "cam";
-  std::shared_ptr<dvio::RotationVar> dvl_R_, cam_R_;
-  std::shared_ptr<dvio::Vec3Var> dvl_p_, cam_p_;
-  std::shared_ptr<dvio::ScalarVar> dvl_td_;
+  dvio::CalibrationRef<dvio::RotationVar> dvl_R_, cam_R_;
+  dvio::CalibrationRef<dvio::Vec3Var> dvl_p_, cam_p_;
+  dvio::CalibrationRef<dvio::ScalarVar> dvl_td_;  ///< may be registered at the initialization (a searched offset)
   std::unique_ptr<std::ofstream> depth_log_;
 };
 

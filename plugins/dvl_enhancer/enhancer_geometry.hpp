@@ -47,7 +47,7 @@ inline double interpolationLambda(double t, double t_a, double t_b) { return (t 
 
 /// The IMU pose at time t from the clone window (Algorithm 1 step 1): between the two clones that
 /// bracket t; nothing when t is outside the window's time span (the cloud is skipped).
-inline std::optional<Pose> poseAtTime(const std::map<double, PoseVarPtr>& clones, double t) {
+inline std::optional<Pose> poseAtTime(const std::map<double, PoseVarConstPtr>& clones, double t) {
   if (clones.empty() || !(t >= clones.begin()->first) || !(t <= clones.rbegin()->first)) return std::nullopt;
   auto hi = clones.lower_bound(t);  // first clone at or after t
   if (hi->first == t) return Pose{hi->second->R_ItoG(), hi->second->p()};

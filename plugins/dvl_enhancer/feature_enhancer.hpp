@@ -106,7 +106,7 @@ class FeatureEnhancer {
 
   /// Anchor frame (§IV.A): among the feature's observations at clones of the window, the one whose
   /// normalized coordinate is nearest the optical axis (smallest |(u, v)|).  Returns its time, or NaN.
-  static double anchorTime(const FeatureEstimate& f, const std::map<double, PoseVarPtr>& clones) {
+  static double anchorTime(const FeatureEstimate& f, const std::map<double, PoseVarConstPtr>& clones) {
     double best_t = std::numeric_limits<double>::quiet_NaN(), best = std::numeric_limits<double>::infinity();
     for (const auto& [t, uv] : f.observations) {
       if (!clones.count(t)) continue;
@@ -165,11 +165,11 @@ class FeatureEnhancer {
   const EnhancerStatistics& statistics() const { return stats_; }
 
  private:
-  FeatureResult enhance(FeatureEstimate& f, const std::map<double, PoseVarPtr>& clones, const EnhancerExtrinsics& ext) {
+  FeatureResult enhance(FeatureEstimate& f, const std::map<double, PoseVarConstPtr>& clones, const EnhancerExtrinsics& ext) {
     FeatureResult res;
     const double ta = anchorTime(f, clones);
     if (!std::isfinite(ta)) return res;
-    const PoseVarPtr& anchor = clones.at(ta);
+    const PoseVarConstPtr& anchor = clones.at(ta);
     res.anchor_time = ta;
     res.uv = f.observations.at(ta);
     // Anchor camera pose in G: R_CtoG = R_ItoG ^I_C R, ^G p_C = ^G p_I + R_ItoG ^I p_C.

@@ -131,11 +131,17 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (!std::isfinite(td))
       throw p.invalid("time_offset", "is not given and meta.yaml's time_offsets.dvl is not a finite number of seconds");
 
+    // Made here and, when estimated, handed to the kernel, which owns them from then on; this plugin
+    // keeps read-only handles (its Jacobians' keys).  One not estimated holds the fixed value.
     const std::string n = instanceName();
-    R_DtoI_ = std::make_shared<dvio::RotationVar>(n + ".R_DtoI", q);
-    p_ID_ = std::make_shared<dvio::Vec3Var>(n + ".p_ID", t);
-    scale_ = std::make_shared<dvio::ScalarVar>(n + ".scale", dvio::ScalarVar::Vec::Constant(scale));
-    td_ = std::make_shared<dvio::ScalarVar>(n + ".t_d", dvio::ScalarVar::Vec::Constant(td));
+    const auto R_DtoI = std::make_shared<dvio::RotationVar>(n + ".R_DtoI", q);
+    const auto p_ID = std::make_shared<dvio::Vec3Var>(n + ".p_ID", t);
+    const auto scale_var = std::make_shared<dvio::ScalarVar>(n + ".scale", dvio::ScalarVar::Vec::Constant(scale));
+    const auto td_var = std::make_shared<dvio::ScalarVar>(n + ".t_d", dvio::ScalarVar::Vec::Constant(td));
+    R_DtoI_ = R_DtoI;
+    p_ID_ = p_ID;
+    scale_ = scale_var;
+    td_ = td_var;
 
     est_rot_ = p.get<bool>("estimate_rotation");
     est_trans_ = p.get<bool>("estimate_translation");
@@ -144,10 +150,10 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     est_searched_td_ = p.get<bool>("estimate_searched_time_offset");
     // Registered under what they are (the DVL frame's extrinsic, ...), not only by name.
     using K = dvio::CalibrationKind;
-    if (est_rot_) registerAs(k, K::ExtrinsicRotation, R_DtoI_, p.positive("sigma_rotation"));
-    if (est_trans_) registerAs(k, K::ExtrinsicTranslation, p_ID_, p.positive("sigma_translation"));
-    if (est_scale_) registerAs(k, K::Scale, scale_, p.positive("sigma_scale"));
-    if (est_td_) registerAs(k, K::TimeOffset, td_, p.positive("sigma_time_offset"));
+    if (est_rot_) registerAs(k, K::ExtrinsicRotation, R_DtoI, p.positive("sigma_rotation"));
+    if (est_trans_) registerAs(k, K::ExtrinsicTranslation, p_ID, p.positive("sigma_translation"));
+    if (est_scale_) registerAs(k, K::Scale, scale_var, p.positive("sigma_scale"));
+    if (est_td_) registerAs(k, K::TimeOffset, td_var, p.positive("sigma_time_offset"));
 
     k.subscribe(*this, dvio::mtype::kDvl);
     mutable_kernel_ = &k;
@@ -284,7 +290,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     k.report(n, "silent_gaps", static_cast<double>(usable_.gaps()));
     k.report(n, "longest_gap_s", usable_.longest());
     const Eigen::MatrixXd& P = k.state().covariance();
-    auto sigma = [&](const dvio::VariablePtr& v) { return v->inState() ? std::sqrt(P(v->index(), v->index())) : 0.0; };
+    auto sigma = [&](const dvio::VariableConstPtr& v) { return v->inState() ? std::sqrt(P(v->index(), v->index())) : 0.0; };
     if (est_scale_) {
       k.report(n, "scale", scale_->value()(0));
       k.report(n, "scale_sigma", sigma(scale_));
@@ -319,11 +325,14 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     return avg * avg + (est_td_ ? 0.0 : td_sigma_init_ * td_sigma_init_);
   }
 
-  /// The SDK 2 life cycle has no step between the initialization and the first measurement, so
-  /// the first call after it (processingTime, before any DVL sample is merged) takes the offset
-  /// the initializer used (InitialState::references "time_offset.<frame>": meta.yaml's, or its
-  /// search's) unless this plugin's own time_offset is given: one DVL clock for the alignment and
-  /// the update.  With estimate_time_offset the search's sigma becomes t_d's prior.
+  /// The life cycle has no step between the initialization and the first measurement (bind() comes
+  /// before the initialization), so the first call after it (processingTime, before any DVL sample
+  /// is merged) takes the offset the initializer used (InitialState::references
+  /// "time_offset.<frame>": meta.yaml's, or its search's) unless this plugin's own time_offset is
+  /// given: one DVL clock for the alignment and the update.  With estimate_time_offset the search's
+  /// sigma becomes t_d's prior; the kernel sets the value of an estimated t_d (resetPrior), a fixed
+  /// one is a new plugin-held value.  A searched offset is registered here, after bind(): the
+  /// kernel's calibration slot passes it to the plugins that bound the DVL frame's time offset.
   void adoptInitialTimeOffset() const {
     if (adopted_ || mutable_kernel_ == nullptr) return;
     const dvio::InitialState* init = mutable_kernel_->initialState();
@@ -332,19 +341,22 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (td_given_) return;
     const auto it = init->references.find("time_offset." + frame_);
     if (it == init->references.end()) return;
-    td_->setValue(dvio::ScalarVar::Vec::Constant(it->second));
+    const dvio::ScalarVar::Vec td = dvio::ScalarVar::Vec::Constant(it->second);
     const auto sg = init->references.find("time_offset_sigma." + frame_);
     std::string prior;
     if (sg != init->references.end()) td_sigma_init_ = sg->second;
+    if (!td_->inState()) td_ = std::make_shared<const dvio::ScalarVar>(td_->name(), td);
     // A searched offset (the recording did not give one) becomes a calibration variable from here.
     if (!est_td_ && est_searched_td_ && sg != init->references.end()) {
       est_td_ = true;
-      mutable_kernel_->registerCalibration(*this, {dvio::CalibrationKind::TimeOffset, frame_}, td_,
+      const auto v = std::make_shared<dvio::ScalarVar>(td_->name(), td);
+      mutable_kernel_->registerCalibration(*this, {dvio::CalibrationKind::TimeOffset, frame_}, v,
                                            Eigen::MatrixXd::Identity(1, 1) * sigma_td_ * sigma_td_);
+      td_ = v;
     }
     if (est_td_ && td_->inState()) {
       const double sigma = sg != init->references.end() ? std::max(sg->second, 1e-4) : sigma_td_;
-      mutable_kernel_->resetPrior(td_, Eigen::MatrixXd::Constant(1, 1, sigma * sigma));
+      mutable_kernel_->resetPrior(td_, td, Eigen::MatrixXd::Constant(1, 1, sigma * sigma));
       prior = ", prior sigma " + fmtNum(sigma, 3) + " s";
     }
     mutable_kernel_->setupNote(*this, "t_d = " + fmtNum(it->second, 3) + " s (the initializer's" +
@@ -358,9 +370,10 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (k.logger().enabled(level)) k.logger().log(level, instanceName(), msg);
   }
 
-  std::shared_ptr<dvio::RotationVar> R_DtoI_;
-  std::shared_ptr<dvio::Vec3Var> p_ID_;
-  std::shared_ptr<dvio::ScalarVar> scale_, td_;
+  std::shared_ptr<const dvio::RotationVar> R_DtoI_;
+  std::shared_ptr<const dvio::Vec3Var> p_ID_;
+  std::shared_ptr<const dvio::ScalarVar> scale_;
+  mutable std::shared_ptr<const dvio::ScalarVar> td_;  ///< replaced at the initialization (adoptInitialTimeOffset)
   bool est_rot_ = false, est_trans_ = false, est_scale_ = false, est_searched_td_ = true;
   mutable bool est_td_ = false;  ///< may turn on at the initialization (estimate_searched_time_offset)
   Eigen::MatrixXd R_noise_ = Eigen::MatrixXd::Identity(3, 3);

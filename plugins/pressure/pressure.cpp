@@ -91,7 +91,7 @@ class PressurePlugin final : public dvio::Plugin {
     time_offset_ = p.given("time_offset") ? p.finite("time_offset") : meta.time_offset_pressure;
     reference_samples_ = p.atLeast("reference_samples", 1);
     dvl_frame_ = p.get<std::string>("dvl_frame");
-    ref_offset_ = std::make_shared<dvio::ScalarVar>(instanceName() + ".z_ref");
+    ref_offset_ = std::make_shared<const dvio::ScalarVar>(instanceName() + ".z_ref");
     chi2_multiplier_ = p.get<double>("chi2_multiplier");
 
     // Extrinsics: meta.yaml unless the config overrides them.
@@ -107,6 +107,21 @@ class PressurePlugin final : public dvio::Plugin {
             fmtNum(gravity_, 5) + " m/s^2, t_d " + fmtNum(time_offset_) + " s");
   }
 
+  /// The DVL extrinsic: the estimated one when a plugin registers it for the DVL frame (bound once,
+  /// whatever the plugins' order in the config), else the fixed values.  Registered with another
+  /// type than a rotation and a 3-vector, it is an error at start (Kernel::bindCalibration).
+  void bind(dvio::Kernel& k) override {
+    using K = dvio::CalibrationKind;
+    R_cal_ = k.bindCalibration<dvio::RotationVar>(*this, {K::ExtrinsicRotation, dvl_frame_});
+    p_cal_ = k.bindCalibration<dvio::Vec3Var>(*this, {K::ExtrinsicTranslation, dvl_frame_});
+    auto from = [](const std::string& owner) {
+      return !owner.empty() ? "estimated by '" + owner + "'"
+                            : std::string("fixed (config or meta.yaml imu_T_dvl: no plugin estimates it)");
+    };
+    log(k, dvio::LogLevel::Info,
+        "DVL frame '" + dvl_frame_ + "': rotation " + from(R_cal_.owner()) + ", translation " + from(p_cal_.owner()));
+  }
+
   double processingTime(const dvio::Measurement& m) const override { return m.t + time_offset_; }
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
@@ -118,21 +133,8 @@ class PressurePlugin final : public dvio::Plugin {
       return;
     }
     const dvio::State& s = k.state();
-    // The DVL extrinsic: the estimated one when a plugin registered it for the DVL frame (looked
-    // up each time: registration order between plugins is free), else the fixed values.
-    using K = dvio::CalibrationKind;
-    const auto R_var = std::dynamic_pointer_cast<dvio::RotationVar>(k.calibration({K::ExtrinsicRotation, dvl_frame_}));
-    const auto p_var = std::dynamic_pointer_cast<dvio::Vec3Var>(k.calibration({K::ExtrinsicTranslation, dvl_frame_}));
-    if (!said_extrinsic_) {
-      said_extrinsic_ = true;
-      auto from = [&](K kind, const dvio::VariablePtr& v) {
-        return v ? "estimated by '" + k.calibrationOwner({kind, dvl_frame_}) + "'"
-                 : std::string("fixed (config or meta.yaml imu_T_dvl: no plugin estimates it)");
-      };
-      log(k, dvio::LogLevel::Info,
-          "DVL frame '" + dvl_frame_ + "': rotation " + from(K::ExtrinsicRotation, R_var) + ", translation " +
-              from(K::ExtrinsicTranslation, p_var));
-    }
+    const std::shared_ptr<const dvio::RotationVar> R_var = R_cal_.variable();
+    const std::shared_ptr<const dvio::Vec3Var> p_var = p_cal_.variable();
     dvio::pressure::PressureModelInput in;
     in.R_ItoG = s.imu.q->R();
     in.p_I = s.imu.p->value();
@@ -219,7 +221,9 @@ class PressurePlugin final : public dvio::Plugin {
   void registerReferenceOffset(dvio::Kernel& k, double n) {
     if (ref_offset_->inState()) return;
     const double s = sigma_ / std::sqrt(std::max(1.0, n));
-    k.registerVariable(ref_offset_, Eigen::MatrixXd::Constant(1, 1, s * s));
+    const auto b = std::make_shared<dvio::ScalarVar>(ref_offset_->name());  // b = 0: the kernel owns it from here
+    k.registerVariable(b, Eigen::MatrixXd::Constant(1, 1, s * s));
+    ref_offset_ = b;
   }
 
   void log(dvio::Kernel& k, dvio::LogLevel level, const std::string& msg) const {
@@ -229,7 +233,8 @@ class PressurePlugin final : public dvio::Plugin {
   double sigma_ = 0.02, density_ = 1000.0, gravity_ = 9.80733, time_offset_ = 0.0, chi2_multiplier_ = -1.0;
   int reference_samples_ = 4;
   std::string dvl_frame_;
-  bool said_extrinsic_ = false;
+  dvio::CalibrationRef<dvio::RotationVar> R_cal_;
+  dvio::CalibrationRef<dvio::Vec3Var> p_cal_;
   Quat q_DtoI_ = Quat::Identity();
   Vec3 p_ID_ = Vec3::Zero(), p_DP_ = Vec3::Zero();
 
@@ -238,7 +243,7 @@ class PressurePlugin final : public dvio::Plugin {
   int ref_count_ = 0;
 
   dvio::Linearization lin_;
-  std::shared_ptr<dvio::ScalarVar> ref_offset_ = std::make_shared<dvio::ScalarVar>("pressure.z_ref");
+  std::shared_ptr<const dvio::ScalarVar> ref_offset_ = std::make_shared<const dvio::ScalarVar>("pressure.z_ref");
   long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0;
 };
 

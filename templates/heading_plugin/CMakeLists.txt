@@ -3,7 +3,7 @@
 cmake_minimum_required(VERSION 3.18)
 project(dvio_heading_plugin VERSION 1.0.0 LANGUAGES CXX)
 
-find_package(dvio 3.0 REQUIRED)  # dvio::sdk and dvio_add_plugin(); SameMajorVersion
+find_package(dvio 4.0 REQUIRED)  # dvio::sdk and dvio_add_plugin(); SameMajorVersion
 
 # dvio_heading.so in the build folder (the example config's plugin_path), installed to
 # <prefix>/lib/dvio/plugins.

@@ -7,7 +7,11 @@
 //   4. in onMeasurement(), hand the kernel a residual, a Jacobian and a noise (Kernel::update, the
 //      paper's generic EKF update of §III, with its chi-square gate); the model and its Jacobian are
 //      in heading_model.hpp and checked against central differences in tests/.
-// It includes SDK headers only and never touches the covariance itself.
+// It includes SDK headers only and never touches the covariance itself (it cannot: the state is
+// const, dvio 4.0).  It owns nothing and uses no other plugin's calibration, so it needs no bind()
+// (the second phase of the life cycle, configure -> bind -> onMeasurement -> finish): a plugin
+// that reads, say, the DVL extrinsic another plugin estimates binds it there,
+//   R_ = k.bindCalibration<dvio::RotationVar>(*this, {dvio::CalibrationKind::ExtrinsicRotation, "dvl"});
 #include <cmath>
 #include <string>
 #include <vector>

@@ -113,6 +113,31 @@ TEST_F(Cli, BadPluginValueExitsWith1NamingFileLineAndKey) {
       << r.err;
 }
 
+TEST_F(Cli, AMissingOrMistypedCalibrationExitsWith1NamingBothPlugins) {
+  // Issue 25 item 2, as a user meets it: bind() runs before the first measurement, so the run stops
+  // at start.  testcalib (tests/core/plugins) stands in for a third-party plugin.
+  setenv("DVIO_PLUGIN_PATH", DVIO_TEST_BUILD_DIR "/test_plugins", 1);
+  const std::string data = " --data 'synthetic:icewater?seed=1&duration=12&camera=none' -q --no-eval --out ";
+  // pressure reads the DVL frame's extrinsic rotation as a rotation; 'fake' registers it as a 3-vector.
+  const std::string typed = write("typed.yaml", "init: { type: dvl_imu_init }\nplugins:\n  pressure: {}\n"
+                                                "  fake: { type: testcalib, register_as: vec3, frame: dvl }\n");
+  const Result t = run("run " + typed + data + path("typed.tum"));
+  EXPECT_EQ(t.code, 1) << t.err;
+  EXPECT_NE(t.err.find("plugin 'pressure' uses the extrinsic rotation of sensor frame 'dvl' as a RotationVar, but "
+                       "plugin 'fake' registers it as a Vec3Var"),
+            std::string::npos)
+      << t.err;
+  const std::string missing = write("missing.yaml", "init: { type: dvl_imu_init }\nplugins:\n  pressure: {}\n"
+                                                    "  asker: { type: testcalib, bind: required, frame: dvl }\n");
+  const Result m = run("run " + missing + data + path("missing.tum"));
+  EXPECT_EQ(m.code, 1) << m.err;
+  EXPECT_NE(m.err.find("plugin 'asker' needs the extrinsic rotation of sensor frame 'dvl', but no plugin estimates it"),
+            std::string::npos)
+      << m.err;
+  EXPECT_NE(m.err.find("'dvl_velocity'"), std::string::npos) << m.err;
+  unsetenv("DVIO_PLUGIN_PATH");
+}
+
 TEST_F(Cli, UnknownPluginSaysWhereItLooked) {
   const std::string c = write("c.yaml", "init: { type: dvl_imu_init }\nplugins:\n  sonar_xyz: {}\n");
   const Result r = run("run " + c);

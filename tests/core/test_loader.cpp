@@ -66,9 +66,10 @@ TEST_F(LoaderTest, UnknownPluginSaysWhereItLookedAndWhatItFound) {
 TEST_F(LoaderTest, AbiMismatchIsRefusedWithBothVersions) {
   PluginLoader loader;
   const std::string e = errorOf("badabi", loader);
-  EXPECT_NE(e.find("built against dvio SDK ABI 2 "), std::string::npos) << e;
-  static_assert(DVIO_SDK_ABI_MAJOR != 2, "the test plugin stands for a plugin of the previous ABI");
-  EXPECT_NE(e.find("this dvio has SDK ABI " + std::to_string(DVIO_SDK_ABI_MAJOR)), std::string::npos) << e;
+  // dvio 4.0 is SDK ABI 5; the test plugin is stamped 4, as a plugin built against dvio 3.x is.
+  static_assert(DVIO_SDK_ABI_MAJOR == 5, "dvio 4.0 is SDK ABI 5: update the test plugin to the previous ABI");
+  EXPECT_NE(e.find("built against dvio SDK ABI 4 "), std::string::npos) << e;
+  EXPECT_NE(e.find("this dvio has SDK ABI 5"), std::string::npos) << e;
 }
 
 TEST_F(LoaderTest, LibraryWithoutFactoryOrStampHasItsOwnMessage) {

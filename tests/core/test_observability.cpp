@@ -29,7 +29,7 @@ struct WindowSetup {
                  o.fej = true;
                  return o;
                }()};
-  std::vector<PoseVarPtr> clones;
+  std::vector<PoseVarConstPtr> clones;
   std::shared_ptr<Vec3Var> calib = std::make_shared<Vec3Var>("calib.p");
 
   explicit WindowSetup(std::mt19937& rng) {
@@ -49,12 +49,12 @@ struct WindowSetup {
     State& s = const_cast<State&>(f.state());
     Eigen::VectorXd dx = Eigen::VectorXd::Zero(s.dim());
     for (int i = 0; i < s.dim(); ++i) dx(i) = std::normal_distribution<double>(0.0, 0.01)(rng);
-    s.boxplus(dx);
+    s.boxplus(dvio::testing::kernelAccess(), dx);
   }
   const State& state() const { return f.state(); }
-  std::vector<VariablePtr> vars() const {
+  std::vector<VariableConstPtr> vars() const {
     const State& s = state();
-    std::vector<VariablePtr> v = {s.imu.q, s.imu.p, s.imu.v, s.imu.bg, s.imu.ba};
+    std::vector<VariableConstPtr> v = {s.imu.q, s.imu.p, s.imu.v, s.imu.bg, s.imu.ba};
     for (const auto& c : clones) v.push_back(c);
     v.push_back(calib);
     return v;

@@ -228,7 +228,7 @@ TEST(PoseInterpolation, EndsAndMiddleMatchTheAnalyticGeodesic) {
 }
 
 TEST(PoseInterpolation, PoseAtTimeUsesTheBracketingClonesAndSkipsOutsideTheSpan) {
-  std::map<double, dvio::PoseVarPtr> clones;
+  std::map<double, dvio::PoseVarConstPtr> clones;
   const Mat3 R0 = Mat3::Identity(), R1 = Eigen::AngleAxisd(0.4, Vec3::UnitZ()).toRotationMatrix();
   const Mat3 R2 = R1 * Eigen::AngleAxisd(0.2, Vec3::UnitX()).toRotationMatrix();
   clones[10.0] = std::make_shared<dvio::PoseVar>("c0", 10.0, Quat(R0), Vec3(0, 0, 0));

@@ -1,11 +1,14 @@
 // The services the filter kernel offers a plugin.  This is the whole surface a plugin may touch:
 // it reads the state, hands the kernel Jacobians and residuals, and asks it to clone, marginalize
-// or register variables.  It never changes the covariance itself.
+// or register variables.  It never changes the covariance itself, nor a variable: every handle
+// the kernel gives back is a pointer to const (SDK ABI 5, state.hpp).
 #pragma once
 
 #include <Eigen/Core>
 #include <functional>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dvio/dataset.hpp"
@@ -56,6 +59,52 @@ struct CalibrationKey {
   std::string describe() const { return std::string(toString(kind)) + " of sensor frame '" + frame + "'"; }
 };
 
+/// The kernel's record of one calibration, shared by every plugin that bound it
+/// (Kernel::bindCalibration): the variable estimating it and the plugin that registered it, or
+/// none (the plugins that use it take their fixed value).
+struct CalibrationSlot {
+  VariableConstPtr variable;
+  std::string owner;  ///< the registering plugin's instance name ("" when none)
+};
+
+/// How a plugin means to use a calibration (Kernel::bindCalibration).
+struct CalibrationUse {
+  std::string type_name;                        ///< the variable type it reads, e.g. "RotationVar"
+  std::function<bool(const Variable&)> accepts;  ///< true for a variable of that type
+  bool required = false;                        ///< no plugin registers it: an error at start
+  std::string expected_owner;                   ///< for the error: who is expected to register it
+};
+
+/// A typed, read-only reference to a calibration another plugin estimates, resolved once at bind
+/// time (Plugin::bind).  Empty (estimated() false) when no plugin estimates it: the user takes its
+/// fixed value (the config's or meta.yaml's).  A calibration registered later (dvl_velocity's
+/// searched time offset, registered at the initialization) reaches the reference through the
+/// kernel's slot, its type checked when it is registered.
+template <class T>
+class CalibrationRef {
+ public:
+  CalibrationRef() = default;
+  CalibrationRef(CalibrationKey key, std::shared_ptr<const CalibrationSlot> slot)
+      : key_(std::move(key)), slot_(std::move(slot)) {}
+  /// True when a plugin estimates it.
+  bool estimated() const { return slot_ && slot_->variable; }
+  explicit operator bool() const { return estimated(); }
+  /// The variable (estimated() must be true); the kernel checked its type at bind/registration.
+  const T& operator*() const { return static_cast<const T&>(*slot_->variable); }
+  const T* operator->() const { return &**this; }
+  /// The variable as a Linearization key (nullptr when not estimated).
+  std::shared_ptr<const T> variable() const {
+    return estimated() ? std::static_pointer_cast<const T>(slot_->variable) : nullptr;
+  }
+  /// The instance that estimates it ("" when none).
+  std::string owner() const { return slot_ ? slot_->owner : std::string(); }
+  const CalibrationKey& key() const { return key_; }
+
+ private:
+  CalibrationKey key_;
+  std::shared_ptr<const CalibrationSlot> slot_;
+};
+
 /// Options of one EKF update (Kernel::update).  Negative values take the kernel's configured defaults
 /// (config `filter.chi2_percentile`, `filter.chi2_multiplier`).
 struct UpdateOptions {
@@ -102,30 +151,47 @@ class DVIO_VISIBLE Kernel {
   virtual void registerReader(const MeasurementReader& reader) = 0;
 
   // ---- state services
-  /// Adds a variable (e.g. a calibration) with prior covariance P0 and no correlation.
+  /// Adds a variable (e.g. a calibration) with prior covariance P0 and no correlation.  The kernel
+  /// owns it from here: the plugin keeps a read-only handle (std::shared_ptr<const T>).
   virtual void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) = 0;
-  /// The same for a calibration other plugins may use, under what it is (CalibrationKey).  A key
-  /// registered twice is a configuration error naming both plugins.
+  /// The same for a calibration other plugins may use, under what it is (CalibrationKey), in
+  /// configure().  A key registered twice is a configuration error naming both plugins.
   virtual void registerCalibration(const Plugin& who, const CalibrationKey& key, const VariablePtr& v,
                                    const Eigen::MatrixXd& P0) = 0;
-  /// The variable estimating `key` (nullptr: no plugin estimates it, use the fixed value).
-  virtual VariablePtr calibration(const CalibrationKey& key) const = 0;
-  /// Name of the plugin instance that registered `key` ("" when none).
-  virtual std::string calibrationOwner(const CalibrationKey& key) const = 0;
+
+  // ---- binding services (Plugin::bind)
+  /// The slot of calibration `key` for `who` (bindCalibration / requireCalibration below): throws
+  /// InputError naming both plugins and the key when the registered variable is not of the type
+  /// `use` accepts, or when `use.required` and no plugin registers it.
+  virtual std::shared_ptr<const CalibrationSlot> bindCalibrationSlot(const Plugin& who, const CalibrationKey& key,
+                                                                    const CalibrationUse& use) = 0;
+  /// The calibration `key` as a T, when a plugin estimates it (else an empty reference: use the
+  /// fixed value).  A variable of another type is an error at start naming both plugins.
+  template <class T>
+  CalibrationRef<T> bindCalibration(const Plugin& who, const CalibrationKey& key) {
+    return CalibrationRef<T>(key, bindCalibrationSlot(who, key, use<T>(false, "")));
+  }
+  /// The same for a calibration `who` cannot do without: none registered is an error at start
+  /// naming `who`, `expected_owner` (the plugin expected to estimate it) and the key.
+  template <class T>
+  CalibrationRef<T> requireCalibration(const Plugin& who, const CalibrationKey& key, const std::string& expected_owner) {
+    return CalibrationRef<T>(key, bindCalibrationSlot(who, key, use<T>(true, expected_owner)));
+  }
+
   /// EKF update with a chi-square gate of the linearized measurement (H bound to its variables).
   virtual UpdateResult update(const Linearization& lin, const UpdateOptions& options = {}) = 0;
   /// The clone window (paper §III.F; the kernel keeps it, as OpenVINS's StateHelper): the clone
   /// policy (the clone-policy plugin, else a sliding window of `max_clones`) decides whether the
   /// pose at state().time becomes a clone; the kernel clones it.  Returns the clone, or nullptr.
-  virtual PoseVarPtr offerFrame(const FrameSummary& frame, int max_clones) = 0;
+  virtual PoseVarConstPtr offerFrame(const FrameSummary& frame, int max_clones) = 0;
   /// While the window is over the policy's capacity: the kernel asks the policy which clone leaves
   /// and with which clones' measurements, calls `update(plan, leaving)` so that the caller can
   /// update with the features it saw there, then marginalizes the clone.  Returns how many left.
   virtual int shrinkWindow(const std::function<void(const MarginalizationPlan& plan, const PoseVar& leaving)>& update) = 0;
   /// Clones the current IMU pose (state().time) into the window (stochastic cloning).
-  virtual PoseVarPtr cloneCurrent() = 0;
+  virtual PoseVarConstPtr cloneCurrent() = 0;
   /// Removes a variable (a clone, usually) and its covariance rows/columns.
-  virtual void marginalize(const VariablePtr& v) = 0;
+  virtual void marginalize(const VariableConstPtr& v) = 0;
 
   // ---- roles of other plugins, reached through the kernel
   virtual ClonePolicy* clonePolicy() = 0;  ///< nullptr: the caller's default applies
@@ -141,10 +207,22 @@ class DVIO_VISIBLE Kernel {
   /// A finding that makes the run end "ok, with warnings" (and fail under --strict): a doubtful
   /// alignment, a calibration at the edge of its search ...
   virtual void summaryWarning(const Plugin& who, const std::string& message) = 0;
-  /// Replaces the prior of a registered variable: its covariance rows and columns are cleared and
-  /// its block set to P0 (an initializer's estimate of a calibration the plugin registered at
-  /// configure time, InitialState::references).  The caller sets the variable's value.
-  virtual void resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) = 0;
+  /// Replaces the value and prior of a registered variable: its value and first estimate become
+  /// `value` (in valueVector()'s form: a rotation as quaternion xyzw), its covariance rows and
+  /// columns are cleared and its block set to P0 (an initializer's estimate of a calibration the
+  /// plugin registered at configure time, InitialState::references).
+  virtual void resetPrior(const VariableConstPtr& v, const Eigen::VectorXd& value, const Eigen::MatrixXd& P0) = 0;
+
+ private:
+  template <class T>
+  static CalibrationUse use(bool required, const std::string& expected_owner) {
+    CalibrationUse u;
+    u.type_name = T::staticTypeName();
+    u.accepts = [](const Variable& v) { return dynamic_cast<const T*>(&v) != nullptr; };
+    u.required = required;
+    u.expected_owner = expected_owner;
+    return u;
+  }
 };
 
 }  // namespace dvio

@@ -9,6 +9,9 @@
 //   lin.residual() = z - h;                        // at the current estimate
 //   lin.noise() = R;
 //   const dvio::UpdateResult res = k.update(lin, options);
+//
+// The variables are keys (read-only handles, std::shared_ptr<const Variable>): the kernel finds
+// their blocks by index() and moves the estimate itself.
 #pragma once
 
 #include <Eigen/Core>
@@ -42,7 +45,7 @@ class Linearization {
   /// Adds ∂h/∂δv, the rows() x v->size() Jacobian of the measurement with respect to v's error.
   /// Adding a variable that is already bound adds J to its block.
   template <class Derived>
-  void add(const VariablePtr& v, const Eigen::MatrixBase<Derived>& J) {
+  void add(const VariableConstPtr& v, const Eigen::MatrixBase<Derived>& J) {
     if (!v) throw Error("Linearization::add: a null variable");
     if (J.rows() != rows_ || J.cols() != v->size())
       throw Error("Linearization::add: the block of '" + v->name() + "' is " + std::to_string(J.rows()) + "x" +
@@ -66,9 +69,9 @@ class Linearization {
   int rows() const { return rows_; }
   int cols() const { return cols_; }
   /// The bound variables, in column order.
-  const std::vector<VariablePtr>& variables() const { return vars_; }
+  const std::vector<VariableConstPtr>& variables() const { return vars_; }
   /// First column of v's block, -1 when v is not bound.
-  int column(const VariablePtr& v) const {
+  int column(const VariableConstPtr& v) const {
     for (size_t i = 0; i < vars_.size(); ++i)
       if (vars_[i] == v) return offsets_[i];
     return -1;
@@ -82,7 +85,7 @@ class Linearization {
 
  private:
   int rows_ = 0, cols_ = 0;
-  std::vector<VariablePtr> vars_;
+  std::vector<VariableConstPtr> vars_;
   std::vector<int> offsets_;
   Eigen::MatrixXd H_;
   Eigen::VectorXd r_;

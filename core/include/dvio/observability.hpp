@@ -34,13 +34,13 @@ namespace dvio {
 /// α about e_z moves the IMU by [Rᵀ e_z; −⌊p⌋ e_z; −⌊v⌋ e_z; 0; 0] α and a clone by
 /// [Rᵀ e_z; −⌊p⌋ e_z] α; a translation t moves every position by t.  Every other variable
 /// (biases, extrinsics, time offsets, the plugins' calibration) is fixed to a body and has zero rows.
-inline Eigen::MatrixXd unobservableDirections(const State& s, const std::vector<VariablePtr>& vars) {
+inline Eigen::MatrixXd unobservableDirections(const State& s, const std::vector<VariableConstPtr>& vars) {
   int cols = 0;
-  for (const VariablePtr& v : vars) cols += v->size();
+  for (const VariableConstPtr& v : vars) cols += v->size();
   Eigen::MatrixXd N = Eigen::MatrixXd::Zero(cols, 4);
   const Vec3 ez = Vec3::UnitZ();
   int c = 0;
-  for (const VariablePtr& v : vars) {
+  for (const VariableConstPtr& v : vars) {
     if (v == s.imu.q) {
       N.block<3, 1>(c, 0) = s.imu.q->fejR().transpose() * ez;
     } else if (v == s.imu.p) {

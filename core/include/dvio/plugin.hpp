@@ -3,9 +3,11 @@
 //   class MySensor : public dvio::Plugin { ... };
 //   DVIO_PLUGIN_EXPORT(MySensor)
 //
-// Lifecycle: constructed by the factory -> declare() -> configure() with validated parameters ->
-// onMeasurement() for each subscribed measurement -> finish() -> destroyed (before its library
-// is unloaded).  See docs/plugin-guide.md.
+// Life cycle (SDK ABI 5): constructed by the factory -> declare() -> configure() with validated
+// parameters (declares and registers what the plugin owns) -> bind() once every plugin is
+// configured (resolves what it uses from others: Kernel::bindCalibration) -> onMeasurement() for
+// each subscribed measurement -> finish() -> destroyed (before its library is unloaded).  See
+// docs/plugin-guide.md.
 #pragma once
 
 #include <boost/dll/alias.hpp>
@@ -46,8 +48,13 @@ class DVIO_VISIBLE Plugin {
   virtual PluginInfo info() const = 0;
   /// Declares the parameters of an instance.
   virtual void declare(ParamSchema& schema) const = 0;
-  /// Reads parameters, subscribes to streams, registers variables and readers.
+  /// Reads parameters, subscribes to streams, registers what the plugin owns: its variables and
+  /// calibration (Kernel::registerVariable, registerCalibration) and its readers.
   virtual void configure(const Params& params, Kernel& kernel) = 0;
+  /// Called once after every plugin is configured and before the first measurement: resolves what
+  /// the plugin uses from other plugins as typed references (Kernel::bindCalibration,
+  /// requireCalibration).  A missing or mistyped calibration throws here, at start.
+  virtual void bind(Kernel& kernel) { (void)kernel; }
 
   /// A subscribed measurement, with the state propagated to processingTime(m).
   virtual void onMeasurement(const Measurement& m, Kernel& kernel) {

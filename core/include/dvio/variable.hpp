@@ -1,6 +1,11 @@
 // Typed state variables (after OpenVINS's ov_type): each knows its error-state size and where its
-// block sits in the one covariance matrix of the filter.  Plugins keep shared_ptrs to the variables
-// they update and pass them, in column order, with their Jacobians to Kernel::update().
+// block sits in the one covariance matrix of the filter.  Plugins keep shared_ptrs to const of the
+// variables they update and bind them, with their Jacobians, in a Linearization for Kernel::update().
+//
+// Const-correct by construction (SDK ABI 5): a plugin reads a variable; only the kernel changes
+// one.  Every mutator (index, value and first-estimate setters, boxplus) takes a KernelAccess, a
+// passkey only kernel classes can construct, so a plugin cannot move the estimate behind the
+// covariance's back or break the covariance indices, even through a variable it created itself.
 //
 // First estimates (FEJ; Huang, Mourikis & Roumeliotis 2010, Li & Mourikis 2013): besides its
 // current value every variable holds the value its Jacobians are evaluated at, `fej...()`.  The
@@ -18,6 +23,7 @@
 #include <Eigen/Core>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <utility>
 
 #include "dvio/math.hpp"
@@ -25,6 +31,31 @@
 #include "dvio/visibility.hpp"
 
 namespace dvio {
+
+class State;
+class FilterCore;
+class ImuPropagator;
+class KernelAccess;
+namespace testing {
+class TestKernel;
+/// The passkey for the SDK's test tools (numericJacobian, tests that build a State by hand);
+/// defined in dvio::core, so a plugin, built against the header-only SDK, cannot call it.
+DVIO_VISIBLE KernelAccess kernelAccess();
+}  // namespace testing
+
+/// The kernel's passkey: the argument every state mutator takes.  Its constructor is private and
+/// user-provided (so that `KernelAccess{}` is not aggregate initialization), and only the classes
+/// of the kernel (the state, the filter core, the IMU propagator) and the SDK test tools may make
+/// one: a plugin has no way to call a mutator.
+class KernelAccess {
+ private:
+  KernelAccess() {}  // NOLINT(modernize-use-equals-default): = default would make it an aggregate in C++17
+  friend class State;
+  friend class FilterCore;
+  friend class ImuPropagator;
+  friend class testing::TestKernel;
+  friend KernelAccess testing::kernelAccess();
+};
 
 /// Base of every estimated quantity.  `index()` is its first row/column in State::covariance(),
 /// -1 while it is not (or no longer) part of the state.
@@ -40,8 +71,9 @@ class DVIO_VISIBLE Variable {
   int index() const { return index_; }
   bool inState() const { return index_ >= 0; }
 
-  /// x ← x ⊞ dx, with dx of length size().
-  virtual void boxplus(const Eigen::Ref<const Eigen::VectorXd>& dx) = 0;
+  /// The variable's type as the SDK names it ("RotationVar", "Vec3Var", ...), for error messages
+  /// (a calibration bound with another type than its owner registered, Kernel::bindCalibration).
+  virtual std::string typeName() const = 0;
 
   /// Value as a flat vector (for logs and output): rotations as quaternion xyzw.
   virtual Eigen::VectorXd valueVector() const = 0;
@@ -50,11 +82,15 @@ class DVIO_VISIBLE Variable {
   /// estimate follows the current value after each update.
   bool keepsFirstEstimate() const { return keep_fej_; }
 
-  // Set by the kernel only.
-  void setIndex(int i) { index_ = i; }
-  void setKeepsFirstEstimate(bool keep) { keep_fej_ = keep; }
+  // ---- the kernel's mutators (KernelAccess)
+  void setIndex(const KernelAccess&, int i) { index_ = i; }
+  void setKeepsFirstEstimate(const KernelAccess&, bool keep) { keep_fej_ = keep; }
   /// First estimate ← current value.
-  virtual void resetFirstEstimate() = 0;
+  virtual void resetFirstEstimate(const KernelAccess&) = 0;
+  /// x ← x ⊞ dx, with dx of length size() (the update).
+  virtual void boxplus(const KernelAccess&, const Eigen::Ref<const Eigen::VectorXd>& dx) = 0;
+  /// Value and first estimate from valueVector()'s form (Kernel::resetPrior).
+  virtual void setValueVector(const KernelAccess&, const Eigen::Ref<const Eigen::VectorXd>& x) = 0;
 
  private:
   std::string name_;
@@ -64,6 +100,7 @@ class DVIO_VISIBLE Variable {
 };
 
 using VariablePtr = std::shared_ptr<Variable>;
+using VariableConstPtr = std::shared_ptr<const Variable>;
 
 /// An N-vector with additive error.
 template <int N>
@@ -75,11 +112,19 @@ class VecVar final : public Variable {
   const Vec& value() const { return value_; }
   /// The value Jacobians are evaluated at (see the top of this file).
   const Vec& fej() const { return fej_; }
-  /// Sets the value and the first estimate (the kernel's propagation; an update moves the value only).
-  void setValue(const Vec& v) { value_ = fej_ = v; }
-  void boxplus(const Eigen::Ref<const Eigen::VectorXd>& dx) override { value_ += dx.head<N>(); }
+  static std::string staticTypeName() {
+    return N == 3 ? "Vec3Var" : N == 1 ? "ScalarVar" : "VecVar<" + std::to_string(N) + ">";
+  }
+  std::string typeName() const override { return staticTypeName(); }
   Eigen::VectorXd valueVector() const override { return value_; }
-  void resetFirstEstimate() override { fej_ = value_; }
+
+  /// Sets the value and the first estimate (the kernel's propagation; an update moves the value only).
+  void setValue(const KernelAccess&, const Vec& v) { value_ = fej_ = v; }
+  void boxplus(const KernelAccess&, const Eigen::Ref<const Eigen::VectorXd>& dx) override { value_ += dx.head<N>(); }
+  void resetFirstEstimate(const KernelAccess&) override { fej_ = value_; }
+  void setValueVector(const KernelAccess&, const Eigen::Ref<const Eigen::VectorXd>& x) override {
+    value_ = fej_ = x.head<N>();
+  }
 
  private:
   Vec value_;
@@ -99,13 +144,19 @@ class RotationVar final : public Variable {
   /// The rotation Jacobians are evaluated at (see the top of this file).
   const Quat& fejQuat() const { return q_fej_; }
   Mat3 fejR() const { return q_fej_.toRotationMatrix(); }
+  static std::string staticTypeName() { return "RotationVar"; }
+  std::string typeName() const override { return staticTypeName(); }
+  Eigen::VectorXd valueVector() const override { return q_.coeffs(); }
+
   /// Sets the value and the first estimate (the kernel's propagation; an update moves the value only).
-  void setQuat(const Quat& q) { q_ = q_fej_ = q.normalized(); }
-  void boxplus(const Eigen::Ref<const Eigen::VectorXd>& dx) override {
+  void setQuat(const KernelAccess&, const Quat& q) { q_ = q_fej_ = q.normalized(); }
+  void boxplus(const KernelAccess&, const Eigen::Ref<const Eigen::VectorXd>& dx) override {
     q_ = boxplusQuat(q_, dx.head<3>());
   }
-  Eigen::VectorXd valueVector() const override { return q_.coeffs(); }
-  void resetFirstEstimate() override { q_fej_ = q_; }
+  void resetFirstEstimate(const KernelAccess&) override { q_fej_ = q_; }
+  void setValueVector(const KernelAccess&, const Eigen::Ref<const Eigen::VectorXd>& x) override {
+    q_ = q_fej_ = Quat(x(3), x(0), x(1), x(2)).normalized();  // xyzw, as valueVector()
+  }
 
  private:
   Quat q_;
@@ -126,28 +177,35 @@ class PoseVar final : public Variable {
   const Quat& fejQuat() const { return q_fej_; }
   Mat3 fejR_ItoG() const { return q_fej_.toRotationMatrix(); }
   const Vec3& fejP() const { return p_fej_; }
-  /// Sets the pose and its first estimate (an update moves the pose only).
-  void setPose(const Quat& q, const Vec3& p) {
-    q_ = q_fej_ = q.normalized();
-    p_ = p_fej_ = p;
-  }
-  /// The first estimate, set by the kernel when it clones (the IMU's first estimate then).
-  void setFirstEstimate(const Quat& q, const Vec3& p) {
-    q_fej_ = q.normalized();
-    p_fej_ = p;
-  }
-  void resetFirstEstimate() override {
-    q_fej_ = q_;
-    p_fej_ = p_;
-  }
-  void boxplus(const Eigen::Ref<const Eigen::VectorXd>& dx) override {
-    q_ = boxplusQuat(q_, dx.head<3>());
-    p_ += dx.segment<3>(3);
-  }
+  static std::string staticTypeName() { return "PoseVar"; }
+  std::string typeName() const override { return staticTypeName(); }
   Eigen::VectorXd valueVector() const override {
     Eigen::VectorXd v(7);
     v << p_, q_.coeffs();
     return v;
+  }
+
+  /// Sets the pose and its first estimate (an update moves the pose only).
+  void setPose(const KernelAccess&, const Quat& q, const Vec3& p) {
+    q_ = q_fej_ = q.normalized();
+    p_ = p_fej_ = p;
+  }
+  /// The first estimate, set by the kernel when it clones (the IMU's first estimate then).
+  void setFirstEstimate(const KernelAccess&, const Quat& q, const Vec3& p) {
+    q_fej_ = q.normalized();
+    p_fej_ = p;
+  }
+  void resetFirstEstimate(const KernelAccess&) override {
+    q_fej_ = q_;
+    p_fej_ = p_;
+  }
+  void boxplus(const KernelAccess&, const Eigen::Ref<const Eigen::VectorXd>& dx) override {
+    q_ = boxplusQuat(q_, dx.head<3>());
+    p_ += dx.segment<3>(3);
+  }
+  void setValueVector(const KernelAccess&, const Eigen::Ref<const Eigen::VectorXd>& x) override {
+    p_ = p_fej_ = x.head<3>();
+    q_ = q_fej_ = Quat(x(6), x(3), x(4), x(5)).normalized();  // [p; q xyzw], as valueVector()
   }
 
  private:
@@ -159,5 +217,39 @@ class PoseVar final : public Variable {
 };
 
 using PoseVarPtr = std::shared_ptr<PoseVar>;
+using PoseVarConstPtr = std::shared_ptr<const PoseVar>;
+
+/// A variable the kernel owns, held by the state: read-only through a const owner (`const State&`
+/// yields `const T*`), unlike std::shared_ptr, whose constness is shallow.  It converts to a
+/// shared_ptr to const (a Linearization's key); the mutable pointer is the kernel's (KernelAccess).
+template <class T>
+class KernelOwned {
+ public:
+  explicit KernelOwned(std::shared_ptr<T> p) : p_(std::move(p)) {}
+  const T* operator->() const { return p_.get(); }
+  const T& operator*() const { return *p_; }
+  T* operator->() { return p_.get(); }
+  T& operator*() { return *p_; }
+  const T* get() const { return p_.get(); }
+  std::shared_ptr<const T> ptr() const { return p_; }
+  /// A read-only handle of any base (std::shared_ptr<const Variable> for Linearization::add).
+  template <class U, class = std::enable_if_t<std::is_convertible_v<const T*, const U*>>>
+  operator std::shared_ptr<const U>() const {  // NOLINT(google-explicit-constructor): a handle, by design
+    return p_;
+  }
+  const std::shared_ptr<T>& mutablePtr(const KernelAccess&) const { return p_; }
+
+ private:
+  std::shared_ptr<T> p_;
+};
+
+template <class T, class U>
+bool operator==(const KernelOwned<T>& a, const std::shared_ptr<U>& b) {
+  return static_cast<const void*>(a.get()) == static_cast<const void*>(b.get());
+}
+template <class T, class U>
+bool operator==(const std::shared_ptr<U>& b, const KernelOwned<T>& a) {
+  return a == b;
+}
 
 }  // namespace dvio

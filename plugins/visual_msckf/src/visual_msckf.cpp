@@ -179,6 +179,7 @@ void VisualMsckf::configure(const Params& p, Kernel& kernel) {
   if (input_ != Input::Features) kernel.subscribe(*this, mtype::kCamera);
   if (input_ != Input::Camera) kernel.subscribe(*this, mtype::kFeatures);
   if (input_ != Input::Auto) lockInput(input_, kernel);
+  if (estimate_extrinsics_) registerExtrinsic(kernel);
 }
 
 void VisualMsckf::lockInput(Input which, Kernel& kernel) {
@@ -215,15 +216,19 @@ CameraExtrinsic VisualMsckf::extrinsic() const {
   return e;
 }
 
-void VisualMsckf::ensureVariables(Kernel& kernel) {
-  if (vars_registered_ || !estimate_extrinsics_) return;
-  ext_q_ = std::make_shared<RotationVar>(instanceName() + ".R_CtoI", meta_.imu_T_cam.q);
-  ext_p_ = std::make_shared<Vec3Var>(instanceName() + ".p_CinI", meta_.imu_T_cam.p);
-  kernel.registerCalibration(*this, {CalibrationKind::ExtrinsicRotation, frame_}, ext_q_,
+void VisualMsckf::registerExtrinsic(Kernel& kernel) {
+  // Registered at configure time, as everything a plugin owns (the two-phase life cycle), so that a
+  // plugin using the camera frame's extrinsic (dvl_enhancer) binds it at start.  Its initial value
+  // is meta.yaml's imu_T_cam, the value the fixed extrinsic takes.
+  const DatasetMeta& meta = kernel.meta();
+  const auto q = std::make_shared<RotationVar>(instanceName() + ".R_CtoI", meta.imu_T_cam.q);
+  const auto t = std::make_shared<Vec3Var>(instanceName() + ".p_CinI", meta.imu_T_cam.p);
+  kernel.registerCalibration(*this, {CalibrationKind::ExtrinsicRotation, frame_}, q,
                              Eigen::Matrix3d::Identity() * ext_sigma_rot_ * ext_sigma_rot_);
-  kernel.registerCalibration(*this, {CalibrationKind::ExtrinsicTranslation, frame_}, ext_p_,
+  kernel.registerCalibration(*this, {CalibrationKind::ExtrinsicTranslation, frame_}, t,
                              Eigen::Matrix3d::Identity() * ext_sigma_pos_ * ext_sigma_pos_);
-  vars_registered_ = true;
+  ext_q_ = q;
+  ext_p_ = t;
 }
 
 void VisualMsckf::onMeasurement(const Measurement& m, Kernel& kernel) {
@@ -299,7 +304,6 @@ void VisualMsckf::onMeasurement(const Measurement& m, Kernel& kernel) {
 
 void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel& kernel, const cv::Mat* image) {
   if (!builder_) lockInput(input_ == Input::Auto ? Input::Features : input_, kernel);
-  ensureVariables(kernel);
   const State& s = kernel.state();
   const double t = s.time;
   ++stats_.frames;
@@ -323,7 +327,7 @@ void VisualMsckf::processFrame(const std::vector<FrameObservation>& obs, Kernel&
   // The kernel keeps the clone window (Kernel::offerFrame/shrinkWindow): its clone policy decides
   // whether this frame becomes a clone and which clone leaves with which measurements; the plugin
   // updates with the features seen in the clone that leaves.
-  const PoseVarPtr clone_var = kernel.offerFrame(fs, max_clones_);
+  const PoseVarConstPtr clone_var = kernel.offerFrame(fs, max_clones_);
   const bool clone = clone_var != nullptr;
   double frame_time = t;
   if (clone) {
@@ -572,7 +576,7 @@ Eigen::VectorXd VisualMsckf::iterate(const Window& w, const State& s, int& rows)
   return delta;
 }
 
-bool VisualMsckf::linearizeWindow(const std::vector<VariablePtr>& vars, bool fej_differs, const State& s) {
+bool VisualMsckf::linearizeWindow(const std::vector<VariableConstPtr>& vars, bool fej_differs, const State& s) {
   Eigen::MatrixXd H;
   Eigen::VectorXd r;
   builder_->compress(compression_, H, r);
@@ -583,7 +587,7 @@ bool VisualMsckf::linearizeWindow(const std::vector<VariablePtr>& vars, bool fej
   // extrinsic (builder layout, msckf_update.hpp).
   lin_.reset(static_cast<int>(H.rows()));
   int col = 0;
-  for (const VariablePtr& v : vars) {
+  for (const VariableConstPtr& v : vars) {
     lin_.add(v, H.middleCols(col, v->size()));
     col += v->size();
   }

@@ -1,6 +1,7 @@
-// Test-only plugin stamped with the previous SDK ABI major (2, before the first estimates of
-// dvio 2.0 changed every variable's layout): the loader must refuse it.
-#define DVIO_SDK_ABI_MAJOR 2
+// Test-only plugin stamped with the previous SDK ABI major (4, dvio 3.x: before the const state,
+// the kernel's passkey and Plugin::bind of dvio 4.0 changed the variables' and the plugin's virtual
+// tables): the loader must refuse it.
+#define DVIO_SDK_ABI_MAJOR 4
 #include "dvio/plugin.hpp"
 
 namespace {

@@ -7,7 +7,9 @@
 //   EXPECT_LT(c.max_relative_error, 1e-6) << c.report;
 //
 // The function must read the variables' current values (value(), quat(), R(), p()); the
-// perturbation moves the value only and restores it exactly afterwards.
+// perturbation moves the value only and restores it exactly afterwards.  It is a kernel-side
+// tool: the variables are read-only handles (Linearization's keys), perturbed with the kernel's
+// passkey (testing::kernelAccess(), linked from dvio::core), never from a plugin.
 #pragma once
 
 #include <Eigen/Core>
@@ -19,30 +21,37 @@
 
 #include "dvio/linearization.hpp"
 #include "dvio/variable.hpp"
+#include "dvio/visibility.hpp"
 
 namespace dvio::testing {
+
+// kernelAccess(): the kernel's passkey for the test tools (declared in variable.hpp, defined in
+// dvio::core: a plugin, built against the header-only SDK, has none).
 
 /// ∂f/∂δx over the error of `vars` (columns in their order, each variable->size() wide).
 /// f() returns the predicted measurement as an Eigen vector.
 template <class F>
-Eigen::MatrixXd numericJacobian(F&& f, const std::vector<VariablePtr>& vars, double h = 1e-6) {
+Eigen::MatrixXd numericJacobian(F&& f, const std::vector<VariableConstPtr>& vars, double h = 1e-6) {
+  const KernelAccess key = kernelAccess();
   const Eigen::VectorXd f0 = f();
   int cols = 0;
   for (const auto& v : vars) cols += v->size();
   Eigen::MatrixXd J(f0.size(), cols);
   int c = 0;
-  for (const auto& v : vars) {
+  for (const auto& cv : vars) {
+    // Every Variable is made non-const (the kernel takes VariablePtr); its handles are const views.
+    Variable* v = const_cast<Variable*>(cv.get());  // NOLINT(cppcoreguidelines-pro-type-const-cast)
     for (int i = 0; i < v->size(); ++i, ++c) {
       Eigen::VectorXd d = Eigen::VectorXd::Zero(v->size());
       d(i) = h;
       // x ⊞ (+h e_i), then back with ⊞ (−h e_i): Exp(h e)·Exp(−h e) = I, so the value is restored
       // to rounding; likewise for the minus side.
-      v->boxplus(d);
+      v->boxplus(key, d);
       const Eigen::VectorXd fp = f();
-      v->boxplus(-d);
-      v->boxplus(-d);
+      v->boxplus(key, -d);
+      v->boxplus(key, -d);
       const Eigen::VectorXd fm = f();
-      v->boxplus(d);
+      v->boxplus(key, d);
       J.col(c) = (fp - fm) / (2.0 * h);
     }
   }

@@ -7,7 +7,7 @@
 //   dvio::testing::LoadedPlugin dvl = dvio::testing::loadPlugin(dir + "/dvio_dvl_velocity.so");
 //   dvio::testing::TestKernel k;
 //   k.setImuState(0.0, q, p, v, bg, ba);
-//   k.configure(*dvl.plugin, "dvl_velocity", {{"sigma", std::vector<double>{0.02, 0.02, 0.02}}});
+//   k.configure(*dvl.plugin, "dvl_velocity", {{"sigma", std::vector<double>{0.02, 0.02, 0.02}}});  // + bind()
 //   k.deliver(*dvl.plugin, measurement);            // propagates to processingTime(m), then onMeasurement
 //   EXPECT_TRUE(k.lastResult().accepted);
 #pragma once
@@ -74,7 +74,7 @@ class DVIO_VISIBLE CapturingLogger final : public Logger {
 /// What the last Kernel::update call received and returned.
 struct RecordedUpdate {
   std::string who;
-  std::vector<VariablePtr> variables;
+  std::vector<VariableConstPtr> variables;
   Eigen::MatrixXd H, R;
   Eigen::VectorXd r;
   UpdateResult result;
@@ -107,13 +107,13 @@ class DVIO_VISIBLE TestKernel final : public Kernel {
   void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) override;
   void registerCalibration(const Plugin& who, const CalibrationKey& key, const VariablePtr& v,
                            const Eigen::MatrixXd& P0) override;
-  VariablePtr calibration(const CalibrationKey& key) const override;
-  std::string calibrationOwner(const CalibrationKey& key) const override;
+  std::shared_ptr<const CalibrationSlot> bindCalibrationSlot(const Plugin& who, const CalibrationKey& key,
+                                                            const CalibrationUse& use) override;
   UpdateResult update(const Linearization& lin, const UpdateOptions& options) override;
-  PoseVarPtr offerFrame(const FrameSummary& frame, int max_clones) override;
+  PoseVarConstPtr offerFrame(const FrameSummary& frame, int max_clones) override;
   int shrinkWindow(const std::function<void(const MarginalizationPlan&, const PoseVar&)>& update) override;
-  PoseVarPtr cloneCurrent() override;
-  void marginalize(const VariablePtr& v) override;
+  PoseVarConstPtr cloneCurrent() override;
+  void marginalize(const VariableConstPtr& v) override;
   ClonePolicy* clonePolicy() override { return clone_policy_; }
   const std::vector<FeatureRefiner*>& featureRefiners() const override { return refiners_; }
   void report(const std::string& who, const std::string& key, double value) override {
@@ -121,12 +121,20 @@ class DVIO_VISIBLE TestKernel final : public Kernel {
   }
   void setupNote(const Plugin& who, const std::string& line) override;
   void summaryWarning(const Plugin& who, const std::string& message) override;
-  void resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) override;
+  void resetPrior(const VariableConstPtr& v, const Eigen::VectorXd& value, const Eigen::MatrixXd& P0) override;
 
   // ---- driving a plugin
-  /// declare() → Params (declared defaults, then `overrides` as if given in the config) → configure().
+  /// declare() → Params (declared defaults, then `overrides` as if given in the config) → configure()
+  /// → bind(): the life cycle of one plugin.
   void configure(Plugin& plugin, const std::string& instance,
                  const std::map<std::string, ParamValue>& overrides = {});
+  /// configure() without bind(), for several plugins: configure each, then bind() each, as a run does.
+  void configureOnly(Plugin& plugin, const std::string& instance,
+                     const std::map<std::string, ParamValue>& overrides = {});
+  void bind(Plugin& plugin) { plugin.bind(*this); }
+  /// The variable estimating `key` (nullptr: none) and its owner, for a test's checks.
+  VariableConstPtr calibration(const CalibrationKey& key) const;
+  std::string calibrationOwner(const CalibrationKey& key) const;
   /// Propagates to plugin.processingTime(m) when that is ahead of the state, then onMeasurement.
   void deliver(Plugin& plugin, const Measurement& m);
 
@@ -140,8 +148,11 @@ class DVIO_VISIBLE TestKernel final : public Kernel {
   void setImuFunction(std::function<ImuReading(double)> f) { imu_fn_ = std::move(f); }
   /// Propagates the state to t with the IMU samples (production propagator).
   void propagateTo(double t);
-  /// The production state, writable (tests that place clones or move the estimate).
+  /// The production state, writable (tests that place clones or move the estimate) with the
+  /// kernel's passkey for its mutators, testing::kernelAccess().
   State& mutableState();
+  /// Sets the value (and first estimate) of a state variable, in valueVector()'s form.
+  void setValue(const VariableConstPtr& v, const Eigen::VectorXd& value);
   DatasetMeta& mutableMeta() { return meta_; }
   void setInitialState(const InitialState& s) { init_ = s; }
   void setClonePolicy(ClonePolicy* p) { clone_policy_ = p; }
@@ -159,7 +170,7 @@ class DVIO_VISIBLE TestKernel final : public Kernel {
   std::map<std::string, double> reports;
   std::vector<std::string> setup_notes, summary_warnings;  ///< "<instance>: ..." as the plugin said them
   /// Called with each variable marginalized (before it leaves the state).
-  std::function<void(const VariablePtr&)> on_marginalize;
+  std::function<void(const VariableConstPtr&)> on_marginalize;
   CapturingLogger logger_;
 
  private:
@@ -188,7 +199,7 @@ inline JacobianComparison checkPluginJacobian(TestKernel& k, Plugin& plugin, con
   }
   Linearization lin(static_cast<int>(k.lastUpdate().r.size()));
   for (size_t i = 0, c = 0; i < k.lastUpdate().variables.size(); ++i) {
-    const VariablePtr& v = k.lastUpdate().variables[i];
+    const VariableConstPtr& v = k.lastUpdate().variables[i];
     lin.add(v, k.lastUpdate().H.middleCols(static_cast<Eigen::Index>(c), v->size()));
     c += static_cast<size_t>(v->size());
   }

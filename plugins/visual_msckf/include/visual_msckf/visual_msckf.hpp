@@ -76,7 +76,7 @@ class VisualMsckf final : public Plugin {
   /// The window an update is made on, at the prior x₀: its variables (the clones in time order,
   /// then the extrinsic when estimated), their poses, and their marginal covariance.
   struct Window {
-    std::vector<VariablePtr> vars;
+    std::vector<VariableConstPtr> vars;
     std::vector<ClonePose> poses;
     CameraExtrinsic ext;
     bool with_ext = false;
@@ -96,11 +96,11 @@ class VisualMsckf final : public Plugin {
 
   void lockInput(Input which, Kernel& kernel);
   CameraExtrinsic extrinsic() const;
-  void ensureVariables(Kernel& kernel);
+  void registerExtrinsic(Kernel& kernel);
   void updateFeatures(const std::vector<Candidate>& cands, Kernel& kernel);
   /// Compresses the builder's rows into lin_ (bound to vars) and constrains them (filter.fej);
   /// false when nothing is left.
-  bool linearizeWindow(const std::vector<VariablePtr>& vars, bool fej_differs, const State& s);
+  bool linearizeWindow(const std::vector<VariableConstPtr>& vars, bool fej_differs, const State& s);
   /// The iterated update's relinearizations (visual_msckf.cpp): leaves lin_ at the last iterate
   /// x_i kept, its row count in `rows`, and returns x_i ⊟ x₀.
   Eigen::VectorXd iterate(const Window& w, const State& s, int& rows);
@@ -140,9 +140,8 @@ class VisualMsckf final : public Plugin {
   int max_clones_ = 11;  ///< the kernel's sliding window when no clone-policy plugin is configured
   FeatureDatabase db_;
   std::vector<long> previous_ids_;
-  std::shared_ptr<RotationVar> ext_q_;
-  std::shared_ptr<Vec3Var> ext_p_;
-  bool vars_registered_ = false;
+  std::shared_ptr<const RotationVar> ext_q_;  ///< the estimated extrinsic (estimate_extrinsics), read-only
+  std::shared_ptr<const Vec3Var> ext_p_;
   bool tracks_dir_ready_ = false;
   long saved_frames_ = 0;
   VisualStatistics stats_;

@@ -110,23 +110,23 @@ class Estimator final : public Kernel {
   void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) override;
   void registerCalibration(const Plugin& who, const CalibrationKey& key, const VariablePtr& v,
                            const Eigen::MatrixXd& P0) override;
-  VariablePtr calibration(const CalibrationKey& key) const override { return filter_->calibration(key); }
-  std::string calibrationOwner(const CalibrationKey& key) const override { return filter_->calibrationOwner(key); }
+  std::shared_ptr<const CalibrationSlot> bindCalibrationSlot(const Plugin& who, const CalibrationKey& key,
+                                                            const CalibrationUse& use) override;
   UpdateResult update(const Linearization& lin, const UpdateOptions& options) override;
-  PoseVarPtr offerFrame(const FrameSummary& frame, int max_clones) override {
+  PoseVarConstPtr offerFrame(const FrameSummary& frame, int max_clones) override {
     return filter_->offerFrame(clone_policy_, frame, max_clones);
   }
   int shrinkWindow(const std::function<void(const MarginalizationPlan&, const PoseVar&)>& update) override {
     return filter_->shrinkWindow(clone_policy_, update);
   }
-  PoseVarPtr cloneCurrent() override { return filter_->cloneCurrent(); }
-  void marginalize(const VariablePtr& v) override { filter_->marginalize(v); }
+  PoseVarConstPtr cloneCurrent() override { return filter_->cloneCurrent(); }
+  void marginalize(const VariableConstPtr& v) override { filter_->marginalize(v); }
   ClonePolicy* clonePolicy() override { return clone_policy_; }
   const std::vector<FeatureRefiner*>& featureRefiners() const override { return refiners_; }
   void report(const std::string& who, const std::string& key, double value) override;
   void setupNote(const Plugin& who, const std::string& line) override;
   void summaryWarning(const Plugin& who, const std::string& message) override;
-  void resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0) override;
+  void resetPrior(const VariableConstPtr& v, const Eigen::VectorXd& value, const Eigen::MatrixXd& P0) override;
 
  private:
   void construct();              ///< the constructor's body (plugin loading), see rethrowFromHost
@@ -237,6 +237,7 @@ class Estimator final : public Kernel {
   InitialState init_state_;
   bool initialized_ = false;
   bool configuring_ = false;
+  bool binding_ = false;  ///< inside Plugin::bind (Kernel::bindCalibrationSlot is allowed there only)
   double gravity_ = 9.80733;
 };
 

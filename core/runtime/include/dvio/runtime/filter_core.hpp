@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/runtime/chi2.hpp"
 #include "dvio/runtime/config.hpp"
@@ -126,32 +127,35 @@ class FilterCore {
   /// Replaces the IMU noise densities (the kernel's measured-noise check at initialization).
   void setImuNoise(const ImuNoise& noise) { prop_.setNoise(noise); }
   /// Clears v's covariance rows and columns and sets its block to P0 (Kernel::resetPrior).
-  void resetPrior(const VariablePtr& v, const Eigen::MatrixXd& P0);
+  void resetPrior(const VariableConstPtr& v, const Eigen::VectorXd& value, const Eigen::MatrixXd& P0);
 
-  UpdateResult update(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
+  UpdateResult update(const std::vector<VariableConstPtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
                       const Eigen::Ref<const Eigen::VectorXd>& r, const Eigen::Ref<const Eigen::MatrixXd>& R,
                       const UpdateOptions& options);
   UpdateResult update(const Linearization& lin, const UpdateOptions& options) {
     return update(lin.variables(), lin.H(), lin.r(), lin.R(), options);
   }
-  PoseVarPtr cloneCurrent();
+  PoseVarConstPtr cloneCurrent();
   /// The clone window (Kernel::offerFrame, Kernel::shrinkWindow): `policy` null takes the default
   /// sliding window of `max_clones`.
-  PoseVarPtr offerFrame(ClonePolicy* policy, const FrameSummary& frame, int max_clones);
+  PoseVarConstPtr offerFrame(ClonePolicy* policy, const FrameSummary& frame, int max_clones);
   int shrinkWindow(ClonePolicy* policy,
                    const std::function<void(const MarginalizationPlan& plan, const PoseVar& leaving)>& update);
-  void marginalize(const VariablePtr& v);
+  void marginalize(const VariableConstPtr& v);
   void registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0);
   /// Calibration by role (Kernel::registerCalibration): `owner` is the registering instance.
   void registerCalibration(const std::string& owner, const CalibrationKey& key, const VariablePtr& v,
                            const Eigen::MatrixXd& P0);
-  VariablePtr calibration(const CalibrationKey& key) const {
+  /// Kernel::bindCalibrationSlot for instance `user`.
+  std::shared_ptr<const CalibrationSlot> bindCalibration(const std::string& user, const CalibrationKey& key,
+                                                         const CalibrationUse& use);
+  VariableConstPtr calibration(const CalibrationKey& key) const {
     auto it = calib_roles_.find(key);
-    return it == calib_roles_.end() ? nullptr : it->second.var;
+    return it == calib_roles_.end() ? nullptr : it->second.slot->variable;
   }
   std::string calibrationOwner(const CalibrationKey& key) const {
     auto it = calib_roles_.find(key);
-    return it == calib_roles_.end() ? std::string() : it->second.owner;
+    return it == calib_roles_.end() ? std::string() : it->second.slot->owner;
   }
 
   /// Throws RunError when the state is non-finite, the covariance has a negative or non-finite
@@ -168,11 +172,15 @@ class FilterCore {
   static double recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks, const std::vector<int>& owner,
                                const std::vector<bool>& inflate, const Eigen::MatrixXd& R, const Eigen::VectorXd& r,
                                double threshold, double* chi2_after);
-  bool recoverFromRejections(const std::vector<VariablePtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
+  bool recoverFromRejections(const std::vector<VariableConstPtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
                              const Eigen::Ref<const Eigen::VectorXd>& r, const Eigen::Ref<const Eigen::MatrixXd>& R,
                              const UpdateResult& res, UpdateStats& st, const std::string& who);
   std::function<void(const Recovery&)> on_recovery_;
 
+  static InputError calibrationTypeError(const std::string& user, const CalibrationUse& use, const std::string& owner,
+                                         const Variable& v, const CalibrationKey& key);
+
+  KernelAccess key_;  ///< the passkey of the state's mutators (variable.hpp)
   State state_;
   ImuPropagator prop_;
   FilterOptions opt_;
@@ -183,9 +191,10 @@ class FilterCore {
   double imu_gap_time_ = 0.0;
   std::map<std::string, UpdateStats> stats_;
   long clone_counter_ = 0;
+  /// One calibration key: the slot every user shares, and who bound it with which type.
   struct CalibrationRole {
-    VariablePtr var;
-    std::string owner;
+    std::shared_ptr<CalibrationSlot> slot = std::make_shared<CalibrationSlot>();
+    std::vector<std::pair<std::string, CalibrationUse>> uses;
   };
   std::map<CalibrationKey, CalibrationRole> calib_roles_;
   SlidingWindowPolicy sliding_window_;

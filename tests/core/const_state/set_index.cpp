@@ -1,0 +1,2 @@
+#include "dvio/state.hpp"
+void f(const dvio::State& s) { s.imu.q->setIndex(7); }
