@@ -59,7 +59,7 @@ static void BM_EkfUpdate(benchmark::State& st) {
   std::normal_distribution<double> n(0.0, 1.0);
   f.initialize(0.0, Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(),
                Eigen::Matrix<double, 15, 15>::Identity() * 1e-2);
-  std::vector<VariablePtr> vars;
+  std::vector<VariableConstPtr> vars;
   for (int c = 0; c < 11; ++c) {
     f.state().time = c;
     vars.push_back(f.cloneCurrent());

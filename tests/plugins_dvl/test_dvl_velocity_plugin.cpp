@@ -98,7 +98,7 @@ TEST(DvlVelocityPlugin, RegistersTheCalibrationVariablesItIsAskedToEstimate) {
   const auto& P = k.state().covariance();
   const auto td = k.state().calibrationVar("dvl_aft.t_d");
   const auto sc = k.state().calibrationVar("dvl_aft.scale");
-  const auto rot = std::dynamic_pointer_cast<dvio::RotationVar>(k.state().calibrationVar("dvl_aft.R_DtoI"));
+  const auto rot = std::dynamic_pointer_cast<const dvio::RotationVar>(k.state().calibrationVar("dvl_aft.R_DtoI"));
   ASSERT_TRUE(td && sc && rot);
   EXPECT_DOUBLE_EQ(P(td->index(), td->index()), 0.09);
   EXPECT_DOUBLE_EQ(P(sc->index(), sc->index()), 0.0016);
@@ -332,8 +332,8 @@ TEST(DvlVelocityPlugin, EstimatesTheExtrinsicRotationAndLeverArmOnAKnownTrajecto
     holdTruth(k, m, t);
     lp.plugin->onMeasurement(d, k);
   }
-  const auto rot = std::dynamic_pointer_cast<dvio::RotationVar>(k.state().calibrationVar("dvl_velocity.R_DtoI"));
-  const auto tr = std::dynamic_pointer_cast<dvio::Vec3Var>(k.state().calibrationVar("dvl_velocity.p_ID"));
+  const auto rot = std::dynamic_pointer_cast<const dvio::RotationVar>(k.state().calibrationVar("dvl_velocity.R_DtoI"));
+  const auto tr = std::dynamic_pointer_cast<const dvio::Vec3Var>(k.state().calibrationVar("dvl_velocity.p_ID"));
   const auto& P = k.state().covariance();
   EXPECT_LT(dvio::logSO3(rot->R().transpose() * R_true).norm(), 0.2 * kDeg)
       << dvio::logSO3(rot->R().transpose() * R_true).transpose() << " sigma "

@@ -305,6 +305,7 @@ TEST(DvlEnhancerPlugin, RefinesThroughTheFeatureRefinerRoleAndLogsDepths) {
   const std::string log = tempPath("dvio_enhancer_depths");
   lp.plugin->setInstanceName("dvl_enhancer");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "dvl_enhancer", {{"depth_log", log}}), k);
+  lp.plugin->bind(k);  // the second phase of the life cycle (Plugin::bind)
   EXPECT_EQ(k.subscriptions, (std::vector<std::string>{"dvl", "dvl_beams"}));  // the DVL's, then the enhancer's
   // Stamps are on the DVL clock: t_IMU = t_DVL + 0.05 (meta.yaml time_offset_dvl).
   EXPECT_DOUBLE_EQ(lp.plugin->processingTime(dvio::DvlBeamRanges(100.7, {1, 1, 1, 1})), 100.75);

@@ -40,6 +40,7 @@ TEST(PressurePlugin, UsesTheInitializerReferenceAndPredictsHydrostaticHeights) {
   configureMeta(k);
   lp.plugin->setInstanceName("pressure");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "pressure", {}), k);
+  lp.plugin->bind(k);  // the second phase of the life cycle (Plugin::bind)
   EXPECT_EQ(k.subscriptions, (std::vector<std::string>{"pressure"}));
   EXPECT_DOUBLE_EQ(lp.plugin->processingTime(dvio::PressureReading(3.0, 1e5)), 3.05);
 
@@ -112,6 +113,7 @@ TEST(PressurePlugin, IncludesTheEstimatedDvlExtrinsicsWhenTheyExist) {
   EXPECT_EQ(k.calibration({dvio::CalibrationKind::ExtrinsicRotation, "dvl"}), rot);
   lp.plugin->setInstanceName("pressure");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "pressure", {{"sigma", 0.02}}), k);
+  lp.plugin->bind(k);  // the second phase of the life cycle (Plugin::bind)
   dvio::InitialState init;
   init.references["pressure_reference_pa"] = 140000.0;
   k.setInitialState(init);
@@ -167,6 +169,7 @@ TEST(PressurePlugin, WithoutAnEstimatedExtrinsicItSaysItUsesTheFixedOne) {
   configureMeta(k);
   lp.plugin->setInstanceName("pressure");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "pressure", {}), k);
+  lp.plugin->bind(k);  // the second phase of the life cycle (Plugin::bind)
   dvio::InitialState init;
   init.references["pressure_reference_pa"] = 140000.0;
   k.setInitialState(init);
@@ -180,6 +183,7 @@ TEST(PressurePlugin, WithoutAnInitializerReferenceTheFirstSamplesMakeIt) {
   configureMeta(k);
   lp.plugin->setInstanceName("pressure");
   lp.plugin->configure(dvio::test::makeParams(*lp.plugin, "pressure", {{"reference_samples", std::int64_t{3}}}), k);
+  lp.plugin->bind(k);  // the second phase of the life cycle (Plugin::bind)
   k.setImuState(1.0, Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero());
   const double z0 = sensorZ(k, Mat3::Identity(), Vec3::Zero());
   for (double dp : {-30.0, 10.0, 20.0}) lp.plugin->onMeasurement(dvio::PressureReading(1.0, pressureAtHeight(z0) + dp), k);
@@ -247,3 +251,39 @@ TEST(PressurePlugin, JacobianOfTheUpdateMatchesTheSdksNumericJacobian) {
 }
 
 }  // namespace
+
+namespace {
+/// A third-party plugin that registers the DVL frame's extrinsic rotation as a 3-vector: what
+/// pressure reads as a rotation.  Before dvio 4.0 pressure's dynamic_pointer_cast silently took
+/// the fixed value then.
+class WrongTypeOwner final : public dvio::Plugin {
+ public:
+  dvio::PluginInfo info() const override { return {"wrong", "1", "registers a Vec3Var as a rotation", {}}; }
+  void declare(dvio::ParamSchema&) const override {}
+  void configure(const dvio::Params&, dvio::Kernel& k) override {
+    k.registerCalibration(*this, {dvio::CalibrationKind::ExtrinsicRotation, "dvl"},
+                          std::make_shared<dvio::Vec3Var>("wrong.R"), Eigen::Matrix3d::Identity() * 1e-4);
+  }
+};
+}  // namespace
+
+TEST(PressurePlugin, AnExtrinsicOfAnotherTypeIsAnErrorAtStartNamingBothPlugins) {
+  auto lp = dvio::test::loadPlugin("pressure");
+  TestKernel k;
+  configureMeta(k);
+  WrongTypeOwner owner;
+  // Pressure first: bind() comes after every configure(), so the order does not matter.
+  k.configureOnly(*lp.plugin, "pressure", {});
+  k.configureOnly(owner, "odd_dvl", {});
+  k.bind(owner);
+  try {
+    k.bind(*lp.plugin);
+    ADD_FAILURE() << "no error";
+  } catch (const dvio::InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("plugin 'pressure' uses the extrinsic rotation of sensor frame 'dvl' as a RotationVar, but "
+                        "plugin 'odd_dvl' registers it as a Vec3Var"),
+              std::string::npos)
+        << what;
+  }
+}

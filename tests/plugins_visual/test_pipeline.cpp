@@ -7,6 +7,7 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <random>
 #include <set>
 
@@ -100,12 +101,15 @@ struct Runner {
   size_t max_window = 0;
   std::function<void(std::vector<FrameObservation>&, int)> corrupt;
 
-  explicit Runner(const std::map<std::string, ParamValue>& overrides = {{"input", std::string("features")}}) {
+  /// `imu_T_cam`: the dataset's extrinsic when it differs from the truth (the plugin registers its
+  /// estimate at configure time, starting from the dataset's).
+  explicit Runner(const std::map<std::string, ParamValue>& overrides = {{"input", std::string("features")}},
+                  const std::optional<Extrinsic>& imu_T_cam = std::nullopt) {
     k.mutableMeta().camera = sc.cam;
-    k.mutableMeta().imu_T_cam = sc.imu_T_cam;
+    k.mutableMeta().imu_T_cam = imu_T_cam ? *imu_T_cam : sc.imu_T_cam;
     plugin.setInstanceName("visual_msckf");
-    k.on_marginalize = [this](const VariablePtr& v) {
-      const auto pose = std::dynamic_pointer_cast<PoseVar>(v);
+    k.on_marginalize = [this](const VariableConstPtr& v) {
+      const auto pose = std::dynamic_pointer_cast<const PoseVar>(v);
       if (!pose) return;
       const PoseVar& c = *pose;
       const Eigen::Matrix<double, 6, 6> P = k.state().covariance().block<6, 6>(c.index(), c.index());
@@ -376,18 +380,16 @@ TEST(VisualPipeline, CameraExtrinsicIsCalibratedWhenEstimated) {
                                                  {"estimate_extrinsics", true},
                                                  {"extrinsic_sigma_rot", 0.03},
                                                  {"extrinsic_sigma_pos", 0.05}};
-  Runner run(params);
-  run.sc.rot_amp = Vec3(0.3, 0.2, 0.5);
-  run.sc.rot_freq = Vec3(1.1, 0.9, 0.7);
-  const Extrinsic truth = run.sc.imu_T_cam;
+  const Extrinsic truth = Runner().sc.imu_T_cam;
   Extrinsic wrong = truth;
   wrong.q = Quat(truth.R() * expSO3(Vec3(0.0, 0.0175, 0.0)));
   wrong.p = truth.p + Vec3(0.02, 0.0, -0.01);
-  run.k.mutableMeta().imu_T_cam = wrong;
-  run.plugin.configure(defaultParams(run.plugin, "visual_msckf", params), run.k);
+  Runner run(params, wrong);
+  run.sc.rot_amp = Vec3(0.3, 0.2, 0.5);
+  run.sc.rot_freq = Vec3(1.1, 0.9, 0.7);
   run.run(120);
-  const auto q = std::dynamic_pointer_cast<RotationVar>(run.k.state().calibrationVar("visual_msckf.R_CtoI"));
-  const auto p = std::dynamic_pointer_cast<Vec3Var>(run.k.state().calibrationVar("visual_msckf.p_CinI"));
+  const auto q = std::dynamic_pointer_cast<const RotationVar>(run.k.state().calibrationVar("visual_msckf.R_CtoI"));
+  const auto p = std::dynamic_pointer_cast<const Vec3Var>(run.k.state().calibrationVar("visual_msckf.p_CinI"));
   ASSERT_TRUE(q && p);
   const double rot_err = logSO3(q->R().transpose() * truth.R()).norm();
   const double pos_err = (p->value() - truth.p).norm();
@@ -538,7 +540,7 @@ double distanceFromTheMap(int max_iterations, unsigned seed, double tolerance = 
   while (always.size() > 40) always.erase(std::prev(always.end()));  // the test's own solver stays small
   std::map<long, std::map<int, Eigen::Vector2d>> tracks;
   std::vector<ClonePose> prior;
-  std::vector<VariablePtr> clones;
+  std::vector<VariableConstPtr> clones;
   Eigen::MatrixXd P;
   r.corrupt = [&](std::vector<FrameObservation>& obs, int frame) {
     if (frame < frames) {
@@ -571,7 +573,7 @@ double distanceFromTheMap(int max_iterations, unsigned seed, double tolerance = 
   double extent = 0.0, worst = 0.0;
   for (size_t k = 0; k < map.size(); ++k) {
     extent = std::max(extent, (map[k] - mean).norm());
-    worst = std::max(worst, (std::static_pointer_cast<PoseVar>(clones[k])->p() - map[k]).norm());
+    worst = std::max(worst, (std::static_pointer_cast<const PoseVar>(clones[k])->p() - map[k]).norm());
   }
   return worst / extent;
 }
