@@ -76,7 +76,7 @@ static void BM_EkfUpdate(benchmark::State& st) {
   uo.gate = false;
   for (auto _ : st) {
     st.PauseTiming();
-    f.state().mutableCovariance(dvio::testing::kernelAccess()) = P0;
+    f.state().mutableCovariance(dvio::kernelAccessForTests()) = P0;
     st.ResumeTiming();
     benchmark::DoNotOptimize(f.update(vars, H, r, R, uo));
   }

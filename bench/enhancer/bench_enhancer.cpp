@@ -87,7 +87,7 @@ void BM_KeyframeDecision(benchmark::State& st) {
   fs.previous = 150;
   fs.lost = 20;
   for (auto _ : st) {
-    s.imu.p->setValue(dvio::testing::kernelAccess(), Vec3(0.05, 0.0, 0.0));
+    s.imu.p->setValue(dvio::kernelAccessForTests(), Vec3(0.05, 0.0, 0.0));
     benchmark::DoNotOptimize(pol.acceptFrame(fs, s));
   }
 }

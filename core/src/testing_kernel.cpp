@@ -10,9 +10,12 @@
 #include "dvio/runtime/filter_core.hpp"
 #include "dvio/runtime/propagator.hpp"
 
+namespace dvio {
+KernelAccess kernelAccessForTests() { return KernelAccess(); }
+}  // namespace dvio
+
 namespace dvio::testing {
 
-KernelAccess kernelAccess() { return KernelAccess(); }
 
 LoadedPlugin loadPlugin(const std::string& path) {
   LoadedPlugin lp;
@@ -82,9 +85,9 @@ void TestKernel::resetPrior(const VariableConstPtr& v, const Eigen::VectorXd& va
 }
 
 void TestKernel::setValue(const VariableConstPtr& v, const Eigen::VectorXd& value) {
-  const VariablePtr w = v ? impl_->core.state().mutableVariable(KernelAccess(), *v) : nullptr;
+  const VariablePtr w = v ? impl_->core.state().mutableVariable(kernelAccessForTests(), *v) : nullptr;
   if (!w) throw Error("TestKernel::setValue: the variable is not in the state");
-  w->setValueVector(KernelAccess(), value);
+  w->setValueVector(kernelAccessForTests(), value);
 }
 
 void TestKernel::registerVariable(const VariablePtr& v, const Eigen::MatrixXd& P0) {
@@ -166,7 +169,7 @@ void TestKernel::setImuState(double t, const Quat& q, const Vec3& p, const Vec3&
   State& s = impl_->core.state();
   // FilterCore::initialize sets the values and first estimates and the IMU block; the IMU rows of
   // the rest are cleared so that the IMU is uncorrelated with the calibration.
-  Eigen::MatrixXd& P = s.mutableCovariance(KernelAccess());
+  Eigen::MatrixXd& P = s.mutableCovariance(kernelAccessForTests());
   P.topRows(15).setZero();
   P.leftCols(15).setZero();
   impl_->core.initialize(t, q, p, v, bg, ba, Eigen::Matrix<double, 15, 15>::Identity() * sigma * sigma);

@@ -29,7 +29,7 @@ TEST(EkfUpdate, LinearGaussianEqualsClosedFormPosterior) {
   Eigen::Matrix3d P0;
   P0 << 0.5, 0.1, 0.0, 0.1, 0.3, 0.05, 0.0, 0.05, 0.2;
   f.registerVariable(x, P0);
-  f.state().imu.p->setValue(dvio::testing::kernelAccess(), Vec3(0.2, 0.1, -0.3));
+  f.state().imu.p->setValue(dvio::kernelAccessForTests(), Vec3(0.2, 0.1, -0.3));
 
   // Prior over [x; p] (6): x has P0, p has 0.01 I, uncorrelated.
   Eigen::Matrix<double, 6, 6> Pp = Eigen::Matrix<double, 6, 6>::Zero();
@@ -128,8 +128,8 @@ TEST(Clones, AugmentationCopiesThePoseBlockAndMarginalizationKeepsTheRest) {
   for (int i = 0; i < 15; ++i)
     for (int j = 0; j < 15; ++j) A(i, j) = n(rng);
   Eigen::MatrixXd M = A * A.transpose() * 0.01 + Eigen::MatrixXd::Identity(15, 15) * 0.1;
-  f.state().mutableCovariance(dvio::testing::kernelAccess()) = 0.5 * (M + M.transpose());
-  f.state().imu.p->setValue(dvio::testing::kernelAccess(), Vec3(1, 2, 3));
+  f.state().mutableCovariance(dvio::kernelAccessForTests()) = 0.5 * (M + M.transpose());
+  f.state().imu.p->setValue(dvio::kernelAccessForTests(), Vec3(1, 2, 3));
   auto c1 = f.cloneCurrent();
   ASSERT_EQ(f.state().dim(), 21);
   EXPECT_EQ(c1->p(), Vec3(1, 2, 3));
@@ -177,7 +177,7 @@ TEST(Health, NonFiniteStateAndDivergenceAreRunErrorsWithTime) {
     EXPECT_DOUBLE_EQ(e.time, 12.5);
     EXPECT_NE(std::string(e.what()).find("max_velocity"), std::string::npos);
   }
-  f.state().imu.v->setValue(dvio::testing::kernelAccess(), Vec3(std::nan(""), 0, 0));
+  f.state().imu.v->setValue(dvio::kernelAccessForTests(), Vec3(std::nan(""), 0, 0));
   EXPECT_THROW(f.checkHealth("test"), RunError);
 }
 
@@ -190,7 +190,7 @@ TEST(Health, TheOneDivergenceGuardBoundsTheLargestPositionSigmaPerAxis) {
   P(3, 3) = P(4, 4) = 90.0 * 90.0;
   f.initialize(3.0, Quat::Identity(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), P);
   EXPECT_NO_THROW(f.checkHealth("test"));
-  f.state().mutableCovariance(dvio::testing::kernelAccess())(5, 5) = 101.0 * 101.0;
+  f.state().mutableCovariance(dvio::kernelAccessForTests())(5, 5) = 101.0 * 101.0;
   try {
     f.checkHealth("the visual update");
     FAIL() << "expected a RunError";

@@ -49,7 +49,7 @@ struct WindowSetup {
     State& s = const_cast<State&>(f.state());
     Eigen::VectorXd dx = Eigen::VectorXd::Zero(s.dim());
     for (int i = 0; i < s.dim(); ++i) dx(i) = std::normal_distribution<double>(0.0, 0.01)(rng);
-    s.boxplus(dvio::testing::kernelAccess(), dx);
+    s.boxplus(dvio::kernelAccessForTests(), dx);
   }
   const State& state() const { return f.state(); }
   std::vector<VariableConstPtr> vars() const {

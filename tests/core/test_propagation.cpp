@@ -15,9 +15,9 @@ namespace {
 
 void setState(State& s, const test::HelixMotion& m, double t) {
   s.time = t;
-  s.imu.q->setQuat(dvio::testing::kernelAccess(), Quat(m.R(t)));
-  s.imu.p->setValue(dvio::testing::kernelAccess(), m.p(t));
-  s.imu.v->setValue(dvio::testing::kernelAccess(), m.v(t));
+  s.imu.q->setQuat(dvio::kernelAccessForTests(), Quat(m.R(t)));
+  s.imu.p->setValue(dvio::kernelAccessForTests(), m.p(t));
+  s.imu.v->setValue(dvio::kernelAccessForTests(), m.v(t));
 }
 
 // x ⊞ δ over (θ, p, v, bg, ba) and the inverse.
@@ -116,7 +116,7 @@ TEST(Propagation, CovarianceStaysSymmetricPositiveDefiniteOver1e5Steps) {
     imu.push_back(s);
   }
   State s;
-  s.mutableCovariance(dvio::testing::kernelAccess()) = 1e-6 * Eigen::MatrixXd::Identity(15, 15);
+  s.mutableCovariance(dvio::kernelAccessForTests()) = 1e-6 * Eigen::MatrixXd::Identity(15, 15);
   ImuPropagator prop(ImuNoise{}, 9.80733);
   size_t cursor = 0;
   for (int i = 1; i <= 100000; ++i) {
@@ -189,7 +189,7 @@ TEST(PropagationGap, CovarianceAcrossAGapIsTheGapModelsRandomWalk) {
   EXPECT_DOUBLE_EQ(q.accel_noise, std::hypot(1e-3, prop.gapModel().accel_density));
   State s;
   s.time = 5.0;
-  s.mutableCovariance(dvio::testing::kernelAccess()).setZero();
+  s.mutableCovariance(dvio::kernelAccessForTests()).setZero();
   size_t cursor = 0;
   // Across the gap in uneven pieces, as the measurements that arrive during it drive it.
   double gap_time = 0.0;
@@ -232,7 +232,7 @@ TEST(PropagationGap, AShortGapCostsTheHeldDeviationNotTheLongGapRandomWalk) {
   const ImuGapModel& m = prop.gapModel();
   State s;
   s.time = imu[100].t;  // the sample that opens the gap
-  s.mutableCovariance(dvio::testing::kernelAccess()).setZero();
+  s.mutableCovariance(dvio::kernelAccessForTests()).setZero();
   size_t cursor = 0;
   EXPECT_NEAR(prop.propagate(s, imu, imu[101].t, cursor), T, 1e-9);
   const double sigma_rate = m.gyro_density / std::sqrt(2.0 * m.correlation_time);
@@ -253,7 +253,7 @@ TEST(PropagationGap, WithoutANominalPeriodAGapHasOnlyTheImuNoise) {
   ImuPropagator prop(noise, g);
   State s;
   s.time = 5.0;
-  s.mutableCovariance(dvio::testing::kernelAccess()).setZero();
+  s.mutableCovariance(dvio::kernelAccessForTests()).setZero();
   size_t cursor = 0;
   EXPECT_EQ(prop.propagate(s, imu, 15.0, cursor), 0.0);
   EXPECT_NEAR(s.covariance()(0, 0) / (1e-8 * T), 1.0, 1e-3);
@@ -327,9 +327,9 @@ Eigen::Matrix<double, 15, 4> unobservable(const Mat3& R, const Vec3& p, const Ve
 void setUpdatedState(State& s, const test::HelixMotion& m, double t) {
   setState(s, m, t);  // value and first estimate
   // The update moves the value only (boxplus), as FilterCore::update does.
-  s.imu.q->boxplus(dvio::testing::kernelAccess(), Vec3(0.01, -0.02, 0.015));
-  s.imu.p->boxplus(dvio::testing::kernelAccess(), Vec3(0.10, -0.05, 0.02));
-  s.imu.v->boxplus(dvio::testing::kernelAccess(), Vec3(0.02, 0.01, -0.03));
+  s.imu.q->boxplus(dvio::kernelAccessForTests(), Vec3(0.01, -0.02, 0.015));
+  s.imu.p->boxplus(dvio::kernelAccessForTests(), Vec3(0.10, -0.05, 0.02));
+  s.imu.v->boxplus(dvio::kernelAccessForTests(), Vec3(0.02, 0.01, -0.03));
 }
 
 }  // namespace

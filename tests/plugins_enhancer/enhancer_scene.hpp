@@ -88,8 +88,8 @@ struct Scene {
   void fillClones(State& s, std::initializer_list<double> times) const {
     for (double t : times) {
       auto c = std::make_shared<PoseVar>("clone", t, Quat(R(t)), p(t));
-      s.addVariable(dvio::testing::kernelAccess(), c, Eigen::MatrixXd::Zero(s.dim() + 6, 6));
-      s.insertClone(dvio::testing::kernelAccess(), c);
+      s.addVariable(dvio::kernelAccessForTests(), c, Eigen::MatrixXd::Zero(s.dim() + 6, 6));
+      s.insertClone(dvio::kernelAccessForTests(), c);
     }
   }
 };

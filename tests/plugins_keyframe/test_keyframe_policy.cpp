@@ -28,8 +28,8 @@ using dvio::keyframe::TranslationMode;
 void addClone(State& s, double t, const Vec3& p) {
   auto c = std::make_shared<dvio::PoseVar>("clone." + std::to_string(t), t, Quat::Identity(), p);
   const int n = s.dim();
-  s.addVariable(dvio::testing::kernelAccess(), c, Eigen::MatrixXd::Zero(n + 6, 6));
-  s.insertClone(dvio::testing::kernelAccess(), c);
+  s.addVariable(dvio::kernelAccessForTests(), c, Eigen::MatrixXd::Zero(n + 6, 6));
+  s.insertClone(dvio::kernelAccessForTests(), c);
 }
 
 FrameSummary frame(double t, int tracked, int previous, int lost) {
@@ -62,7 +62,7 @@ TEST(KeyframePolicy, LostRatioIsComputedInFloatingPoint) {
   KeyframePolicy pol(o);
   State s;
   addClone(s, 0.0, Vec3::Zero());
-  s.imu.p->setValue(dvio::testing::kernelAccess(), Vec3(0.5, 0.0, 0.0));  // enough translation
+  s.imu.p->setValue(dvio::kernelAccessForTests(), Vec3(0.5, 0.0, 0.0));  // enough translation
   EXPECT_FALSE(pol.acceptFrame(frame(1.0, 100, 100, 9), s));
   EXPECT_EQ(pol.statistics().too_little_scene_change, 1);
   EXPECT_TRUE(pol.acceptFrame(frame(1.1, 100, 100, 11), s));
@@ -79,7 +79,7 @@ TEST(KeyframePolicy, LostFractionSinceTheLastKeyframeAccumulates) {
   EXPECT_EQ(since_keyframe.options().lost_reference, dvio::keyframe::LostReference::Keyframe);
   State s;
   addClone(s, 0.0, Vec3::Zero());
-  s.imu.p->setValue(dvio::testing::kernelAccess(), Vec3(5.0, 0.0, 0.0));  // translation is never the limit here
+  s.imu.p->setValue(dvio::kernelAccessForTests(), Vec3(5.0, 0.0, 0.0));  // translation is never the limit here
   std::vector<int> accepted_at;
   for (int i = 1; i <= 18; ++i) {
     const FrameSummary f = frame(i, 100, 100, 2);
@@ -101,7 +101,7 @@ TEST(KeyframePolicy, NeedsEnoughTrackedFeatures) {
   KeyframePolicy pol;
   State s;
   addClone(s, 0.0, Vec3::Zero());
-  s.imu.p->setValue(dvio::testing::kernelAccess(), Vec3(1.0, 0.0, 0.0));
+  s.imu.p->setValue(dvio::kernelAccessForTests(), Vec3(1.0, 0.0, 0.0));
   EXPECT_FALSE(pol.acceptFrame(frame(1.0, 49, 100, 50), s));
   EXPECT_EQ(pol.statistics().too_few_features, 1);
   EXPECT_TRUE(pol.acceptFrame(frame(1.1, 50, 100, 50), s));
@@ -116,7 +116,7 @@ TEST(KeyframePolicy, TranslationIsMeasuredFromTheLastKeyframeHorizontallyOr3d) {
   addClone(s, 0.0, Vec3(5.0, 5.0, 5.0));
   addClone(s, 1.0, Vec3(10.0, 0.0, 0.0));  // the last keyframe
   // 0.08 m horizontally, 0.3 m vertically from the last keyframe (far from the first one).
-  s.imu.p->setValue(dvio::testing::kernelAccess(), Vec3(10.0 + 0.08, 0.0, 0.3));
+  s.imu.p->setValue(dvio::kernelAccessForTests(), Vec3(10.0 + 0.08, 0.0, 0.3));
   const FrameSummary f = frame(2.0, 200, 200, 100);
   EXPECT_FALSE(horizontal.acceptFrame(f, s));
   EXPECT_EQ(horizontal.statistics().too_little_translation, 1);
@@ -144,7 +144,7 @@ TEST(KeyframePolicy, HoveringTrackCreatesNoKeyframe) {
       p = Vec3(0.8 + 0.4 * (t - 22.0), 0.0, 0.0);
     }
     s.time = t;
-    s.imu.p->setValue(dvio::testing::kernelAccess(), p);
+    s.imu.p->setValue(dvio::kernelAccessForTests(), p);
     if (pol.acceptFrame(frame(t, 150, 150, 20), s)) {
       addClone(s, t, p);
       (t < 2.0 ? kf_moving1 : t < 22.0 ? kf_hover : kf_moving2)++;
@@ -174,7 +174,7 @@ TEST(KeyframePolicy, MarginalizationPlanIsOldestAndSecondLatest) {
   EXPECT_DOUBLE_EQ(plan.measurement_times[0], 10.0);  // the oldest
   EXPECT_DOUBLE_EQ(plan.measurement_times[1], 13.0);  // the second-latest (the newest is 14.5)
   // After the oldest goes, the window is at capacity and the second-latest is still there.
-  s.removeVariable(dvio::testing::kernelAccess(), *s.clone(10.0));
+  s.removeVariable(dvio::kernelAccessForTests(), *s.clone(10.0));
   EXPECT_FALSE(pol.needsMarginalization(s));
   EXPECT_NE(s.clone(13.0), nullptr);
   EXPECT_EQ(pol.statistics().marginalizations, 1);
@@ -197,10 +197,10 @@ TEST(KeyframePlugin, LoadsAsTheClonePolicyAndReports) {
   State& s = k.mutableState();
   EXPECT_TRUE(pol->acceptFrame(frame(0.0, 100, 0, 0), s));
   addClone(s, 0.0, Vec3::Zero());
-  s.imu.p->setValue(dvio::testing::kernelAccess(), Vec3(0.05, 0, 0));
+  s.imu.p->setValue(dvio::kernelAccessForTests(), Vec3(0.05, 0, 0));
   EXPECT_FALSE(pol->acceptFrame(frame(0.1, 100, 100, 20), s));
   for (int i = 1; i <= 3; ++i) {
-    s.imu.p->setValue(dvio::testing::kernelAccess(), Vec3(0.2 * i, 0, 0));
+    s.imu.p->setValue(dvio::kernelAccessForTests(), Vec3(0.2 * i, 0, 0));
     EXPECT_TRUE(pol->acceptFrame(frame(0.1 + i, 100, 100, 20), s));
     addClone(s, 0.1 + i, s.imu.p->value());
   }

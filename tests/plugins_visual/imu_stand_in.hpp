@@ -20,10 +20,10 @@ inline void setImu(TestKernel& k, double t, const Quat& q, const Vec3& p, const 
                    const Eigen::Matrix<double, 15, 15>& P) {
   State& s = k.mutableState();
   s.time = t;
-  s.imu.q->setQuat(dvio::testing::kernelAccess(), q);  // value and first estimate, as after a propagation
-  s.imu.p->setValue(dvio::testing::kernelAccess(), p);
-  s.imu.v->setValue(dvio::testing::kernelAccess(), v);
-  Eigen::MatrixXd& C = s.mutableCovariance(dvio::testing::kernelAccess());
+  s.imu.q->setQuat(dvio::kernelAccessForTests(), q);  // value and first estimate, as after a propagation
+  s.imu.p->setValue(dvio::kernelAccessForTests(), p);
+  s.imu.v->setValue(dvio::kernelAccessForTests(), v);
+  Eigen::MatrixXd& C = s.mutableCovariance(dvio::kernelAccessForTests());
   C.topRows(15).setZero();
   C.leftCols(15).setZero();
   C.topLeftCorner(15, 15) = P;
@@ -36,10 +36,10 @@ inline void propagate(TestKernel& k, double t, const Mat3& dR, const Vec3& dp, c
                       double q_theta, double q_p, const Vec3& v) {
   State& s = k.mutableState();
   s.time = t;
-  s.imu.q->setQuat(dvio::testing::kernelAccess(), Quat(s.imu.q->R() * dR * expSO3(-w_theta)));
-  s.imu.p->setValue(dvio::testing::kernelAccess(), s.imu.p->value() + dp - w_p);
-  s.imu.v->setValue(dvio::testing::kernelAccess(), v);
-  Eigen::MatrixXd& P = s.mutableCovariance(dvio::testing::kernelAccess());
+  s.imu.q->setQuat(dvio::kernelAccessForTests(), Quat(s.imu.q->R() * dR * expSO3(-w_theta)));
+  s.imu.p->setValue(dvio::kernelAccessForTests(), s.imu.p->value() + dp - w_p);
+  s.imu.v->setValue(dvio::kernelAccessForTests(), v);
+  Eigen::MatrixXd& P = s.mutableCovariance(dvio::kernelAccessForTests());
   const Mat3 Phi = dR.transpose();
   P.topRows(3) = (Phi * P.topRows(3)).eval();
   P.leftCols(3) = (P.leftCols(3) * Phi.transpose()).eval();

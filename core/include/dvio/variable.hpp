@@ -36,12 +36,9 @@ class State;
 class FilterCore;
 class ImuPropagator;
 class KernelAccess;
-namespace testing {
-class TestKernel;
-/// The passkey for the SDK's test tools (numericJacobian, tests that build a State by hand);
-/// defined in dvio::core, so a plugin, built against the header-only SDK, cannot call it.
-DVIO_VISIBLE KernelAccess kernelAccess();
-}  // namespace testing
+/// The passkey for the SDK's test tools (TestKernel, numericJacobian, tests that build a State by
+/// hand); defined in dvio::core, so a plugin, built against the header-only SDK, cannot call it.
+DVIO_VISIBLE KernelAccess kernelAccessForTests();
 
 /// The kernel's passkey: the argument every state mutator takes.  Its constructor is private and
 /// user-provided (so that `KernelAccess{}` is not aggregate initialization), and only the classes
@@ -53,8 +50,7 @@ class KernelAccess {
   friend class State;
   friend class FilterCore;
   friend class ImuPropagator;
-  friend class testing::TestKernel;
-  friend KernelAccess testing::kernelAccess();
+  friend KernelAccess kernelAccessForTests();
 };
 
 /// Base of every estimated quantity.  `index()` is its first row/column in State::covariance(),

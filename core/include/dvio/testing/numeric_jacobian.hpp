@@ -9,7 +9,7 @@
 // The function must read the variables' current values (value(), quat(), R(), p()); the
 // perturbation moves the value only and restores it exactly afterwards.  It is a kernel-side
 // tool: the variables are read-only handles (Linearization's keys), perturbed with the kernel's
-// passkey (testing::kernelAccess(), linked from dvio::core), never from a plugin.
+// passkey (kernelAccessForTests(), linked from dvio::core), never from a plugin.
 #pragma once
 
 #include <Eigen/Core>
@@ -25,14 +25,14 @@
 
 namespace dvio::testing {
 
-// kernelAccess(): the kernel's passkey for the test tools (declared in variable.hpp, defined in
+// kernelAccessForTests(): the kernel's passkey for the test tools (declared in variable.hpp, defined in
 // dvio::core: a plugin, built against the header-only SDK, has none).
 
 /// ∂f/∂δx over the error of `vars` (columns in their order, each variable->size() wide).
 /// f() returns the predicted measurement as an Eigen vector.
 template <class F>
 Eigen::MatrixXd numericJacobian(F&& f, const std::vector<VariableConstPtr>& vars, double h = 1e-6) {
-  const KernelAccess key = kernelAccess();
+  const KernelAccess key = kernelAccessForTests();
   const Eigen::VectorXd f0 = f();
   int cols = 0;
   for (const auto& v : vars) cols += v->size();

@@ -149,7 +149,7 @@ class DVIO_VISIBLE TestKernel final : public Kernel {
   /// Propagates the state to t with the IMU samples (production propagator).
   void propagateTo(double t);
   /// The production state, writable (tests that place clones or move the estimate) with the
-  /// kernel's passkey for its mutators, testing::kernelAccess().
+  /// kernel's passkey for its mutators, kernelAccessForTests().
   State& mutableState();
   /// Sets the value (and first estimate) of a state variable, in valueVector()'s form.
   void setValue(const VariableConstPtr& v, const Eigen::VectorXd& value);
