@@ -13,6 +13,16 @@
 
 namespace dvio::eval {
 namespace {
+/// The horizontal extent of every track's points, widened into [xmin, xmax] x [ymin, ymax].
+void tracksExtent(const std::vector<PlotTrack>& tracks, double& xmin, double& xmax, double& ymin, double& ymax) {
+  for (const auto& tr : tracks)
+    for (const Vec3& p : tr.p) {
+      xmin = std::min(xmin, p.x());
+      xmax = std::max(xmax, p.x());
+      ymin = std::min(ymin, p.y());
+      ymax = std::max(ymax, p.y());
+    }
+}
 
 const cv::Scalar kWhite{255, 255, 255};
 const cv::Scalar kBlack{0, 0, 0};
@@ -277,13 +287,7 @@ cv::Mat drawTopView(const std::vector<PlotTrack>& tracks, const std::string& tit
   if (range) {
     xmin = range->x0, xmax = range->x1, ymin = range->y0, ymax = range->y1;
   } else {
-    for (const auto& tr : tracks)
-      for (const Vec3& p : tr.p) {
-        xmin = std::min(xmin, p.x());
-        xmax = std::max(xmax, p.x());
-        ymin = std::min(ymin, p.y());
-        ymax = std::max(ymax, p.y());
-      }
+    tracksExtent(tracks, xmin, xmax, ymin, ymax);
   }
   if (!std::isfinite(xmin) || !std::isfinite(xmax) || !std::isfinite(ymin) || !std::isfinite(ymax))
     xmin = ymin = 0.0, xmax = ymax = 1.0;
@@ -418,14 +422,9 @@ namespace {
 // The top view keeps equal scales, so its height follows the data's aspect ratio (a long
 // transect gets a short panel) within readable limits.
 int evalTopViewHeight(const std::vector<PlotTrack>& tracks, int width) {
+  // Finite sentinels: with no point at all the aspect below is then 1, not inf / inf.
   double xmin = 1e300, xmax = -1e300, ymin = 1e300, ymax = -1e300;
-  for (const auto& tr : tracks)
-    for (const Vec3& p : tr.p) {
-      xmin = std::min(xmin, p.x());
-      xmax = std::max(xmax, p.x());
-      ymin = std::min(ymin, p.y());
-      ymax = std::max(ymax, p.y());
-    }
+  tracksExtent(tracks, xmin, xmax, ymin, ymax);
   const cv::Rect box = plotBox({width, 0});
   const double span = std::max({xmax - xmin, ymax - ymin, 1e-3});
   const double aspect = (ymax - ymin + 0.12 * span) / (xmax - xmin + 0.12 * span);

@@ -35,6 +35,20 @@ using Result = dvio::test::CliResult;
 class Regression : public dvio::test::CliTest {
  protected:
   Result dvio(const std::string& args) const { return run(args); }
+  /// One baseline scenario through `dvio matrix` (`data` holds its data options: --seeds ... or
+  /// --data ...): compared with the baseline, or recorded into it with `update`.
+  void checkScenario(const std::string& name, const YAML::Node& sc, const std::vector<std::string>& configs,
+                     const std::string& data, bool update) const {
+    std::string args = "matrix";
+    for (const auto& c : configs) args += " " + c;
+    args += data;
+    if (sc["timeout"]) args += " --timeout " + sc["timeout"].as<std::string>();
+    args += " --jobs 2 --quiet --out " + path(name) + " --baseline-scenario " + name;
+    args += (update ? " --write-baseline " : " --baseline ") + kBaseline;
+    const Result r = dvio(args);
+    std::cout << "scenario '" << name << "' (" << configs.size() << " cases):\n" << r.out;
+    EXPECT_EQ(r.code, 0) << r.out << r.err << "\n" << slurp(path(name) + "/table.md");
+  }
 };
 
 /// configs/caseNN.yaml by name ("case06" -> path), sorted.
@@ -101,17 +115,10 @@ TEST_F(Regression, CasesMatchTheBaseline) {
     if (sc["data"]) continue;  // a recorded scenario: RealRecordingsMatchTheBaseline
     const std::vector<std::string> configs = scenarioConfigs(sc, cases, name, skipped);
     if (configs.empty()) continue;
-    std::string args = "matrix";
-    for (const auto& c : configs) args += " " + c;
-    args += " --seeds " + sc["seeds"].as<std::string>();
-    if (sc["duration"] && sc["duration"].as<double>() > 0) args += " --duration " + sc["duration"].as<std::string>();
-    if (sc["camera"]) args += " --camera " + sc["camera"].as<std::string>();
-    if (sc["timeout"]) args += " --timeout " + sc["timeout"].as<std::string>();
-    args += " --jobs 2 --quiet --out " + path(name) + " --baseline-scenario " + name;
-    args += (update ? " --write-baseline " : " --baseline ") + kBaseline;
-    const Result r = dvio(args);
-    std::cout << "scenario '" << name << "' (" << configs.size() << " cases):\n" << r.out;
-    EXPECT_EQ(r.code, 0) << r.out << r.err << "\n" << slurp(path(name) + "/table.md");
+    std::string data = " --seeds " + sc["seeds"].as<std::string>();
+    if (sc["duration"] && sc["duration"].as<double>() > 0) data += " --duration " + sc["duration"].as<std::string>();
+    if (sc["camera"]) data += " --camera " + sc["camera"].as<std::string>();
+    checkScenario(name, sc, configs, data, update);
     ++ran;
   }
   if (!skipped.empty()) std::cout << "cases named in the baseline but not in configs/:" << skipped << "\n";
@@ -148,14 +155,7 @@ TEST_F(Regression, RealRecordingsMatchTheBaseline) {
     if (!present) continue;
     const std::vector<std::string> configs = scenarioConfigs(sc, cases, name, skipped);
     if (configs.empty()) continue;
-    std::string args = "matrix";
-    for (const auto& c : configs) args += " " + c;
-    args += data_args + " --jobs 2 --quiet --out " + path(name) + " --baseline-scenario " + name;
-    if (sc["timeout"]) args += " --timeout " + sc["timeout"].as<std::string>();
-    args += (update ? " --write-baseline " : " --baseline ") + kBaseline;
-    const Result r = dvio(args);
-    std::cout << "scenario '" << name << "' (" << configs.size() << " cases):\n" << r.out;
-    EXPECT_EQ(r.code, 0) << r.out << r.err << "\n" << slurp(path(name) + "/table.md");
+    checkScenario(name, sc, configs, data_args, update);
     ++ran;
   }
   if (!skipped.empty()) std::cout << "cases named in the baseline but not in configs/:" << skipped << "\n";
