@@ -13,7 +13,9 @@ PKGS=(g++ cmake ninja-build pkg-config
       librosbag-storage-dev libroslz4-dev libbz2-dev libroscpp-core-dev libconsole-bridge-dev libboost-filesystem-dev
       pluginlib-dev libclass-loader-dev librcpputils-dev librcutils-dev libament-index-cpp-dev libtinyxml2-dev
       # JSON (Water Linked logs; reading saved evaluation results, eval/src/results_io.cpp)
-      nlohmann-json3-dev)
+      nlohmann-json3-dev
+      # scripts/check-code-size.sh (the function-length rule of core/ and sources/, run by ctest)
+      universal-ctags)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

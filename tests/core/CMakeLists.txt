@@ -25,6 +25,8 @@ dvio_add_test(test_core_loader SOURCES test_loader.cpp LIBRARIES dvio_core)
 add_dependencies(test_core_loader dvio_testplugin_sensor dvio_testplugin_badabi dvio_testplugin_nofactory
                  dvio_testplugin_nothing dvio_testplugin_throwing)
 dvio_add_test(test_core_event_loop SOURCES test_event_loop.cpp LIBRARIES dvio_core)
+# Issue 25 item 3: one merge of the streams, one time rule.
+dvio_add_test(test_core_stream_merger SOURCES test_stream_merger.cpp LIBRARIES dvio_core)
 # Issue 25 item 2: the two-phase life cycle (configure -> bind); a missing or mistyped calibration
 # is an error at start naming both plugins.
 dvio_add_test(test_core_bind SOURCES test_bind.cpp LIBRARIES dvio_core)

@@ -185,3 +185,29 @@ TEST_F(EventLoop, MissingInitializerIsAnInputError) {
   est.open(staticDataset(2.0));
   EXPECT_THROW(est.run(), InputError);
 }
+
+TEST_F(EventLoop, TheInitializationMergesAtTheProcessingTimeAsTheLoopDoes) {
+  // Issue 25 item 3: one time rule for both phases.  The initializer takes the DVL with a time
+  // offset of +0.3 s (processing time = stamp + 0.3): each sample reaches it after the IMU samples
+  // up to its processing time, with the state's clock there, exactly as the loop hands the same
+  // DVL to plugin 'a' (time_shift 0.3).  The initializer was merged by stamp before: it took the
+  // samples of 0.0, 0.25, 0.5 and 0.75 s by t = 1 s, with the clock at their stamps.
+  StderrLogger log(LogLevel::Off);
+  Estimator est(config({"init.stream=dvl", "init.time_shift=0.3", "plugins.a.time_shift=0.3"}), log);
+  est.open(staticDataset(30.0));
+  const RunSummary s = est.run();
+  ASSERT_TRUE(s.ok) << s.failure;
+  EXPECT_NEAR(s.init_time, 1.0, 1e-9);
+  // Due by t = 1 s: the stamps 0.0, 0.25 and 0.5 s (due 0.3, 0.55, 0.8 s); 0.75 s is due at 1.05 s.
+  EXPECT_EQ(s.streams.at("init/dvl").processed, 3);
+  EXPECT_EQ(s.report.at("init.max_time_error"), 0.0);
+  // The last IMU sample lies at most one IMU period (10 ms) behind the processing time, never after it.
+  EXPECT_GE(s.report.at("init.imu_behind_min"), 0.0);
+  EXPECT_LT(s.report.at("init.imu_behind_max"), 0.01 + 1e-9);
+  // The loop applies the same rule: 'a' gets its DVL at the processing time, from 0.75 s (due
+  // 1.05 s) on; the three due before the initial state are dropped as such, and the last two
+  // (29.75 and 30 s, due after the IMU's end at 30 s) are never due.
+  EXPECT_EQ(s.report.at("a.max_time_error"), 0.0);
+  EXPECT_EQ(s.streams.at("a/dvl").before_init, 3);
+  EXPECT_EQ(s.report.at("a.count"), 121 - 39 - 3 - 2);
+}

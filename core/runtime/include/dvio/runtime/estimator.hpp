@@ -1,9 +1,14 @@
-// The kernel: loads the configured plugins, opens the dataset, initializes, and runs the event
-// loop that merges the time-sorted streams, propagates to each measurement and dispatches it to the
-// plugins subscribed to its type.  It implements the dvio::Kernel services plugins call.
+// The kernel: it implements the dvio::Kernel services plugins call, and runs a case from a run
+// config on a source.  Its jobs, one file each in core/src:
+//   estimator.cpp       opening a source, binding the plugins' subscriptions, the Kernel services
+//   plugin_host.cpp     loading the plugins, their life cycle, the one exception boundary
+//   stream_merger.cpp   the one merge of the streams (one time rule, initialization and loop)
+//   estimator_imu.cpp   the run's IMU noise, bias and range figures and where each came from
+//   initialization.cpp  the initializer's phase, up to the initial state
+//   run_loop.cpp        the event loop: propagation, dispatch, dropouts, the pose output
+//   logger.cpp          the stderr logger
 #pragma once
 
-#include <deque>
 #include <functional>
 #include <limits>
 #include <map>
@@ -18,8 +23,10 @@
 #include "dvio/runtime/config.hpp"
 #include "dvio/runtime/filter_core.hpp"
 #include "dvio/runtime/imu_guard.hpp"
-#include "dvio/runtime/plugin_loader.hpp"
+#include "dvio/runtime/plugin_host.hpp"
+#include "dvio/runtime/pose_output.hpp"
 #include "dvio/runtime/source.hpp"
+#include "dvio/runtime/stream_merger.hpp"
 #include "dvio/runtime/trajectory_io.hpp"
 
 namespace dvio {
@@ -88,15 +95,15 @@ class Estimator final : public Kernel {
   RunSummary run(const std::function<void(double fraction)>& progress = {});
   /// Called with every pose as it is recorded (streamed output, docs/reliability.md); an
   /// InputError it throws (a failed write) ends the run with that error.
-  void setPoseSink(std::function<void(const StampedPose&, const PoseCovariance&)> sink) { pose_sink_ = std::move(sink); }
+  void setPoseSink(PoseRecorder::Sink sink) { poses_.setSink(std::move(sink)); }
   /// Whether RunSummary keeps every pose (default true; a run that streams its poses to files and
   /// evaluates nothing sets false, so its memory does not grow with the run, docs/performance.md).
-  void setKeepTrajectory(bool keep) { keep_trajectory_ = keep; }
+  void setKeepTrajectory(bool keep) { poses_.setKeep(keep); }
 
   /// The source being read (after open()).
   const Source& source() const { return *source_; }
   FilterCore& filter() { return *filter_; }
-  const std::vector<std::shared_ptr<Plugin>>& plugins() const { return plugins_; }
+  const std::vector<std::shared_ptr<Plugin>>& plugins() const { return host_.plugins(); }
 
   // ---- Kernel
   const State& state() const override { return filter_->state(); }
@@ -114,89 +121,52 @@ class Estimator final : public Kernel {
                                                             const CalibrationUse& use) override;
   UpdateResult update(const Linearization& lin, const UpdateOptions& options) override;
   PoseVarConstPtr offerFrame(const FrameSummary& frame, int max_clones) override {
-    return filter_->offerFrame(clone_policy_, frame, max_clones);
+    return filter_->offerFrame(host_.clonePolicy(), frame, max_clones);
   }
   int shrinkWindow(const std::function<void(const MarginalizationPlan&, const PoseVar&)>& update) override {
-    return filter_->shrinkWindow(clone_policy_, update);
+    return filter_->shrinkWindow(host_.clonePolicy(), update);
   }
   PoseVarConstPtr cloneCurrent() override { return filter_->cloneCurrent(); }
   void marginalize(const VariableConstPtr& v) override { filter_->marginalize(v); }
-  ClonePolicy* clonePolicy() override { return clone_policy_; }
-  const std::vector<FeatureRefiner*>& featureRefiners() const override { return refiners_; }
+  ClonePolicy* clonePolicy() override { return host_.clonePolicy(); }
+  const std::vector<FeatureRefiner*>& featureRefiners() const override { return host_.featureRefiners(); }
   void report(const std::string& who, const std::string& key, double value) override;
   void setupNote(const Plugin& who, const std::string& line) override;
   void summaryWarning(const Plugin& who, const std::string& message) override;
   void resetPrior(const VariableConstPtr& v, const Eigen::VectorXd& value, const Eigen::MatrixXd& P0) override;
 
  private:
-  void construct();              ///< the constructor's body (plugin loading), see rethrowFromHost
-  void openDataset(Dataset ds);  ///< open(Dataset)'s body
+  // ---- opening (estimator.cpp)
+  void openDataset(Dataset ds);              ///< open(Dataset)'s body
   void openSourceChecked(SourcePtr source);  ///< the pre-run checks, then openChecked
-  ImuLimits resolveImuLimits(std::vector<std::string>& lines);            ///< config imu.*_range, else meta.yaml limits:, else default
-  /// One plugin's view of one stream: its own reader and a bounded look-ahead (the first
-  /// measurements, for the gap threshold; later one at a time).
-  struct Subscription {
-    Plugin* plugin = nullptr;
-    std::string type;
-    StreamReaderPtr reader;
-    std::deque<std::pair<MeasurementPtr, Origin>> ahead;
-    bool ended = false;
-    /// The next measurement (nullptr at the end of the stream).
-    const MeasurementPtr* head() {
-      if (ahead.empty() && !ended) pull();
-      return ahead.empty() ? nullptr : &ahead.front().first;
-    }
-    bool pull() {
-      if (ended || !reader) return ended = true, false;
-      MeasurementPtr m = reader->next();
-      if (!m) return ended = true, false;
-      ahead.emplace_back(std::move(m), reader->origin());
-      return true;
-    }
-    MeasurementPtr pop() {
-      MeasurementPtr m = std::move(ahead.front().first);
-      ahead.pop_front();
-      return m;
-    }
-    void finish() {
-      ahead.clear();
-      reader.reset();
-      ended = true;
-    }
-    GapDetector gaps{1.0};  ///< the dropout watch (threshold: silenceThreshold of the stream's rate)
-    bool warned_late = false;
-    bool in_gap = false;
-  };
-
   void openChecked(SourcePtr source);
+  /// configure(), then bind(), of every plugin; then the plugin-defined streams they need.
   void configurePlugins();
   void bindSubscriptions();
   void refuseInapplicableCase() const;  // NotApplicableError: a sensor plugin with none of its streams
   StreamReaderPtr openSubscribedStream(const std::string& type);
+  /// The gate recovery's log line and summary count (FilterCore::Recovery).
+  void onRecovery(const FilterCore::Recovery& ev);
+
+  // ---- the run's IMU figures (estimator_imu.cpp)
+  ImuLimits resolveImuLimits(std::vector<std::string>& lines);  ///< config imu.*_range, else meta.yaml limits:, else default
   ImuNoise resolveImuNoise();
   /// imu.gyro_bias / imu.accel_bias: the config's, else meta.yaml's noise.gyro_bias / accel_bias.
   void resolveImuBias();
   /// The initializer's measured IMU scatter against the configured densities (imu.noise_from_data).
   void adoptMeasuredImuNoise(const InitialState& st);
-  /// The gate recovery's log line and summary count (FilterCore::Recovery).
-  void onRecovery(const FilterCore::Recovery& ev);
-  bool caseUses(const std::string& type) const;
-  std::string initializerStreams(const RunSummary& sum) const;
   /// filter.fej, on the filter core and in the setup report.
   void resolveFirstEstimates();
-  bool initialize(RunSummary& sum);
-  void record(RunSummary& sum);
 
-  // ---- the event loop of run(), one job each
-  /// The pose clock of output.rate (runs without camera frames).
-  struct PoseClock {
-    double t0 = 0.0, dt = 0.1, next = 0.0;
-    long steps = 0;  ///< next = t0 + steps·dt: advances even where t0 + dt rounds to t0 (3e13 s)
-  };
-  /// Measurements stamped before the initial state are counted and dropped.
+  // ---- the initialization (initialization.cpp)
+  bool caseUses(const std::string& type) const;
+  std::string initializerStreams(const RunSummary& sum) const;
+  bool initialize(RunSummary& sum);
+
+  // ---- the event loop of run(), one job each (run_loop.cpp)
+  void record(RunSummary& sum) { poses_.record(filter_->state(), sum.poses, sum.trajectory, sum.covariances); }
+  /// Measurements due before the initial state are counted and dropped.
   void dropBeforeStart(double t0, RunSummary& sum);
-  /// The stream whose head is next in processing time (nullptr: all ended); `t` its time.
-  Subscription* nextInTime(double& t);
   /// Propagates to and records the clock's poses up to the next measurement.
   void writeClockPosesUntil(PoseClock& clock, const Subscription* next, double next_t, RunSummary& sum);
   /// One measurement to its plugin: dropout watch, late drop, propagation, update, health check.
@@ -204,33 +174,23 @@ class Estimator final : public Kernel {
   bool deliver(Subscription& sub, const MeasurementPtr& m, double t, RunSummary& sum);
   /// The merge loop from the initial state to the end of the IMU.
   void loop(RunSummary& sum, const std::function<void(double)>& progress, double t_begin, double t_end);
-  /// Plugin::finish of every plugin (after a failure, one that throws is skipped).
-  void finishPlugins(bool after_failure);
   void fail(RunSummary& sum, double t, const std::string& reason);
 
   RunConfig cfg_;
   Logger& log_;
-  // Declaration order matters: the loader (libraries) outlives the plugins, which outlive the
-  // dataset (plugin-defined measurements have their code in the plugin libraries).
-  PluginLoader loader_;
-  std::vector<std::shared_ptr<Plugin>> plugins_;
-  std::shared_ptr<Plugin> init_plugin_;
+  // Declaration order matters: the host (the plugin libraries) outlives the source and the
+  // streams (plugin-defined measurements have their code in the plugin libraries).
+  PluginHost host_;
   SourcePtr source_;
   DatasetMeta meta_;  ///< the source's, with the run's IMU noise figures (resolveImuNoise)
   std::unique_ptr<ImuBuffer> imu_;
-  std::vector<Params> params_;
-  Params init_params_;
   std::vector<MeasurementReader> readers_;
   std::unique_ptr<FilterCore> filter_;
-  std::vector<Subscription> subs_;
+  StreamMerger merger_;
   std::vector<std::pair<Plugin*, std::string>> pending_subs_;
-  ClonePolicy* clone_policy_ = nullptr;
-  std::vector<FeatureRefiner*> refiners_;
   std::map<std::string, double> report_;
-  std::function<void(const StampedPose&, const PoseCovariance&)> pose_sink_;
+  PoseRecorder poses_;
   ImuGuardStats imu_guard_;
-  bool keep_trajectory_ = true;
-  double last_pose_t_ = -std::numeric_limits<double>::infinity();
   std::vector<std::string> setup_;
   std::vector<std::string> warnings_;  ///< RunSummary::warnings
   std::set<std::string> recovery_failed_said_;
