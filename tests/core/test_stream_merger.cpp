@@ -15,13 +15,15 @@
 using namespace dvio;
 
 namespace {
+/// A subscriber whose DVL clock has an estimated offset: processing time = stamp + dvl_shift for a
+/// DVL sample, the stamp for anything else.
 class ShiftedSensor final : public Plugin {
  public:
-  explicit ShiftedSensor(double shift) : shift_(shift) {}
+  explicit ShiftedSensor(double dvl_shift) : shift_(dvl_shift) {}
   PluginInfo info() const override { return {"shifted", "1", "test sensor", {Role::SensorUpdate}}; }
   void declare(ParamSchema&) const override {}
   void configure(const Params&, Kernel&) override {}
-  double processingTime(const Measurement& m) const override { return m.t + shift_; }
+  double processingTime(const Measurement& m) const override { return m.t + (m.type == mtype::kDvl ? shift_ : 0.0); }
 
  private:
   double shift_;
@@ -40,6 +42,26 @@ struct Delivered {
   double stamp, due;
 };
 
+/// A merger of the given subscriptions of one source, opened in this order.
+StreamMerger mergerOf(const Source& src, const std::vector<std::pair<Plugin*, std::string>>& subs) {
+  StreamMerger merger;
+  for (const auto& [plugin, type] : subs) merger.open(*plugin, type, src.openStream(type));
+  return merger;
+}
+
+/// The order the dvl-beside-pressure streams are due in, with a +0.2 s DVL offset.
+void expectProcessingTimeOrder(const std::vector<Delivered>& got) {
+  ASSERT_EQ(got.size(), 4u);
+  // By stamp it would be dvl 10.0, pressure 10.1, dvl 11.0, pressure 11.1.
+  const std::vector<std::string> order{"pressure", "dvl", "pressure", "dvl"};
+  const std::vector<double> due{10.1, 10.2, 11.1, 11.2};
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].type, order[i]) << i;
+    EXPECT_DOUBLE_EQ(got[i].due, due[i]) << i;
+  }
+  EXPECT_DOUBLE_EQ(got[1].stamp, 10.0);  // the DVL sample itself is unchanged: only its due time moves
+}
+
 std::vector<Delivered> drain(StreamMerger& merger, const Plugin* only = nullptr) {
   std::vector<Delivered> out;
   double due = 0.0;
@@ -52,40 +74,25 @@ std::vector<Delivered> drain(StreamMerger& merger, const Plugin* only = nullptr)
 }  // namespace
 
 TEST(StreamMerger, AnEstimatedDvlTimeOffsetOrdersByProcessingTimeNotByStamp) {
+  // The run loop: every stream, whoever subscribes.
   const SourcePtr src = memorySource(dvlBesidePressure());
-  ShiftedSensor dvl(0.2), pressure(0.0);
-  StreamMerger merger;
-  merger.open(dvl, "dvl", src->openStream("dvl"));
-  merger.open(pressure, "pressure", src->openStream("pressure"));
-  const std::vector<Delivered> got = drain(merger);
-  ASSERT_EQ(got.size(), 4u);
-  // By stamp it would be dvl 10.0, pressure 10.1, dvl 11.0, pressure 11.1.
-  const std::vector<std::string> order{"pressure", "dvl", "pressure", "dvl"};
-  const std::vector<double> due{10.1, 10.2, 11.1, 11.2};
-  for (size_t i = 0; i < got.size(); ++i) {
-    EXPECT_EQ(got[i].type, order[i]) << i;
-    EXPECT_DOUBLE_EQ(got[i].due, due[i]) << i;
-  }
-  EXPECT_DOUBLE_EQ(got[1].stamp, 10.0);  // the DVL sample itself is unchanged: only its due time moves
+  ShiftedSensor dvl(0.2), pressure(0.2);
+  StreamMerger merger = mergerOf(*src, {{&dvl, "dvl"}, {&pressure, "pressure"}});
+  expectProcessingTimeOrder(drain(merger));
 }
 
-TEST(StreamMerger, OneSubscribersStreamsFollowTheSameRule) {
-  // The initialization merges only the initializer's streams (next(due, only)); with the
-  // initializer taking both, the order is the one of the run loop above.
+TEST(StreamMerger, TheInitializersStreamsFollowTheSameRule) {
+  // The initialization: only the initializer's streams (next(due, only)).  It takes both the DVL
+  // and the pressure, as the two sensors above, and gets them in the loop's order; a sensor
+  // plugin's stream is left for the loop.
   const SourcePtr src = memorySource(dvlBesidePressure());
-  ShiftedSensor init(0.0), other(0.0);
-  StreamMerger merger;
-  merger.open(init, "dvl", src->openStream("dvl"));
-  merger.open(other, "pressure", src->openStream("pressure"));
-  const std::vector<Delivered> mine = drain(merger, &init);
-  ASSERT_EQ(mine.size(), 2u);
-  EXPECT_EQ(mine[0].type, "dvl");
-  EXPECT_EQ(mine[1].type, "dvl");
-  // What the initializer left is still there for the loop.
+  ShiftedSensor init(0.2), other(0.2);
+  StreamMerger merger = mergerOf(*src, {{&init, "dvl"}, {&other, "pressure"}, {&init, "pressure"}});
+  expectProcessingTimeOrder(drain(merger, &init));
   double due = 0.0;
   Subscription* s = merger.next(due);
   ASSERT_NE(s, nullptr);
-  EXPECT_EQ(s->type, "pressure");
+  EXPECT_EQ(s->plugin, &other);
   EXPECT_DOUBLE_EQ(due, 10.1);
 }
 
@@ -97,9 +104,7 @@ TEST(StreamMerger, TiesGoToTheFirstSubscriptionAndTheGapThresholdComesFromTheRat
   }
   const SourcePtr src = memorySource(ds);
   ShiftedSensor a(0.0), b(0.0);
-  StreamMerger merger;
-  merger.open(a, "pressure", src->openStream("pressure"));
-  merger.open(b, "dvl", src->openStream("dvl"));
+  StreamMerger merger = mergerOf(*src, {{&a, "pressure"}, {&b, "dvl"}});
   double due = 0.0;
   EXPECT_EQ(merger.next(due)->type, "pressure");
   // 5 Hz: ten periods are 2 s (above the 1 s floor).
