@@ -1,5 +1,5 @@
 // libFuzzer target: the meta.yaml reader on arbitrary bytes.
-#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
 #include "fuzz_common.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

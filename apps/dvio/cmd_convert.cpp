@@ -10,7 +10,7 @@
 #include "dvio/camera_frame.hpp"
 #include "dvio/error.hpp"
 #include "dvio/runtime/config.hpp"
-#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
 #include "dvio/sources/sources.hpp"
 
 namespace dvio::app {

@@ -12,6 +12,7 @@
 #include "commands.hpp"
 #include "dvio/error.hpp"
 #include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
 #include "dvio/sim/scenario.hpp"
 #include "dvio/sim/simulator.hpp"
 #include "dvio/sim/trajectory_check.hpp"

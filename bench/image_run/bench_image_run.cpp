@@ -38,7 +38,8 @@
 #include "dvio/error.hpp"
 #include "dvio/eval/evaluate.hpp"
 #include "dvio/runtime/config.hpp"
-#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
+#include "dvio/sources/sources.hpp"
 #include "dvio/runtime/estimator.hpp"
 #include "dvio/sim/scenario.hpp"
 #include "dvio/sim/simulator.hpp"
@@ -425,6 +426,7 @@ void printRun(const std::string& label, const RunResult& r) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  dvio::sources::registerRecordingSources();  // the rendered dataset is a folder opened by path
   CLI::App app{"Whole-run benchmark of the image path (docs/performance.md)."};
   std::string data;
   int duration = 120, repeat = 3, png_compression = 0, seed = 1;

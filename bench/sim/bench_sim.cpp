@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
 #include "dvio/sim/scenario.hpp"
 #include "dvio/sim/simulator.hpp"
 

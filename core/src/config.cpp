@@ -12,6 +12,7 @@
 #include <set>
 
 #include "dvio/error.hpp"
+#include "dvio/runtime/yaml_section.hpp"
 
 namespace fs = std::filesystem;
 
@@ -55,43 +56,6 @@ std::string ConfigNode::where() const {
 
 // ------------------------------------------------------------------ loading
 namespace {
-
-ConfigNode fromYaml(const YAML::Node& y, const std::string& file) {
-  ConfigNode n;
-  n.file = file;
-  n.line = y.Mark().line >= 0 ? y.Mark().line + 1 : 0;
-  switch (y.Type()) {
-    case YAML::NodeType::Null:
-    case YAML::NodeType::Undefined: n.kind = ConfigNode::Kind::Null; break;
-    case YAML::NodeType::Scalar:
-      n.kind = ConfigNode::Kind::Scalar;
-      n.scalar = y.Scalar();
-      break;
-    case YAML::NodeType::Sequence:
-      n.kind = ConfigNode::Kind::Seq;
-      for (const auto& e : y) n.seq.push_back(fromYaml(e, file));
-      break;
-    case YAML::NodeType::Map:
-      n.kind = ConfigNode::Kind::Map;
-      for (const auto& kv : y) {
-        // YAML allows any node as a key ("[a, b]: 1", "? {x: 1}"); a config's keys are names.
-        if (!kv.first.IsScalar())
-          throw InputError(fmt::format("{}:{}: a key must be a name, not a {} (is a ':' missing or misplaced?).", file,
-                                       kv.first.Mark().line + 1, kv.first.IsSequence() ? "list" : "map"));
-        const std::string key = kv.first.Scalar();
-        if (n.find(key))
-          throw InputError(fmt::format("{}:{}: duplicate key '{}'.", file, kv.first.Mark().line + 1, key));
-        ConfigNode child = fromYaml(kv.second, file);
-        // A map or list is located at its key (a block one starts on the next line): that is where
-        // a reader looks for a section, e.g. for the parameters it leaves at their defaults.
-        if (child.line == 0 || child.kind == ConfigNode::Kind::Map || child.kind == ConfigNode::Kind::Seq)
-          child.line = kv.first.Mark().line + 1;
-        n.map.emplace_back(key, std::move(child));
-      }
-      break;
-  }
-  return n;
-}
 
 YAML::Node parseYamlFile(const std::string& path) {
   try {
@@ -137,7 +101,7 @@ ConfigNode loadRecursive(const std::string& path, std::vector<std::string>& stac
     if (from.empty()) throw InputError(path + ": the config is not a regular file.");
     throw InputError(fmt::format("{}: included file '{}' is not a regular file.", from, path));
   }
-  ConfigNode node = fromYaml(parseYamlFile(canon.string()), canon.string());
+  ConfigNode node = configNodeFromYaml(parseYamlFile(canon.string()), canon.string());
   if (node.isNull()) {
     node.kind = ConfigNode::Kind::Map;
   }
@@ -180,7 +144,7 @@ ConfigNode loadConfigFile(const std::string& path) {
 
 ConfigNode parseConfigText(const std::string& text, const std::string& origin) {
   try {
-    return fromYaml(YAML::Load(text), origin);
+    return configNodeFromYaml(YAML::Load(text), origin);
   } catch (const YAML::ParserException& e) {
     throw InputError(fmt::format("{}: YAML syntax error: {}.", origin, e.msg));
   }
@@ -440,201 +404,6 @@ Params validateParams(const ParamSchema& schema, const ConfigNode* section, cons
     out.set(spec.name, v, true, n->where(), n->command_line);
   }
   return out;
-}
-
-// ------------------------------------------------------------------ run configuration
-namespace {
-/// The kernel's own numeric keys, with their ranges (docs/config.md): the same check and message
-/// as a plugin parameter's.
-struct KernelKey {
-  const char* key;
-  double lo, hi;
-  const char* unit;
-};
-constexpr KernelKey kKernelKeys[] = {
-    {"imu.gyro_noise", 1e-9, 1.0, "rad/s/sqrt(Hz)"},
-    {"imu.accel_noise", 1e-9, 10.0, "m/s^2/sqrt(Hz)"},
-    {"imu.gyro_walk", 1e-12, 1.0, "rad/s^2/sqrt(Hz)"},
-    {"imu.accel_walk", 1e-12, 10.0, "m/s^3/sqrt(Hz)"},
-    {"imu.gyro_bias", 1e-9, 1.0, "rad/s"},
-    {"imu.accel_bias", 1e-7, 10.0, "m/s^2"},
-    {"imu.gyro_range", 0.1, 1000.0, "rad/s"},
-    {"imu.accel_range", 1.0, 10000.0, "m/s^2"},
-    {"filter.chi2_percentile", 1e-6, 1.0 - 1e-9, ""},
-    {"filter.chi2_multiplier", 0.01, 1000.0, ""},
-    {"filter.max_velocity", 0.01, 100.0, "m/s"},
-    {"filter.max_position_sigma", 0.01, 1e6, "m"},
-    // A sensor rejected by the gate without a break for this long makes the kernel recover (0: never).
-    {"filter.recovery_time", 0.0, 1e5, "s"},
-    // Earth's gravity is 9.78 (equator) to 9.83 m/s^2 (poles); a value outside is a typo.
-    {"filter.gravity", 9.7, 9.9, "m/s^2"},
-    // The pose clock steps by 1/rate: above 10 kHz (beyond any IMU) it only fills the disk.
-    {"output.rate", 0.001, 10000.0, "Hz"},
-};
-
-double kernelNumber(const ConfigNode& c, const std::string& key) {
-  for (const auto& k : kKernelKeys)
-    if (key == k.key) {
-      ParamSpec spec;
-      spec.min = k.lo;
-      spec.max = k.hi;
-      spec.unit = k.unit;
-      const double v = asDouble(c, key);
-      checkRange(spec, ParamValue(v), c, key);
-      return v;
-    }
-  throw Error("kernel key '" + key + "' has no declared range");
-}
-}  // namespace
-
-std::vector<ParamSpec> kernelParamSpecs() {
-  std::vector<ParamSpec> out;
-  for (const auto& k : kKernelKeys) {
-    ParamSpec s;
-    s.name = k.key;
-    s.type = ParamType::Double;
-    s.unit = k.unit;
-    s.min = k.lo;
-    s.max = k.hi;
-    out.push_back(s);
-  }
-  return out;
-}
-
-RunConfig interpretRunConfig(const ConfigNode& root, const std::string& file) {
-  RunConfig rc;
-  rc.file = file;
-  rc.root = root;
-  checkKeys(root, "",
-            {"dataset", "plugin_path", "imu", "init", "filter", "plugins", "output", "topics", "missing_streams"});
-  if (const ConfigNode* n = root.find("topics")) rc.topics = *n;  // checked by the source that reads it
-  if (const ConfigNode* n = root.find("missing_streams")) {
-    const std::string v = asString(*n, "missing_streams");
-    if (v != "not_applicable" && v != "idle")
-      failAt(*n, fmt::format("{}: key 'missing_streams' is '{}' but must be one of: not_applicable, idle.", n->where(), v));
-    rc.idle_without_streams = v == "idle";
-  }
-  const fs::path dir = fs::absolute(file).parent_path();
-
-  if (const ConfigNode* n = root.find("dataset")) rc.dataset = asString(*n, "dataset");
-  if (const ConfigNode* n = root.find("plugin_path")) {
-    for (size_t i = 0; i < n->seq.size() || (n->kind == ConfigNode::Kind::Scalar && i == 0); ++i) {
-      const ConfigNode& e = n->kind == ConfigNode::Kind::Scalar ? *n : n->seq[i];
-      fs::path p = asString(e, "plugin_path");
-      // Relative entries are relative to the file that wrote them.
-      if (p.is_relative()) p = fs::path(e.file).parent_path() / p;
-      rc.plugin_path.push_back(p.lexically_normal().string());
-      if (n->kind == ConfigNode::Kind::Scalar) break;
-    }
-    if (n->kind == ConfigNode::Kind::Map) failAt(*n, fmt::format("{}: key 'plugin_path' should be a list of folders.", n->where()));
-  }
-  if (const ConfigNode* n = root.find("imu")) {
-    if (!n->isMap()) failAt(*n, fmt::format("{}: key 'imu' should be a map.", n->where()));
-    checkKeys(*n, "imu.", {"gyro_noise", "accel_noise", "gyro_walk", "accel_walk", "gyro_bias", "accel_bias",
-                           "gyro_range", "accel_range", "noise_from_data"});
-    if (const ConfigNode* c = n->find("noise_from_data")) {
-      rc.imu_noise_from_data = asBool(*c, "imu.noise_from_data");
-      rc.imu_given["noise_from_data"] = c->where();
-    }
-    if (const ConfigNode* c = n->find("gyro_range")) {
-      rc.imu_limits.gyro_range = kernelNumber(*c, "imu.gyro_range");
-      rc.imu_given["gyro_range"] = c->where();
-    }
-    if (const ConfigNode* c = n->find("accel_range")) {
-      rc.imu_limits.accel_range = kernelNumber(*c, "imu.accel_range");
-      rc.imu_given["accel_range"] = c->where();
-    }
-    auto get = [&](const char* k, double& dst) {
-      if (const ConfigNode* c = n->find(k)) {
-        dst = kernelNumber(*c, std::string("imu.") + k);
-        rc.imu_given[k] = c->where();
-      }
-    };
-    get("gyro_noise", rc.imu.gyro_noise);
-    get("accel_noise", rc.imu.accel_noise);
-    get("gyro_walk", rc.imu.gyro_walk);
-    get("accel_walk", rc.imu.accel_walk);
-    get("gyro_bias", rc.imu_gyro_bias);
-    get("accel_bias", rc.imu_accel_bias);
-  }
-  if (const ConfigNode* n = root.find("filter")) {
-    if (!n->isMap()) failAt(*n, fmt::format("{}: key 'filter' should be a map.", n->where()));
-    checkKeys(*n, "filter.",
-              {"chi2_percentile", "chi2_multiplier", "max_velocity", "max_position_sigma", "gravity", "imu_gap", "fej",
-               "recovery_time"});
-    if (const ConfigNode* c = n->find("recovery_time")) rc.filter.recovery_time = kernelNumber(*c, "filter.recovery_time");
-    if (const ConfigNode* c = n->find("fej")) {
-      if (c->kind != ConfigNode::Kind::Scalar ||
-          !(c->scalar == "true" || c->scalar == "True" || c->scalar == "yes" || c->scalar == "on" ||
-            c->scalar == "false" || c->scalar == "False" || c->scalar == "no" || c->scalar == "off"))
-        failAt(*c, fmt::format("{}: key 'filter.fej' is '{}' but must be one of: true, false.", c->where(),
-                                     c->kind == ConfigNode::Kind::Scalar ? c->scalar : std::string("a list or map")));
-      rc.filter.fej = asBool(*c, "filter.fej");
-    }
-    if (const ConfigNode* c = n->find("imu_gap")) {
-      const std::string v = asString(*c, "filter.imu_gap");
-      if (v != "report" && v != "stop")
-        failAt(*c, fmt::format("{}: key 'filter.imu_gap' is '{}' but must be one of: report, stop.", c->where(), v));
-      rc.filter.stop_on_imu_gap = v == "stop";
-    }
-    if (const ConfigNode* c = n->find("chi2_percentile"))
-      rc.filter.chi2_percentile = kernelNumber(*c, "filter.chi2_percentile");
-    if (const ConfigNode* c = n->find("chi2_multiplier"))
-      rc.filter.chi2_multiplier = kernelNumber(*c, "filter.chi2_multiplier");
-    if (const ConfigNode* c = n->find("max_velocity")) rc.filter.max_velocity = kernelNumber(*c, "filter.max_velocity");
-    if (const ConfigNode* c = n->find("max_position_sigma"))
-      rc.filter.max_position_sigma = kernelNumber(*c, "filter.max_position_sigma");
-    // Absent: meta.yaml's gravity.  Given: used, so it must be a real gravity (-1 is not ignored).
-    if (const ConfigNode* c = n->find("gravity")) rc.filter.gravity = kernelNumber(*c, "filter.gravity");
-  }
-  if (const ConfigNode* n = root.find("init")) {
-    if (!n->isNull()) {
-      if (!n->isMap()) failAt(*n, fmt::format("{}: key 'init' should be a map with a 'type'.", n->where()));
-      const ConfigNode* t = n->find("type");
-      if (!t) failAt(*n, fmt::format("{}: 'init' needs a 'type' naming the initializer plugin.", n->where()));
-      rc.init.instance = "init";
-      rc.init.type = asString(*t, "init.type");
-      rc.init.section = *n;
-    }
-  }
-  if (const ConfigNode* n = root.find("plugins")) {
-    if (!n->isNull()) {
-      if (!n->isMap()) failAt(*n, fmt::format("{}: key 'plugins' should be a map: instance name -> parameters.", n->where()));
-      for (const auto& kv : n->map) {
-        if (kv.second.isNull()) continue;  // `name: ~` drops the instance
-        PluginInstanceConfig pc;
-        pc.instance = kv.first;
-        pc.type = kv.first;
-        pc.section = kv.second;
-        if (!kv.second.isMap())
-          failAt(kv.second, fmt::format("{}: 'plugins.{}' should be a map of parameters ({{}} for defaults).",
-                                        kv.second.where(), kv.first));
-        if (const ConfigNode* t = kv.second.find("type")) pc.type = asString(*t, "plugins." + kv.first + ".type");
-        rc.plugins.push_back(pc);
-      }
-    }
-  }
-  if (const ConfigNode* n = root.find("output")) {
-    if (!n->isMap()) failAt(*n, fmt::format("{}: key 'output' should be a map.", n->where()));
-    checkKeys(*n, "output.", {"trajectory", "covariance", "rate"});
-    auto path = [&](const ConfigNode& c, const std::string& key) {
-      fs::path p = asString(c, key);
-      return p.string();
-    };
-    if (const ConfigNode* c = n->find("trajectory")) rc.output.trajectory = path(*c, "output.trajectory");
-    if (const ConfigNode* c = n->find("covariance")) rc.output.covariance = path(*c, "output.covariance");
-    if (const ConfigNode* c = n->find("rate")) {
-      rc.output.rate = kernelNumber(*c, "output.rate");
-    }
-  }
-  (void)dir;
-  return rc;
-}
-
-RunConfig loadRunConfig(const std::string& path, const std::vector<std::string>& overrides) {
-  ConfigNode root = loadConfigFile(path);
-  for (const auto& o : overrides) applyOverride(root, o);
-  return interpretRunConfig(root, path);
 }
 
 namespace {

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "dvio/error.hpp"
+#include "dvio/gap_detector.hpp"
 #include "dvio/runtime/time_sanity.hpp"
 
 namespace dvio {
@@ -13,6 +14,8 @@ namespace dvio {
 namespace {
 /// At most this many rejected samples are named one by one; the rest are counted.
 constexpr long kNamedRejections = 10;
+/// The IMU's gap rule: ten periods, without the 1 s floor of the slower streams.
+constexpr GapRule kRule{10.0, 0.0};
 
 const char* implausible(const ImuSample& s, const ImuLimits& l) {
   if (!s.w.allFinite() || !s.a.allFinite() || !std::isfinite(s.t)) return "a non-finite value";
@@ -73,25 +76,24 @@ class GuardedImuReader final : public ImuReader {
     }
     return false;
   }
-  /// The nominal period from the first steps (the one dropout rule: 10 periods, silenceThreshold,
-  /// without the 1 s floor of the slower streams).
+  /// The nominal period from the first steps (the one gap rule, GapRule: 10 periods, without the
+  /// 1 s floor of the slower streams).
   void prime() {
     primed_ = true;
     ahead_.reserve(kAhead);
     ImuSample s;
     while (ahead_.size() < kAhead && readPlausible(s)) ahead_.push_back({s, inner_->origin()});
     if (ahead_.size() < 3) return;  // too short to judge gaps
-    std::vector<double> dts;
-    for (size_t i = 1; i < ahead_.size(); ++i) dts.push_back(ahead_[i].s.t - ahead_[i - 1].s.t);
-    threshold_ = silenceThreshold(dts, 10.0, 0.0);
+    const std::vector<double> dts = GapRule::firstSteps(ahead_, ahead_.size(), [](const auto& a) { return a.s.t; });
+    threshold_ = kRule.thresholdOfSteps(dts);
   }
   void checkGap(const ImuSample& s) {
     const double dt = s.t - last_t_;
     last_t_ = s.t;
-    if (!(threshold_ > 0.0) || !(dt > threshold_)) return;
+    if (!GapRule::isGap(dt, threshold_)) return;
     ++st_->gaps;
     st_->longest_gap = std::max(st_->longest_gap, dt);
-    const double period = threshold_ / 10.0;
+    const double period = threshold_ / kRule.periods;
     const std::string msg = fmt::format("{}: the IMU is silent from t = {:.6f} s to t = {:.6f} s ({:.3f} s, {:.0f} "
                                         "periods of {:.4g} s)",
                                         file_, s.t - dt, s.t, dt, dt / period, period);

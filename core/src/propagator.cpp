@@ -126,11 +126,37 @@ ImuNoise ImuPropagator::gapNoise(double gap) const {
 }
 
 double ImuPropagator::nominalPeriod(const std::vector<ImuSample>& imu) {
-  std::vector<double> dts;
-  for (size_t i = 1; i < imu.size() && dts.size() < 50; ++i) dts.push_back(imu[i].t - imu[i - 1].t);
-  if (dts.empty()) return 0.0;
-  std::nth_element(dts.begin(), dts.begin() + static_cast<long>(dts.size() / 2), dts.end());
-  return dts[dts.size() / 2];
+  return GapRule::period(GapRule::firstSteps(imu, 50, [](const ImuSample& s) { return s.t; }));
+}
+
+void ImuPropagator::fejTransition(Mat15& Phi, const ImuNavState& x, const Mat3& R0, const Vec3& p0, const Vec3& v0,
+                                  double T) const {
+  // FEJ transition (Li & Mourikis 2013): the attitude columns from the estimates themselves,
+  // with the first estimate (R0, p0, v0) at the start and the propagated one (R1, p1, v1) at the
+  // end of the interval T.  With the error R = R̂ Exp(δθ) (body frame) these are
+  //   Φ_θθ = R1ᵀ R0,  Φ_pθ = −⌊p1 − p0 − v0 T − ½ g T²⌋ R0,  Φ_vθ = −⌊v1 − v0 − g T⌋ R0,
+  // which equal the IMU-reading form to first order, and map the unobservable directions
+  // N(x) = [Rᵀ e_z; −⌊p⌋ e_z; −⌊v⌋ e_z; 0; 0] (global yaw) and [0; I; 0; 0; 0] (global
+  // position) at (R0, p0, v0) exactly onto N at (R1, p1, v1): the product of the transitions
+  // of consecutive intervals is then the transition over both, as for the true system.
+  const Mat3 R1 = x.q.toRotationMatrix();
+  Phi.block<3, 3>(0, 0) = R1.transpose() * R0;
+  Phi.block<3, 3>(3, 0) = -skew(x.p - p0 - v0 * T - 0.5 * T * T * g_) * R0;
+  Phi.block<3, 3>(6, 0) = -skew(x.v - v0 - g_ * T) * R0;
+}
+
+void ImuPropagator::propagateCovariance(State& state, const Mat15& Phi, const Mat15& Q) {
+  // P ← [Φ P_II Φᵀ + Q, Φ P_IX; P_XI Φᵀ, P_XX]; the IMU block is always first (State).
+  const KernelAccess key;
+  Eigen::MatrixXd& P = state.mutableCovariance(key);
+  const int n = static_cast<int>(P.rows());
+  const Mat15 PII = P.topLeftCorner<15, 15>();
+  P.topLeftCorner<15, 15>() = Phi * PII * Phi.transpose() + Q;
+  if (n > 15) {
+    P.topRightCorner(15, n - 15) = Phi * P.topRightCorner(15, n - 15);
+    P.bottomLeftCorner(n - 15, 15) = P.topRightCorner(15, n - 15).transpose();
+  }
+  P.topLeftCorner<15, 15>() = 0.5 * (P.topLeftCorner<15, 15>() + P.topLeftCorner<15, 15>().transpose()).eval();
 }
 
 double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu, double t, size_t& cursor,
@@ -170,7 +196,7 @@ double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu,
     }
     const double dt = s1.t - s0.t;
     // [s0, s1] lies between the samples k-1 and k: inside a gap when they are too far apart.
-    const bool gap = k >= 1 && k < imu.size() && imu[k].t - imu[k - 1].t > gap_threshold;
+    const bool gap = k >= 1 && k < imu.size() && GapRule::isGap(imu[k].t - imu[k - 1].t, gap_threshold);
     if (dt > 0.0 && gap) {
       // Sub-steps of at most the nominal period (bounded: at most 1e5 per call), readings
       // interpolated between s0 and s1, on the gap model's noise for this gap's length.
@@ -199,39 +225,13 @@ double ImuPropagator::propagate(State& state, const std::vector<ImuSample>& imu,
   }
   cursor = k;
 
-  if (fej_) {
-    // FEJ transition (Li & Mourikis 2013): the attitude columns from the estimates themselves,
-    // with the first estimate (R0, p0, v0) at the start and the propagated one (R1, p1, v1) at the
-    // end of the interval T.  With the error R = R̂ Exp(δθ) (body frame) these are
-    //   Φ_θθ = R1ᵀ R0,  Φ_pθ = −⌊p1 − p0 − v0 T − ½ g T²⌋ R0,  Φ_vθ = −⌊v1 − v0 − g T⌋ R0,
-    // which equal the IMU-reading form to first order, and map the unobservable directions
-    // N(x) = [Rᵀ e_z; −⌊p⌋ e_z; −⌊v⌋ e_z; 0; 0] (global yaw) and [0; I; 0; 0; 0] (global
-    // position) at (R0, p0, v0) exactly onto N at (R1, p1, v1): the product of the transitions
-    // of consecutive intervals is then the transition over both, as for the true system.
-    const double T = t - t0;
-    const Mat3 R1 = x.q.toRotationMatrix();
-    PhiTot.block<3, 3>(0, 0) = R1.transpose() * R0_fej;
-    PhiTot.block<3, 3>(3, 0) = -skew(x.p - p0_fej - v0_fej * T - 0.5 * T * T * g_) * R0_fej;
-    PhiTot.block<3, 3>(6, 0) = -skew(x.v - v0_fej - g_ * T) * R0_fej;
-  }
-
+  if (fej_) fejTransition(PhiTot, x, R0_fej, p0_fej, v0_fej, t - t0);
   if (Phi_out) *Phi_out = PhiTot;
-
   const KernelAccess key;
   state.imu.q->setQuat(key, x.q);
   state.imu.p->setValue(key, x.p);
   state.imu.v->setValue(key, x.v);
-
-  // P ← [Φ P_II Φᵀ + Q, Φ P_IX; P_XI Φᵀ, P_XX]; the IMU block is always first (State).
-  Eigen::MatrixXd& P = state.mutableCovariance(key);
-  const int n = static_cast<int>(P.rows());
-  const Mat15 PII = P.topLeftCorner<15, 15>();
-  P.topLeftCorner<15, 15>() = PhiTot * PII * PhiTot.transpose() + QTot;
-  if (n > 15) {
-    P.topRightCorner(15, n - 15) = PhiTot * P.topRightCorner(15, n - 15);
-    P.bottomLeftCorner(n - 15, 15) = P.topRightCorner(15, n - 15).transpose();
-  }
-  P.topLeftCorner<15, 15>() = 0.5 * (P.topLeftCorner<15, 15>() + P.topLeftCorner<15, 15>().transpose()).eval();
+  propagateCovariance(state, PhiTot, QTot);
   state.time = t;
   return in_gap;
 }

@@ -1,17 +1,14 @@
-// Streaming sources: the registry of source kinds, the in-memory source, the bounded IMU buffer,
-// and reading a whole source into memory (docs/dataset.md "Sources").
+// Streaming sources: the in-memory source, the bounded IMU buffer, and reading a whole source into
+// memory (docs/dataset.md "Sources"; the registry of source kinds: source_registry.cpp).
 #include "dvio/runtime/source.hpp"
 
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <filesystem>
-#include <mutex>
 
 #include "dvio/error.hpp"
-#include "dvio/runtime/dataset_io.hpp"
 
 namespace dvio {
 
@@ -90,15 +87,6 @@ class MemorySource final : public Source {
   std::shared_ptr<const Dataset> ds_;
 };
 
-std::mutex& kindMutex() {
-  static std::mutex m;
-  return m;
-}
-std::vector<SourceKind>& kinds() {
-  static std::vector<SourceKind> k;
-  return k;
-}
-
 }  // namespace
 
 ImuReaderPtr vectorImuReader(const std::vector<ImuSample>* v, std::shared_ptr<const void> keep) {
@@ -106,46 +94,6 @@ ImuReaderPtr vectorImuReader(const std::vector<ImuSample>* v, std::shared_ptr<co
 }
 
 SourcePtr memorySource(std::shared_ptr<const Dataset> ds) { return std::make_unique<MemorySource>(std::move(ds)); }
-
-// ------------------------------------------------------------------ registry
-void registerSourceKind(const SourceKind& kind) {
-  std::lock_guard<std::mutex> lk(kindMutex());
-  for (auto& k : kinds())
-    if (k.name == kind.name) {
-      k = kind;
-      return;
-    }
-  kinds().push_back(kind);
-}
-
-SourcePtr openSource(const std::string& uri_or_path, const SourceOptions& options) {
-  std::vector<SourceKind> ks;
-  {
-    std::lock_guard<std::mutex> lk(kindMutex());
-    ks = kinds();
-  }
-  // An explicit scheme (euroc:PATH) first: it names the kind whatever the path looks like.
-  const size_t colon = uri_or_path.find(':');
-  if (colon != std::string::npos && colon >= 2) {
-    const std::string scheme = uri_or_path.substr(0, colon);
-    for (const auto& k : ks)
-      if (!k.scheme.empty() && k.scheme == scheme) return k.open(uri_or_path.substr(colon + 1), options);
-  }
-  std::error_code ec;
-  if (fs::exists(uri_or_path, ec)) {
-    for (const auto& k : ks)
-      if (k.probe && k.probe(uri_or_path)) return k.open(uri_or_path, options);
-    if (fs::is_directory(uri_or_path, ec)) return directorySource(uri_or_path);
-    throw InputError(fmt::format("{}: not a dataset folder{}.", uri_or_path, [&] {
-      std::string known;
-      for (const auto& k : ks) known += ", " + k.name;
-      return known.empty() ? std::string() : fmt::format(" nor a known recording ({})", known.substr(2));
-    }()));
-  }
-  // In-process schemes (synthetic:...) give a whole Dataset.
-  Dataset ds = generateDataset(uri_or_path);
-  return memorySource(std::make_shared<const Dataset>(std::move(ds)));
-}
 
 // ------------------------------------------------------------------ plugin streams
 StreamReaderPtr openPluginStream(const Source& src, const MeasurementReader& r) {

@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "dvio/error.hpp"
+#include "dvio/gap_detector.hpp"
 #include "dvio/runtime/source.hpp"
 
 namespace dvio {
@@ -81,16 +82,13 @@ void checkSourceTimes(const Source& src) {
         dts.push_back(b.t - a.t);
         a = b;
       }
-    if (!dts.empty()) period = silenceThreshold(dts, 1.0, 0.0);
+    period = GapRule::period(std::move(dts));
   }
   checkStreamTimes(imu, others, period);
 }
 
 double silenceThreshold(std::vector<double> dts, double periods, double floor) {
-  if (dts.empty()) return floor;
-  const auto mid = dts.begin() + static_cast<long>(dts.size() / 2);
-  std::nth_element(dts.begin(), mid, dts.end());
-  return std::max(floor, periods * *mid);
+  return GapRule{periods, floor}.thresholdOfSteps(std::move(dts));
 }
 
 }  // namespace dvio

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <queue>
@@ -20,7 +21,8 @@
 
 #include "dvio/camera_frame.hpp"
 #include "dvio/error.hpp"
-#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/runtime/yaml_section.hpp"
+#include "dvio/sources/folder.hpp"
 
 namespace dvio::sources {
 
@@ -425,6 +427,170 @@ std::string scalar(const ConfigNode& n, const std::string& key) {
   return n.scalar;
 }
 
+const BagTopic* findTopic(const std::vector<BagTopic>& topics, const std::string& topic) {
+  for (const auto& t : topics)
+    if (t.topic == topic) return &t;
+  return nullptr;
+}
+
+ros::SchemaPtr parseSchema(const std::string& path, const BagTopic& t) {
+  try {
+    return std::make_shared<ros::Schema>(t.type, t.definition);
+  } catch (const std::exception& e) {
+    // fuzz_bag's finding (fuzz/regressions/bag/): a broken definition escaped as a std::runtime_error.
+    throw InputError(fmt::format("{}: topic '{}' has a message definition that cannot be parsed: {}.", path, t.topic,
+                                 describe(e)));
+  }
+}
+
+/// The meta on /dvio/meta (bags written by dvio convert); false when the bag has none.
+bool readOwnMeta(const std::shared_ptr<const bagfile::BagIndex>& index, const std::vector<BagTopic>& topics,
+                 DatasetMeta& meta) {
+  const BagTopic* t = findTopic(topics, kMetaTopic);
+  if (!t) return false;
+  const std::string& path = index->path;
+  Binding b{"meta", kMetaTopic, t->type, true, {}, ""};
+  if (b.type != "std_msgs/String")
+    throw InputError(fmt::format("{}: topic '{}' should be a std_msgs/String holding meta.yaml but is a {}.", path,
+                                 kMetaTopic, b.type));
+  TopicReader r(index, b, parseSchema(path, *t), 0);
+  ros::Message m;
+  std::int64_t ns = 0;
+  if (!r.next(m, ns)) return false;
+  const ros::Value* v = m.find("data");
+  meta = parseMeta(v ? v->str : std::string(), fmt::format("{} topic {}", path, kMetaTopic));
+  return true;
+}
+
+/// `stamps: header | receive` (of the section or of one stream).
+bool receiveStamps(const ConfigNode& s, const std::string& key) {
+  const std::string v = scalar(s, key);
+  if (v != "header" && v != "receive")
+    throw InputError(fmt::format("{}: key 'topics.{}' should be 'header' or 'receive' but is '{}'.", s.where(), key, v));
+  return v == "receive";
+}
+
+/// The `topics:` section (docs/config.md), read by the strict YAML reader: its keys are the
+/// streams the adapters feed, `meta` and `stamps`.  A key written `~` is judged, not dropped (it
+/// is no topic name): YamlSection::entry.
+struct TopicsSection {
+  const ConfigNode* meta = nullptr;  ///< topics.meta: a meta.yaml file
+  bool receive_default = false;      ///< topics.stamps
+  std::map<std::string, const ConfigNode*> streams;  ///< topics.<stream> as written
+  bool camera_info = false;          ///< topics.camera_info given
+};
+
+TopicsSection readTopicsSection(const ConfigNode* topics) {
+  TopicsSection out;
+  if (!topics || topics->isNull()) return out;
+  if (!topics->isMap())
+    throw InputError(fmt::format("{}: key 'topics' should be a map of stream: topic.", topics->where()));
+  YamlSection s(topics, "topics", topics->file);
+  // Every key is known before any is read: an unknown one is the first error.
+  out.meta = s.entry("meta");
+  const ConfigNode* stamps = s.entry("stamps");
+  for (const auto& [stream, types] : adapters())
+    if (const ConfigNode* n = s.entry(stream)) out.streams[stream] = n;
+  s.finish();
+  if (stamps) out.receive_default = receiveStamps(*stamps, "stamps");
+  out.camera_info = out.streams.count("camera_info") > 0;
+  return out;
+}
+
+/// topics.<stream>.fields: the message fields of a type without an adapter.
+void readFieldMapping(const ConfigNode& fm, const std::string& stream, Binding& b) {
+  const auto need = mappedFields().find(stream);
+  if (need == mappedFields().end())
+    throw InputError(fmt::format("{}: stream '{}' takes no field mapping (only dvl, dvl_beams, pressure, imu do).",
+                                 fm.where(), stream));
+  YamlSection f(&fm, "topics." + stream + ".fields", fm.file);
+  std::vector<std::string> allowed = need->second;
+  if (stream == mtype::kDvl) allowed.push_back("valid");
+  for (const auto& k : allowed)
+    if (const ConfigNode* v = f.entry(k)) b.fields[k] = scalar(*v, stream + ".fields." + k);
+  f.finish();
+  for (const auto& k : need->second)
+    if (!b.fields.count(k)) f.missing(k);
+}
+
+/// The binding a config gives a stream: a topic name, or a map of topic, stamps and fields.
+Binding configuredBinding(const std::string& stream, const ConfigNode& n, bool receive_default) {
+  Binding b;
+  b.stream = stream;
+  b.receive_time = receive_default;
+  b.where = n.where();
+  if (n.kind == ConfigNode::Kind::Scalar) {
+    b.topic = n.scalar;
+    return b;
+  }
+  if (!n.isMap())
+    throw InputError(fmt::format("{}: key 'topics.{}' should be a topic name or a map.", n.where(), stream));
+  YamlSection s(&n, "topics." + stream, n.file);
+  const ConfigNode *t = s.entry("topic"), *st = s.entry("stamps"), *fm = s.entry("fields");
+  s.finish();
+  if (!t) s.missing("topic");
+  b.topic = scalar(*t, stream + ".topic");
+  if (st) b.receive_time = receiveStamps(*st, stream + ".stamps");
+  if (fm) readFieldMapping(*fm, stream, b);
+  return b;
+}
+
+/// A configured binding's topic must be in the bag, of a type the stream takes (or mapped).
+void checkConfiguredBinding(Binding& b, const std::vector<std::string>& types, const std::vector<BagTopic>& topics,
+                            const std::string& path) {
+  const BagTopic* t = findTopic(topics, b.topic);
+  if (!t)
+    throw InputError(fmt::format("{}: the bag has no topic '{}' (topics.{} at {}); 'dvio info {}' lists its topics.",
+                                 path, b.topic, b.stream, b.where, path));
+  b.type = t->type;
+  if (b.fields.empty() && std::find(types.begin(), types.end(), b.type) == types.end())
+    throw InputError(fmt::format("{}: topic '{}' is a {}, which has no adapter to stream '{}' (it takes {}); map "
+                                 "its fields under topics.{}.fields.",
+                                 path, b.topic, b.type, b.stream, fmt::join(types, ", "), b.stream));
+}
+
+/// Without a config entry: the one topic of a type the stream takes (none, or ambiguous: unbound).
+std::optional<Binding> defaultBinding(const std::string& stream, const std::vector<std::string>& types,
+                                      const std::vector<BagTopic>& topics, bool receive_default) {
+  std::vector<const BagTopic*> cands;
+  for (const auto& t : topics)
+    if (std::find(types.begin(), types.end(), t.type) != types.end()) cands.push_back(&t);
+  if (cands.size() != 1) return std::nullopt;
+  Binding b;
+  b.stream = stream;
+  b.receive_time = receive_default;
+  b.topic = cands[0]->topic;
+  b.type = cands[0]->type;
+  return b;
+}
+
+/// The time origin when the meta has none: the whole second at or before the bag's start.
+std::int64_t bagStartSecond(const std::vector<BagTopic>& topics) {
+  std::int64_t begin = -1;
+  for (const auto& t : topics)
+    if (t.count > 0 && (begin < 0 || t.first_receive_ns < begin)) begin = t.first_receive_ns;
+  return begin > 0 ? begin / 1000000000 * 1000000000 : 0;
+}
+
+/// Intrinsics from the first sensor_msgs/CameraInfo (K row major, D plumb_bob).
+void readCameraInfo(TopicReader& r, const std::string& path, CameraModel& c) {
+  ros::Message m;
+  std::int64_t ns = 0;
+  if (!r.next(m, ns)) return;
+  const Decoded d{m, path, r.binding()};
+  c.width = static_cast<int>(d.num("width"));
+  c.height = static_cast<int>(d.num("height"));
+  c.fx = d.num("K[0]");
+  c.fy = d.num("K[4]");
+  c.cx = d.num("K[2]");
+  c.cy = d.num("K[5]");
+  const std::string model = d.str("distortion_model");
+  if (model != "plumb_bob" && model != "rational_polynomial" && d.count("D") > 0)
+    throw InputError(fmt::format("{}: camera_info distortion_model '{}' is not supported (plumb_bob is).",
+                                 errWhere(path, r.binding()), model));
+  for (size_t i = 0; i < 4; ++i) c.dist[i] = static_cast<std::int64_t>(i) < d.count("D") ? d.num(fmt::format("D[{}]", i)) : 0.0;
+}
+
 }  // namespace
 
 BagSource::BagSource(const std::string& path, const SourceOptions& opt) : impl_(std::make_unique<Impl>()) {
@@ -432,166 +598,43 @@ BagSource::BagSource(const std::string& path, const SourceOptions& opt) : impl_(
   I.path = path;
   I.index = bagfile::readIndex(path);
   I.topics = listTopics(*I.index);
-  auto topicInfo = [&](const std::string& topic) -> const BagTopic* {
-    for (const auto& t : I.topics)
-      if (t.topic == topic) return &t;
-    return nullptr;
-  };
-
   // ---- meta: the bag's own (written by dvio convert), else topics.meta
-  bool have_meta = false;
-  if (topicInfo(kMetaTopic)) {
-    Binding b{"meta", kMetaTopic, topicInfo(kMetaTopic)->type, true, {}, ""};
-    if (b.type != "std_msgs/String")
-      throw InputError(fmt::format("{}: topic '{}' should be a std_msgs/String holding meta.yaml but is a {}.", path,
-                                   kMetaTopic, b.type));
-    std::shared_ptr<ros::Schema> schema;
-    try {
-      schema = std::make_shared<ros::Schema>(b.type, topicInfo(kMetaTopic)->definition);
-    } catch (const std::exception& e) {
-      // fuzz_bag's finding (fuzz/regressions/bag/): a broken std_msgs/String definition escaped as
-      // a std::runtime_error.
-      throw InputError(fmt::format("{}: topic '{}' has a message definition that cannot be parsed: {}.", path,
-                                   kMetaTopic, describe(e)));
-    }
-    TopicReader r(I.index, b, schema, 0);
-    ros::Message m;
-    std::int64_t ns = 0;
-    if (r.next(m, ns)) {
-      const ros::Value* v = m.find("data");
-      I.meta = parseMeta(v ? v->str : std::string(), fmt::format("{} topic {}", path, kMetaTopic));
-      have_meta = true;
-    }
-  }
-  const ConfigNode* topics = opt.topics;
-  if (topics && !topics->isMap() && !topics->isNull())
-    throw InputError(fmt::format("{}: key 'topics' should be a map of stream: topic.", topics->where()));
-  if (topics && topics->isMap()) {
-    std::vector<std::string> allowed = {"meta", "stamps"};
-    for (const auto& [k, v] : adapters()) allowed.push_back(k);
-    checkKeys(*topics, "topics.", allowed);
-    if (const ConfigNode* m = topics->find("meta")) {
-      fs::path p = scalar(*m, "meta");
-      if (p.is_relative()) p = fs::path(m->file).parent_path() / p;
-      I.meta = readMeta(p.string());
-      have_meta = true;
-    }
+  bool have_meta = readOwnMeta(I.index, I.topics, I.meta);
+  const TopicsSection topics = readTopicsSection(opt.topics);
+  if (topics.meta) {
+    fs::path p = scalar(*topics.meta, "meta");
+    if (p.is_relative()) p = fs::path(topics.meta->file).parent_path() / p;
+    I.meta = readMeta(p.string());
+    have_meta = true;
   }
   if (!have_meta && opt.need_meta)
     throw InputError(fmt::format("{}: the bag holds no {} and the config names no 'topics.meta' file (a meta.yaml "
                                  "with the rig's extrinsics and noise figures, docs/dataset.md).",
                                  path, kMetaTopic));
-  bool receive_default = false;
-  if (topics && topics->isMap())
-    if (const ConfigNode* s = topics->find("stamps")) {
-      const std::string v = scalar(*s, "stamps");
-      if (v != "header" && v != "receive")
-        throw InputError(fmt::format("{}: key 'topics.stamps' should be 'header' or 'receive' but is '{}'.", s->where(), v));
-      receive_default = v == "receive";
-    }
-
   // ---- bindings: the config's, else every stream whose adapter type appears on exactly one topic
   for (const auto& [stream, types] : adapters()) {
-    Binding b;
-    b.stream = stream;
-    b.receive_time = receive_default;
-    const ConfigNode* n = topics && topics->isMap() ? topics->find(stream) : nullptr;
-    if (n) {
-      b.where = n->where();
-      if (n->kind == ConfigNode::Kind::Scalar) {
-        b.topic = n->scalar;
-      } else if (n->isMap()) {
-        checkKeys(*n, "topics." + stream + ".", {"topic", "stamps", "fields"});
-        const ConfigNode* t = n->find("topic");
-        if (!t) throw InputError(fmt::format("{}: key 'topics.{}.topic' is missing.", n->where(), stream));
-        b.topic = scalar(*t, stream + ".topic");
-        if (const ConfigNode* s = n->find("stamps")) {
-          const std::string v = scalar(*s, stream + ".stamps");
-          if (v != "header" && v != "receive")
-            throw InputError(fmt::format("{}: key 'topics.{}.stamps' should be 'header' or 'receive' but is '{}'.",
-                                         s->where(), stream, v));
-          b.receive_time = v == "receive";
-        }
-        if (const ConfigNode* fm = n->find("fields")) {
-          auto need = mappedFields().find(stream);
-          if (need == mappedFields().end())
-            throw InputError(fmt::format("{}: stream '{}' takes no field mapping (only dvl, dvl_beams, pressure, imu do).",
-                                         fm->where(), stream));
-          std::vector<std::string> allowed = need->second;
-          if (stream == mtype::kDvl) allowed.push_back("valid");
-          checkKeys(*fm, "topics." + stream + ".fields.", allowed);
-          for (const auto& [k, v] : fm->map) b.fields[k] = scalar(v, stream + ".fields." + k);
-          for (const auto& k : need->second)
-            if (!b.fields.count(k))
-              throw InputError(fmt::format("{}: key 'topics.{}.fields.{}' is missing.", fm->where(), stream, k));
-        }
-      } else {
-        throw InputError(fmt::format("{}: key 'topics.{}' should be a topic name or a map.", n->where(), stream));
-      }
-      const BagTopic* t = topicInfo(b.topic);
-      if (!t)
-        throw InputError(fmt::format("{}: the bag has no topic '{}' (topics.{} at {}); 'dvio info {}' lists its topics.",
-                                     path, b.topic, stream, b.where, path));
-      b.type = t->type;
-      if (b.fields.empty() && std::find(types.begin(), types.end(), b.type) == types.end())
-        throw InputError(fmt::format("{}: topic '{}' is a {}, which has no adapter to stream '{}' (it takes {}); map "
-                                     "its fields under topics.{}.fields.",
-                                     path, b.topic, b.type, stream, fmt::join(types, ", "), stream));
+    std::optional<Binding> b;
+    if (const auto it = topics.streams.find(stream); it != topics.streams.end()) {
+      b = configuredBinding(stream, *it->second, topics.receive_default);
+      checkConfiguredBinding(*b, types, I.topics, path);
     } else {
-      std::vector<const BagTopic*> cands;
-      for (const auto& t : I.topics)
-        if (std::find(types.begin(), types.end(), t.type) != types.end()) cands.push_back(&t);
-      if (cands.size() != 1) continue;  // none, or ambiguous: the config must say
-      b.topic = cands[0]->topic;
-      b.type = cands[0]->type;
+      b = defaultBinding(stream, types, I.topics, topics.receive_default);
     }
-    I.bindings[stream] = b;
-    if (!I.schemas.count(b.topic)) {
-      try {
-        I.schemas[b.topic] = std::make_shared<ros::Schema>(b.type, topicInfo(b.topic)->definition);
-      } catch (const std::exception& e) {
-        throw InputError(fmt::format("{}: topic '{}' has a message definition that cannot be parsed: {}.", path, b.topic,
-                                     describe(e)));
-      }
-    }
+    if (!b) continue;
+    I.bindings[stream] = *b;
+    if (!I.schemas.count(b->topic)) I.schemas[b->topic] = parseSchema(path, *findTopic(I.topics, b->topic));
   }
   if (!I.bindings.count(kImuStream) && opt.need_meta)
     throw InputError(fmt::format("{}: no IMU topic: the bag has {} sensor_msgs/Imu topics; name one as 'topics.imu'.",
-                                 path, [&] {
-                                   int n = 0;
-                                   for (const auto& t : I.topics) n += t.type == "sensor_msgs/Imu";
-                                   return n;
-                                 }()));
+                                 path, std::count_if(I.topics.begin(), I.topics.end(),
+                                                     [](const BagTopic& t) { return t.type == "sensor_msgs/Imu"; })));
   // ---- the time origin: meta's (our bags), else the whole second at or before the bag's start
-  I.origin = I.meta.time_origin_ns;
-  if (I.origin == 0) {
-    std::int64_t begin = -1;
-    for (const auto& t : I.topics)
-      if (t.count > 0 && (begin < 0 || t.first_receive_ns < begin)) begin = t.first_receive_ns;
-    if (begin > 0) I.origin = begin / 1000000000 * 1000000000;
-    I.meta.time_origin_ns = I.origin;
-  }
+  I.origin = I.meta.time_origin_ns != 0 ? I.meta.time_origin_ns : bagStartSecond(I.topics);
+  I.meta.time_origin_ns = I.origin;
   I.warnings = containerWarnings(*I.index, I.origin);
-  // ---- intrinsics from the first CameraInfo when mapped (sensor_msgs/CameraInfo: K row major, D plumb_bob)
-  if (I.bindings.count("camera_info") && (topics && topics->find("camera_info"))) {
+  if (I.bindings.count("camera_info") && topics.camera_info) {
     TopicReader r(I.index, I.bindings["camera_info"], I.schemas[I.bindings["camera_info"].topic], I.origin);
-    ros::Message m;
-    std::int64_t ns = 0;
-    if (r.next(m, ns)) {
-      const Decoded d{m, path, I.bindings["camera_info"]};
-      auto& c = I.meta.camera;
-      c.width = static_cast<int>(d.num("width"));
-      c.height = static_cast<int>(d.num("height"));
-      c.fx = d.num("K[0]");
-      c.fy = d.num("K[4]");
-      c.cx = d.num("K[2]");
-      c.cy = d.num("K[5]");
-      const std::string model = d.str("distortion_model");
-      if (model != "plumb_bob" && model != "rational_polynomial" && d.count("D") > 0)
-        throw InputError(fmt::format("{}: camera_info distortion_model '{}' is not supported (plumb_bob is).",
-                                     errWhere(path, I.bindings["camera_info"]), model));
-      for (size_t i = 0; i < 4; ++i) c.dist[i] = static_cast<std::int64_t>(i) < d.count("D") ? d.num(fmt::format("D[{}]", i)) : 0.0;
-    }
+    readCameraInfo(r, path, I.meta.camera);
   }
   I.meta.name = I.meta.name.empty() ? fs::path(path).stem().string() : I.meta.name;
 }

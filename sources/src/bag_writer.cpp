@@ -12,7 +12,7 @@
 #include "bag.hpp"
 #include "dvio/camera_frame.hpp"
 #include "dvio/error.hpp"
-#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
 #include "dvio/sources/sources.hpp"
 
 namespace dvio::sources {

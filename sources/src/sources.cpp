@@ -1,4 +1,4 @@
-// Registration of the recording sources with the kernel's registry, and `dvio info`'s summary.
+// Registration of the recording sources (the dataset folder among them) with the kernel's registry, and `dvio info`'s summary.
 #include "dvio/sources/sources.hpp"
 
 #include <fmt/format.h>
@@ -9,7 +9,8 @@
 
 #include "bag.hpp"
 #include "dvio/error.hpp"
-#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/gap_detector.hpp"
+#include "dvio/sources/folder.hpp"
 #include "source_util.hpp"
 
 namespace dvio::sources {
@@ -70,18 +71,21 @@ void registerRecordingSources() {
     return openWaterLinkedJson(path, type, meta.time_origin_ns, o);
   };
   registerFolderStream(wl);
+
+  // Last: it takes any folder, after the kinds that recognise a folder by its content.
+  registerSourceKind(folderSourceKind());
 }
 
 std::vector<StreamSummary> summarize(const Source& src) {
   std::vector<StreamSummary> out;
   auto finish = [](StreamSummary& s, std::vector<double>& dts) {
     if (dts.empty()) return;
-    std::vector<double> d = dts;
-    std::nth_element(d.begin(), d.begin() + static_cast<long>(d.size() / 2), d.end());
-    s.median_dt = d[d.size() / 2];
-    const double thr = std::max(1.0, 10.0 * s.median_dt);
+    // The kernel's dropout rule (GapRule with the 1 s floor of the slower streams).
+    const GapRule rule{10.0, 1.0};
+    s.median_dt = GapRule::period(dts);
+    const double thr = rule.threshold(s.median_dt);
     for (double x : dts)
-      if (x > thr) {
+      if (GapRule::isGap(x, thr)) {
         ++s.gaps;
         s.longest_gap = std::max(s.longest_gap, x);
       }

@@ -21,6 +21,8 @@ dvio_add_test(test_core_filter SOURCES test_filter_core.cpp LIBRARIES dvio_core)
 # FEJ for Jacobians at the current estimate (issue 14): the observability constraint.
 dvio_add_test(test_core_observability SOURCES test_observability.cpp LIBRARIES dvio_core)
 dvio_add_test(test_core_config SOURCES test_config.cpp LIBRARIES dvio_core)
+# Issue 25 item 5: the one strict YAML section reader and the one gap rule.
+dvio_add_test(test_core_yaml_section SOURCES test_yaml_section.cpp LIBRARIES dvio_core)
 dvio_add_test(test_core_loader SOURCES test_loader.cpp LIBRARIES dvio_core)
 add_dependencies(test_core_loader dvio_testplugin_sensor dvio_testplugin_badabi dvio_testplugin_nofactory
                  dvio_testplugin_nothing dvio_testplugin_throwing)
@@ -31,7 +33,7 @@ dvio_add_test(test_core_bind SOURCES test_bind.cpp LIBRARIES dvio_core)
 add_dependencies(test_core_bind dvio_testplugin_calib dvio_testplugin_init)
 add_dependencies(test_core_event_loop dvio_testplugin_sensor dvio_testplugin_init)
 # Issue 13 items 2-3: meta.yaml calibration only for sensors with data; IMU noise from the data.
-dvio_add_test(test_core_sensor_setup SOURCES test_sensor_setup.cpp LIBRARIES dvio_core)
+dvio_add_test(test_core_sensor_setup SOURCES test_sensor_setup.cpp LIBRARIES dvio_core dvio_sources)
 add_dependencies(test_core_sensor_setup dvio_testplugin_sensor dvio_testplugin_init)
 # Issue 17 item 3 on the streaming sources: the IMU guard as it streams.
 dvio_add_test(test_core_imu_guard SOURCES test_imu_guard.cpp LIBRARIES dvio_core)

@@ -11,8 +11,9 @@
 
 #include "dvio/error.hpp"
 #include "dvio/runtime/config.hpp"
-#include "dvio/runtime/dataset_io.hpp"
 #include "dvio/runtime/estimator.hpp"
+#include "dvio/sources/folder.hpp"
+#include "dvio/sources/sources.hpp"
 
 namespace fs = std::filesystem;
 using namespace dvio;
@@ -22,6 +23,7 @@ namespace {
 class SensorSetup : public ::testing::Test {
  protected:
   void SetUp() override {
+    sources::registerRecordingSources();  // Estimator::open(folder) opens it through the registry
     dir_ = fs::temp_directory_path() / ("dvio_sensor_setup_" + std::to_string(::getpid()) + "_" +
                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
@@ -70,8 +72,9 @@ TEST_F(SensorSetup, APresentSensorStillNeedsItsCalibration) {
     readDatasetDirectory(dir());
     ADD_FAILURE() << "a DVL without imu_T_dvl was accepted";
   } catch (const InputError& e) {
+    // The section is located at its key, `extrinsics:` on line 8 (the strict YAML reader's rule).
     EXPECT_EQ(std::string(e.what()), (dir_ / "meta.yaml").string() +
-                                         ":9: required key 'extrinsics.imu_T_dvl' is missing (the dataset has DVL "
+                                         ":8: required key 'extrinsics.imu_T_dvl' is missing (the dataset has DVL "
                                          "velocities).");
   }
   // A camera needs its intrinsics too; the file has no camera section: the message names the file.

@@ -23,6 +23,8 @@
 #include "dvio/eval/evaluate.hpp"
 #include "dvio/runtime/config.hpp"
 #include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
+#include "dvio/sources/sources.hpp"
 #include "dvio/runtime/estimator.hpp"
 #include "dvio/runtime/trajectory_io.hpp"
 #include "dvio/sim/simulator.hpp"
@@ -34,6 +36,9 @@ namespace fs = std::filesystem;
 namespace {
 
 using dvio::Vec3;
+
+// The runs open folders by path, through the source registry.
+[[maybe_unused]] const bool kSourcesRegistered = (dvio::sources::registerRecordingSources(), true);
 
 std::string akitDir(int seg) { return std::string(DVIO_SOURCE_DIR) + "/../shared/data/akit-snapir/seg" + std::to_string(seg); }
 bool akitPresent() { return fs::is_regular_file(akitDir(1) + "/imu.csv"); }

@@ -10,6 +10,8 @@
 #include "dvio/camera_frame.hpp"
 #include "dvio/csv.hpp"
 #include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
+#include "dvio/sources/sources.hpp"
 #include "sim_test_util.hpp"
 
 namespace dvio {
@@ -388,7 +390,8 @@ TEST(DatasetIo, UrisAndSchemes) {
   EXPECT_EQ(openDataset("testscheme:abc?k=v").meta.name, "abc:v");
   EXPECT_EQ(openDataset("testscheme:abc?k=v").source, "testscheme:abc?k=v");
   simtest::expectInputError([] { openDataset("nosuchscheme:x"); }, {"nosuchscheme:x", "testscheme"});
-  simtest::expectInputError([] { openDataset("/no/such/dir"); }, {"/no/such/dir", "no such directory"});
+  simtest::expectInputError([] { openDataset("/no/such/dir"); }, {"/no/such/dir", "no such file or directory"});
+  sources::registerRecordingSources();  // the dataset folder is a registered source kind
   const std::string dir = simtest::freshDir("open_dir");
   writeDatasetDirectory(sampleDataset(), dir);
   EXPECT_EQ(openDataset(dir).imu.size(), 50u);

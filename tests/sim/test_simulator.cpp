@@ -10,6 +10,7 @@
 
 #include "dvio/camera_frame.hpp"
 #include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
 #include "dvio/sim/scenario.hpp"
 #include "dvio/sim/simulator.hpp"
 #include "sim_test_util.hpp"

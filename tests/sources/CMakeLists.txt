@@ -1,6 +1,8 @@
 dvio_add_test(test_sources SOURCES test_sources.cpp LIBRARIES dvio_sources fmt::fmt)
 target_include_directories(test_sources PRIVATE ${PROJECT_SOURCE_DIR}/sources/src)
-dvio_add_test(test_source_interface SOURCES test_source_interface.cpp LIBRARIES dvio_core)
+# Issue 25 items 5-6: the one scheme rule and source registry; a path that does not exist.
+dvio_add_test(test_source_registry SOURCES test_source_registry.cpp LIBRARIES dvio_sources)
+dvio_add_test(test_source_interface SOURCES test_source_interface.cpp LIBRARIES dvio_core dvio_sources)
 if(TARGET dvio)
   dvio_add_test(test_sources_cli SOURCES test_sources_cli.cpp LIBRARIES dvio_sources LABEL e2e)
   target_include_directories(test_sources_cli PRIVATE ${PROJECT_SOURCE_DIR}/sources/src)

@@ -9,7 +9,7 @@
 #include <fstream>
 
 #include "dvio/error.hpp"
-#include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
 #include "dvio/runtime/propagator.hpp"
 #include "dvio/runtime/source.hpp"
 

@@ -17,6 +17,7 @@
 #include "dvio/error.hpp"
 #include "dvio/runtime/config.hpp"
 #include "dvio/runtime/dataset_io.hpp"
+#include "dvio/sources/folder.hpp"
 #include "dvio/sources/sources.hpp"
 #include "ros_msg.hpp"
 

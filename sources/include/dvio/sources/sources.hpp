@@ -14,7 +14,9 @@
 namespace dvio::sources {
 
 /// Registers the EuRoC folder kind (`euroc:PATH`, or a folder holding mav0/), the bag kind
-/// (PATH.bag) and the dataset-folder file `dvl_a50.jsonl` with the kernel's source registry.
+/// (PATH.bag), the dataset-folder file `dvl_a50.jsonl` and, last, the dataset folder itself (any
+/// other folder) with the kernel's source registry.  A program that opens recordings by path
+/// calls it once at start.
 void registerRecordingSources();
 
 /// An EuRoC/ASL folder (the folder holding mav0/, or mav0/ itself): imu0, cam0 with its Kalibr

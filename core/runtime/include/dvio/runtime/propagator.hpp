@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "dvio/dataset.hpp"
+#include "dvio/gap_detector.hpp"
 #include "dvio/measurement.hpp"
 #include "dvio/state.hpp"
 
@@ -45,7 +46,7 @@ struct ImuGapModel {
   /// τ, s: how long the unseen deviation of the readings stays alike.
   double correlation_time = 2.0;
   /// The gap threshold in seconds (infinite when the nominal period is unknown).
-  double threshold() const { return nominal_period > 0.0 ? periods * nominal_period : 1e300; }
+  double threshold() const { return nominal_period > 0.0 ? GapRule{periods, 0.0}.threshold(nominal_period) : 1e300; }
 };
 
 class ImuPropagator {
@@ -97,6 +98,12 @@ class ImuPropagator {
   void setNoise(const ImuNoise& noise) { noise_ = noise; }
 
  private:
+  /// Φ's attitude columns from the first estimates (R0, p0, v0) and the propagated x over T.
+  void fejTransition(Mat15& Phi, const ImuNavState& x, const Mat3& R0, const Vec3& p0, const Vec3& v0,
+                     double T) const;
+  /// The covariance through the IMU block's transition Φ and process noise Q.
+  static void propagateCovariance(State& state, const Mat15& Phi, const Mat15& Q);
+
   ImuNoise noise_;
   Vec3 g_;
   ImuGapModel gap_;

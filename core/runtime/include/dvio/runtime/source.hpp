@@ -88,19 +88,32 @@ struct SourceOptions {
   bool need_meta = true;
 };
 
-/// A kind of source recognised by its path: `probe` says whether it takes the path (a `.bag`
-/// file, a folder holding `mav0/`), `open` opens it.  Sources that live outside the kernel
-/// (sources/: bags, EuRoC) register here; the dataset folder is the fallback for folders.
+/// A kind of source: every recording format (the dataset folder, EuRoC folders, ROS1 bags; in
+/// sources/) and every in-process generator (`synthetic:`, registerDatasetScheme) registers how to
+/// recognise and open it in this one registry.  `scheme` (optional) is the URI scheme that names
+/// it (`euroc:PATH`, `synthetic:icewater?seed=1`); `probe` (optional) says whether it takes an
+/// existing path (a `.bag` file, a folder holding `mav0/`), asked in the order of registration.
 struct SourceKind {
-  std::string name;    ///< e.g. "bag", "euroc"
-  std::string scheme;  ///< optional URI scheme that forces this kind ("euroc" for euroc:PATH)
+  std::string name;    ///< e.g. "ROS1 bag", "EuRoC/ASL folder"
+  std::string scheme;  ///< URI scheme that forces this kind, "" none
   std::function<bool(const std::string& path)> probe;
+  /// Opens the path (or, for a scheme, the URI's part after `scheme:`).
   std::function<SourcePtr(const std::string& path, const SourceOptions& options)> open;
 };
+/// Adds `kind`, or replaces the kind of the same name in its place.
 void registerSourceKind(const SourceKind& kind);
 
-/// Opens a dataset folder, a registered kind (bag, EuRoC folder, `euroc:PATH`), or a registered
-/// in-process scheme (`synthetic:icewater?seed=1`).
+/// The URI scheme of `uri_or_path`, "" when it has none.  A scheme is the text before the first
+/// ':' when that is at least two characters, starts with a lower-case letter and holds only
+/// lower-case letters, digits, '+', '-' and '_'.  So a drive letter (`C:\data`, `C:/data`), a path
+/// with a '/', '\\' or '.' before its ':' (`runs/a:b`, `./x:y`, `log.v2:3`) and an upper-case
+/// name are paths, not schemes.
+std::string uriScheme(const std::string& uri_or_path);
+
+/// Opens a source by the one rule (docs/dataset.md "Sources"): a registered scheme names its kind
+/// whatever follows; else an existing path is opened by the first kind whose probe takes it; else
+/// the error says there is no such file or directory (or, for a scheme no kind registered, lists
+/// the known schemes).
 SourcePtr openSource(const std::string& uri_or_path, const SourceOptions& options = {});
 
 /// Reads every stream of `src` (and of `extra_readers` from its folder) into memory.
