@@ -18,11 +18,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-Registry<SourceKind>& kinds() {
-  static Registry<SourceKind> r;
-  return r;
-}
-
 std::string percentDecode(const std::string& s, const std::string& uri) {
   std::string out;
   for (size_t i = 0; i < s.size(); ++i) {
@@ -74,7 +69,7 @@ std::string knownKinds(const std::vector<SourceKind>& ks) {
 }  // namespace
 
 void registerSourceKind(const SourceKind& kind) {
-  kinds().put(kind, [&](const SourceKind& k) { return k.name == kind.name; });
+  registryOf<SourceKind>().put(kind, [&](const SourceKind& k) { return k.name == kind.name; });
 }
 
 std::string uriScheme(const std::string& s) {
@@ -88,7 +83,7 @@ std::string uriScheme(const std::string& s) {
 }
 
 SourcePtr openSource(const std::string& uri_or_path, const SourceOptions& options) {
-  const std::vector<SourceKind> ks = kinds().entries();
+  const std::vector<SourceKind> ks = registryOf<SourceKind>().entries();
   // An explicit scheme (euroc:PATH, synthetic:...) names the kind whatever the rest looks like.
   const std::string scheme = uriScheme(uri_or_path);
   if (!scheme.empty())

@@ -160,6 +160,16 @@ double YamlSection::nonNegative(const std::string& k, double def) {
   return x;
 }
 
+void YamlSection::numbers(std::initializer_list<Number> numbers) {
+  for (const Number& n : numbers) {
+    switch (n.bound) {
+      case Bound::Any: *n.value = num(n.key, *n.value); break;
+      case Bound::Positive: *n.value = positive(n.key, *n.value); break;
+      case Bound::NonNegative: *n.value = nonNegative(n.key, *n.value); break;
+    }
+  }
+}
+
 std::int64_t YamlSection::integer(const std::string& k, std::int64_t def) {
   const ConfigNode* v = raw(k);
   if (!v) return def;

@@ -230,60 +230,59 @@ void locateOverrides(ConfigNode& root, const std::vector<std::string>& overrides
   for (const std::string& spec : overrides) {
     ConfigNode* n = &root;
     for (const std::string& k : overridePath(spec)) {
-      ConfigNode* next = nullptr;
-      if (n->kind == ConfigNode::Kind::Seq) {
+      if (n && n->kind == ConfigNode::Kind::Seq) {
         char* end = nullptr;
         const unsigned long i = std::strtoul(k.c_str(), &end, 10);
-        if (*end == '\0' && i < n->seq.size()) next = &n->seq[i];
+        n = *end == '\0' && i < n->seq.size() ? &n->seq[i] : nullptr;
       } else {
-        next = n->find(k);
+        n = n ? n->find(k) : nullptr;
       }
-      if (!next) break;  // removed by the override (`~`)
-      n = next;
     }
-    if (n != &root) mark(*n, spec);
+    if (n) mark(*n, spec);  // none: the override removed the key (`~`)
   }
 }
 
-void readEnvironment(Section e, ScenarioParams& p) {
+constexpr auto kAny = Section::Bound::Any;
+constexpr auto kPositive = Section::Bound::Positive;
+constexpr auto kNonNegative = Section::Bound::NonNegative;
+
+/// A seed: an integer that is not negative.
+std::uint64_t readSeed(Section& s, const std::string& k, std::uint64_t def) {
+  const std::int64_t seed = s.integer(k, static_cast<std::int64_t>(def));
+  if (seed < 0) s.fail(k, "must not be negative");
+  return static_cast<std::uint64_t>(seed);
+}
+
+void readEnvironment(Section s, ScenarioParams& p) {
   auto& env = p.environment;
-  env.depth_at_start = e.num("depth_at_start", env.depth_at_start);
-  env.water_density = e.positive("water_density", env.water_density);
-  env.gravity = e.positive("gravity", env.gravity);
-  env.atmosphere = e.nonNegative("atmosphere", env.atmosphere);
-  e.finish();
+  s.numbers({{"depth_at_start", &env.depth_at_start, kAny}, {"water_density", &env.water_density, kPositive},
+             {"gravity", &env.gravity, kPositive}, {"atmosphere", &env.atmosphere, kNonNegative}});
+  s.finish();
 }
 
 void readIce(Section s, ScenarioParams& p) {
   auto& ice = p.ice;
-  ice.draft = s.nonNegative("draft", ice.draft);
-  ice.undulation_amplitude = s.nonNegative("undulation_amplitude", ice.undulation_amplitude);
-  ice.undulation_wavelength = s.positive("undulation_wavelength", ice.undulation_wavelength);
-  ice.roughness_amplitude = s.nonNegative("roughness_amplitude", ice.roughness_amplitude);
-  ice.roughness_wavelength = s.positive("roughness_wavelength", ice.roughness_wavelength);
-  const std::int64_t seed = s.integer("seed", static_cast<std::int64_t>(ice.seed));
-  if (seed < 0) s.fail("seed", "must not be negative");
-  ice.seed = static_cast<std::uint64_t>(seed);
+  s.numbers({{"draft", &ice.draft, kNonNegative}, {"undulation_amplitude", &ice.undulation_amplitude, kNonNegative},
+             {"undulation_wavelength", &ice.undulation_wavelength, kPositive},
+             {"roughness_amplitude", &ice.roughness_amplitude, kNonNegative},
+             {"roughness_wavelength", &ice.roughness_wavelength, kPositive}});
+  ice.seed = readSeed(s, "seed", ice.seed);
   ice.holes = readHoles(s, "holes", ice.holes);
   ice.texel = s.positive("texel", ice.texel);
   const std::int64_t ts = s.integer("texture_size", ice.texture_size);
   if (ts < 16 || ts > 16384 || (ts & (ts - 1)) != 0) s.fail("texture_size", "must be a power of two from 16 to 16384");
   ice.texture_size = static_cast<int>(ts);
-  ice.bubble_density = s.nonNegative("bubble_density", ice.bubble_density);
-  ice.crack_density = s.nonNegative("crack_density", ice.crack_density);
-  ice.brightness_variation = s.nonNegative("brightness_variation", ice.brightness_variation);
-  ice.hole_albedo = s.nonNegative("hole_albedo", ice.hole_albedo);
+  s.numbers({{"bubble_density", &ice.bubble_density, kNonNegative}, {"crack_density", &ice.crack_density, kNonNegative},
+             {"brightness_variation", &ice.brightness_variation, kNonNegative},
+             {"hole_albedo", &ice.hole_albedo, kNonNegative}});
   s.finish();
 }
 
 void readTrajectory(Section s, ScenarioParams& p) {
   auto& t = p.trajectory;
-  t.speed = s.positive("speed", t.speed);
-  t.accel_time = s.positive("accel_time", t.accel_time);
-  t.vertical_speed = s.positive("vertical_speed", t.vertical_speed);
-  t.turn_rate_deg = s.positive("turn_rate_deg", t.turn_rate_deg);
-  t.motion_fade_in = s.nonNegative("motion_fade_in", t.motion_fade_in);
-  t.rest_at_start = s.nonNegative("rest_at_start", t.rest_at_start);
+  s.numbers({{"speed", &t.speed, kPositive}, {"accel_time", &t.accel_time, kPositive},
+             {"vertical_speed", &t.vertical_speed, kPositive}, {"turn_rate_deg", &t.turn_rate_deg, kPositive},
+             {"motion_fade_in", &t.motion_fade_in, kNonNegative}, {"rest_at_start", &t.rest_at_start, kNonNegative}});
   t.roll = readSinusoid(s.sub("roll"), t.roll, true);
   t.pitch = readSinusoid(s.sub("pitch"), t.pitch, true);
   t.yaw = readSinusoid(s.sub("yaw"), t.yaw, true);
@@ -295,46 +294,37 @@ void readTrajectory(Section s, ScenarioParams& p) {
 
 void readPoseFile(Section s, ScenarioParams& p) {
   p.pose_file.path = s.str("path", p.pose_file.path);
-  p.pose_file.knot_spacing = s.positive("knot_spacing", p.pose_file.knot_spacing);
-  p.pose_file_ice_clearance = s.positive("ice_clearance", p.pose_file_ice_clearance);
-  p.pose_file_max_blind_time = s.positive("max_blind_time", p.pose_file_max_blind_time);
+  s.numbers({{"knot_spacing", &p.pose_file.knot_spacing, kPositive},
+             {"ice_clearance", &p.pose_file_ice_clearance, kPositive},
+             {"max_blind_time", &p.pose_file_max_blind_time, kPositive}});
   s.finish();
 }
 
 void readImu(Section s, ScenarioParams& p) {
   auto& m = p.imu;
-  m.rate = s.positive("rate", m.rate);
-  m.noise.gyro_noise = s.nonNegative("gyro_noise", m.noise.gyro_noise);
-  m.noise.accel_noise = s.nonNegative("accel_noise", m.noise.accel_noise);
-  m.noise.gyro_walk = s.nonNegative("gyro_walk", m.noise.gyro_walk);
-  m.noise.accel_walk = s.nonNegative("accel_walk", m.noise.accel_walk);
-  m.gyro_bias_sigma = s.nonNegative("gyro_bias_sigma", m.gyro_bias_sigma);
-  m.accel_bias_sigma = s.nonNegative("accel_bias_sigma", m.accel_bias_sigma);
+  s.numbers({{"rate", &m.rate, kPositive}, {"gyro_noise", &m.noise.gyro_noise, kNonNegative},
+             {"accel_noise", &m.noise.accel_noise, kNonNegative}, {"gyro_walk", &m.noise.gyro_walk, kNonNegative},
+             {"accel_walk", &m.noise.accel_walk, kNonNegative}, {"gyro_bias_sigma", &m.gyro_bias_sigma, kNonNegative},
+             {"accel_bias_sigma", &m.accel_bias_sigma, kNonNegative}});
   s.finish();
 }
 
 void readDvl(Section s, ScenarioParams& p) {
   auto& d = p.dvl;
-  d.rate = s.positive("rate", d.rate);
-  d.beam_angle_deg = s.positive("beam_angle_deg", d.beam_angle_deg);
+  s.numbers({{"rate", &d.rate, kPositive}, {"beam_angle_deg", &d.beam_angle_deg, kPositive}});
   if (d.beam_angle_deg >= 90.0) s.fail("beam_angle_deg", "must be below 90");
-  d.beam_azimuth_deg = s.num("beam_azimuth_deg", d.beam_azimuth_deg);
-  d.velocity_sigma = s.nonNegative("velocity_sigma", d.velocity_sigma);
-  d.range_sigma = s.nonNegative("range_sigma", d.range_sigma);
-  d.min_range = s.nonNegative("min_range", d.min_range);
-  d.max_range = s.positive("max_range", d.max_range);
+  s.numbers({{"beam_azimuth_deg", &d.beam_azimuth_deg, kAny}, {"velocity_sigma", &d.velocity_sigma, kNonNegative},
+             {"range_sigma", &d.range_sigma, kNonNegative}, {"min_range", &d.min_range, kNonNegative},
+             {"max_range", &d.max_range, kPositive}});
   if (d.max_range <= d.min_range) s.fail("max_range", "must exceed 'min_range'");
-  d.scale = s.positive("scale", d.scale);
-  d.time_offset = s.num("time_offset", d.time_offset);
+  s.numbers({{"scale", &d.scale, kPositive}, {"time_offset", &d.time_offset, kAny}});
   d.imu_T_dvl = readExtrinsic(s.sub("imu_T_dvl"), d.imu_T_dvl);
   s.finish();
 }
 
 void readPressure(Section s, ScenarioParams& p) {
   auto& r = p.pressure;
-  r.rate = s.positive("rate", r.rate);
-  r.sigma = s.nonNegative("sigma", r.sigma);
-  r.time_offset = s.num("time_offset", r.time_offset);
+  s.numbers({{"rate", &r.rate, kPositive}, {"sigma", &r.sigma, kNonNegative}, {"time_offset", &r.time_offset, kAny}});
   r.dvl_T_pressure = readExtrinsic(s.sub("dvl_T_pressure"), r.dvl_T_pressure);
   s.finish();
 }
@@ -356,29 +346,21 @@ void readIntrinsics(Section k, CameraModel& in) {
 void readCamera(Section s, ScenarioParams& p) {
   auto& c = p.camera;
   c.mode = s.str("mode", c.mode, {"features", "render", "none"});
-  c.sim.rate = s.positive("rate", c.sim.rate);
-  c.time_offset = s.num("time_offset", c.time_offset);
+  s.numbers({{"rate", &c.sim.rate, kPositive}, {"time_offset", &c.time_offset, kAny}});
   // The lens model of the intrinsics below (camera_model.hpp); the same names as meta.yaml's camera.model.
   c.intrinsics.model =
       *cameraModelFromName(s.str("model", toString(c.intrinsics.model), {"pinhole-radtan", "pinhole-equidistant"}));
   readIntrinsics(s.sub("intrinsics"), c.intrinsics);
   c.imu_T_cam = readExtrinsic(s.sub("imu_T_cam"), c.imu_T_cam);
-  c.sim.pixel_noise = s.nonNegative("pixel_noise", c.sim.pixel_noise);
-  c.sim.image_noise = s.nonNegative("image_noise", c.sim.image_noise);
-  c.sim.falloff = s.nonNegative("falloff", c.sim.falloff);
-  c.sim.gain = s.positive("gain", c.sim.gain);
-  c.sim.ambient = s.nonNegative("ambient", c.sim.ambient);
-  c.sim.reference_range = s.positive("reference_range", c.sim.reference_range);
-  c.landmark_margin = s.nonNegative("landmark_margin", c.landmark_margin);
-  c.sim.exposure = s.nonNegative("exposure", c.sim.exposure);
+  s.numbers({{"pixel_noise", &c.sim.pixel_noise, kNonNegative}, {"image_noise", &c.sim.image_noise, kNonNegative},
+             {"falloff", &c.sim.falloff, kNonNegative}, {"gain", &c.sim.gain, kPositive},
+             {"ambient", &c.sim.ambient, kNonNegative}, {"reference_range", &c.sim.reference_range, kPositive},
+             {"landmark_margin", &c.landmark_margin, kNonNegative}, {"exposure", &c.sim.exposure, kNonNegative}});
   const std::int64_t bs = s.integer("blur_samples", c.sim.blur_samples);
   if (bs < 0 || bs > 64) s.fail("blur_samples", "must be between 0 and 64");
   c.sim.blur_samples = static_cast<int>(bs);
-  c.sim.landmark_density = s.positive("landmark_density", c.sim.landmark_density);
-  c.sim.max_range = s.positive("max_range", c.sim.max_range);
-  const std::int64_t ws = s.integer("world_seed", static_cast<std::int64_t>(c.world_seed));
-  if (ws < 0) s.fail("world_seed", "must not be negative");
-  c.world_seed = static_cast<std::uint64_t>(ws);
+  s.numbers({{"landmark_density", &c.sim.landmark_density, kPositive}, {"max_range", &c.sim.max_range, kPositive}});
+  c.world_seed = readSeed(s, "world_seed", c.world_seed);
   s.finish();
 }
 
@@ -415,11 +397,7 @@ ScenarioParams loadScenario(const std::string& path, const std::vector<std::stri
   p.source = path;
   Section top(&tree, "", path);
   p.name = top.str("name", p.name);
-  {
-    const std::int64_t seed = top.integer("seed", static_cast<std::int64_t>(p.seed));
-    if (seed < 0) top.fail("seed", "must not be negative");
-    p.seed = static_cast<std::uint64_t>(seed);
-  }
+  p.seed = readSeed(top, "seed", p.seed);
   p.duration = top.nonNegative("duration", p.duration);
   const bool noise = top.flag("noise", true);
   readEnvironment(top.sub("environment"), p);

@@ -26,12 +26,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// The files of a folder that readers outside this one provide (registerFolderStream).
-Registry<FolderStream>& folderStreams() {
-  static Registry<FolderStream> r;
-  return r;
-}
-
 /// Checks that the row's time is finite and increases (or, when `allow_equal`, does not decrease).
 void checkTime(const CsvReader& r, double t, double& prev, bool allow_equal) {
   if (!std::isfinite(t)) throw r.error(0, "is not a finite time.");
@@ -338,7 +332,7 @@ class DirectorySource final : public Source {
  private:
   /// Which file provides each stream: a standard CSV or a registered file (dvl_a50.jsonl).
   void findProviders() {
-    folder_ = folderStreams().entries();
+    folder_ = registryOf<FolderStream>().entries();
     for (const auto& sf : folder::kStandardFiles)
       if (exists(sf.file)) provider_[*sf.type] = {sf.file, nullptr};
     for (const FolderStream& f : folder_) {
@@ -365,7 +359,7 @@ class DirectorySource final : public Source {
 }  // namespace
 
 void registerFolderStream(const FolderStream& f) {
-  folderStreams().put(f, [&](const FolderStream& x) { return x.file == f.file; });
+  registryOf<FolderStream>().put(f, [&](const FolderStream& x) { return x.file == f.file; });
 }
 
 SourcePtr directorySource(const std::string& dir) { return std::make_unique<DirectorySource>(dir); }

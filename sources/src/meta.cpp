@@ -18,6 +18,9 @@ namespace dvio {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr auto kAny = YamlSection::Bound::Any;
+constexpr auto kPositive = YamlSection::Bound::Positive;
+constexpr auto kNonNegative = YamlSection::Bound::NonNegative;
 
 // ------------------------------------------------------------------ reading, section by section
 
@@ -59,9 +62,8 @@ void readTimeOrigin(YamlSection& top, DatasetMeta& m) {
 
 void readRates(YamlSection s, DatasetMeta& m) {
   m.imu_rate = s.positive("imu", m.imu_rate, true);
-  m.dvl_rate = s.positive("dvl", m.dvl_rate);
-  m.pressure_rate = s.positive("pressure", m.pressure_rate);
-  m.camera_rate = s.positive("camera", m.camera_rate);
+  s.numbers({{"dvl", &m.dvl_rate, kPositive}, {"pressure", &m.pressure_rate, kPositive},
+             {"camera", &m.camera_rate, kPositive}});
   s.finish();
 }
 
@@ -124,23 +126,19 @@ void readDvl(YamlSection s, DvlGeometry& dvl) {
 }
 
 void readEnvironment(YamlSection s, DatasetMeta& m) {
-  m.water_density = s.positive("water_density", m.water_density);
-  m.gravity = s.positive("gravity", m.gravity);
-  m.atmosphere_pa = s.num("atmosphere_pa", m.atmosphere_pa);
+  s.numbers({{"water_density", &m.water_density, kPositive}, {"gravity", &m.gravity, kPositive},
+             {"atmosphere_pa", &m.atmosphere_pa, kAny}});
   s.finish();
 }
 
 void readNoise(YamlSection s, DatasetMeta& m) {
-  m.imu_noise.gyro_noise = s.nonNegative("gyro_noise", m.imu_noise.gyro_noise);
-  m.imu_noise.accel_noise = s.nonNegative("accel_noise", m.imu_noise.accel_noise);
-  m.imu_noise.gyro_walk = s.nonNegative("gyro_walk", m.imu_noise.gyro_walk);
-  m.imu_noise.accel_walk = s.nonNegative("accel_walk", m.imu_noise.accel_walk);
-  m.dvl_velocity_sigma = s.nonNegative("dvl_velocity_sigma", m.dvl_velocity_sigma);
-  m.dvl_range_sigma = s.nonNegative("dvl_range_sigma", m.dvl_range_sigma);
-  m.pressure_sigma = s.nonNegative("pressure_sigma", m.pressure_sigma);
-  m.pixel_sigma = s.nonNegative("pixel_sigma", m.pixel_sigma);
-  m.imu_gyro_bias = s.nonNegative("gyro_bias", m.imu_gyro_bias);
-  m.imu_accel_bias = s.nonNegative("accel_bias", m.imu_accel_bias);
+  auto& imu = m.imu_noise;
+  s.numbers({{"gyro_noise", &imu.gyro_noise, kNonNegative}, {"accel_noise", &imu.accel_noise, kNonNegative},
+             {"gyro_walk", &imu.gyro_walk, kNonNegative}, {"accel_walk", &imu.accel_walk, kNonNegative},
+             {"dvl_velocity_sigma", &m.dvl_velocity_sigma, kNonNegative},
+             {"dvl_range_sigma", &m.dvl_range_sigma, kNonNegative}, {"pressure_sigma", &m.pressure_sigma, kNonNegative},
+             {"pixel_sigma", &m.pixel_sigma, kNonNegative}, {"gyro_bias", &m.imu_gyro_bias, kNonNegative},
+             {"accel_bias", &m.imu_accel_bias, kNonNegative}});
   s.finish();
 }
 
@@ -153,9 +151,9 @@ void readLimits(YamlSection s, DatasetMeta& m) {
 }
 
 void readTimeOffsets(YamlSection s, DatasetMeta& m) {
-  m.time_offset_dvl = s.num("dvl", 0.0);
-  m.time_offset_camera = s.num("camera", 0.0);
-  m.time_offset_pressure = s.num("pressure", 0.0);
+  m.time_offset_dvl = m.time_offset_camera = m.time_offset_pressure = 0.0;
+  s.numbers({{"dvl", &m.time_offset_dvl, kAny}, {"camera", &m.time_offset_camera, kAny},
+             {"pressure", &m.time_offset_pressure, kAny}});
   s.finish();
 }
 

@@ -32,4 +32,12 @@ class Registry {
   std::vector<T> entries_;
 };
 
+/// The registry of entries of type T, built on first use (whatever the order of static
+/// initialization across libraries).  Each entry type is registered by one library.
+template <class T>
+Registry<T>& registryOf() {
+  static Registry<T> r;
+  return r;
+}
+
 }  // namespace dvio

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <initializer_list>
 #include <map>
 #include <set>
 #include <string>
@@ -76,6 +77,15 @@ class YamlSection {
   /// A list of `size` numbers (any length when size < 0); `def` when absent.
   std::vector<double> nums(const std::string& k, const std::vector<double>& def, int size = -1,
                            bool required = false);
+  /// A section's figures at once, each key given with where its value goes (holding the default)
+  /// and its bound: the declarative form of num / positive / nonNegative, read in order.
+  enum class Bound { Any, Positive, NonNegative };
+  struct Number {
+    const char* key;
+    double* value;
+    Bound bound = Bound::Any;
+  };
+  void numbers(std::initializer_list<Number> numbers);
   /// The map under k (absent: an absent section; absent and `required`: missing()).
   YamlSection sub(const std::string& k, bool required = false);
   /// Rejects every key of the section that was not asked for.
