@@ -77,6 +77,15 @@ TEST(Scenario, UnknownKeyNamesFileLineAndKey) {
   simtest::expectInputError([&] { loadScenario(g); }, {g + ":2:", "unknown key 'colour'"});
 }
 
+TEST(Scenario, AnOverrideNamesWhatItWroteOnly) {
+  // What an override wrote is named by it; what it removed (`~`) leaves its section the file's.
+  const std::string f =
+      writeScenario("override_loc", "trajectory:\n  plan:\n    - hover: 1\ndvl:\n  rate: -4\n  imu_T_dvl: {p: [0, 0, 0]}\n");
+  simtest::expectInputError([&] { loadScenario(f, {"dvl.imu_T_dvl=~"}); }, {f + ":5:", "'dvl.rate'", "positive"});
+  simtest::expectInputError([&] { loadScenario(f, {"dvl.scale=0"}); }, {f + ":5:", "'dvl.rate'"});
+  simtest::expectInputError([&] { loadScenario(f, {"dvl.rate=2", "dvl.scale=0"}); }, {"--set dvl.scale=0", "'dvl.scale'"});
+}
+
 TEST(Scenario, WrongTypesAndValuesNameFileLineAndKey) {
   const std::string f = writeScenario("type", "trajectory:\n  plan:\n    - hover: 1\nimu:\n  rate: fast\n");
   simtest::expectInputError([&] { loadScenario(f); }, {f + ":5:", "'imu.rate'", "number", "fast"});
