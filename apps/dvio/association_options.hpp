@@ -1,6 +1,7 @@
 // The association options of `dvio eval`, `dvio run`, `dvio matrix` and `dvio sweep`, declared in
 // one place (issue 26 item 4) so that the four commands spell and check them alike, and handed on
-// to the `dvio run` children of a matrix or a sweep.
+// to the `dvio run` children of a matrix or a sweep; and the alignment options they share with
+// `dvio deadreckon`.
 #pragma once
 
 #include <CLI/CLI.hpp>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "dvio/error.hpp"
+#include "dvio/eval/alignment.hpp"
 #include "dvio/eval/association.hpp"
 
 namespace dvio::app {
@@ -48,17 +50,32 @@ struct AssociationCli {
   }
 };
 
-/// Declares --t-max-diff (--t_max_diff), --interpolate and --max-interpolation-gap
-/// (--max_interpolation_gap) on `sub`.
+/// Declares --align and --align-window on `sub`: one wording, one check and one default (dvio_eval's)
+/// for run, eval, matrix, sweep and deadreckon.
+inline void addAlignmentOptions(CLI::App* sub, std::string& align, double& align_window) {
+  sub->add_option("--align", align,
+                  "alignment of the estimate to the ground truth: se3 (rotation + translation), sim3 (with scale), "
+                  "posyaw (translation + yaw, the 4 unobservable DoF of a VIO), origin (the first pose onto the first "
+                  "ground-truth pose), scale (scale only, for monocular runs) or none")
+      ->check(CLI::IsMember(eval::alignModeNames()))
+      ->capture_default_str();
+  sub->add_option("--align-window", align_window,
+                  "seconds from the first associated pose used to fit the alignment (0 = the whole run; the paper: 90)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+}
+
+/// Declares --t-max-diff, --interpolate and --max-interpolation-gap on `sub` (the underscore
+/// spellings reach them too: main.cpp reads every option name with dashes).
 inline void addAssociationOptions(CLI::App* sub, AssociationCli& o) {
-  sub->add_option("--t-max-diff,--t_max_diff", o.t_max_diff,
+  sub->add_option("--t-max-diff", o.t_max_diff,
                   "largest timestamp difference of a nearest-neighbour pair of poses (s)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   sub->add_flag("--interpolate", o.interpolate,
                 "interpolate the ground truth at the estimate's stamps instead of taking the nearest pose (a ground "
                 "truth sparser than the estimate is always scored at its own stamps, the estimate interpolated)");
-  sub->add_option("--max-interpolation-gap,--max_interpolation_gap", o.max_interpolation_gap,
+  sub->add_option("--max-interpolation-gap", o.max_interpolation_gap,
                   "longest span between the two poses an interpolation uses (s); auto: 3 times the ground truth's "
                   "median period; 0: never interpolate (the nearest rule alone, as evo)")
       ->check(CLI::Validator(

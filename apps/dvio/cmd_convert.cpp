@@ -15,13 +15,10 @@
 
 namespace dvio::app {
 
-SourcePtr openForTools(const std::string& source, const std::string& config, const std::vector<std::string>& sets,
-                       ConfigNode& topics_storage);
-
 namespace {
 struct ConvertOptions {
-  std::string source, out, to = "dir", compression = "lz4", config;
-  std::vector<std::string> sets;
+  std::string source, out, to = "dir", compression = "lz4";
+  TopicsCli topics;
   int jobs = 1;
   int chunk_kb = 768;
 };
@@ -38,15 +35,11 @@ Command addConvertCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--chunk-kb", o->chunk_kb, "Bag chunk size before compression, KiB (rosbag record's --chunksize)")
       ->check(CLI::Range(1, 1 << 20))
       ->capture_default_str();
-  sub->add_option("--config", o->config, "Config whose 'topics:' section maps a bag's topics to streams");
-  sub->add_option("--set", o->sets, "Override a config key (with --config)");
+  addTopicsOptions(sub, o->topics);
   sub->add_option("-j,--jobs", o->jobs, "Threads writing images")->check(CLI::Range(1, 256));
-  sub->add_flag("--quiet,-q", g.quiet, "No summary");
-  Command c;
-  c.sub = sub;
-  c.run = [o, &g]() -> int {
+  return {sub, [o, &g]() -> int {
     ConfigNode topics;
-    SourcePtr src = openForTools(o->source, o->config, o->sets, topics);
+    SourcePtr src = openForTools(o->source, o->topics, topics);
     if (o->to == "bag") {
       if (std::filesystem::path(o->out).extension() != ".bag")
         throw UsageError(fmt::format("--out '{}' should end in .bag with --to bag.", o->out));
@@ -72,8 +65,7 @@ Command addConvertCommand(CLI::App& app, GlobalOptions& g) {
     }
     if (!g.quiet) std::cout << fmt::format("wrote {} ({})\n", o->out, o->to == "bag" ? "ROS1 bag, " + o->compression : "dataset folder");
     return 0;
-  };
-  return c;
+  }};
 }
 
 }  // namespace dvio::app

@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "association_options.hpp"
 #include "commands.hpp"
 #include "dvio/error.hpp"
 #include "dvio/eval/association.hpp"
@@ -27,17 +28,14 @@
 
 namespace dvio::app {
 
-SourcePtr openForTools(const std::string& source, const std::string& config, const std::vector<std::string>& sets,
-                       ConfigNode& topics_storage);
-
 namespace {
 
 struct DeadReckonCli {
-  std::string data, out, config;
-  std::vector<std::string> sets;
+  std::string data, out;
+  TopicsCli topics;
   std::vector<double> gyro_bias;
   std::string depth = "auto";
-  bool json = false;
+  std::string json;
   std::string align = eval::alignModeName(eval::kDefaultAlign);
   double align_window = eval::kDefaultAlignWindow;
 };
@@ -224,7 +222,7 @@ std::string summaryJson(const Source& src, const DeadReckoning& dr, const std::o
 
 }  // namespace
 
-Command addDeadReckonCommand(CLI::App& app, GlobalOptions& g) {
+Command addDeadReckonCommand(CLI::App& app, GlobalOptions&) {
   auto o = std::make_shared<DeadReckonCli>();
   CLI::App* sub = app.add_subcommand(
       "deadreckon", "Dead-reckon a recording (gyro + DVL, depth from pressure): the baseline for real-data figures");
@@ -237,21 +235,15 @@ Command addDeadReckonCommand(CLI::App& app, GlobalOptions& g) {
                   "pressure stream")
       ->check(CLI::IsMember({"auto", "pressure", "integrated"}))
       ->capture_default_str();
-  sub->add_option("--config", o->config, "Config whose 'topics:' section maps a bag's topics to streams");
-  sub->add_option("--set", o->sets, "Override a config key (with --config)");
-  sub->add_option("--align", o->align, "Alignment for the ATE (as `dvio run` and `dvio eval`)")
-      ->check(CLI::IsMember(eval::alignModeNames()))
-      ->capture_default_str();
-  sub->add_option("--align-window", o->align_window, "Alignment window from the start (s)")->capture_default_str();
-  sub->add_flag("--json", o->json, "Print the figures as JSON on stdout instead of the summary and table");
-  sub->add_flag("--quiet,-q", g.quiet, "Only the summary line");
-  Command c;
-  c.sub = sub;
-  c.run = [o, &g]() -> int {
+  addTopicsOptions(sub, o->topics);
+  addAlignmentOptions(sub, o->align, o->align_window);
+  addJsonOption(sub, o->json);
+  return {sub, [o]() -> int {
     ConfigNode topics;
-    SourcePtr src = openForTools(o->data, o->config, o->sets, topics);
+    SourcePtr src = openForTools(o->data, o->topics, topics);
     StreamedFile out;
     if (!o->out.empty()) out = StreamedFile(o->out, "trajectory file");  // an unwritable path fails now
+    JsonOutput json(o->json);
     const bool has_pressure = src->has(mtype::kPressure);
     if (o->depth == "pressure" && !has_pressure)
       throw InputError(fmt::format("{}: --depth pressure, but the source has no pressure stream.", src->uri()));
@@ -273,27 +265,24 @@ Command addDeadReckonCommand(CLI::App& app, GlobalOptions& g) {
       eo.est_name = "dead reckoning";
       ate = eval::evaluate(gt, dr.poses, eo);
     }
-    if (o->json) {
-      std::cout << summaryJson(*src, dr, f, ate);
-      return 0;
-    }
-    if (!g.quiet)
-      std::cout << fmt::format(
-          "dead reckoning of {} ({}): {} poses, {:.1f} s; DVL {} valid, {} invalid (held); depth {}; attitude at the "
-          "start {}\n",
-          src->uri(), src->kind(), dr.poses.size(), dr.poses.back().t - dr.poses.front().t, dr.dvl_valid,
-          dr.dvl_invalid, dr.depth_from_pressure ? "from pressure" : "integrated",
-          dr.attitude_from_groundtruth ? "from the ground truth"
-                                       : "level from the accelerometer, yaw 0 (no ground truth)");
+    if (json.wanted()) json.write(summaryJson(*src, dr, f, ate));
+    if (json.toStdout()) return 0;
+    // Every line below is a figure of the dead reckoning, which --quiet keeps.
+    std::cout << fmt::format(
+        "dead reckoning of {} ({}): {} poses, {:.1f} s; DVL {} valid, {} invalid (held); depth {}; attitude at the "
+        "start {}\n",
+        src->uri(), src->kind(), dr.poses.size(), dr.poses.back().t - dr.poses.front().t, dr.dvl_valid,
+        dr.dvl_invalid, dr.depth_from_pressure ? "from pressure" : "integrated",
+        dr.attitude_from_groundtruth ? "from the ground truth"
+                                     : "level from the accelerometer, yaw 0 (no ground truth)");
     if (f)
       std::cout << fmt::format("final horizontal error {:.2f} m of {:.0f} m ({:.2f} %)\n", f->horizontal, f->distance,
                                f->percent());
     else
       std::cout << "no ground truth over the run: no error figures\n";
-    if (ate && !g.quiet) std::cout << eval::formatTable(*ate);
+    if (ate) std::cout << eval::formatTable(*ate);
     return 0;
-  };
-  return c;
+  }};
 }
 
 }  // namespace dvio::app

@@ -31,7 +31,7 @@ struct EvalCli {
   std::string nees_frame = "initial";
   AssociationCli association;
   double min_travel = eval::EvalOptions{}.min_travel;
-  bool json = false;
+  std::string json;  ///< --json: "" not asked, "-" stdout, else the file
   bool rpe = false;
   eval::RpeOptions rpe_options;
   std::string delta_unit = "f";
@@ -72,7 +72,7 @@ std::string jsonOf(const std::string* label, const eval::EvalResult& ate, const 
   return s;
 }
 
-void printResults(const std::vector<eval::SavedEvaluation>& all, const EvalCli& o, bool quiet) {
+void printResults(const std::vector<eval::SavedEvaluation>& all, const EvalCli& o, JsonOutput& json, bool quiet) {
   std::vector<eval::EvalResult> ates;
   std::vector<eval::RpeResult> rpes;
   std::vector<std::string> labels;
@@ -85,16 +85,18 @@ void printResults(const std::vector<eval::SavedEvaluation>& all, const EvalCli& 
     throw InputError("--compare: some of the saved evaluations have RPE results and some do not; save all with --rpe.");
   std::vector<std::string> plots;
   if (!o.plot.empty()) plots = eval::writeEvalPlots(o.plot, ates, labels, rpes);
-  if (o.json) {
+  if (json.wanted()) {
+    std::string s;
     if (all.size() == 1) {
-      std::cout << jsonOf(nullptr, ates.front(), rpes.empty() ? nullptr : &rpes.front());
+      s = jsonOf(nullptr, ates.front(), rpes.empty() ? nullptr : &rpes.front());
     } else {
-      std::string s = "[\n";
+      s = "[\n";
       for (std::size_t k = 0; k < all.size(); ++k)
         s += (k ? ",\n" : "") + jsonOf(&labels[k], ates[k], rpes.empty() ? nullptr : &rpes[k]);
-      std::cout << s << "]\n";
+      s += "]\n";
     }
-    return;
+    json.write(s);
+    if (json.toStdout()) return;
   }
   // One estimate: the table is labelled by its file name, as before several were possible.
   std::cout << eval::formatTable(ates, all.size() == 1 ? std::vector<std::string>{""} : labels);
@@ -118,16 +120,7 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
       ->expected(1, -1);
   sub->add_option("--label", o->labels, "a name per --est for the table and plots (default: the file names)")
       ->expected(1, -1);
-  sub->add_option("--align", o->align,
-                  "alignment: se3 (rotation + translation), sim3 (with scale), posyaw (translation + yaw, the 4 "
-                  "unobservable DoF of a VIO), origin (the first pose onto the first ground-truth pose), scale "
-                  "(scale only, for monocular runs) or none; the same default as `dvio run`")
-      ->check(CLI::IsMember(eval::alignModeNames()))
-      ->capture_default_str();
-  sub->add_option("--align-window,--align_window", o->align_window,
-                  "seconds from the first associated pose used to fit the alignment (0 = the whole run)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+  addAlignmentOptions(sub, o->align, o->align_window);
   addAssociationOptions(sub, o->association);
   sub->add_option("--cov", o->cov,
                   "per-pose covariance CSV (t,pxx,pxy,pxz,pyy,pyz,pzz,rxx,rxy,rxz,ryy,ryz,rzz) for NEES, one per --est")
@@ -136,23 +129,23 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
                   "frame of the NEES: initial (the filter's own frame: yaw + translation of the first pose only) or "
                   "alignment (the ATE alignment, which absorbs part of the error)")
       ->check(CLI::IsMember({"initial", "alignment"}));
-  sub->add_option("--min-travel,--min_travel", o->min_travel,
+  sub->add_option("--min-travel", o->min_travel,
                   "a ground truth that never gets this far (m) from its first pose is static: no drift percentage, "
                   "no segment drift, no rotation fitted to positions")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_flag("--rpe", o->rpe, "also the relative pose error (evo_rpe) and the KITTI segment drift table");
-  sub->add_option("--delta", o->rpe_options.delta, "RPE: pose pairs this far apart (in --delta_unit)")
+  sub->add_option("--delta", o->rpe_options.delta, "RPE: pose pairs this far apart (in --delta-unit)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  sub->add_option("--delta_unit,--delta-unit", o->delta_unit,
+  sub->add_option("--delta-unit", o->delta_unit,
                   "RPE: f (frames), s (seconds) or m (metres of ground-truth path)")
       ->check(CLI::IsMember({"f", "s", "m"}))
       ->capture_default_str();
-  sub->add_flag("--all_pairs,--all-pairs", o->rpe_options.all_pairs,
+  sub->add_flag("--all-pairs", o->rpe_options.all_pairs,
                 "RPE: every pose starts a pair (overlapping), not only consecutive ones");
-  sub->add_option("--delta_tol,--delta-tol", o->rpe_options.delta_tol,
-                  "RPE with --all_pairs in s or m: relative tolerance of a pair's span")
+  sub->add_option("--delta-tol", o->rpe_options.delta_tol,
+                  "RPE with --all-pairs in s or m: relative tolerance of a pair's span")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_option("--segments", o->rpe_options.segments,
@@ -168,7 +161,7 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--compare", o->compare,
                   "tabulate and plot results saved with --save (folders), without re-evaluating")
       ->expected(1, -1);
-  sub->add_flag("--json", o->json, "print the result as JSON on stdout instead of the table");
+  addJsonOption(sub, o->json);
 
   return {sub, [o, &g]() -> int {
             o->rpe_options.unit = eval::parseDeltaUnit(o->delta_unit);
@@ -184,7 +177,8 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
                                                all.size()));
                 for (std::size_t k = 0; k < all.size(); ++k) all[k].label = o->labels[k];
               }
-              printResults(all, *o, g.quiet);
+              JsonOutput json(o->json);
+              printResults(all, *o, json, g.quiet);
               return 0;
             }
             if (o->gt.empty()) throw UsageError("--gt is required (or --compare DIR... for saved results).");
@@ -193,6 +187,7 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
               throw UsageError(fmt::format("--cov: {} file(s) for {} estimate(s); give one per --est.", o->cov.size(),
                                            o->est.size()));
             const std::vector<std::string> labels = labelsFor(o->est, o->labels);
+            JsonOutput json(o->json);  // an unwritable --json FILE fails before the evaluation
 
             eval::EvalOptions opt;
             opt.align = eval::parseAlignMode(o->align);
@@ -229,8 +224,8 @@ Command addEvalCommand(CLI::App& app, GlobalOptions& g) {
                 eval::saveEvaluation(dir, e);
               }
             }
-            printResults(all, *o, g.quiet);
-            if (!o->save.empty() && !o->json && !g.quiet) std::cout << "  saved: " << o->save << "\n";
+            printResults(all, *o, json, g.quiet);
+            if (!o->save.empty() && !json.toStdout() && !g.quiet) std::cout << "  saved: " << o->save << "\n";
             return 0;
           }};
 }

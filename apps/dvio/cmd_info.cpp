@@ -16,8 +16,8 @@ namespace dvio::app {
 
 namespace {
 struct InfoOptions {
-  std::string source, config;
-  std::vector<std::string> sets;
+  std::string source;
+  TopicsCli topics;
 };
 
 /// The config's `topics:` section (dvio info and convert read a bag with the run's mapping).
@@ -33,11 +33,15 @@ ConfigNode topicsOf(const std::string& config, const std::vector<std::string>& s
 }
 }  // namespace
 
-SourcePtr openForTools(const std::string& source, const std::string& config, const std::vector<std::string>& sets,
-                       ConfigNode& topics_storage) {
-  topics_storage = topicsOf(config, sets);
+void addTopicsOptions(CLI::App* sub, TopicsCli& o) {
+  sub->add_option("--config", o.config, "Config whose 'topics:' section maps a bag's topics to streams");
+  sub->add_option("--set", o.sets, "Override a config key (with --config), e.g. topics.imu=/imu/data");
+}
+
+SourcePtr openForTools(const std::string& source, const TopicsCli& topics, ConfigNode& storage) {
+  storage = topicsOf(topics.config, topics.sets);
   SourceOptions so;
-  so.topics = topics_storage.isNull() ? nullptr : &topics_storage;
+  so.topics = storage.isNull() ? nullptr : &storage;
   so.need_meta = false;
   return openSource(source, so);
 }
@@ -48,13 +52,10 @@ Command addInfoCommand(CLI::App& app, GlobalOptions& g) {
   CLI::App* sub = app.add_subcommand("info", "List what a recording holds: streams, types, counts, rates, gaps");
   sub->add_option("source", o->source, "Dataset folder, PATH.bag, EuRoC folder (euroc:PATH) or synthetic: URI")
       ->required();
-  sub->add_option("--config", o->config, "Config whose 'topics:' section maps a bag's topics to streams");
-  sub->add_option("--set", o->sets, "Override a config key (with --config), e.g. topics.imu=/imu/data");
-  Command c;
-  c.sub = sub;
-  c.run = [o]() -> int {
+  addTopicsOptions(sub, o->topics);
+  return {sub, [o]() -> int {
     ConfigNode topics;
-    SourcePtr src = openForTools(o->source, o->config, o->sets, topics);
+    SourcePtr src = openForTools(o->source, o->topics, topics);
     std::cout << fmt::format("source:   {} ({})\n", src->uri(), src->kind());
     // What a damaged recording lost (a bag without index, dropped messages), as `dvio run` says it.
     const std::vector<std::string> said = src->warnings();
@@ -91,8 +92,7 @@ Command addInfoCommand(CLI::App& app, GlobalOptions& g) {
     for (const std::string& w : src->warnings())
       if (std::find(said.begin(), said.end(), w) == said.end()) std::cout << fmt::format("warning:  {}.\n", w);
     return 0;
-  };
-  return c;
+  }};
 }
 
 }  // namespace dvio::app

@@ -224,14 +224,10 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
                   "Scenario of the baseline file to compare with or write");
   sub->add_option("--write-baseline", o->write_baseline,
                   "Record these results as the baseline scenario in this file (scripts/regenerate-baseline.sh)");
-  sub->add_option("--plot-dataset,--plot_dataset", o->plot_dataset,
+  sub->add_option("--plot-dataset", o->plot_dataset,
                   "Draw trajectories.png and errors.png on this dataset only (its label: a folder's name, 'seed 3'); "
                   "default: the first dataset's there, and every dataset's in plots/DATASET/");
-  sub->add_flag("--quiet,-q", g.quiet, "No progress and no table on stdout");
-
-  Command c;
-  c.sub = sub;
-  c.run = [o, &g]() -> int {
+  return {sub, [o, &g]() -> int {
     const std::vector<DatasetSpec> datasets = datasetsOf(*o);
     const eval::AssociationOptions association = o->association.options();
     std::size_t plot_index = 0;  // the dataset of trajectories.png and errors.png
@@ -284,7 +280,8 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
         cell.trajectory = (dir / "traj.tum").string();
         ChildSpec s;
         s.argv = {exe};
-        for (auto& a : runArguments(cell.config, cell.dataset, o->align, o->align_window, o->association))
+        for (auto& a :
+             runArguments(cell.config, cell.dataset, o->align, o->align_window, o->association, g.log_level))
           s.argv.push_back(std::move(a));
         for (const auto& set : o->sets) {
           s.argv.push_back("--set");
@@ -312,7 +309,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
     })};
 
     const int jobs = batchJobs(*o);
-    ProgressLine progress(showProgress(g.quiet), "matrix", specs.size());
+    ProgressLine progress(showProgress(g), "matrix", specs.size());
     std::vector<ChildOutcome> outcomes(specs.size());
     std::size_t failed = 0;
     runChildren(
@@ -436,16 +433,17 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
       n_failed += cell.verdict.failed() ? 1 : 0;
       n_na += cell.verdict.not_applicable ? 1 : 0;
     }
-    if (!g.quiet) {
-      std::cout << formatTableII(info, cells) << "\n" << formatRpeTableII(info, cells) << "\n";
-      for (const auto& cell : cells)
-        if (!cell.verdict.ok)
-          std::cout << fmt::format("{} on {}: {}\n", cell.case_name, cell.dataset_label, cell.verdict.message);
-      std::string figs;
-      for (const auto& f : figures) figs += ", " + f;
-      std::cout << fmt::format("{} runs ({} failed, {} not applicable); wrote {}/table.md, table.csv{}\n", cells.size(),
-                               n_failed, n_na, out.string(), figs);
-    }
+    // The tables and the runs that did not end ok are what the matrix found (--quiet keeps
+    // them); which files it wrote is a note.
+    std::cout << formatTableII(info, cells) << "\n" << formatRpeTableII(info, cells) << "\n";
+    for (const auto& cell : cells)
+      if (!cell.verdict.ok)
+        std::cout << fmt::format("{} on {}: {}\n", cell.case_name, cell.dataset_label, cell.verdict.message);
+    std::string figs;
+    for (const auto& f : figures) figs += ", " + f;
+    std::cout << fmt::format("{} runs ({} failed, {} not applicable)", cells.size(), n_failed, n_na)
+              << (g.quiet ? std::string() : fmt::format("; wrote {}/table.md, table.csv{}", out.string(), figs))
+              << "\n";
 
     const std::vector<CaseResult> results = caseResults(info, cells);
     if (!o->write_baseline.empty()) {
@@ -480,8 +478,7 @@ Command addMatrixCommand(CLI::App& app, GlobalOptions& g) {
       if (!check.passed()) return 1;
     }
     return 0;
-  };
-  return c;
+  }};
 }
 
 }  // namespace dvio::app

@@ -1,7 +1,6 @@
 // `dvio run CONFIG`: one case on one dataset; writes the trajectory and prints the run summary and,
 // when the dataset has ground truth, the ATE table.
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -70,7 +69,7 @@ struct RunOptions {
 
 /// `dvio run`: opens the outputs, runs the case, evaluates as it runs, prints the summary.
 int runCase(const RunOptions& o, const GlobalOptions& g) {
-  StderrLogger log(g.quiet ? LogLevel::Warn : parseLogLevel(g.log_level));
+  StderrLogger log(logLevel(g));
   RunConfig cfg = loadRunConfig(o.config, o.sets);
   if (!o.save_tracks.empty()) cfg.broadcast_params["save_tracks_dir"] = o.save_tracks;
   const RunOutputs paths = resolveRunOutputs(o.out, o.cov, cfg.output.trajectory, cfg.output.covariance);
@@ -78,10 +77,10 @@ int runCase(const RunOptions& o, const GlobalOptions& g) {
   const std::string& cov = paths.covariance;
   // Opened before the data is read: an unwritable path fails now, not after the run.  The
   // poses are streamed into PATH.partial as the run goes and renamed at the end.
-  StreamedFile traj_file, cov_file, json_file;
+  StreamedFile traj_file, cov_file;
   if (!traj.empty()) traj_file = StreamedFile(traj, "trajectory file");
   if (!cov.empty()) cov_file = StreamedFile(cov, "covariance file");
-  if (!o.json.empty()) json_file = StreamedFile(o.json, "JSON summary");
+  JsonOutput json(o.json);
   if (traj_file.isOpen()) traj_file.line("# t x y z qx qy qz qw", false);
   if (cov_file.isOpen()) cov_file.line(covarianceHeader(), false);
 
@@ -124,7 +123,7 @@ int runCase(const RunOptions& o, const GlobalOptions& g) {
       if (ev) ev->add(p, &c);
     });
     est.setKeepTrajectory(false);
-    const bool show = !g.quiet && isatty(STDOUT_FILENO);
+    const bool show = showProgress(g);
     sum = est.run([&](double f) {
       if (show) {
         std::fprintf(stderr, "\r  running %s: %3.0f%%", fs_basename(o.config).c_str(), 100.0 * f);
@@ -147,10 +146,7 @@ int runCase(const RunOptions& o, const GlobalOptions& g) {
     // Not a failure: nothing ran, so no output is left behind; the JSON says why (exit 3, main.cpp).
     traj_file.abandon();
     cov_file.abandon();
-    if (json_file.isOpen()) {
-      json_file.line(notApplicableJson(o.config, o.data.empty() ? cfg.dataset : o.data, e.reason, e.what()));
-      json_file.finish();
-    }
+    json.write(notApplicableJson(o.config, o.data.empty() ? cfg.dataset : o.data, e.reason, e.what()));
     throw;
   } catch (...) {
     for (StreamedFile* f : {&traj_file, &cov_file}) {
@@ -158,15 +154,14 @@ int runCase(const RunOptions& o, const GlobalOptions& g) {
       if (!left.empty())
         std::cerr << fmt::format("warning: run: the unfinished output is in {} ({} poses)\n", left, f->dataLines());
     }
-    json_file.abandon();
+    json.abandon();
     throw;
   }
 
-  std::cout << formatRunReport(o.config, source, traj, sum, ate ? &*ate : nullptr, source_warnings);
-  if (json_file.isOpen()) {
-    json_file.line(runJson(o.config, source, sum, ate ? &*ate : nullptr, source_warnings));
-    json_file.finish();
-  }
+  // The summary is what the run found: --quiet keeps it; JSON on stdout takes its place.
+  if (!json.toStdout())
+    std::cout << formatRunReport(o.config, source, traj, sum, ate ? &*ate : nullptr, source_warnings);
+  json.write(runJson(o.config, source, sum, ate ? &*ate : nullptr, source_warnings));
   if (!sum.ok) {
     std::cerr << fmt::format("dvio: {}: run failed at t = {:.2f} s: {}\n", o.config, sum.fail_time, sum.failure);
     return 1;
@@ -189,26 +184,16 @@ Command addRunCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_option("--cov", o->cov, "Per-pose covariance CSV for NEES; default: the config's output.covariance");
   sub->add_option("--set", o->sets, "Override a config key: key.path=value (repeatable); value '~' removes the key");
   sub->add_option("--save-tracks", o->save_tracks, "Folder for images with the tracked features drawn");
-  sub->add_option("--json", o->json, "Write the run summary and ATE as JSON to this file");
-  sub->add_option("--align", o->align, "Alignment for the ATE table (as `dvio eval`; the table says which)")
-      ->check(CLI::IsMember(eval::alignModeNames()))
-      ->capture_default_str();
-  sub->add_option("--align-window", o->align_window, "Alignment window from the start (s)")->capture_default_str();
+  addJsonOption(sub, o->json);
+  addAlignmentOptions(sub, o->align, o->align_window);
   sub->add_option("--nees-frame", o->nees_frame,
                   "Frame of the NEES: initial (the filter's own frame, anchored at the first pose) or alignment "
                   "(the ATE alignment)")
       ->check(CLI::IsMember({"initial", "alignment"}));
   addAssociationOptions(sub, o->association);
   sub->add_flag("--no-eval", o->no_eval, "Do not print the ATE table");
-  sub->add_flag("--strict", o->strict,
-                "Exit 1 when the run ends 'ok, with warnings' (an update plugin far from a consistent filter)");
-  sub->add_flag("--quiet,-q", g.quiet, "Only warnings and errors");
-  sub->add_option("--log-level", g.log_level, "debug, info, warn, error, off");
-
-  Command c;
-  c.sub = sub;
-  c.run = [o, &g]() -> int { return runCase(*o, g); };
-  return c;
+  addStrictOption(sub, o->strict);
+  return {sub, [o, &g]() -> int { return runCase(*o, g); }};
 }
 
 }  // namespace dvio::app

@@ -1,11 +1,10 @@
-// `dvio sim`: writes a synthetic dataset directory (PRODUCT.md §3, §5, §6), and the in-process
-// `synthetic:` dataset source that `dvio run` uses when no --data is given.
+// `dvio sim`: writes a synthetic dataset directory (PRODUCT.md §3, §5, §6).  The in-process
+// `synthetic:` source that `dvio run` uses when no --data is given is the simulator library's
+// (dvio/sim/synthetic_scheme.hpp).
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 
@@ -14,6 +13,7 @@
 #include "dvio/runtime/dataset_io.hpp"
 #include "dvio/sim/scenario.hpp"
 #include "dvio/sim/simulator.hpp"
+#include "dvio/sim/synthetic_scheme.hpp"
 #include "dvio/sim/trajectory_check.hpp"
 
 namespace dvio::app {
@@ -21,30 +21,6 @@ namespace dvio::app {
 namespace {
 
 namespace fs = std::filesystem;
-
-/// Folders searched for scenario NAME.yaml, in order: $DVIO_SCENARIO_PATH (colon-separated), the
-/// installed share folder next to the executable, the build tree's source folder.
-std::vector<std::string> scenarioDirs() {
-  std::vector<std::string> dirs;
-  if (const char* env = std::getenv("DVIO_SCENARIO_PATH")) {
-    std::string s = env;
-    size_t a = 0;
-    while (a <= s.size()) {
-      const size_t b = s.find(':', a);
-      const std::string d = s.substr(a, b == std::string::npos ? std::string::npos : b - a);
-      if (!d.empty()) dirs.push_back(d);
-      if (b == std::string::npos) break;
-      a = b + 1;
-    }
-  }
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) dirs.push_back((exe.parent_path() / ".." / "share" / "dvio" / "configs" / "scenarios").lexically_normal().string());
-#ifdef DVIO_SOURCE_DIR
-  dirs.push_back((fs::path(DVIO_SOURCE_DIR) / "configs" / "scenarios").string());
-#endif
-  return dirs;
-}
 
 struct SimOptions {
   std::string scenario = "icewater", trajectory, out, camera;
@@ -57,12 +33,6 @@ struct SimOptions {
 };
 
 }  // namespace
-
-void registerBuiltinDatasetSchemes() {
-  registerDatasetScheme("synthetic", [](const std::string& what, const std::map<std::string, std::string>& query) {
-    return sim::syntheticDataset(what, query, scenarioDirs());
-  });
-}
 
 Command addSimCommand(CLI::App& app, GlobalOptions& g) {
   auto o = std::make_shared<SimOptions>();
@@ -88,11 +58,7 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g) {
   sub->add_flag("--force", o->force,
                 "With --trajectory: write the dataset even when the path leaves the water or its camera or DVL "
                 "cannot see the ice (a warning instead of an error)");
-  sub->add_flag("--quiet,-q", g.quiet, "No progress and no summary");
-
-  Command c;
-  c.sub = sub;
-  c.run = [o, &g, seed, dur]() -> int {
+  return {sub, [o, &g, seed, dur]() -> int {
     // Explicit options win over --set, which wins over the file.
     std::vector<std::string> overrides = o->sets;
     if (seed->count() > 0) overrides.push_back(fmt::format("seed={}", o->seed));
@@ -103,7 +69,7 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g) {
         throw UsageError(fmt::format("--trajectory {}: no such file.", o->trajectory));
       overrides.push_back("pose_file.path=" + o->trajectory);
     }
-    const std::string path = sim::resolveScenario(o->scenario, scenarioDirs());
+    const std::string path = sim::resolveScenario(o->scenario, sim::scenarioSearchPath());
     sim::Simulator s(sim::loadScenario(path, overrides));
     const bool render = s.params().camera.mode == "render";
     if (!s.params().pose_file.path.empty()) {
@@ -121,7 +87,7 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g) {
                                      file, problems.size(), problems.size() > 1 ? "s" : "", problems[0].t));
     }
 
-    const bool show = !g.quiet && isatty(STDOUT_FILENO);
+    const bool show = showProgress(g);
     auto bar = [show](const char* what) {
       return [show, what](double f) {
         if (!show) return;
@@ -158,8 +124,7 @@ Command addSimCommand(CLI::App& app, GlobalOptions& g) {
           render ? count(mtype::kCamera) : count(mtype::kFeatures), render ? "images" : "feature frames");
     }
     return 0;
-  };
-  return c;
+  }};
 }
 
 }  // namespace dvio::app

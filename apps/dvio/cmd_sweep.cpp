@@ -48,7 +48,7 @@ std::size_t collect(const std::string& dir, const SweepPlan& plan, bool print, b
     failed += r.verdict.failed() ? 1 : 0;
     na += r.verdict.not_applicable ? 1 : 0;
   }
-  if (print && !quiet) {
+  if (print) {  // the summary is what the sweep found (--quiet keeps it); where it went is a note
     std::cout << summary << "\n";
     for (const auto& r : results)
       if (r.finished && !r.verdict.ok) {
@@ -58,10 +58,9 @@ std::size_t collect(const std::string& dir, const SweepPlan& plan, bool print, b
         std::cout << fmt::format("task {} ({}seed {}): {}\n", r.run->task, what,
                                  r.run->seed.empty() ? "-" : r.run->seed, r.verdict.message);
       }
-    std::cout << fmt::format(
-        "{} runs: {} ok, {} ok with warnings, {} failed, {} not applicable, {} not finished; wrote {}/results.csv and "
-        "summary.md\n",
-        results.size(), ok, warned, failed, na, missing, dir);
+    std::cout << fmt::format("{} runs: {} ok, {} ok with warnings, {} failed, {} not applicable, {} not finished",
+                             results.size(), ok, warned, failed, na, missing)
+              << (quiet ? std::string() : fmt::format("; wrote {}/results.csv and summary.md", dir)) << "\n";
   }
   return missing;
 }
@@ -94,11 +93,7 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
       ->excludes("--base")
       ->excludes("--grid")
       ->excludes("--emit");
-  sub->add_flag("--quiet,-q", g.quiet, "No progress and no summary on stdout");
-
-  Command c;
-  c.sub = sub;
-  c.run = [o, &g]() -> int {
+  return {sub, [o, &g]() -> int {
     if (!o->collect.empty()) {
       const std::string dir = fs::absolute(o->collect).lexically_normal().string();
       const SweepPlan plan = readManifest((fs::path(dir) / "manifest.tsv").string());
@@ -221,7 +216,8 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
       for (const char* f : {"traj.tum", "run.json"}) fs::remove(rd / f);
       ChildSpec s;
       s.argv.push_back(exe);
-      for (const auto& a : runArguments("config.yaml", r.dataset, def.align, def.align_window, def.association))
+      for (const auto& a :
+           runArguments("config.yaml", r.dataset, def.align, def.align_window, def.association, g.log_level))
         s.argv.push_back(a);
       s.cwd = rd.string();
       s.stdout_path = (rd / "stdout.log").string();
@@ -230,7 +226,7 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
       specs.push_back(s);
     }
     const int jobs = batchJobs(*o);
-    ProgressLine progress(showProgress(g.quiet), "sweep", specs.size());
+    ProgressLine progress(showProgress(g), "sweep", specs.size());
     std::size_t failed = 0;
     runChildren(
         specs, jobs,
@@ -243,8 +239,7 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
     progress.finish();
     collect(dir, all, true, g.quiet);
     return 0;
-  };
-  return c;
+  }};
 }
 
 }  // namespace dvio::app

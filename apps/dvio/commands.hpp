@@ -1,10 +1,15 @@
-// Subcommands of the `dvio` binary (PRODUCT.md §3).  Each file cmd_<name>.cpp adds one.
+// Subcommands of the `dvio` binary (PRODUCT.md §3).  Each file cmd_<name>.cpp adds one; main.cpp
+// adds the common options (common_options.hpp) to each.
 #pragma once
 
 #include <CLI/CLI.hpp>
 #include <functional>
 #include <string>
 #include <vector>
+
+#include "common_options.hpp"
+#include "dvio/runtime/config.hpp"
+#include "dvio/runtime/source.hpp"
 
 namespace dvio::app {
 
@@ -16,11 +21,16 @@ struct Command {
   Action run;
 };
 
-/// Options every subcommand shares.
-struct GlobalOptions {
-  bool quiet = false;
-  std::string log_level = "info";
+/// --config and --set of the commands that read a recording without running a case (info,
+/// convert, deadreckon): the config's `topics:` section maps a bag's topics as `dvio run` does.
+struct TopicsCli {
+  std::string config;
+  std::vector<std::string> sets;
 };
+void addTopicsOptions(CLI::App* sub, TopicsCli& o);
+
+/// Opens `source` for those commands; the topics mapping it reads through is kept in `storage`.
+SourcePtr openForTools(const std::string& source, const TopicsCli& topics, ConfigNode& storage);
 
 Command addRunCommand(CLI::App& app, GlobalOptions& g);
 Command addPluginsCommand(CLI::App& app, GlobalOptions& g);
@@ -31,8 +41,5 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g);
 Command addInfoCommand(CLI::App& app, GlobalOptions& g);
 Command addConvertCommand(CLI::App& app, GlobalOptions& g);
 Command addDeadReckonCommand(CLI::App& app, GlobalOptions& g);
-
-/// Registers in-process dataset schemes (synthetic:...) — defined with the simulator command.
-void registerBuiltinDatasetSchemes();
 
 }  // namespace dvio::app

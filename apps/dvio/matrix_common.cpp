@@ -202,7 +202,6 @@ void ProgressLine::finish() {
   drawn_ = false;
 }
 
-bool showProgress(bool quiet) { return !quiet && ::isatty(STDOUT_FILENO); }
 
 // ------------------------------------------------------------------ datasets
 std::vector<long> parseSeeds(const std::string& text, const std::string& option) {
@@ -517,12 +516,7 @@ void addBatchOptions(CLI::App* sub, BatchOptions& o, const std::string& seeds_he
   sub->add_option("--timeout", o.timeout, "Wall-clock limit of one run in seconds (0 = none); a run over it fails")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  sub->add_option("--align", o.align, "Alignment for the ATE (as `dvio run`)")
-      ->check(CLI::IsMember(eval::alignModeNames()))
-      ->capture_default_str();
-  sub->add_option("--align-window,--align_window", o.align_window, "Alignment window from the start (s; the paper: 90)")
-      ->check(CLI::NonNegativeNumber)
-      ->capture_default_str();
+  addAlignmentOptions(sub, o.align, o.align_window);
   addAssociationOptions(sub, o.association);
 }
 
@@ -531,10 +525,19 @@ int batchJobs(const BatchOptions& o) {
 }
 
 std::vector<std::string> runArguments(const std::string& config, const std::string& dataset, const std::string& align,
-                                      double align_window, const AssociationCli& association) {
-  std::vector<std::string> a = {"run",      config,    "--data",  dataset, "--out",          "traj.tum",
-                                "--json",   "run.json", "--quiet", "--align", align, "--align-window",
-                                fmt::format("{}", align_window)};
+                                      double align_window, const AssociationCli& association,
+                                      const std::string& log_level) {
+  std::vector<std::string> a = {"run", config, "--data", dataset, "--out", "traj.tum", "--json", "run.json"};
+  // --log-level given to the matrix or sweep is the runs' (in their stderr.log), in place of
+  // their --quiet, which would hold them at warn.
+  if (log_level.empty()) {
+    a.push_back("--quiet");
+  } else {
+    a.push_back("--log-level");
+    a.push_back(log_level);
+  }
+  for (std::string s : {std::string("--align"), align, std::string("--align-window"), fmt::format("{}", align_window)})
+    a.push_back(std::move(s));
   // Only options that differ from the defaults are passed: a sweep's Slurm script stays as it was.
   if (!association.isDefault())
     for (auto& s : association.runArguments()) a.push_back(std::move(s));

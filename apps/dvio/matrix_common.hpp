@@ -43,9 +43,11 @@ void addBatchOptions(CLI::App* sub, BatchOptions& o, const std::string& seeds_he
 int batchJobs(const BatchOptions& o);
 
 /// Arguments of one `dvio run` child after the program name: the config, the dataset, the files it
-/// writes in its working directory (traj.tum, run.json) and the scoring options.
+/// writes in its working directory (traj.tum, run.json), the scoring options and `log_level` ("":
+/// --quiet).
 std::vector<std::string> runArguments(const std::string& config, const std::string& dataset, const std::string& align,
-                                      double align_window, const AssociationCli& association = {});
+                                      double align_window, const AssociationCli& association = {},
+                                      const std::string& log_level = "");
 
 /// `dvio run`'s exit status for a case that does not apply to the recording (a plugin needs a
 /// stream the recording lacks): the run is "not applicable", neither ok nor failed.
@@ -98,8 +100,6 @@ class ProgressLine {
   double last_draw_ = 0.0;
 };
 
-/// True when progress should be drawn: stdout is a terminal and the user did not ask for quiet.
-bool showProgress(bool quiet);
 
 // ------------------------------------------------------------------ datasets
 /// "1-5", "1,3,7", "2-4,9" -> seeds in the given order; UsageError naming the option otherwise.

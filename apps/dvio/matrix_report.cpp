@@ -96,6 +96,17 @@ std::string runsOkCell(const std::vector<const MatrixCell*>& cs) {
   return fmt::format("{}/{}", ok, cs.size() - na) + (na > 0 ? fmt::format(", {} n/a", na) : std::string());
 }
 
+/// The header and rule of a Markdown table with a column per case: "| TITLE | case06 | ... |".
+std::string caseColumnsHeader(const std::string& title, const std::vector<std::string>& cases) {
+  std::string s = "| " + title + " |";
+  std::string rule = "|---|";
+  for (const auto& c : cases) {
+    s += " " + mdCell(c) + " |";
+    rule += "---:|";
+  }
+  return s + "\n" + rule + "\n";
+}
+
 }  // namespace
 
 std::vector<CaseResult> caseResults(const MatrixInfo& info, const std::vector<MatrixCell>& cells) {
@@ -124,13 +135,7 @@ std::vector<CaseResult> caseResults(const MatrixInfo& info, const std::vector<Ma
 }
 
 std::string formatTableII(const MatrixInfo& info, const std::vector<MatrixCell>& cells) {
-  std::string s = "| ATE (m) |";
-  std::string rule = "|---|";
-  for (const auto& c : info.cases) {
-    s += " " + mdCell(c) + " |";
-    rule += "---:|";
-  }
-  s += "\n" + rule + "\n";
+  std::string s = caseColumnsHeader("ATE (m)", info.cases);
   std::vector<std::vector<const MatrixCell*>> per_case;
   for (const auto& c : info.cases) per_case.push_back(cellsOf(cells, c));
   for (const auto& m : kMetrics) {
@@ -159,13 +164,7 @@ std::string formatRpeTableII(const MatrixInfo& info, const std::vector<MatrixCel
       {"RPE translation RMSE, 1 frame (m)", [](const eval::RpeResult& r) { return r.trans.rmse; }},
       {"RPE rotation RMSE, 1 frame (deg)", [](const eval::RpeResult& r) { return r.rot.rmse; }},
   };
-  std::string s = "| RPE |";
-  std::string rule = "|---|";
-  for (const auto& c : info.cases) {
-    s += " " + mdCell(c) + " |";
-    rule += "---:|";
-  }
-  s += "\n" + rule + "\n";
+  std::string s = caseColumnsHeader("RPE", info.cases);
   for (const auto& m : metrics) {
     s += fmt::format("| {} |", m.label);
     for (const auto& name : info.cases) {

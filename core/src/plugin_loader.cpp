@@ -13,6 +13,7 @@
 #include <filesystem>
 
 #include "dvio/error.hpp"
+#include "dvio/runtime/config.hpp"
 #include "dvio/version.hpp"
 
 namespace fs = std::filesystem;
@@ -130,10 +131,17 @@ std::shared_ptr<Plugin> PluginLoader::create(const std::string& name) {
   const std::string path = locate(name);
   if (path.empty()) {
     std::string looked, found;
+    std::vector<std::string> names;
     for (const auto& d : dirs_) looked += (looked.empty() ? "" : ", ") + d;
-    for (const auto& p : discover()) found += (found.empty() ? "" : ", ") + p.name;
-    throw InputError(fmt::format("no plugin named '{}': looked for {} in [{}]; found: {}.", name, libraryFileName(name),
-                                 looked, found.empty() ? "none" : found));
+    for (const auto& p : discover()) {
+      found += (found.empty() ? "" : ", ") + p.name;
+      names.push_back(p.name);
+    }
+    // A misspelt name ("dvl_velocty") is said with the closest plugin there is, as config keys are.
+    const std::string hint = didYouMean(name, names);
+    throw InputError(fmt::format("no plugin named '{}'{}: looked for {} in [{}]; found: {}.", name,
+                                 hint.empty() ? std::string() : fmt::format(" (did you mean '{}'?)", hint),
+                                 libraryFileName(name), looked, found.empty() ? "none" : found));
   }
   return createFromFile(path, name);
 }

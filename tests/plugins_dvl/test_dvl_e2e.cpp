@@ -15,7 +15,7 @@
 #include "dvio/runtime/config.hpp"
 #include "dvio/runtime/dataset_io.hpp"
 #include "dvio/runtime/estimator.hpp"
-#include "dvio/sim/simulator.hpp"
+#include "dvio/sim/synthetic_scheme.hpp"
 
 namespace {
 
@@ -39,9 +39,7 @@ struct CaseRun {
 };
 
 CaseRun runCase06(const std::string& dataset, std::vector<std::string> sets) {
-  dvio::registerDatasetScheme("synthetic", [](const std::string& what, const std::map<std::string, std::string>& q) {
-    return dvio::sim::syntheticDataset(what, q, {std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"});
-  });
+  dvio::sim::registerSyntheticScheme();
   sets.push_back("dataset=" + dataset);
   sets.push_back("output.trajectory=~");
   sets.push_back("output.covariance=~");

@@ -10,7 +10,7 @@
 #include "dvio/runtime/config.hpp"
 #include "dvio/runtime/dataset_io.hpp"
 #include "dvio/runtime/estimator.hpp"
-#include "dvio/sim/simulator.hpp"
+#include "dvio/sim/synthetic_scheme.hpp"
 #include "dvl_imu_init_core.hpp"
 #include "case_config.hpp"
 #include "euroc_fixture.hpp"
@@ -54,9 +54,7 @@ TEST(InitE2e, EurocCase08StartsByTheStaticMethodWithinTwoSeconds) {
 }
 
 TEST(InitE2e, Case08IgnoresDvlAndPressureEvenWhenTheDatasetHasThem) {
-  dvio::registerDatasetScheme("synthetic", [](const std::string& what, const std::map<std::string, std::string>& q) {
-    return dvio::sim::syntheticDataset(what, q, {std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"});
-  });
+  dvio::sim::registerSyntheticScheme();
   const dvio::Dataset full = dvio::openDataset("synthetic:icewater?seed=2&duration=25&camera=features");
   ASSERT_FALSE(full.streams.at(dvio::mtype::kDvl).empty());
   ASSERT_FALSE(full.streams.at(dvio::mtype::kPressure).empty());

@@ -25,7 +25,7 @@
 #include "dvio/runtime/dataset_io.hpp"
 #include "dvio/runtime/estimator.hpp"
 #include "dvio/runtime/trajectory_io.hpp"
-#include "dvio/sim/simulator.hpp"
+#include "dvio/sim/synthetic_scheme.hpp"
 #include "case_config.hpp"
 #include "euroc_fixture.hpp"
 
@@ -287,17 +287,11 @@ TEST(EurocSynthetic, CaseSixWithADvlAndPressureFromTheGroundTruthIsConsistent) {
 
 // ---- the gate recovery on a consistent simulated run
 
-void registerSynthetic() {
-  dvio::registerDatasetScheme("synthetic", [](const std::string& what, const std::map<std::string, std::string>& q) {
-    return dvio::sim::syntheticDataset(what, q, {std::string(DVIO_SOURCE_DIR) + "/configs/scenarios"});
-  });
-}
-
 /// A shock at t0 + 60 s: 1.5 s of an extra 1.5 m/s^2 forward in the accelerometer (a bump the IMU
 /// reads and the vehicle does not make).  The filter, trusting its IMU, ends 2 m/s off with a
 /// velocity sigma of a few cm/s, and every DVL update after it disagrees with the state.
 dvio::Dataset shockedRun() {
-  registerSynthetic();
+  dvio::sim::registerSyntheticScheme();
   dvio::Dataset ds = dvio::openDataset("synthetic:icewater?seed=3&duration=200&camera=none");
   const double t0 = ds.imu.front().t + 60.0;
   for (auto& s : ds.imu)

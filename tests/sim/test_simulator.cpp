@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 
 #include <fmt/format.h>
@@ -12,6 +13,7 @@
 #include "dvio/runtime/dataset_io.hpp"
 #include "dvio/sim/scenario.hpp"
 #include "dvio/sim/simulator.hpp"
+#include "dvio/sim/synthetic_scheme.hpp"
 #include "sim_test_util.hpp"
 
 namespace dvio::sim {
@@ -205,13 +207,23 @@ TEST(SyntheticSource, QueryKeysMapToScenarioSettings) {
 }
 
 TEST(SyntheticSource, OpenDatasetUsesTheRegisteredScheme) {
-  registerDatasetScheme("synthetic", [](const std::string& what, const std::map<std::string, std::string>& q) {
-    return syntheticDataset(what, q, scenarioDirs());
-  });
+  // The simulator library's own registration, with its default search path (the source tree's
+  // configs/scenarios among it): what the dvio binary and the end-to-end tests call.
+  registerSyntheticScheme();
   const Dataset ds = openDataset("synthetic:icewater?seed=3&duration=2&camera=none");
   EXPECT_EQ(ds.source, "synthetic:icewater?seed=3&duration=2&camera=none");
   EXPECT_TRUE(ds.directory.empty());
   EXPECT_EQ(ds.imu.size(), 201u);
+}
+
+TEST(SyntheticSource, ScenarioSearchPathPutsTheEnvironmentFirst) {
+  ::setenv("DVIO_SCENARIO_PATH", "/first:/second", 1);
+  const std::vector<std::string> dirs = scenarioSearchPath();
+  ::unsetenv("DVIO_SCENARIO_PATH");
+  ASSERT_GE(dirs.size(), 3u);
+  EXPECT_EQ(dirs[0], "/first");
+  EXPECT_EQ(dirs[1], "/second");
+  EXPECT_EQ(dirs.back(), std::string(DVIO_SOURCE_DIR) + "/configs/scenarios");
 }
 
 }  // namespace
