@@ -46,14 +46,12 @@ void addStrictOption(CLI::App* sub, bool& strict) {
 }
 
 void addJsonOption(CLI::App* sub, std::string& json) {
-  // expected(0, 1): a bare --json takes "-" (default_str); CLI11 does not let it swallow a
-  // required positional that follows (`dvio run --json case.yaml` still reads case.yaml).
+  // Always with a value: an optional one would take the next word, `dvio run --json case.yaml`
+  // would write the JSON over the config and then miss it.
   sub->add_option("--json", json,
-                  "Write the result as JSON to FILE; without FILE (or with -) on stdout, in place of the "
-                  "human-readable output")
-      ->expected(0, 1)
-      ->default_str("-")
-      ->type_name("[FILE]");
+                  "Write the result as JSON to FILE, the human-readable output still on stdout; FILE '-': the "
+                  "JSON on stdout in its place")
+      ->type_name("FILE");
 }
 
 JsonOutput::JsonOutput(const std::string& option) {
@@ -123,10 +121,11 @@ std::string unknownNameMessage(const CLI::App& app) {
     const std::string m = unknownOption(*sub);
     if (!m.empty()) return "dvio " + sub->get_name() + ": " + m;
   }
-  const std::string m = unknownOption(app);
-  if (!m.empty()) return "dvio: " + m;
   if (!given.empty()) return "";
+  // No subcommand given: a word that is not an option is the mistyped subcommand (`dvio evl
+  // --gt a.tum`: '--gt' is unknown only because 'evl' is).
   for (const std::string& w : app.remaining()) {
+    if (!w.empty() && w[0] == '-') continue;
     std::vector<std::string> names;
     for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; })) names.push_back(s->get_name());
     const std::string hint = didYouMean(w, names);
@@ -135,7 +134,8 @@ std::string unknownNameMessage(const CLI::App& app) {
     for (const auto& n : names) all += (all.empty() ? "" : ", ") + n;
     return fmt::format("dvio: unknown subcommand '{}' (the subcommands: {}).", w, all);
   }
-  return "";
+  const std::string m = unknownOption(app);
+  return m.empty() ? "" : "dvio: " + m;
 }
 
 }  // namespace dvio::app

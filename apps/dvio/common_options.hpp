@@ -9,8 +9,8 @@
 //                    their runs (each run's stderr.log).
 //   --strict         warnings fail: exit 1 when the run ends "ok, with warnings" or the recording is
 //                    damaged (run).
-//   --json [FILE]    the result as JSON, written to FILE; without FILE, or with "-", on stdout in
-//                    place of the human-readable output (run, eval, deadreckon).
+//   --json FILE      the result as JSON, written to FILE, the human-readable output still on
+//                    stdout; FILE "-": on stdout in its place (run, eval, deadreckon).
 //
 // And for every option: dashes and underscores are alike (--align-window, --align_window), and a
 // mistyped subcommand or option gets the closest real one named (main.cpp).
@@ -44,7 +44,7 @@ bool showProgress(const GlobalOptions& g);
 /// Declares --strict on `sub`.
 void addStrictOption(CLI::App* sub, bool& strict);
 
-/// Declares --json [FILE] on `sub`: `json` is "" when not given, "-" for stdout, else the file.
+/// Declares --json FILE on `sub`: `json` is "" when not given, "-" for stdout, else the file.
 void addJsonOption(CLI::App* sub, std::string& json);
 
 /// Where --json sends the JSON.  A file is opened at construction, so that an unwritable path

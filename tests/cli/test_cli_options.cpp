@@ -77,10 +77,10 @@ TEST_F(CliOptions, AMistypedOptionIsAnsweredWithTheClosestOne) {
 
 TEST_F(CliOptions, DashAndUnderscoreSpellingsAreAlike) {
   writeTrajectories();
-  const Result dash = run(evalFiles() + " --max-interpolation-gap 0 --json");
-  const Result underscore = run(evalFiles() + " --max_interpolation_gap 0 --json");
-  const Result with_value = run(evalFiles() + " --max_interpolation_gap=0 --json");
-  const Result deflt = run(evalFiles() + " --json");
+  const Result dash = run(evalFiles() + " --max-interpolation-gap 0 --json -");
+  const Result underscore = run(evalFiles() + " --max_interpolation_gap 0 --json -");
+  const Result with_value = run(evalFiles() + " --max_interpolation_gap=0 --json -");
+  const Result deflt = run(evalFiles() + " --json -");
   ASSERT_EQ(dash.code, 0) << dash.err;
   ASSERT_EQ(underscore.code, 0) << underscore.err;
   ASSERT_EQ(with_value.code, 0) << with_value.err;
@@ -89,7 +89,7 @@ TEST_F(CliOptions, DashAndUnderscoreSpellingsAreAlike) {
   EXPECT_EQ(underscore.out, dash.out);
   EXPECT_EQ(with_value.out, dash.out);
   EXPECT_NE(deflt.out, dash.out);  // the option did something: by default the estimate is interpolated
-  EXPECT_EQ(run(evalFiles() + " --t_max_diff 0.03 --json").out, run(evalFiles() + " --t-max-diff 0.03 --json").out);
+  EXPECT_EQ(run(evalFiles() + " --t_max_diff 0.03 --json -").out, run(evalFiles() + " --t-max-diff 0.03 --json -").out);
   // A value keeps its underscores (only option names are respelt).
   const std::string c = write("my_case.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {} }\n");
   const Result missing = run("run " + c + " --data " + path("no_such_folder"));
@@ -162,20 +162,22 @@ TEST_F(CliOptions, JsonHasOneFormEverywhere) {
   EXPECT_NE(r.out.find("RMSE"), std::string::npos) << r.out;
   const std::string file = dvio::test::slurp(path("e.json"));
   EXPECT_EQ(file.rfind("{", 0), 0u) << file;
-  // --json and --json -: the same JSON on stdout in place of the table.
-  const Result bare = run(evalFiles() + " --json");
-  const Result dash = run(evalFiles() + " --json -");
-  ASSERT_EQ(bare.code, 0) << bare.err;
-  EXPECT_EQ(bare.out, file);
-  EXPECT_EQ(dash.out, file);
-  // `dvio run --json` before the config still reads the config (a bare --json takes no positional).
+  // --json -: the same JSON on stdout, in place of the table.
+  r = run(evalFiles() + " --json -");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.out, file);
+  // Always with a value: a bare --json is a usage error, never a guess at the next word.
+  r = run(evalFiles() + " --json");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--json"), std::string::npos) << r.err;
+  // run: the summary gives way to the JSON on stdout.
   const std::string c = write("c.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {} }\n");
-  r = run("run --json " + c + " --data 'synthetic:icewater?seed=1&duration=8&camera=none' -q --no-eval --out " +
+  r = run("run " + c + " --json - --data 'synthetic:icewater?seed=1&duration=8&camera=none' -q --no-eval --out " +
           path("t.tum"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.rfind("{", 0), 0u) << r.out;
   EXPECT_NE(r.out.find("\"status\": \"ok\""), std::string::npos) << r.out;
-  EXPECT_EQ(r.out.find("poses written"), std::string::npos) << r.out;  // the summary gives way to the JSON
+  EXPECT_EQ(r.out.find("poses written"), std::string::npos) << r.out;
   // deadreckon: --json FILE keeps the summary on stdout.
   ASSERT_EQ(run("sim --duration 4 --camera none -q --out " + path("ds")).code, 0);
   r = run("deadreckon --data " + path("ds") + " --json " + path("dr.json"));

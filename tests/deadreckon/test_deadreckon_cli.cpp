@@ -108,7 +108,7 @@ TEST_F(DeadReckonCli, TheDvlRatesHoldBoundsTheError) {
   // position is off by at most speed × period = 0.4 m/s × 0.25 s while it moves, and the lag does
   // not accumulate (it is returned when the vehicle stops).
   simulate(path("ds"));
-  const auto r = run("deadreckon --data " + path("ds") + " --out " + path("dr.tum") + " --json --align none");
+  const auto r = run("deadreckon --data " + path("ds") + " --out " + path("dr.tum") + " --json - --align none");
   ASSERT_EQ(r.code, 0) << r.err;
   const Worst w = compareWithGroundTruth(path("dr.tum"), path("ds/groundtruth.tum"));
   EXPECT_LT(w.position, 0.1);
@@ -119,7 +119,7 @@ TEST_F(DeadReckonCli, TheDvlRatesHoldBoundsTheError) {
   // The same data as a ROS1 bag: the same dead reckoning, in the bag's clock (1700000000 s + t
   // for a folder in plain seconds, docs/dataset.md "Time").
   ASSERT_EQ(run("convert " + path("ds") + " --to bag --out " + path("ds.bag") + " -q").code, 0);
-  const auto b = run("deadreckon --data " + path("ds.bag") + " --out " + path("bag.tum") + " --json --align none");
+  const auto b = run("deadreckon --data " + path("ds.bag") + " --out " + path("bag.tum") + " --json - --align none");
   ASSERT_EQ(b.code, 0) << b.err;
   EXPECT_NEAR(jsonNumber(b.out, "final_horizontal_error_m"), jsonNumber(r.out, "final_horizontal_error_m"), 1e-9);
   const auto folder = readTum(path("dr.tum")), bag = readTum(path("bag.tum"));
@@ -191,7 +191,7 @@ TEST_F(DeadReckonCli, AkitSegmentsGiveTheReadmeFigures) {
   for (const auto& e : expected) {
     SCOPED_TRACE(e.seg);
     const auto r =
-        run("deadreckon --data " + root + "/" + e.seg + " --json --out " + path(std::string(e.seg) + ".tum"));
+        run("deadreckon --data " + root + "/" + e.seg + " --json - --out " + path(std::string(e.seg) + ".tum"));
     ASSERT_EQ(r.code, 0) << r.err;
     const double pct = jsonNumber(r.out, "final_horizontal_error_percent");
     std::cout << e.seg << ": final horizontal error " << jsonNumber(r.out, "final_horizontal_error_m") << " m of "

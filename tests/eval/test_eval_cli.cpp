@@ -148,8 +148,8 @@ TEST_F(EvalCli, SeveralEstimatesGiveAColumnEachIdenticalToOneByOne) {
     EXPECT_EQ(std::vector<std::string>(cols.begin() + 3, cols.end()), two) << length;
   }
   // JSON: a list whose entries are the single evaluations' objects with a label.
-  const CliRun j = run(common + " --est " + path("est.tum") + " " + path("b.tum") + " --label A B --json");
-  const CliRun ja = run(common + " --est " + path("est.tum") + " --json");
+  const CliRun j = run(common + " --est " + path("est.tum") + " " + path("b.tum") + " --label A B --json -");
+  const CliRun ja = run(common + " --est " + path("est.tum") + " --json -");
   ASSERT_EQ(j.code, 0) << j.err;
   std::string expected = ja.out;
   expected.insert(4, "\"label\": \"A\",\n  ");
@@ -189,7 +189,7 @@ TEST_F(EvalCli, SaveThenCompareGivesTheFreshFigures) {
   };
   EXPECT_EQ(strip_plots(cmp.out, path("cmp")), strip_plots(fresh.out, path("fresh")));
   // The whole folder works too (its sub-folders in name order: b, est).
-  const CliRun all = run("eval --compare " + path("res") + " --json");
+  const CliRun all = run("eval --compare " + path("res") + " --json -");
   ASSERT_EQ(all.code, 0) << all.err;
   EXPECT_NE(all.out.find("\"label\": \"b\""), std::string::npos);
   // The same plots, pixel for pixel.
@@ -231,7 +231,7 @@ TEST_F(EvalCli, StaticTrajectoryWarnsAndGivesNoDrift) {
   EXPECT_EQ(rowValues(r.out, "final drift (of 0.0 m travelled)"), std::vector<std::string>{"n/a"}) << r.out;
   EXPECT_NE(r.out.find("no segment drift per metre"), std::string::npos) << r.out;
   EXPECT_EQ(r.out.find("segment drift (KITTI"), std::string::npos) << r.out;
-  const CliRun j = run("eval --gt " + path("still.tum") + " --est " + path("still_est.tum") + " --json");
+  const CliRun j = run("eval --gt " + path("still.tum") + " --est " + path("still_est.tum") + " --json -");
   EXPECT_EQ(j.code, 0);
   EXPECT_NE(j.out.find("\"drift_percent\": null"), std::string::npos) << j.out;
   EXPECT_NE(j.out.find("\"static\": true"), std::string::npos) << j.out;
@@ -261,7 +261,7 @@ TEST_F(EvalCli, NanInATumLineNamesTheField) {
 
 TEST_F(EvalCli, JsonOnStdoutAndAPlot) {
   const CliRun r = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") +
-                       " --align se3 --align-window 60 --json --plot " + path("fig.png"));
+                       " --align se3 --align-window 60 --json - --plot " + path("fig.png"));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.out.front(), '{');
   EXPECT_NE(r.out.find("\"align\": \"se3\""), std::string::npos);
@@ -286,7 +286,7 @@ TEST_F(EvalCli, NeesWithACovarianceFile) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("NEES position (2001 poses, initial frame"), std::string::npos) << r.out;
   const CliRun a = run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --cov " + path("est.cov.csv") +
-                       " --nees-frame alignment --json");
+                       " --nees-frame alignment --json -");
   ASSERT_EQ(a.code, 0) << a.err;
   EXPECT_NE(a.out.find("\"frame\": \"alignment\""), std::string::npos) << a.out;
   EXPECT_EQ(run("eval --gt " + path("gt.tum") + " --est " + path("est.tum") + " --nees-frame aligned").code, 2);
@@ -302,13 +302,13 @@ TEST_F(EvalCli, AssociationOptions) {
   CliRun r = run(files);
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("no pose lies within 0.02 s"), std::string::npos) << r.err;
-  r = run(files + " --t-max-diff 0.03 --json");
+  r = run(files + " --t-max-diff 0.03 --json -");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NEAR(jsonNumber(r.out, "max_dt_s"), 0.03, 1e-12);
   // The nearest sample is 25 ms (1 cm at 0.4 m/s) away; interpolated at the estimate's stamps the
   // ground truth matches it up to the path's gentle bending between 50 ms samples.
   EXPECT_GT(jsonNumber(r.out, "rmse_3d_m"), 5e-3);
-  r = run(files + " --interpolate --json");
+  r = run(files + " --interpolate --json -");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_LT(jsonNumber(r.out, "rmse_3d_m"), 1e-4);
   EXPECT_NE(r.out.find("\"interpolate\": true"), std::string::npos);
@@ -321,7 +321,7 @@ TEST_F(EvalCli, ASparseReferenceIsScoredAtItsStampsAndAShortOneIsAWarning) {
   writeTum(path("ref.tum"), ref);
   writeTum(path("est10.tum"), test::makeTrajectory(1000.0, 10.0));
   const std::string files = "eval --align none --gt " + path("ref.tum") + " --est " + path("est10.tum");
-  CliRun r = run(files + " --json");
+  CliRun r = run(files + " --json -");
   ASSERT_EQ(r.code, 0) << r.err;
   // Every reference pose is scored (all lie inside the estimate's span), at its own stamp.
   EXPECT_EQ(jsonNumber(r.out, "associated"), 901.0) << r.out;
@@ -341,10 +341,10 @@ TEST_F(EvalCli, ASparseReferenceIsScoredAtItsStampsAndAShortOneIsAWarning) {
       << r.out;
   EXPECT_NE(r.out.find("  warning:   " + warning), std::string::npos) << r.out;
   // The gap limit is an option (both spellings); 0 leaves the nearest rule alone.
-  r = run(files + " --max_interpolation_gap 0 --json");
+  r = run(files + " --max_interpolation_gap 0 --json -");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("\"mode\": \"nearest\""), std::string::npos) << r.out;
-  r = run(files + " --max-interpolation-gap 5 --json");
+  r = run(files + " --max-interpolation-gap 5 --json -");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NEAR(jsonNumber(r.out, "interpolation_gap_s"), 5.0, 1e-12);
   r = run(files + " --max-interpolation-gap soon");

@@ -157,7 +157,7 @@ TEST_F(MatrixCli, WritesAllFourFilesAndItsNumbersEqualDvioEval) {
     }
     // The same trajectory and ground truth through `dvio eval` give the same figures.
     const Result e = run("eval --gt " + row.at("groundtruth") + " --est " + row.at("trajectory") +
-                         " --align se3 --align-window 90 --json");
+                         " --align se3 --align-window 90 --json -");
     ASSERT_EQ(e.code, 0) << e.err;
     const YAML::Node j = YAML::Load(e.out);
     for (const char* k : {"rmse_x_m", "rmse_y_m", "xy_paper_m", "rmse_planar_m", "rmse_3d_m", "path_length_m"}) {
@@ -168,11 +168,11 @@ TEST_F(MatrixCli, WritesAllFourFilesAndItsNumbersEqualDvioEval) {
     // The run's evaluation is kept beside it: `dvio eval --compare` gives the same figures and
     // the RPE / segment drift of `dvio eval --rpe` (issue 15).
     const std::string saved = (fs::path(row.at("trajectory")).parent_path() / "eval").string();
-    const Result c = run("eval --compare " + saved + " --json");
+    const Result c = run("eval --compare " + saved + " --json -");
     ASSERT_EQ(c.code, 0) << c.err;
     const YAML::Node cj = YAML::Load(c.out);
     const Result fresh = run("eval --gt " + row.at("groundtruth") + " --est " + row.at("trajectory") +
-                             " --align se3 --align-window 90 --rpe --json");
+                             " --align se3 --align-window 90 --rpe --json -");
     ASSERT_EQ(fresh.code, 0) << fresh.err;
     const YAML::Node fj = YAML::Load(fresh.out);
     for (const char* k : {"rmse_x_m", "rmse_y_m", "xy_paper_m", "rmse_planar_m", "rmse_3d_m", "path_length_m"})

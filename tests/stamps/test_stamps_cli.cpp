@@ -115,7 +115,7 @@ TEST_F(StampsCli, EurocRunIsInTheRecordingsClockAndEvalPairsItWithItsGroundTruth
   // The recording's own ground truth (seconds since 1970) pairs with it directly, and gives the
   // run's own figures.
   const auto e = run("eval --gt " + kFixture + "/groundtruth.tum --est " + path("e.tum") + " --cov " +
-                     path("e.cov.csv") + " --json");
+                     path("e.cov.csv") + " --json -");
   ASSERT_EQ(e.code, 0) << e.err;
   const std::string run_json = dvio::test::slurp(path("run.json"));
   EXPECT_EQ(jsonNumber(e.out, "associated"), static_cast<double>(tum.size())) << e.out;  // every pose paired
@@ -209,7 +209,7 @@ TEST_F(StampsCli, EvalReadsEpochAndSmallStampsAndNamesAClockMismatch) {
   write("epoch.tum", epoch);
   for (const char* name : {"small", "epoch"}) {
     const std::string f = name;
-    const auto r = run("eval --gt " + path(f + ".tum") + " --est " + path(f + ".tum") + " --json");
+    const auto r = run("eval --gt " + path(f + ".tum") + " --est " + path(f + ".tum") + " --json -");
     EXPECT_EQ(r.code, 0) << f << ": " << r.err;
     EXPECT_EQ(jsonNumber(r.out, "associated"), 40.0) << f;
     EXPECT_EQ(jsonNumber(r.out, "rmse_3d_m"), 0.0) << f;
