@@ -121,11 +121,10 @@ std::string unknownNameMessage(const CLI::App& app) {
     const std::string m = unknownOption(*sub);
     if (!m.empty()) return "dvio " + sub->get_name() + ": " + m;
   }
-  if (!given.empty()) return "";
   // No subcommand given: a word that is not an option is the mistyped subcommand (`dvio evl
   // --gt a.tum`: '--gt' is unknown only because 'evl' is).
   for (const std::string& w : app.remaining()) {
-    if (!w.empty() && w[0] == '-') continue;
+    if (!given.empty() || (!w.empty() && w[0] == '-')) continue;
     std::vector<std::string> names;
     for (const CLI::App* s : app.get_subcommands([](const CLI::App*) { return true; })) names.push_back(s->get_name());
     const std::string hint = didYouMean(w, names);
