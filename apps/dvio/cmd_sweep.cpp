@@ -113,6 +113,7 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
     def.association = o->association;
     (void)def.association.options();  // a bad --max-interpolation-gap is an error now, not in every run
     def.timeout = o->timeout;
+    def.log_level = g.log_level;
     if (!o->data.empty()) {
       for (const auto& d : o->data) {
         if (fs::is_directory(d))
@@ -217,7 +218,7 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
       ChildSpec s;
       s.argv.push_back(exe);
       for (const auto& a :
-           runArguments("config.yaml", r.dataset, def.align, def.align_window, def.association, g.log_level))
+           runArguments("config.yaml", r.dataset, def.align, def.align_window, def.association, def.log_level))
         s.argv.push_back(a);
       s.cwd = rd.string();
       s.stdout_path = (rd / "stdout.log").string();

@@ -484,7 +484,7 @@ std::string formatSlurmScript(const SweepPlan& plan, const std::string& dir, con
   s += "rm -f traj.tum run.json status.tmp\n";
   s += "start=$(date +%s.%N)\n";
   const std::vector<std::string> args =
-      runArguments("config.yaml", "DATA", def.align, def.align_window, def.association);
+      runArguments("config.yaml", "DATA", def.align, def.align_window, def.association, def.log_level);
   std::string cmd;
   for (const auto& a : args) cmd += " " + (a == "DATA" ? std::string("\"$data\"") : shellQuote(a));
   const bool limit = def.timeout > 0.0;

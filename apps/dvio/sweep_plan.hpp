@@ -66,6 +66,7 @@ struct SweepDefinition {
   double align_window = 90.0;
   AssociationCli association;  ///< as `dvio eval` (passed to every run)
   double timeout = 0.0;        ///< per run, s (0 = none)
+  std::string log_level;       ///< --log-level of the runs ("": they run --quiet); not part of a run's key
   /// For broadcasting scalars to list parameters; empty: the plugins' own declarations.
   ParamLookup param_lookup;
 };

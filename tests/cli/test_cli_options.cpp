@@ -128,6 +128,20 @@ TEST_F(CliOptions, LogLevelIsAcceptedByEverySubcommand) {
   r = run("matrix " + c + " --data " + path("ds") + " --jobs 1 --out " + path("q"));
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   EXPECT_TRUE(dvio::test::slurp(fs::path(path("q")) / "runs/case/ds/stderr.log").empty());
+  // sweep too, the Slurm script's runs included; without --log-level they run --quiet, and the
+  // sweep's own -q drops the note naming the script it wrote.
+  const std::string sweep = "sweep --base " + c + " --grid plugins.dvl_velocity.max_speed=1,2 --seeds 1 --duration 5 " +
+                            "--camera none --emit slurm --out ";
+  r = run(sweep + path("s1") + " --log-level debug");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::string script = dvio::test::slurp(path("s1") + "/sweep.sbatch");
+  EXPECT_NE(script.find("'--log-level' 'debug'"), std::string::npos) << script;
+  EXPECT_EQ(script.find("--quiet"), std::string::npos) << script;
+  r = run(sweep + path("s2") + " -q");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  script = dvio::test::slurp(path("s2") + "/sweep.sbatch");
+  EXPECT_NE(script.find("--quiet"), std::string::npos) << script;
   // A level that is none is a usage error naming the levels.
   r = run(evalFiles() + " --log-level loud");
   EXPECT_EQ(r.code, 2);
