@@ -16,6 +16,7 @@
 
 #include "commands.hpp"
 #include "dvio/error.hpp"
+#include "dvio/runtime/source.hpp"
 #include "dvio/eval/evaluate.hpp"
 #include "dvio/eval/plot.hpp"
 #include "dvio/eval/results_io.hpp"
@@ -51,15 +52,12 @@ std::vector<DatasetSpec> datasetsOf(const MatrixOptions& o) {
     std::set<std::string> files;
     for (const auto& d : o.data) {
       DatasetSpec s;
-      if (fs::is_directory(d)) {
-        s.spec = fs::absolute(d).lexically_normal().string();
-        std::string name = fs::path(s.spec).filename().string();
+      s.spec = resolveDataArgument(d);
+      if (uriScheme(d).empty()) {
+        const std::string name = fs::path(s.spec).filename().string();
         s.label = name.empty() ? s.spec : name;
-      } else if (d.find(':') != std::string::npos) {
-        s.spec = d;
-        s.label = d;
       } else {
-        throw InputError(fmt::format("--data {}: no such dataset folder (nor a scheme:... URI).", d));
+        s.label = d;
       }
       s.file = fileSafe(s.label);
       for (int k = 2; files.count(s.file); ++k) s.file = fileSafe(s.label) + "_" + std::to_string(k);

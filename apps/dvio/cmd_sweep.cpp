@@ -115,14 +115,7 @@ Command addSweepCommand(CLI::App& app, GlobalOptions& g) {
     def.timeout = o->timeout;
     def.log_level = g.log_level;
     if (!o->data.empty()) {
-      for (const auto& d : o->data) {
-        if (fs::is_directory(d))
-          def.datasets.emplace_back("", fs::absolute(d).lexically_normal().string());
-        else if (d.find(':') != std::string::npos)
-          def.datasets.emplace_back("", d);
-        else
-          throw InputError(fmt::format("--data {}: no such dataset folder (nor a scheme:... URI).", d));
-      }
+      for (const auto& d : o->data) def.datasets.emplace_back("", resolveDataArgument(d));
     } else if (o->seeds.empty()) {
       if (o->duration > 0.0 || !o->camera.empty())
         throw UsageError(

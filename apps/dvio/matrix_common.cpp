@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "dvio/error.hpp"
+#include "dvio/runtime/source.hpp"
 
 namespace dvio::app {
 
@@ -235,6 +236,13 @@ std::vector<long> parseSeeds(const std::string& text, const std::string& option)
     for (std::size_t j = 0; j < i; ++j)
       if (out[i] == out[j]) throw bad(fmt::format("seed {} is given twice", out[i]));
   return out;
+}
+
+std::string resolveDataArgument(const std::string& d) {
+  if (!uriScheme(d).empty()) return d;
+  std::error_code ec;
+  if (fs::exists(d, ec)) return fs::absolute(d).lexically_normal().string();
+  throw InputError(fmt::format("--data {}: no such file or directory (nor a scheme:... URI).", d));
 }
 
 std::string syntheticUri(const std::string& scenario, long seed, double duration, const std::string& camera) {

@@ -107,6 +107,11 @@ std::vector<long> parseSeeds(const std::string& text, const std::string& option 
 
 /// synthetic:SCENARIO?seed=N[&duration=S][&camera=MODE] (duration <= 0 and an empty camera are left
 /// to the scenario's defaults).
+/// A --data argument of matrix or sweep: an existing folder or file (a bag, a log) made absolute,
+/// for runs that execute in their own folders, or a URI with a scheme (dvio::uriScheme, the one
+/// rule); anything else is an InputError naming it ("no such file or directory").
+std::string resolveDataArgument(const std::string& d);
+
 std::string syntheticUri(const std::string& scenario, long seed, double duration, const std::string& camera);
 
 // ------------------------------------------------------------------ the run summary (`dvio run --json`)
