@@ -89,42 +89,23 @@ UpdateResult FilterCore::update(const std::vector<VariableConstPtr>& vars, const
     throw RunError(state_.time, fmt::format("{} produced a non-finite Jacobian, residual or noise", who));
 
   const int n = state_.dim();
-  // P Hᵀ touching only the listed variables' columns: O(n m Σsize) instead of O(n² m).
-  auto innovation = [&](Eigen::MatrixXd& PHt, Eigen::MatrixXd& S) {
-    const Eigen::MatrixXd& P = state_.covariance();
-    PHt = Eigen::MatrixXd::Zero(n, m);
-    int off = 0;
-    for (const auto& v : vars) {
-      PHt.noalias() += P.middleCols(v->index(), v->size()) * H.middleCols(off, v->size()).transpose();
-      off += v->size();
-    }
-    S = R;
-    off = 0;
-    for (const auto& v : vars) {
-      S.noalias() += H.middleCols(off, v->size()) * PHt.middleRows(v->index(), v->size());
-      off += v->size();
-    }
-    S = 0.5 * (S + S.transpose()).eval();
-  };
-  Eigen::MatrixXd PHt, S;
-  innovation(PHt, S);
-  Eigen::LDLT<Eigen::MatrixXd> ldlt(S);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
+  // One factorization of S per update (dvio/kalman_step.hpp): the gate, the whiteness statistic
+  // and the gain all use it.
+  KalmanStep& ks = step_;
+  if (!ks.compute(state_.covariance(), vars, H, r, R))
     throw RunError(state_.time, fmt::format("{}: innovation covariance is not positive definite", who));
-  res.chi2 = r.dot(ldlt.solve(r));
+  res.chi2 = ks.chi2();
   auto& st = stats_[who];
   st.addNis(state_.time, res.chi2, m);
-  {
-    const Eigen::LLT<Eigen::MatrixXd> llt(S);
-    if (llt.info() == Eigen::Success) {
-      Eigen::VectorXd w = llt.matrixL().solve(r);
-      if (st.prev_white.size() == w.size()) {
-        st.lag1_sum += w.dot(st.prev_white);
-        st.lag0_sum += 0.5 * (w.squaredNorm() + st.prev_white.squaredNorm());
-        ++st.lag_pairs;
-      }
-      st.prev_white = std::move(w);
+  if (ks.cholesky()) {
+    // Whiteness: w = L⁻¹ r of this update against the previous one of the same size.
+    const Eigen::VectorXd& w = ks.whitened();
+    if (st.prev_white.size() == w.size()) {
+      st.lag1_sum += w.dot(st.prev_white);
+      st.lag0_sum += 0.5 * (w.squaredNorm() + st.prev_white.squaredNorm());
+      ++st.lag_pairs;
     }
+    st.prev_white = w;
   }
   if (o.gate) {
     const double pct = o.chi2_percentile > 0 ? o.chi2_percentile : opt_.chi2_percentile;
@@ -134,24 +115,22 @@ UpdateResult FilterCore::update(const std::vector<VariableConstPtr>& vars, const
       ++st.rejected;
       if (st.reject_run++ == 0) st.reject_run_start = state_.time;
       if (!o.measurement || !recoverFromRejections(vars, H, r, R, res, st, who)) return res;
-      innovation(PHt, S);
-      ldlt.compute(S);
-      if (ldlt.info() != Eigen::Success || !ldlt.isPositive())
+      // The recovery inflated P: a new S, factored once in its turn.
+      if (!ks.compute(state_.covariance(), vars, H, r, R))
         throw RunError(state_.time, fmt::format("{}: innovation covariance is not positive definite", who));
     }
   }
   st.reject_run = 0;
   // K = P Hᵀ S⁻¹; x ← x ⊞ K r; P ← P − K S Kᵀ (= P − K (P Hᵀ)ᵀ), kept symmetric.
-  const Eigen::MatrixXd Kt = ldlt.solve(PHt.transpose());  // m x n
-  const Eigen::VectorXd dx = Kt.transpose() * r;
+  dx_.resize(n);
+  ks.correction(dx_);
   Eigen::MatrixXd& Pm = state_.mutableCovariance(key_);
-  Pm.noalias() -= PHt * Kt;
-  Pm = 0.5 * (Pm + Pm.transpose()).eval();
+  ks.updateCovariance(Pm);
   for (int i = 0; i < n; ++i)
     if (!(Pm(i, i) >= 0.0) || !std::isfinite(Pm(i, i)))
       throw RunError(state_.time, fmt::format("covariance diagonal {} became {} after the update from {}", i,
                                               Pm(i, i), who));
-  state_.boxplus(key_, dx);
+  state_.boxplus(key_, dx_);
   // Variables that do not keep a first estimate (all of them with filter.fej: false; calibration
   // and biases with FEJ) are linearized at their new value from now on.
   for (const VariablePtr& var : state_.mutableVariables(key_))

@@ -18,6 +18,10 @@ endforeach()
 
 dvio_add_test(test_core_propagation SOURCES test_propagation.cpp LIBRARIES dvio_core)
 dvio_add_test(test_core_filter SOURCES test_filter_core.cpp LIBRARIES dvio_core)
+# Issue 25 item 5: the kernel's preview of an update, one factorization of S per update, and the
+# sensor-plugin base of the SDK (dvio/sensor_plugin.hpp).
+dvio_add_test(test_core_preview_update SOURCES test_preview_update.cpp LIBRARIES dvio_core)
+dvio_add_test(test_core_sensor_plugin SOURCES test_sensor_plugin.cpp LIBRARIES dvio_core)
 # FEJ for Jacobians at the current estimate (issue 14): the observability constraint.
 dvio_add_test(test_core_observability SOURCES test_observability.cpp LIBRARIES dvio_core)
 dvio_add_test(test_core_config SOURCES test_config.cpp LIBRARIES dvio_core)

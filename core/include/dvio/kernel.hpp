@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <functional>
 #include <memory>
 #include <string>
@@ -12,6 +13,8 @@
 #include <vector>
 
 #include "dvio/dataset.hpp"
+#include "dvio/error.hpp"
+#include "dvio/kalman_step.hpp"
 #include "dvio/linearization.hpp"
 #include "dvio/log.hpp"
 #include "dvio/measurement.hpp"
@@ -41,14 +44,18 @@ struct MeasurementReader {
 /// without knowing that plugin's instance name: "the extrinsic rotation of sensor frame dvl".
 enum class CalibrationKind { ExtrinsicRotation, ExtrinsicTranslation, TimeOffset, Scale };
 
+/// names[e] for an enumeration whose enumerators count 0, 1, ...; "?" outside the table (the
+/// one lookup behind toString(CalibrationKind) and toString(Role)).
+template <class E, std::size_t N>
+const char* enumName(E e, const char* const (&names)[N]) {
+  const auto i = static_cast<std::size_t>(e);
+  return i < N ? names[i] : "?";
+}
+
+/// The kind's name, as error messages say it (in the enumerators' order).
 inline const char* toString(CalibrationKind k) {
-  switch (k) {
-    case CalibrationKind::ExtrinsicRotation: return "extrinsic rotation";
-    case CalibrationKind::ExtrinsicTranslation: return "extrinsic translation";
-    case CalibrationKind::TimeOffset: return "time offset";
-    case CalibrationKind::Scale: return "scale";
-  }
-  return "?";
+  static const char* const names[] = {"extrinsic rotation", "extrinsic translation", "time offset", "scale"};
+  return enumName(k, names);
 }
 
 struct CalibrationKey {
@@ -124,6 +131,42 @@ struct UpdateResult {
   double threshold = 0.0;  ///< gate value it was compared with
 };
 
+/// What an update would do, without doing it (Kernel::previewUpdate).  Keep one per update kind
+/// and reuse it: after the first preview, a preview of the same size does not allocate.
+class UpdatePreview {
+ public:
+  /// False when the innovation covariance is not positive definite (the update would throw).
+  bool ok() const { return step_.ok(); }
+  /// r^T S⁻¹ r, what the kernel's gate would compare with its threshold.
+  double chi2() const { return step_.chi2(); }
+  /// The correction δx = K r over the whole state (state().dim(), blocks at Variable::index()):
+  /// the update would move the estimate to x ⊞ δx.
+  const Eigen::VectorXd& dx() const { return dx_; }
+  /// δx's block of `v` (v in the state).
+  Eigen::VectorXd::ConstSegmentReturnType of(const Variable& v) const { return dx_.segment(v.index(), v.size()); }
+  /// δx on `vars`, stacked in that order (Linearization::variables() gives H's column order).
+  void on(const std::vector<VariableConstPtr>& vars, Eigen::VectorXd& out) const {
+    Eigen::Index size = 0;
+    for (const auto& v : vars) size += v->size();
+    out.resize(size);
+    Eigen::Index off = 0;
+    for (const auto& v : vars) {
+      out.segment(off, v->size()) = of(*v);
+      off += v->size();
+    }
+  }
+  /// The posterior covariance P − K S Kᵀ, when the preview was asked for it (else empty).
+  const Eigen::MatrixXd& covariance() const { return P_; }
+  /// The algebra behind it: P Hᵀ, S, the whitened innovation (dvio/kalman_step.hpp).
+  const KalmanStep& step() const { return step_; }
+
+ private:
+  friend class Kernel;
+  KalmanStep step_;
+  Eigen::VectorXd dx_;
+  Eigen::MatrixXd P_;
+};
+
 /// IMU reading (raw, not bias-corrected), linearly interpolated.  The kernel keeps a bounded window
 /// of IMU samples (the last minute before the state time and what it has read ahead), so ask for
 /// times near the state time.
@@ -180,6 +223,32 @@ class DVIO_VISIBLE Kernel {
 
   /// EKF update with a chi-square gate of the linearized measurement (H bound to its variables).
   virtual UpdateResult update(const Linearization& lin, const UpdateOptions& options = {}) = 0;
+  /// The update `lin` would make, without making it: the correction δx = K r and, with
+  /// `covariance`, the posterior covariance, by the update's own arithmetic (dvio/kalman_step.hpp)
+  /// at the current state and covariance, which it leaves untouched.  It is the update as applied
+  /// when it passes the gate (the gate's chi-square is out.chi2(); the gate recovery of
+  /// docs/reliability.md is not previewed).  An iterated update previews its iterates this way
+  /// (plugins/visual_msckf).  Throws Error when a bound variable is not in the state.
+  void previewUpdate(const Linearization& lin, UpdatePreview& out, bool covariance = false) const {
+    for (const auto& v : lin.variables())
+      if (!v->inState())
+        throw Error("previewUpdate: variable '" + v->name() + "' is not in the state");
+    const Eigen::MatrixXd& P = state().covariance();
+    out.dx_.setZero(P.rows());
+    out.P_.resize(0, 0);
+    if (!out.step_.compute(P, lin.variables(), lin.H(), lin.r(), lin.R())) return;
+    out.step_.correction(out.dx_);
+    if (covariance) {
+      out.P_ = P;
+      out.step_.updateCovariance(out.P_);
+    }
+  }
+  /// The same, returning a new preview (allocates; keep an UpdatePreview in a hot path).
+  UpdatePreview previewUpdate(const Linearization& lin, bool covariance = false) const {
+    UpdatePreview out;
+    previewUpdate(lin, out, covariance);
+    return out;
+  }
   /// The clone window (paper §III.F; the kernel keeps it, as OpenVINS's StateHelper): the clone
   /// policy (the clone-policy plugin, else a sliding window of `max_clones`) decides whether the
   /// pose at state().time becomes a clone; the kernel clones it.  Returns the clone, or nullptr.

@@ -24,14 +24,10 @@ namespace dvio {
 
 enum class Role { SensorUpdate, ClonePolicy, FeatureRefiner, Initializer };
 
+/// The role's name, as `dvio plugins` and configs say it (in the enumerators' order).
 inline const char* toString(Role r) {
-  switch (r) {
-    case Role::SensorUpdate: return "sensor-update";
-    case Role::ClonePolicy: return "clone-policy";
-    case Role::FeatureRefiner: return "feature-refiner";
-    case Role::Initializer: return "initializer";
-  }
-  return "?";
+  static const char* const names[] = {"sensor-update", "clone-policy", "feature-refiner", "initializer"};
+  return enumName(r, names);
 }
 
 struct PluginInfo {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "dvio/error.hpp"
+#include "dvio/kalman_step.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/runtime/chi2.hpp"
 #include "dvio/runtime/config.hpp"
@@ -198,6 +199,8 @@ class FilterCore {
   };
   std::map<CalibrationKey, CalibrationRole> calib_roles_;
   SlidingWindowPolicy sliding_window_;
+  KalmanStep step_;     ///< the update's algebra and buffers (one factorization of S per update)
+  Eigen::VectorXd dx_;  ///< the update's correction
 };
 
 }  // namespace dvio
