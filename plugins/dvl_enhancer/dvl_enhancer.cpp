@@ -25,6 +25,7 @@
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/plugin.hpp"
+#include "dvio/sensor_plugin.hpp"
 #include "feature_enhancer.hpp"
 
 namespace {
@@ -36,13 +37,13 @@ namespace en = dvio::enhancer;
 
 using dvio::fmtNum;
 
-class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner {
+class DvlEnhancerPlugin final : public dvio::SensorPlugin, public dvio::FeatureRefiner {
  public:
-  dvio::PluginInfo info() const override {
-    return {"dvl_enhancer", "1.0.0",
-            "DVL-aided feature enhancement (paper Sec. IV, Algorithm 1, Eq. 9-10): feature depth from the DVL beam cloud",
-            {dvio::Role::FeatureRefiner}};
-  }
+  DvlEnhancerPlugin()
+      : SensorPlugin({"dvl_enhancer", "1.0.0",
+                      "DVL-aided feature enhancement (paper Sec. IV, Algorithm 1, Eq. 9-10): feature depth from the "
+                      "DVL beam cloud",
+                      {dvio::Role::FeatureRefiner}}) {}
 
   void declare(dvio::ParamSchema& s) const override {
     s.add("clouds", 4, "", "m: DVL clouds nearest in time to the anchor frame that are tried (Sec. IV.A)");
@@ -102,11 +103,10 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
       *depth_log_ << "id,anchor_time,u,v,z_b,z_a,verdict\n" << std::setprecision(10);
     }
     k.subscribe(*this, dvio::mtype::kDvlBeams);
-    if (k.logger().enabled(dvio::LogLevel::Info))
-      k.logger().log(dvio::LogLevel::Info, instanceName(),
-                     "configured: m = " + std::to_string(o.clouds) + " clouds, buffer " + fmtNum(o.buffer_seconds, 1) +
-                         " s, sigma_z " + fmtNum(o.match.sigma_z) + " m, " + p.get<std::string>("interpolation") +
-                         " interpolation, t_d " + fmtNum(time_offset_) + " s");
+    log(k, dvio::LogLevel::Info,
+        "configured: m = " + std::to_string(o.clouds) + " clouds, buffer " + fmtNum(o.buffer_seconds, 1) +
+            " s, sigma_z " + fmtNum(o.match.sigma_z) + " m, " + p.get<std::string>("interpolation") +
+            " interpolation, t_d " + fmtNum(time_offset_) + " s");
   }
 
   /// The DVL and camera calibration other plugins estimate, bound once by what it is (the sensor
@@ -124,10 +124,9 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
   double processingTime(const dvio::Measurement& m) const override { return m.t + timeOffset(); }
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
-    const auto* b = dynamic_cast<const dvio::DvlBeamRanges*>(&m);
-    if (b == nullptr) return;
+    const dvio::DvlBeamRanges& b = as<dvio::DvlBeamRanges>(m);
     adoptInitialTimeOffset(k);
-    const auto cloud = en::cloudFromRanges(m.t + timeOffset(), b->range, beam_dirs_);
+    const auto cloud = en::cloudFromRanges(m.t + timeOffset(), b.range, beam_dirs_);
     if (cloud)
       enhancer_.addCloud(*cloud);
     else
@@ -148,31 +147,30 @@ class DvlEnhancerPlugin final : public dvio::Plugin, public dvio::FeatureRefiner
     return r.verdict == en::FeatureVerdict::Enhanced;
   }
 
-  void finish(dvio::Kernel& k) override {
-    const en::EnhancerStatistics& st = enhancer_.statistics();
-    const std::string& n = instanceName();
-    const double frac = st.features ? static_cast<double>(st.enhanced) / static_cast<double>(st.features) : 0.0;
-    const double mean_dz = st.enhanced ? st.sum_abs_depth_change / static_cast<double>(st.enhanced) : 0.0;
-    k.report(n, "clouds", static_cast<double>(st.clouds_received));
-    k.report(n, "clouds_incomplete", static_cast<double>(st.clouds_incomplete));
-    k.report(n, "features", static_cast<double>(st.features));
-    k.report(n, "enhanced", static_cast<double>(st.enhanced));
-    k.report(n, "fraction_enhanced", frac);
-    k.report(n, "mean_abs_depth_change_m", mean_dz);
-    k.report(n, "not_bounded", static_cast<double>(st.not_bounded));
-    k.report(n, "outside_clone_span", static_cast<double>(st.outside_span));
-    k.report(n, "hole_rejected", static_cast<double>(st.hole));
-    k.report(n, "cloud_trials_hole", static_cast<double>(st.cloud_holes));
-    if (depth_log_) depth_log_->flush();
-    if (k.logger().enabled(dvio::LogLevel::Info))
-      k.logger().log(dvio::LogLevel::Info, n,
-                     "enhanced " + std::to_string(st.enhanced) + " of " + std::to_string(st.features) + " features (" +
-                         fmtNum(100.0 * frac, 1) + " %), mean |depth change| " + fmtNum(mean_dz) + " m");
-  }
-
   dvio::FeatureRefiner* asFeatureRefiner() override { return this; }
 
  private:
+  /// finish(): the enhancer's statistics (feature_enhancer.hpp) and a summary line.
+  void summarize(dvio::Kernel& k) override {
+    const en::EnhancerStatistics& st = enhancer_.statistics();
+    const double frac = st.features ? static_cast<double>(st.enhanced) / static_cast<double>(st.features) : 0.0;
+    const double mean_dz = st.enhanced ? st.sum_abs_depth_change / static_cast<double>(st.enhanced) : 0.0;
+    report(k, "clouds", static_cast<double>(st.clouds_received));
+    report(k, "clouds_incomplete", static_cast<double>(st.clouds_incomplete));
+    report(k, "features", static_cast<double>(st.features));
+    report(k, "enhanced", static_cast<double>(st.enhanced));
+    report(k, "fraction_enhanced", frac);
+    report(k, "mean_abs_depth_change_m", mean_dz);
+    report(k, "not_bounded", static_cast<double>(st.not_bounded));
+    report(k, "outside_clone_span", static_cast<double>(st.outside_span));
+    report(k, "hole_rejected", static_cast<double>(st.hole));
+    report(k, "cloud_trials_hole", static_cast<double>(st.cloud_holes));
+    if (depth_log_) depth_log_->flush();
+    log(k, dvio::LogLevel::Info,
+        "enhanced " + std::to_string(st.enhanced) + " of " + std::to_string(st.features) + " features (" +
+            fmtNum(100.0 * frac, 1) + " %), mean |depth change| " + fmtNum(mean_dz) + " m");
+  }
+
   double timeOffset() const { return dvl_td_ ? dvl_td_->value()(0) : time_offset_; }
 
   /// One DVL clock: the offset the initializer used (meta.yaml's or its search's) unless given

@@ -17,6 +17,7 @@
 #include "dvio/kernel.hpp"
 #include "dvio/param_geometry.hpp"
 #include "dvio/plugin.hpp"
+#include "dvio/sensor_plugin.hpp"
 #include "dvio/standstill.hpp"
 #include "dvl_imu_init_core.hpp"
 
@@ -64,14 +65,13 @@ class SlidingBuffer {
   std::size_t head_ = 0;
 };
 
-class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
+class DvlImuInitPlugin final : public dvio::SensorPlugin, public dvio::Initializer {
  public:
-  dvio::PluginInfo info() const override {
-    return {"dvl_imu_init", "1.0.0",
-            "initializer: static or DVL-aided (moving start) alignment of roll, pitch and gyro bias; DVL velocity, "
-            "pressure reference",
-            {dvio::Role::Initializer}};
-  }
+  DvlImuInitPlugin()
+      : SensorPlugin({"dvl_imu_init", "1.0.0",
+                      "initializer: static or DVL-aided (moving start) alignment of roll, pitch and gyro bias; DVL "
+                      "velocity, pressure reference",
+                      {dvio::Role::Initializer}}) {}
 
   void declare(dvio::ParamSchema& s) const override {
     s.add("mode", "auto", "static: wait for a static window; dvl_aided: always the DVL-aided alignment; auto: by the motion test",
@@ -249,16 +249,17 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   }
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel&) override {
-    if (const auto* d = dynamic_cast<const dvio::DvlVelocity*>(&m)) {
+    if (m.type == dvio::mtype::kDvl) {
+      const auto& d = as<dvio::DvlVelocity>(m);
       // Kept on the DVL's own clock: the offset is applied when a window is solved (it may be searched).
-      if (dvio::init::DvlSampleI s{d->t, d->v};
-          d->valid && d->v.allFinite() && d->v.cwiseAbs().maxCoeff() <= dvl_max_speed_) {
+      if (dvio::init::DvlSampleI s{d.t, d.v}; d.valid && d.v.allFinite() && d.v.cwiseAbs().maxCoeff() <= dvl_max_speed_) {
         dvl_.push(s);
         ++dvl_new_;
         ++dvl_seen_;
       }
-    } else if (const auto* pr = dynamic_cast<const dvio::PressureReading*>(&m)) {
-      if (std::isfinite(pr->pascal) && pr->pascal > 0.0) pressure_.push({pr->t + pressure_td_, pr->pascal});
+    } else if (m.type == dvio::mtype::kPressure) {
+      const auto& pr = as<dvio::PressureReading>(m);
+      if (std::isfinite(pr.pascal) && pr.pascal > 0.0) pressure_.push({pr.t + pressure_td_, pr.pascal});
     }
   }
 
@@ -305,16 +306,17 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     return initDvlAided(k0, ms);
   }
 
-  void finish(dvio::Kernel& k) override {
+ private:
+  /// finish(): a start that never happened, and why.
+  void summarize(dvio::Kernel& k) override {
     if (!done_)
-      log(dvio::LogLevel::Warn, "never initialized: no window was static" +
-                                    std::string(dvl_seen_ == 0 ? " and there is no DVL for the DVL-aided alignment"
-                                                                : " and no DVL-aided alignment succeeded") +
-                                    " (last window: " + motionText(last_ms_) + "). " + whatToSet());
-    (void)k;
+      SensorPlugin::log(k, dvio::LogLevel::Warn,
+                        "never initialized: no window was static" +
+                            std::string(dvl_seen_ == 0 ? " and there is no DVL for the DVL-aided alignment"
+                                                       : " and no DVL-aided alignment succeeded") +
+                            " (last window: " + motionText(last_ms_) + "). " + whatToSet());
   }
 
- private:
   enum class Mode { Auto, Static, DvlAided };
 
   std::optional<dvio::InitialState> initStatic(std::size_t i0, const di::MotionStats& ms) {
@@ -514,7 +516,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
                                          ? ", about the vertical +- " + fmtNum(empirical_vertical_sigma_, 6) +
                                                " rad/s from the horizontal components' level (no imu.gyro_bias given)"
                                          : std::string()));
-      kernel_->report(instanceName(), "fit_chi2_per_dof", a.chi2_per_dof);
+      report(*kernel_, "fit_chi2_per_dof", a.chi2_per_dof);
       if (!doubtful_.empty()) kernel_->summaryWarning(*this, doubtful_);
     }
     return s;
@@ -525,7 +527,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
   void addTimeOffset(dvio::InitialState& s, double td) {
     s.references["time_offset.dvl"] = td;
     if (kernel_ == nullptr) return;
-    kernel_->report(instanceName(), "dvl_time_offset_s", td);
+    report(*kernel_, "dvl_time_offset_s", td);
     if (!searched_) {
       kernel_->setupNote(*this, "DVL time offset " + fmtNum(td, 3) + " s (" +
                                     (dvl_td_given_ ? std::string("given: init.dvl_time_offset or meta.yaml time_offsets.dvl")
@@ -533,7 +535,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
       return;
     }
     s.references["time_offset_sigma.dvl"] = td_found_.sigma;
-    kernel_->report(instanceName(), "dvl_time_offset_sigma_s", td_found_.sigma);
+    report(*kernel_, "dvl_time_offset_sigma_s", td_found_.sigma);
     kernel_->setupNote(
         *this, "DVL time offset " + fmtNum(td, 3) + " +- " + fmtNum(td_found_.sigma, 3) + " s (searched " +
                    fmtNum(dvl_td_ - td_span_, 2) + " .. " + fmtNum(dvl_td_ + td_span_, 2) +
@@ -595,8 +597,8 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     s.P = 0.5 * (P + P.transpose());
     done_ = true;
     if (kernel_ != nullptr) {
-      kernel_->report(instanceName(), "init_time_s", t);
-      kernel_->report(instanceName(), "dvl_aided", method == "dvl-aided" ? 1.0 : 0.0);
+      report(*kernel_, "init_time_s", t);
+      report(*kernel_, "dvl_aided", method == "dvl-aided" ? 1.0 : 0.0);
     }
     return s;
   }
@@ -648,7 +650,7 @@ class DvlImuInitPlugin final : public dvio::Plugin, public dvio::Initializer {
     return txt;
   }
   void log(dvio::LogLevel level, const std::string& msg) const {
-    if (kernel_ != nullptr && kernel_->logger().enabled(level)) kernel_->logger().log(level, instanceName(), msg);
+    if (kernel_ != nullptr) SensorPlugin::log(*kernel_, level, msg);
   }
 
   dvio::Kernel* kernel_ = nullptr;

@@ -223,22 +223,14 @@ class DvlAidedSolver {
       preintegrate(imu, n, b);
       AtA.setZero();
       Eigen::Matrix<double, 9, 1> Atb = Eigen::Matrix<double, 9, 1>::Zero();
-      int used = 0;
-      for (std::size_t j = 0; j < nd; ++j) {
-        const double tau = dvl[j].t;
-        if (tau < t0 || tau > tN) continue;
-        Row row;
-        if (!rowAt(imu, n, tau, dvl[j].v, b, opt, row)) continue;
+      const int used = forEachRow(imu, n, dvl, nd, b, opt, [&](double tau, const Row& row, const Mat3& W) {
         Eigen::Matrix<double, 3, 9> A;
         A << Mat3::Identity(), (tau - t0) * Mat3::Identity(), -row.Y;
-        // Whitening: the DVL noise rotated into I0 has covariance M Σ Mᵀ, M = ΔR R_DtoI.
-        const Mat3 W = row.M * opt.dvl_sigma.cwiseInverse().asDiagonal() * row.M.transpose();
         const Eigen::Matrix<double, 3, 9> WA = W * A;
         const Vec3 Wy = W * row.y;
         AtA += WA.transpose() * WA;
         Atb += WA.transpose() * Wy;
-        ++used;
-      }
+      });
       if (used < 4) return out;  // 12 equations for 9 unknowns at least
       // Prior on the total bias b + δb ≈ bg_prior; optionally tighter about the vertical.
       const Mat3 Wp = priorInformation(opt, prior_sigma);
@@ -253,16 +245,9 @@ class DvlAidedSolver {
     preintegrate(imu, n, b);
     const Vec3 v0 = x.head<3>(), g0 = x.segment<3>(3);
     double chi2 = 0.0;
-    int used = 0;
-    for (std::size_t j = 0; j < nd; ++j) {
-      const double tau = dvl[j].t;
-      if (tau < t0 || tau > tN) continue;
-      Row row;
-      if (!rowAt(imu, n, tau, dvl[j].v, b, opt, row)) continue;
-      const Mat3 W = row.M * opt.dvl_sigma.cwiseInverse().asDiagonal() * row.M.transpose();
+    const int used = forEachRow(imu, n, dvl, nd, b, opt, [&](double tau, const Row& row, const Mat3& W) {
       chi2 += (W * (row.y - v0 - (tau - t0) * g0)).squaredNorm();
-      ++used;
-    }
+    });
     out.chi2_per_dof = used > 3 ? chi2 / (3.0 * used - 9.0) : 0.0;
     out.dvl_used = used;
     out.g0 = g0;
@@ -354,6 +339,26 @@ class DvlAidedSolver {
   }
 
   /// The row of (A) for a DVL sample at IMU time tau (interpolated inside its IMU interval).
+  /// Calls f(tau, row, W) for each DVL sample inside the IMU span that gives a row of (A) at the
+  /// bias b, with W the whitening of its noise (the DVL noise rotated into I0 has covariance
+  /// M Σ Mᵀ, M = ΔR R_DtoI); returns how many it called f for.
+  template <class F>
+  int forEachRow(const ImuSample* imu, std::size_t n, const DvlSampleI* dvl, std::size_t nd, const Vec3& b,
+                 const DvlAidedOptions& opt, F&& f) {
+    const double t0 = imu[0].t, tN = imu[n - 1].t;
+    int used = 0;
+    for (std::size_t j = 0; j < nd; ++j) {
+      const double tau = dvl[j].t;
+      if (tau < t0 || tau > tN) continue;
+      Row row;
+      if (!rowAt(imu, n, tau, dvl[j].v, b, opt, row)) continue;
+      const Mat3 W = row.M * opt.dvl_sigma.cwiseInverse().asDiagonal() * row.M.transpose();
+      f(tau, row, W);
+      ++used;
+    }
+    return used;
+  }
+
   bool rowAt(const ImuSample* imu, std::size_t n, double tau, const Vec3& v_D, const Vec3& b,
              const DvlAidedOptions& opt, Row& row) const {
     const auto it = std::upper_bound(imu, imu + n, tau, [](double t, const ImuSample& s) { return t < s.t; });

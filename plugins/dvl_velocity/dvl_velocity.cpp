@@ -13,6 +13,7 @@
 #include "dvio/kernel.hpp"
 #include "dvio/param_geometry.hpp"
 #include "dvio/plugin.hpp"
+#include "dvio/sensor_plugin.hpp"
 #include "dvl_velocity_model.hpp"
 
 namespace {
@@ -25,14 +26,13 @@ constexpr double kPi = 3.14159265358979323846;
 
 using dvio::fmtNum;
 
-class DvlVelocityPlugin final : public dvio::Plugin {
+class DvlVelocityPlugin final : public dvio::SensorPlugin {
  public:
-  dvio::PluginInfo info() const override {
-    return {"dvl_velocity", "1.0.0",
-            "DVL bottom/ice-track velocity update (paper Eq. 5) with optional extrinsic, scale and time-offset "
-            "calibration",
-            {dvio::Role::SensorUpdate}};
-  }
+  DvlVelocityPlugin()
+      : SensorPlugin({"dvl_velocity", "1.0.0",
+                      "DVL bottom/ice-track velocity update (paper Eq. 5) with optional extrinsic, scale and "
+                      "time-offset calibration",
+                      {dvio::Role::SensorUpdate}}) {}
 
   void declare(dvio::ParamSchema& s) const override {
     s.add("sigma", std::vector<double>{}, "m/s",
@@ -184,10 +184,9 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   }
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
-    const auto* d = dynamic_cast<const dvio::DvlVelocity*>(&m);
-    if (d == nullptr) return;
+    const dvio::DvlVelocity& d = as<dvio::DvlVelocity>(m);
     adoptInitialTimeOffset();
-    ++received_;
+    ++counts_.received;
     // Without meta.yaml rates.dvl the silence threshold comes from the first intervals.
     if (!(usable_.threshold() < 1e300)) {
       if (first_t_.size() < 8) first_t_.push_back(m.t);
@@ -198,7 +197,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
         setPeriod(std::max(dt[3], 1e-3));
       }
     }
-    if (!dvio::dvl::dvlSampleUsable(d->v, d->valid, max_speed_)) {
+    if (!dvio::dvl::dvlSampleUsable(d.v, d.valid, max_speed_)) {
       ++invalid_;
       // Flagged or sentinel samples keep arriving during a loss of lock: say when it started.
       if (usable_.silentSince(m.t))
@@ -257,7 +256,7 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     if (est_trans_) lin_.add(p_ID_, jac.H_p_ID);
     if (est_scale_) lin_.add(scale_, jac.H_scale);
     if (est_td_) lin_.add(td_, jac.H_td);
-    lin_.residual() = d->v - out.h;
+    lin_.residual() = d.v - out.h;
     if (lag != 0.0) lin_.residual() -= out.H_td * lag;
     lin_.noise() = R_noise_;
     // Timing noise: the velocity is the ping interval's average and its stamp is known to
@@ -270,50 +269,42 @@ class DvlVelocityPlugin final : public dvio::Plugin {
     opt.who = instanceName();
     opt.chi2_multiplier = chi2_multiplier_;
     const dvio::UpdateResult res = k.update(lin_, opt);
-    if (res.accepted) {
-      ++accepted_;
-    } else {
-      ++rejected_;
-      if (k.logger().enabled(dvio::LogLevel::Debug))
-        log(k, dvio::LogLevel::Debug,
-            "update at t = " + fmtNum(t) + " s rejected: chi2 " + fmtNum(res.chi2, 1) + " > " + fmtNum(res.threshold, 1) +
-                ", residual [" + fmtNum(r(0)) + ", " + fmtNum(r(1)) + ", " + fmtNum(r(2)) + "] m/s");
-    }
+    if (!counts_.count(res) && k.logger().enabled(dvio::LogLevel::Debug))
+      log(k, dvio::LogLevel::Debug,
+          "update at t = " + fmtNum(t) + " s rejected: chi2 " + fmtNum(res.chi2, 1) + " > " + fmtNum(res.threshold, 1) +
+              ", residual [" + fmtNum(r(0)) + ", " + fmtNum(r(1)) + ", " + fmtNum(r(2)) + "] m/s");
   }
 
-  void finish(dvio::Kernel& k) override {
-    const std::string& n = instanceName();
-    k.report(n, "received", static_cast<double>(received_));
-    k.report(n, "accepted", static_cast<double>(accepted_));
-    k.report(n, "rejected", static_cast<double>(rejected_));
-    k.report(n, "invalid", static_cast<double>(invalid_));
-    k.report(n, "silent_gaps", static_cast<double>(usable_.gaps()));
-    k.report(n, "longest_gap_s", usable_.longest());
+ private:
+  /// After the counters (received, accepted, rejected, invalid): the DVL's silences and the
+  /// estimated calibration.
+  void summarize(dvio::Kernel& k) override {
+    report(k, "silent_gaps", static_cast<double>(usable_.gaps()));
+    report(k, "longest_gap_s", usable_.longest());
     const Eigen::MatrixXd& P = k.state().covariance();
     auto sigma = [&](const dvio::VariableConstPtr& v) { return v->inState() ? std::sqrt(P(v->index(), v->index())) : 0.0; };
     if (est_scale_) {
-      k.report(n, "scale", scale_->value()(0));
-      k.report(n, "scale_sigma", sigma(scale_));
+      report(k, "scale", scale_->value()(0));
+      report(k, "scale_sigma", sigma(scale_));
     }
     if (est_td_) {
-      k.report(n, "time_offset_s", td_->value()(0));
-      k.report(n, "time_offset_sigma_s", sigma(td_));
+      report(k, "time_offset_s", td_->value()(0));
+      report(k, "time_offset_sigma_s", sigma(td_));
     }
     if (est_trans_) {
       const Vec3 t = p_ID_->value();
-      k.report(n, "p_ID_x", t.x());
-      k.report(n, "p_ID_y", t.y());
-      k.report(n, "p_ID_z", t.z());
+      report(k, "p_ID_x", t.x());
+      report(k, "p_ID_y", t.y());
+      report(k, "p_ID_z", t.z());
     }
     if (est_rot_) {
       const Vec3 d = dvio::logSO3(k.meta().imu_T_dvl.R().transpose() * R_DtoI_->R());
-      k.report(n, "rotation_change_deg", d.norm() * 180.0 / kPi);
+      report(k, "rotation_change_deg", d.norm() * 180.0 / kPi);
     }
     if (usable_.silent())
       log(k, dvio::LogLevel::Warn, "DVL still silent at the end of the run (since t = " + fmtNum(usable_.last()) + " s)");
   }
 
- private:
   void setPeriod(double period) {
     period_ = period;
     usable_.setThreshold(silence_periods_ * period);
@@ -366,10 +357,6 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   void registerAs(dvio::Kernel& k, dvio::CalibrationKind kind, const dvio::VariablePtr& v, double sigma) const {
     k.registerCalibration(*this, {kind, frame_}, v, Eigen::MatrixXd::Identity(v->size(), v->size()) * sigma * sigma);
   }
-  void log(dvio::Kernel& k, dvio::LogLevel level, const std::string& msg) const {
-    if (k.logger().enabled(level)) k.logger().log(level, instanceName(), msg);
-  }
-
   std::shared_ptr<const dvio::RotationVar> R_DtoI_;
   std::shared_ptr<const dvio::Vec3Var> p_ID_;
   std::shared_ptr<const dvio::ScalarVar> scale_;
@@ -384,7 +371,8 @@ class DvlVelocityPlugin final : public dvio::Plugin {
   std::string frame_ = "dvl";
   dvio::Linearization lin_;
 
-  long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0;
+  UpdateCounts counts_{*this};         ///< received, accepted, rejected (reported first)
+  Counter invalid_{*this, "invalid"};  ///< flagged invalid or sentinel samples
   dvio::GapDetector usable_;  ///< usable samples (bottom lock), silence_periods of the DVL's period
   double silence_periods_ = 5.0, sigma_td_ = 0.1, timing_sigma_ = -1.0, period_ = 0.0;
   mutable double td_sigma_init_ = 0.0;

@@ -16,6 +16,7 @@
 #include "dvio/kernel.hpp"
 #include "dvio/param_geometry.hpp"
 #include "dvio/plugin.hpp"
+#include "dvio/sensor_plugin.hpp"
 #include "pressure_model.hpp"
 
 namespace {
@@ -26,12 +27,11 @@ using dvio::Vec3;
 
 using dvio::fmtNum;
 
-class PressurePlugin final : public dvio::Plugin {
+class PressurePlugin final : public dvio::SensorPlugin {
  public:
-  dvio::PluginInfo info() const override {
-    return {"pressure", "1.0.0", "pressure-sensor depth update (paper Eq. 6) with the sensor lever arm",
-            {dvio::Role::SensorUpdate}};
-  }
+  PressurePlugin()
+      : SensorPlugin({"pressure", "1.0.0", "pressure-sensor depth update (paper Eq. 6) with the sensor lever arm",
+                      {dvio::Role::SensorUpdate}}) {}
 
   void declare(dvio::ParamSchema& s) const override {
     s.add("sigma", 0.0, "m", "depth noise (1 sigma); 0: meta.yaml pressure_sigma (Pa) / (rho g)");
@@ -125,10 +125,9 @@ class PressurePlugin final : public dvio::Plugin {
   double processingTime(const dvio::Measurement& m) const override { return m.t + time_offset_; }
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
-    const auto* pr = dynamic_cast<const dvio::PressureReading*>(&m);
-    if (pr == nullptr) return;
-    ++received_;
-    if (!std::isfinite(pr->pascal) || !(pr->pascal > 0.0)) {
+    const dvio::PressureReading& pr = as<dvio::PressureReading>(m);
+    ++counts_.received;
+    if (!std::isfinite(pr.pascal) || !(pr.pascal > 0.0)) {
       ++invalid_;
       return;
     }
@@ -142,7 +141,7 @@ class PressurePlugin final : public dvio::Plugin {
     in.p_ID = p_var ? p_var->value() : p_ID_;
     in.p_DP = p_DP_;
 
-    if (!have_reference_ && !takeReference(pr->pascal, in, k)) return;
+    if (!have_reference_ && !takeReference(pr.pascal, in, k)) return;
     in.z_ref = z_ref_;
     // The reference pressure is an average of noisy samples: its error, an offset of every height
     // that follows, is estimated (prior: the noise over √n), not taken as exact.
@@ -155,7 +154,7 @@ class PressurePlugin final : public dvio::Plugin {
     in_fej.R_ItoG = s.imu.q->fejR();
     in_fej.p_I = s.imu.p->fej();
     const dvio::pressure::PressureModelOutput out = dvio::pressure::evaluatePressure(in_fej);
-    const double z = dvio::pressure::heightFromPressure(pr->pascal, p_ref_, density_, gravity_);
+    const double z = dvio::pressure::heightFromPressure(pr.pascal, p_ref_, density_, gravity_);
     lin_.reset(1);
     lin_.add(s.imu.q, out.H_theta);
     lin_.add(s.imu.p, out.H_p);
@@ -168,23 +167,15 @@ class PressurePlugin final : public dvio::Plugin {
     dvio::UpdateOptions opt;
     opt.who = instanceName();
     opt.chi2_multiplier = chi2_multiplier_;
-    const dvio::UpdateResult res = k.update(lin_, opt);
-    if (res.accepted)
-      ++accepted_;
-    else
-      ++rejected_;
-  }
-
-  void finish(dvio::Kernel& k) override {
-    const std::string& n = instanceName();
-    k.report(n, "received", static_cast<double>(received_));
-    k.report(n, "accepted", static_cast<double>(accepted_));
-    k.report(n, "rejected", static_cast<double>(rejected_));
-    k.report(n, "invalid", static_cast<double>(invalid_));
-    if (have_reference_) k.report(n, "reference_pa", p_ref_);
+    counts_.count(k.update(lin_, opt));
   }
 
  private:
+  /// After the counters (received, accepted, rejected, invalid): the reference pressure.
+  void summarize(dvio::Kernel& k) override {
+    if (have_reference_) report(k, "reference_pa", p_ref_);
+  }
+
   /// Reference pressure and the sensor height it belongs to.  From the initializer when it gave
   /// one (taken at InitialState::t, so the height is that of the initial state), else the mean of
   /// the first samples paired with the mean predicted sensor height at those samples.
@@ -226,10 +217,6 @@ class PressurePlugin final : public dvio::Plugin {
     ref_offset_ = b;
   }
 
-  void log(dvio::Kernel& k, dvio::LogLevel level, const std::string& msg) const {
-    if (k.logger().enabled(level)) k.logger().log(level, instanceName(), msg);
-  }
-
   double sigma_ = 0.02, density_ = 1000.0, gravity_ = 9.80733, time_offset_ = 0.0, chi2_multiplier_ = -1.0;
   int reference_samples_ = 4;
   std::string dvl_frame_;
@@ -244,7 +231,8 @@ class PressurePlugin final : public dvio::Plugin {
 
   dvio::Linearization lin_;
   std::shared_ptr<const dvio::ScalarVar> ref_offset_ = std::make_shared<const dvio::ScalarVar>("pressure.z_ref");
-  long received_ = 0, accepted_ = 0, rejected_ = 0, invalid_ = 0;
+  UpdateCounts counts_{*this};         ///< received, accepted, rejected (reported first)
+  Counter invalid_{*this, "invalid"};  ///< non-finite or non-positive pressures
 };
 
 }  // namespace

@@ -28,6 +28,7 @@
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/plugin.hpp"
+#include "dvio/sensor_plugin.hpp"
 #include "dvio/standstill.hpp"
 #include "zero_velocity_model.hpp"
 
@@ -37,14 +38,13 @@ using dvio::Mat3;
 using dvio::Vec3;
 namespace zv = dvio::zupt;
 
-class ZeroVelocityPlugin final : public dvio::Plugin {
+class ZeroVelocityPlugin final : public dvio::SensorPlugin {
  public:
-  dvio::PluginInfo info() const override {
-    return {"zero_velocity", "1.0.0",
-            "zero-velocity updates while still: IMU standstill test and rotation-compensated feature disparity, "
-            "velocity and IMU-measurement updates through the chi-square gate",
-            {dvio::Role::SensorUpdate}};
-  }
+  ZeroVelocityPlugin()
+      : SensorPlugin({"zero_velocity", "1.0.0",
+                      "zero-velocity updates while still: IMU standstill test and rotation-compensated feature "
+                      "disparity, velocity and IMU-measurement updates through the chi-square gate",
+                      {dvio::Role::SensorUpdate}}) {}
 
   void declare(dvio::ParamSchema& s) const override {
     s.add("streams", std::vector<std::string>{"camera", "features"},
@@ -176,18 +176,6 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     if (imu_update_) imuMeasurementUpdate(k, ss, t);
   }
 
-  void finish(dvio::Kernel& k) override {
-    k.report(instanceName(), "triggers", static_cast<double>(triggers_));
-    k.report(instanceName(), "still", static_cast<double>(still_));
-    k.report(instanceName(), "standstill_periods", static_cast<double>(standstill_periods_));
-    k.report(instanceName(), "still_by_disparity", static_cast<double>(by_disparity_));
-    k.report(instanceName(), "moving_by_disparity", static_cast<double>(moving_by_disparity_));
-    k.report(instanceName(), "velocity_updates", static_cast<double>(v_accepted_));
-    k.report(instanceName(), "velocity_rejected", static_cast<double>(v_rejected_));
-    k.report(instanceName(), "imu_updates", static_cast<double>(imu_accepted_));
-    k.report(instanceName(), "imu_rejected", static_cast<double>(imu_rejected_));
-  }
-
  private:
   struct Frame {
     double t = 0.0;
@@ -312,8 +300,7 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     lin_v_.add(s.imu.v, u.H_v);
     lin_v_.residual() = u.r;
     lin_v_.noise() = Mat3::Identity() * sigma_v_ * sigma_v_;
-    const dvio::UpdateResult res = k.update(lin_v_, opt);
-    ++(res.accepted ? v_accepted_ : v_rejected_);
+    velocity_counts_.count(k.update(lin_v_, opt));
   }
 
   void imuMeasurementUpdate(dvio::Kernel& k, const dvio::StandstillStats& ss, double t) {
@@ -350,8 +337,7 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
     dvio::UpdateOptions opt;
     opt.who = instanceName() + ".imu";
     opt.measurement = false;  // a hypothesis (the vehicle is still): never a gate recovery
-    const dvio::UpdateResult res = k.update(lin_imu_, opt);
-    ++(res.accepted ? imu_accepted_ : imu_rejected_);
+    imu_counts_.count(k.update(lin_imu_, opt));
   }
 
   dvio::Kernel* kernel_ = nullptr;
@@ -380,9 +366,15 @@ class ZeroVelocityPlugin final : public dvio::Plugin {
   std::vector<cv::Point2f> prev_pts_, pts_;
   std::vector<unsigned char> status_;
   std::vector<float> err_;
-  // statistics
-  long triggers_ = 0, still_ = 0, standstill_periods_ = 0, by_disparity_ = 0, moving_by_disparity_ = 0;
-  long v_accepted_ = 0, v_rejected_ = 0, imu_accepted_ = 0, imu_rejected_ = 0;
+  // statistics, reported by finish() in this order
+  Counter triggers_{*this, "triggers"};
+  Counter still_{*this, "still"};
+  Counter standstill_periods_{*this, "standstill_periods"};
+  Counter by_disparity_{*this, "still_by_disparity"};
+  Counter moving_by_disparity_{*this, "moving_by_disparity"};
+  // The two updates' gate verdicts (the triggers count the measurements).
+  GateCounts velocity_counts_{*this, "velocity_updates", "velocity_rejected"};
+  GateCounts imu_counts_{*this, "imu_updates", "imu_rejected"};
 };
 
 }  // namespace

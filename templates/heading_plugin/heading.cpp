@@ -7,6 +7,8 @@
 //   4. in onMeasurement(), hand the kernel a residual, a Jacobian and a noise (Kernel::update, the
 //      paper's generic EKF update of §III, with its chi-square gate); the model and its Jacobian are
 //      in heading_model.hpp and checked against central differences in tests/.
+// It derives from dvio::SensorPlugin (dvio/sensor_plugin.hpp), which carries its info, its counters
+// and their report at the end of the run, and the cast of a measurement to its type.
 // It includes SDK headers only and never touches the covariance itself (it cannot: the state is
 // const, dvio 4.0).  It owns nothing and uses no other plugin's calibration, so it needs no bind()
 // (the second phase of the life cycle, configure -> bind -> onMeasurement -> finish): a plugin
@@ -19,16 +21,16 @@
 #include "dvio/error.hpp"
 #include "dvio/kernel.hpp"
 #include "dvio/plugin.hpp"
+#include "dvio/sensor_plugin.hpp"
 #include "heading_model.hpp"
 
 namespace {
 
-class HeadingPlugin final : public dvio::Plugin {
+class HeadingPlugin final : public dvio::SensorPlugin {
  public:
-  dvio::PluginInfo info() const override {
-    return {"heading", "1.0.0", "AHRS/compass yaw update from heading.csv (t, yaw in rad); the SDK template",
-            {dvio::Role::SensorUpdate}};
-  }
+  HeadingPlugin()
+      : SensorPlugin({"heading", "1.0.0", "AHRS/compass yaw update from heading.csv (t, yaw in rad); the SDK template",
+                      {dvio::Role::SensorUpdate}}) {}
 
   void declare(dvio::ParamSchema& s) const override {
     s.add("sigma", 0.01, "rad", "yaw noise (1 sigma)");
@@ -79,20 +81,19 @@ class HeadingPlugin final : public dvio::Plugin {
 
     // Sized once: onMeasurement allocates nothing.
     lin_.reset(1);  // sized once: onMeasurement() does not allocate
-    if (k.logger().enabled(dvio::LogLevel::Info))
-      k.logger().log(dvio::LogLevel::Info, instanceName(),
-                     "configured: sigma " + std::to_string(sigma_) + " rad, yaw offset " + std::to_string(yaw_offset_) +
-                         " rad, time offset " + std::to_string(time_offset_) + " s");
+    log(k, dvio::LogLevel::Info,
+        "configured: sigma " + std::to_string(sigma_) + " rad, yaw offset " + std::to_string(yaw_offset_) +
+            " rad, time offset " + std::to_string(time_offset_) + " s");
   }
 
   double processingTime(const dvio::Measurement& m) const override { return m.t + time_offset_; }
 
   void onMeasurement(const dvio::Measurement& m, dvio::Kernel& k) override {
-    const auto* z = dynamic_cast<const heading::HeadingMeasurement*>(&m);
-    if (z == nullptr) return;
-    ++received_;
+    // The measurement as this plugin's type (another class on the stream is an error naming both).
+    const heading::HeadingMeasurement& z = as<heading::HeadingMeasurement>(m);
+    ++counts_.received;
     const dvio::State& s = k.state();
-    const heading::HeadingUpdate u = heading::headingUpdate(s.imu.R_ItoG(), z->yaw, yaw_offset_);
+    const heading::HeadingUpdate u = heading::headingUpdate(s.imu.R_ItoG(), z.yaw, yaw_offset_);
     if (!u.observable) {
       ++unobservable_;
       return;
@@ -103,29 +104,20 @@ class HeadingPlugin final : public dvio::Plugin {
     lin_.add(s.imu.q, heading::yawJacobian(s.imu.q->fejR()));  // the only block with a non-zero Jacobian
     lin_.residual()(0) = u.residual;
     lin_.noise()(0, 0) = sigma_ * sigma_;
-    const dvio::UpdateResult res = k.update(lin_, options_);
-    if (res.accepted) {
-      ++accepted_;
-      sum_r2_ += u.residual * u.residual;
-    } else {
-      ++rejected_;
-    }
-  }
-
-  void finish(dvio::Kernel& k) override {
-    const std::string& n = instanceName();
-    k.report(n, "received", static_cast<double>(received_));
-    k.report(n, "accepted", static_cast<double>(accepted_));
-    k.report(n, "rejected", static_cast<double>(rejected_));
-    k.report(n, "unobservable", static_cast<double>(unobservable_));
-    if (accepted_ > 0) k.report(n, "rms_residual_rad", std::sqrt(sum_r2_ / static_cast<double>(accepted_)));
+    if (counts_.count(k.update(lin_, options_))) sum_r2_ += u.residual * u.residual;
   }
 
  private:
+  /// finish() reports the counters (received, accepted, rejected, unobservable), then this.
+  void summarize(dvio::Kernel& k) override {
+    if (counts_.accepted > 0) report(k, "rms_residual_rad", std::sqrt(sum_r2_ / static_cast<double>(counts_.accepted)));
+  }
+
   double sigma_ = 0.01, yaw_offset_ = 0.0, time_offset_ = 0.0;
   dvio::UpdateOptions options_;
   dvio::Linearization lin_;  ///< H bound to its variables, r, R
-  long received_ = 0, accepted_ = 0, rejected_ = 0, unobservable_ = 0;
+  UpdateCounts counts_{*this};                   ///< received, accepted, rejected
+  Counter unobservable_{*this, "unobservable"};  ///< attitudes whose yaw is not defined
   double sum_r2_ = 0.0;
 };
 

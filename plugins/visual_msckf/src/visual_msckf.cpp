@@ -36,11 +36,10 @@ double quantile(std::vector<double>& v, double q) {
 }
 }  // namespace
 
-PluginInfo VisualMsckf::info() const {
-  return {"visual_msckf", "0.2.0",
-          "Visual MSCKF update (paper Sec. III.E) with a CLAHE + KLT front end or simulated tracks",
-          {Role::SensorUpdate}};
-}
+VisualMsckf::VisualMsckf()
+    : SensorPlugin({"visual_msckf", "0.2.0",
+                    "Visual MSCKF update (paper Sec. III.E) with a CLAHE + KLT front end or simulated tracks",
+                    {Role::SensorUpdate}}) {}
 
 void VisualMsckf::declare(ParamSchema& s) const {
   s.add("input", "auto", "measurement stream: camera images, features.csv tracks, or auto (the first to arrive)",
@@ -235,20 +234,19 @@ void VisualMsckf::onMeasurement(const Measurement& m, Kernel& kernel) {
   if (m.type == mtype::kCamera) {
     if (active_ == Input::Auto) lockInput(Input::Camera, kernel);
     if (active_ != Input::Camera) return;
-    const auto* frame = dynamic_cast<const CameraFrame*>(&m);
-    if (!frame) return;
+    const CameraFrame& frame = as<CameraFrame>(m);
     const Clock::time_point t0 = Clock::now();
-    const cv::Mat image = frame->image();
+    const cv::Mat image = frame.image();
     const Clock::time_point t1 = Clock::now();
     if (image.empty()) {
       kernel.logger().log(LogLevel::Warn, instanceName(),
-                          "cannot read image '" + frame->path + "' at t = " + num(m.t) + " s; frame skipped");
+                          "cannot read image '" + frame.path + "' at t = " + num(m.t) + " s; frame skipped");
       return;
     }
     try {
       front_end_->process(image);
     } catch (const std::invalid_argument& e) {
-      throw InputError((frame->path.empty() ? std::string("camera frame") : frame->path) + " (t = " + num(m.t) +
+      throw InputError((frame.path.empty() ? std::string("camera frame") : frame.path) + " (t = " + num(m.t) +
                        " s): " + e.what() + ".");
     }
     const FrontEndStats& fs = front_end_->lastStats();
@@ -277,11 +275,10 @@ void VisualMsckf::onMeasurement(const Measurement& m, Kernel& kernel) {
   } else if (m.type == mtype::kFeatures) {
     if (active_ == Input::Auto) lockInput(Input::Features, kernel);
     if (active_ != Input::Features) return;
-    const auto* frame = dynamic_cast<const FeatureFrame*>(&m);
-    if (!frame) return;
+    const FeatureFrame& frame = as<FeatureFrame>(m);
     std::vector<FrameObservation> obs;
-    obs.reserve(frame->observations.size());
-    for (const auto& o : frame->observations) {
+    obs.reserve(frame.observations.size());
+    for (const auto& o : frame.observations) {
       if (!std::isfinite(o.u) || !std::isfinite(o.v)) continue;
       FrameObservation f;
       f.id = o.id;
@@ -477,7 +474,7 @@ void VisualMsckf::updateFeatures(const std::vector<Candidate>& cands, Kernel& ke
   int rows = builder_->rows();
   if (max_iterations_ > 1) {
     // The kernel's update with H_i and r_i + H_i (x_i ⊟ x₀) is the iterated EKF's (iterate()).
-    const Eigen::VectorXd delta = iterate(w, s, rows);
+    const Eigen::VectorXd delta = iterate(w, kernel, rows);
     lin_.residual().noalias() += lin_.H() * delta;
   }
 
@@ -495,7 +492,8 @@ void VisualMsckf::raysAt(const std::vector<ClonePose>& poses, const CameraExtrin
   for (const SlotObservation& o : obs) rays.push_back({cameraPose(poses[static_cast<size_t>(o.slot)], ext), o.uv});
 }
 
-Eigen::VectorXd VisualMsckf::iterate(const Window& w, const State& s, int& rows) {
+Eigen::VectorXd VisualMsckf::iterate(const Window& w, const Kernel& kernel, int& rows) {
+  const State& s = kernel.state();
   // Iterated update (Gauss-Newton on the window, the iterated EKF of Bell & Cathey 1993): the
   // Jacobians of Eq. 9-10 depend on the triangulated features, which depend on the clones'
   // relative poses.  When the update moves those by a sizeable part of the window's extent (the
@@ -528,7 +526,7 @@ Eigen::VectorXd VisualMsckf::iterate(const Window& w, const State& s, int& rows)
   std::vector<RayObservation> rays;
   std::vector<SlotObservation> sobs;
   for (int it = 1; it < max_iterations_; ++it) {
-    const Eigen::VectorXd step = windowStep(w.P, delta);
+    const Eigen::VectorXd step = windowStep(w, delta, kernel);
     if (geometryChange(step - delta, n, extent, depth) < iteration_tolerance_) break;
     // x₀ ⊞ step, PoseVar's boxplus (R = R̂ Exp(δθ), p = p̂ + δp) on the prior's copies.
     for (size_t k = 0; k < n; ++k) {
@@ -604,15 +602,19 @@ bool VisualMsckf::linearizeWindow(const std::vector<VariableConstPtr>& vars, boo
   return true;
 }
 
-Eigen::VectorXd VisualMsckf::windowStep(const Eigen::MatrixXd& P, const Eigen::VectorXd& delta) const {
-  // The window's part of K (r + H δ) with K = P Hᵀ (H P Hᵀ + I)⁻¹: P is the window's marginal
-  // covariance, so this is what the kernel's update would do to the clones (and the extrinsic).
-  const auto H = lin_.H();
-  const Eigen::MatrixXd PHt = P * H.transpose();
-  Eigen::MatrixXd S = H * PHt;
-  S.diagonal().array() += 1.0;
-  const Eigen::VectorXd r = lin_.r() + H * delta;
-  return PHt * S.ldlt().solve(r);
+Eigen::VectorXd VisualMsckf::windowStep(const Window& w, const Eigen::VectorXd& delta, const Kernel& kernel) {
+  // The window's part of K (r + H δ): the kernel's preview of the update lin_ would make with the
+  // residual of the iterate x₀ ⊞ δ (Kernel::previewUpdate, the update's own arithmetic on the
+  // unchanged prior), so that each iterate is exactly the step the final update takes.
+  r_prior_ = lin_.r();
+  lin_.residual().noalias() += lin_.H() * delta;
+  kernel.previewUpdate(lin_, preview_);
+  lin_.residual() = r_prior_;
+  if (!preview_.ok())
+    throw RunError(kernel.state().time, instanceName() + ": the visual update's innovation covariance is not positive definite");
+  Eigen::VectorXd step;
+  preview_.on(w.vars, step);
+  return step;
 }
 
 double VisualMsckf::geometryChange(const Eigen::VectorXd& d, size_t clones, double extent, double depth) {
@@ -659,32 +661,30 @@ void VisualMsckf::saveTracks(const std::vector<FrameObservation>& obs, const cv:
     throw InputError(key("save_tracks_dir") + ": cannot write '" + path + "'.");
 }
 
-void VisualMsckf::finish(Kernel& kernel) {
+void VisualMsckf::summarize(Kernel& kernel) {
   // Tracks still alive count with their current length.
   long frames = stats_.track_frames, tracks = stats_.tracks_ended;
   for (const auto& [id, f] : db_.tracks()) {
     frames += f.frames_tracked;
     ++tracks;
   }
-  const std::string& who = instanceName();
-  kernel.report(who, "frames", static_cast<double>(stats_.frames));
-  kernel.report(who, "features_per_frame",
-                stats_.frames ? static_cast<double>(stats_.features_seen) / static_cast<double>(stats_.frames) : 0.0);
-  kernel.report(who, "mean_track_length", tracks ? static_cast<double>(frames) / static_cast<double>(tracks) : 0.0);
+  report(kernel, "frames", static_cast<double>(stats_.frames));
+  report(kernel, "features_per_frame",
+         stats_.frames ? static_cast<double>(stats_.features_seen) / static_cast<double>(stats_.frames) : 0.0);
+  report(kernel, "mean_track_length", tracks ? static_cast<double>(frames) / static_cast<double>(tracks) : 0.0);
   if (active_ == Input::Camera) {
-    kernel.report(who, "inlier_ratio",
-                  stats_.fe_fb ? static_cast<double>(stats_.fe_inliers) / static_cast<double>(stats_.fe_fb) : 0.0);
-    kernel.report(who, "track_survival",
-                  stats_.fe_previous ? static_cast<double>(stats_.fe_kept) / static_cast<double>(stats_.fe_previous)
-                                     : 0.0);
+    report(kernel, "inlier_ratio",
+           stats_.fe_fb ? static_cast<double>(stats_.fe_inliers) / static_cast<double>(stats_.fe_fb) : 0.0);
+    report(kernel, "track_survival",
+           stats_.fe_previous ? static_cast<double>(stats_.fe_kept) / static_cast<double>(stats_.fe_previous) : 0.0);
   }
-  kernel.report(who, "features_updated", static_cast<double>(stats_.accepted));
-  kernel.report(who, "chi2_rejected", static_cast<double>(stats_.chi2_rejected));
-  kernel.report(who, "triangulation_failed", static_cast<double>(stats_.triangulation_failed));
-  kernel.report(who, "updates", static_cast<double>(stats_.updates));
-  kernel.report(who, "relinearizations", static_cast<double>(stats_.relinearizations));
-  kernel.report(who, "iterations_undone", static_cast<double>(stats_.iterations_undone));
-  if (stats_.refined) kernel.report(who, "features_refined", static_cast<double>(stats_.refined));
+  report(kernel, "features_updated", static_cast<double>(stats_.accepted));
+  report(kernel, "chi2_rejected", static_cast<double>(stats_.chi2_rejected));
+  report(kernel, "triangulation_failed", static_cast<double>(stats_.triangulation_failed));
+  report(kernel, "updates", static_cast<double>(stats_.updates));
+  report(kernel, "relinearizations", static_cast<double>(stats_.relinearizations));
+  report(kernel, "iterations_undone", static_cast<double>(stats_.iterations_undone));
+  if (stats_.refined) report(kernel, "features_refined", static_cast<double>(stats_.refined));
   if (profile_stages_ && !stage_times_.empty()) {
     // Per-frame stage profile (ms): median, 95th percentile and mean over the frames.
     const std::pair<const char*, double FrameStageTimes::*> stages[] = {
@@ -698,9 +698,9 @@ void VisualMsckf::finish(Kernel& kernel) {
       double sum = 0.0;
       for (size_t i = 0; i < v.size(); ++i) sum += v[i] = 1e3 * (stage_times_[i].*field);
       const std::string k = std::string("stage_") + name;
-      kernel.report(who, k + "_mean_ms", sum / static_cast<double>(v.size()));
-      kernel.report(who, k + "_median_ms", quantile(v, 0.5));
-      kernel.report(who, k + "_p95_ms", quantile(v, 0.95));
+      report(kernel, k + "_mean_ms", sum / static_cast<double>(v.size()));
+      report(kernel, k + "_median_ms", quantile(v, 0.5));
+      report(kernel, k + "_p95_ms", quantile(v, 0.95));
     }
   }
 }

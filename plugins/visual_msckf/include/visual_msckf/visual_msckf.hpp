@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "dvio/plugin.hpp"
+#include "dvio/sensor_plugin.hpp"
 #include "visual_msckf/feature_database.hpp"
 #include "visual_msckf/klt_front_end.hpp"
 #include "visual_msckf/msckf_update.hpp"
@@ -48,14 +49,13 @@ struct FrameStageTimes {
   double decode = 0, clahe = 0, pyramid = 0, track = 0, ransac = 0, detect = 0, update = 0, enhancer = 0, total = 0;
 };
 
-class VisualMsckf final : public Plugin {
+class VisualMsckf final : public SensorPlugin {
  public:
-  PluginInfo info() const override;
+  VisualMsckf();
   void declare(ParamSchema& schema) const override;
   void configure(const Params& params, Kernel& kernel) override;
   void onMeasurement(const Measurement& m, Kernel& kernel) override;
   double processingTime(const Measurement& m) const override { return m.t + time_offset_; }
-  void finish(Kernel& kernel) override;
 
   /// One frame at kernel.state().time (the kernel has propagated there).  `image` is the tracked
   /// image for --save-tracks (nullptr: none).
@@ -67,6 +67,8 @@ class VisualMsckf final : public Plugin {
   const std::vector<FrameStageTimes>& stageTimes() const { return stage_times_; }
 
  private:
+  /// finish(): the front end's and the update's statistics (VisualStatistics), the stage profile.
+  void summarize(Kernel& kernel) override;
   enum class Input { Auto, Camera, Features };
   struct Candidate {
     long id;
@@ -91,6 +93,8 @@ class VisualMsckf final : public Plugin {
     bool refined;
   };
   Linearization lin_;  ///< the compressed visual update, reused between frames
+  UpdatePreview preview_;     ///< the kernel's preview of an iterate's step (windowStep)
+  Eigen::VectorXd r_prior_;   ///< lin_'s residual while windowStep previews an iterate's
   std::vector<AcceptedFeature> accepted_;
   std::vector<SlotObservation> accepted_obs_;
 
@@ -103,12 +107,13 @@ class VisualMsckf final : public Plugin {
   bool linearizeWindow(const std::vector<VariableConstPtr>& vars, bool fej_differs, const State& s);
   /// The iterated update's relinearizations (visual_msckf.cpp): leaves lin_ at the last iterate
   /// x_i kept, its row count in `rows`, and returns x_i ⊟ x₀.
-  Eigen::VectorXd iterate(const Window& w, const State& s, int& rows);
+  Eigen::VectorXd iterate(const Window& w, const Kernel& kernel, int& rows);
   /// The camera rays of `obs` at these clone poses.
   static void raysAt(const std::vector<ClonePose>& poses, const CameraExtrinsic& ext,
                      const std::vector<SlotObservation>& obs, std::vector<RayObservation>& rays);
-  /// The update lin_ at the iterate x₀ ⊞ delta makes on the window's columns (P: their covariance).
-  Eigen::VectorXd windowStep(const Eigen::MatrixXd& P, const Eigen::VectorXd& delta) const;
+  /// The update lin_ at the iterate x₀ ⊞ delta makes on the window's columns (w.vars), previewed
+  /// by the kernel (Kernel::previewUpdate) without applying it.
+  Eigen::VectorXd windowStep(const Window& w, const Eigen::VectorXd& delta, const Kernel& kernel);
   /// Change of the window's relative geometry by d, as a fraction of its extent.
   static double geometryChange(const Eigen::VectorXd& d, size_t clones, double extent, double depth);
   void saveTracks(const std::vector<FrameObservation>& obs, const cv::Mat* image, double t);
