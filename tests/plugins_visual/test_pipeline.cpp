@@ -591,3 +591,40 @@ TEST(VisualPipeline, TheIteratedUpdateConvergesToTheWindowsMaximumAPosteriori) {
     EXPECT_LT(distanceFromTheMap(10, seed, 1e-4), 3e-3);  // converged
   }
 }
+
+// Issue 25 item 5: the iterated update's step (VisualMsckf::windowStep) is the kernel's preview of
+// the update on the window, Kernel::previewUpdate, instead of the plugin's own Kalman gain.  The
+// identity it rests on: the window's part of the full-state K (r + H δ) equals the step computed on
+// the window's marginal covariance alone, P_w Hᵀ (H P_w Hᵀ + I)⁻¹ (r + H δ) (what windowStep
+// computed before), because H has no columns outside the window.
+TEST(VisualPipeline, TheIterateStepIsTheKernelsPreviewOfTheWindowUpdate) {
+  FakeKernel k;
+  k.setImuState(0.0, Quat(Eigen::AngleAxisd(0.3, Vec3(0.2, 0.5, 1.0).normalized())), Vec3(1.0, 2.0, -3.0),
+                Vec3(0.5, 0.0, 0.1), Vec3::Zero(), Vec3::Zero(), 0.05);
+  std::vector<VariableConstPtr> window;
+  for (int i = 0; i < 3; ++i) {
+    k.mutableState().time = 0.1 * i;
+    window.push_back(k.cloneCurrent());
+  }
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  const int rows = 10, cols = 18;
+  Eigen::MatrixXd H(rows, cols);
+  for (int i = 0; i < H.size(); ++i) H.data()[i] = g(rng);
+  Eigen::VectorXd r(rows), delta(cols);
+  for (int i = 0; i < rows; ++i) r(i) = 0.1 * g(rng);
+  for (int i = 0; i < cols; ++i) delta(i) = 0.01 * g(rng);
+  Linearization lin(rows);
+  for (int c = 0; c < 3; ++c) lin.add(window[static_cast<size_t>(c)], H.middleCols(6 * c, 6));
+  lin.residual() = r + H * delta;
+  lin.noise().setIdentity();  // whitened rows, as the visual update's
+  UpdatePreview p;
+  k.previewUpdate(lin, p);
+  ASSERT_TRUE(p.ok());
+  Eigen::VectorXd step;
+  p.on(window, step);
+  const Eigen::MatrixXd Pw = k.state().marginalCovariance(window);
+  const Eigen::MatrixXd S = H * Pw * H.transpose() + Eigen::MatrixXd::Identity(rows, rows);
+  const Eigen::VectorXd expected = Pw * H.transpose() * S.ldlt().solve(r + H * delta);
+  EXPECT_LT((step - expected).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + expected.cwiseAbs().maxCoeff()));
+}
