@@ -122,24 +122,23 @@ TEST(HeadingReader, ReadsRowsSkippingComments) {
 }
 
 TEST(HeadingReader, ErrorsNameTheFileTheLineAndTheField) {
-  const std::string header = writeFile("heading_header.csv", "t,heading\n0.0,0.1\n");
-  EXPECT_NE(readError(header).find(header + ":1: header column 2 should be 'yaw' but is 'heading'"), std::string::npos)
-      << readError(header);
-
-  const std::string text = writeFile("heading_text.csv", "t,yaw\n0.0,0.1\n0.1,north\n");
-  EXPECT_NE(readError(text).find(text + ":3: field 'yaw' is not a number: 'north'"), std::string::npos)
-      << readError(text);
-
-  const std::string empty = writeFile("heading_empty.csv", "t,yaw\n0.0,\n");
-  EXPECT_NE(readError(empty).find(empty + ":2: field 'yaw' must be a finite angle in radians"), std::string::npos)
-      << readError(empty);
-
-  const std::string degrees = writeFile("heading_deg.csv", "t,yaw\n0.0,0.1\n0.1,0.2\n0.2,90\n");
-  EXPECT_NE(readError(degrees).find(degrees + ":4: field 'yaw' is 90, outside [-2 pi, 2 pi]"), std::string::npos)
-      << readError(degrees);
-
-  const std::string order = writeFile("heading_order.csv", "t,yaw\n0.0,0.1\n0.2,0.1\n0.2,0.1\n");
-  EXPECT_NE(readError(order).find(order + ":4: field 't' must increase"), std::string::npos) << readError(order);
+  struct BadFile {
+    const char* name;
+    const char* text;
+    const char* error;  ///< after "<path>"
+  };
+  const BadFile files[] = {
+      {"heading_header.csv", "t,heading\n0.0,0.1\n", ":1: header column 2 should be 'yaw' but is 'heading'"},
+      {"heading_text.csv", "t,yaw\n0.0,0.1\n0.1,north\n", ":3: field 'yaw' is not a number: 'north'"},
+      {"heading_empty.csv", "t,yaw\n0.0,\n", ":2: field 'yaw' must be a finite angle in radians"},
+      {"heading_deg.csv", "t,yaw\n0.0,0.1\n0.1,0.2\n0.2,90\n", ":4: field 'yaw' is 90, outside [-2 pi, 2 pi]"},
+      {"heading_order.csv", "t,yaw\n0.0,0.1\n0.2,0.1\n0.2,0.1\n", ":4: field 't' must increase"},
+  };
+  for (const BadFile& f : files) {
+    const std::string path = writeFile(f.name, f.text);
+    const std::string error = readError(path);
+    EXPECT_NE(error.find(path + f.error), std::string::npos) << error;
+  }
 
   const std::string missing = ::testing::TempDir() + "no_such_heading.csv";
   EXPECT_NE(readError(missing).find(missing + ": cannot open the file."), std::string::npos) << readError(missing);
