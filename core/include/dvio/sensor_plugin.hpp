@@ -102,8 +102,9 @@ class SensorPlugin : public Plugin {
 
   PluginInfo info() const override { return info_; }
 
-  /// End of the run (also after a failed one): every counter, then summarize().
-  void finish(Kernel& k) override {
+  /// End of the run (also after a failed one): every counter, then summarize().  Final, so that
+  /// no plugin drops its counters from the summary by overriding it: override summarize().
+  void finish(Kernel& k) final {
     for (const Counter* c : counters_) k.report(instanceName(), c->key(), static_cast<double>(c->value()));
     summarize(k);
   }
