@@ -405,6 +405,26 @@ TEST_F(MatrixCli, MatrixUsageErrors) {
   EXPECT_EQ(run("matrix " + dr + " --seeds 1 --data " + path("x") + " --out " + path("m")).code, 2);
 }
 
+TEST_F(MatrixCli, DataTakesARecordingFileAndNamesAMissingOne) {
+  // --data follows the sources' one rule (uriScheme, openSource): an existing file is a recording
+  // (a bag here), a scheme a URI, and anything else is named as missing; before, matrix and sweep
+  // took only folders and refused every bag.
+  const std::string dr = write("dr.yaml", kDeadReckoning);
+  ASSERT_EQ(run("sim --duration 40 --camera none --seed 2 -q --out " + path("ds")).code, 0);
+  ASSERT_EQ(run("convert " + path("ds") + " --to bag --out " + path("rec.bag")).code, 0);
+  Result r = run("matrix " + dr + " --data " + path("rec.bag") + " --out " + path("m"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const auto rows = readCsv(dir_ / "m" / "table.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].at("dataset"), "rec.bag");
+  EXPECT_EQ(rows[0].at("status"), "ok") << rows[0].at("message");
+  for (const char* cmd : {"matrix ", "sweep --base "}) {
+    r = run(std::string(cmd) + dr + " --data " + path("nosuch.bag") + " --out " + path("n"));
+    EXPECT_EQ(r.code, 1) << cmd;
+    EXPECT_NE(r.err.find("--data " + path("nosuch.bag") + ": no such file or directory"), std::string::npos) << r.err;
+  }
+}
+
 TEST_F(MatrixCli, SweepCountsWarningsApartBroadcastsAScalarSigmaAndKeepsEarlierResults) {
   const std::string base = write("dr.yaml", kDeadReckoning);
   // A scalar for the per-axis DVL sigma: 0.02 m/s is too small for this DVL (most updates are
