@@ -161,7 +161,7 @@ constexpr double kEscalationRuns = 6.0;
 constexpr double kCoInflation = 4.0;
 }  // namespace
 
-double FilterCore::recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks, const std::vector<int>& owner,
+double FilterCore::recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks,
                                   const std::vector<bool>& inflate, const Eigen::MatrixXd& R, const Eigen::VectorXd& r,
                                   double threshold, double* chi2_after) {
   // S(k) = R + Σ_ab c_a c_b H_a P_ab H_bᵀ with c = √k on the inflated variables, 1 elsewhere.
@@ -179,7 +179,6 @@ double FilterCore::recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks, co
       return k;
     }
   }
-  (void)owner;
   return 0.0;
 }
 
@@ -216,7 +215,7 @@ bool FilterCore::recoverFromRejections(const std::vector<VariableConstPtr>& vars
   double best_k = 0.0, best_chi2 = 0.0;
   auto consider = [&](const std::vector<bool>& set) {
     double c = 0.0;
-    const double k = recoveryFactor(blocks, offs, set, R, r, res.threshold, &c);
+    const double k = recoveryFactor(blocks, set, R, r, res.threshold, &c);
     if (k > 0.0 && (best_k == 0.0 || k < best_k)) {
       best_k = k;
       best_chi2 = c;

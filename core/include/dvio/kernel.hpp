@@ -269,7 +269,7 @@ class DVIO_VISIBLE Kernel {
   /// Adds a figure to the run summary ("<instance>.<key>"), printed at the end and in --json.
   virtual void report(const std::string& who, const std::string& key, double value) = 0;
 
-  // ---- SDK 2.1 (appended, so that the services above keep their SDK 2.0 places)
+  // ---- the run summary's setup and warnings, and a variable's prior reset
   /// A line of the run summary's setup, as the kernel prints each IMU figure and its source:
   /// "sigma = [0.02, 0.02, 0.02] m/s (dataset meta.yaml:27 noise.dvl_velocity_sigma)".
   virtual void setupNote(const Plugin& who, const std::string& line) = 0;

@@ -170,7 +170,7 @@ class FilterCore {
   /// The gate recovery's inflation factor k (D P D, D = √k on the variables `inflate` marks) that
   /// brings the chi-square below half the threshold; `blocks` holds H_a P_ab H_bᵀ for the update's
   /// variables a, b.  0 when none up to the cap.
-  static double recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks, const std::vector<int>& owner,
+  static double recoveryFactor(const std::vector<Eigen::MatrixXd>& blocks,
                                const std::vector<bool>& inflate, const Eigen::MatrixXd& R, const Eigen::VectorXd& r,
                                double threshold, double* chi2_after);
   bool recoverFromRejections(const std::vector<VariableConstPtr>& vars, const Eigen::Ref<const Eigen::MatrixXd>& H,
