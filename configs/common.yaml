@@ -5,7 +5,7 @@
 dataset: synthetic:icewater?seed=1
 
 # IMU noise densities: the dataset's own (meta.yaml `noise:`; the simulated data carry the paper's
-# GLRC figures, NOTES.md).  A config that must override them sets `imu:` (e.g. `--set
+# GLRC figures, ../shared/spec/NOTES.md).  A config that must override them sets `imu:` (e.g. `--set
 # imu.gyro_noise=2e-4` in a sweep); the run summary prints each figure and where it came from.
 
 # Initialization (issue 4): static window when the vehicle starts at rest, DVL-aided alignment

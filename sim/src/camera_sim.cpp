@@ -801,7 +801,7 @@ std::vector<FeatureObservation> CameraSimulator::observe(const Quat& q_ItoG, con
 
   // Pixel noise, Box-Muller on the caller's engine (its raw output is fully specified by the
   // standard, unlike std::normal_distribution): applied in pixels, stored normalized (the paper's
-  // implementation got this wrong, NOTES.md).
+  // implementation got this wrong, ../shared/spec/NOTES.md).
   const auto gauss = [&rng]() {
     const double u1 = (static_cast<double>(rng() >> 11) + 1.0) * 0x1.0p-53;  // (0, 1]
     const double u2 = static_cast<double>(rng() >> 11) * 0x1.0p-53;

@@ -1,5 +1,5 @@
 // A dynamic decoder of the ROS1 serialization, driven by the message definition text a bag stores
-// in each connection header (NOTES.md): the main type's fields, then each dependency after a line
+// in each connection header (../shared/spec/NOTES.md): the main type's fields, then each dependency after a line
 // of 80 '=' and "MSG: pkg/Type".  Little endian; strings and variable arrays are prefixed by a
 // uint32 length, fixed arrays are not; time/duration are two 32-bit words.
 #pragma once

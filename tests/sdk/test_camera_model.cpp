@@ -69,7 +69,7 @@ TEST(CameraModel, ProjectionMatchesOpenCv) {
 }
 
 TEST(CameraModel, EquidistantWithoutCoefficientsIsTheEquidistantProjection) {
-  // θ_d = θ: the pixel radius is f·θ, the angle off the axis (NOTES.md's formula with k = 0).
+  // θ_d = θ: the pixel radius is f·θ, the angle off the axis (the formula of ../shared/spec/NOTES.md with k = 0).
   CameraModel c = equidistantCamera();
   c.dist = {0.0, 0.0, 0.0, 0.0};
   c.fy = c.fx;

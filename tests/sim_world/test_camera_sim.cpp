@@ -364,7 +364,7 @@ TEST(CameraSimulator, OccludedLandmarksAreNotReported) {
 
 TEST(CameraSimulator, PixelNoiseIsAppliedInPixels) {
   // Different focal lengths per axis and a distorted lens: the noise is sigma on the pixel (the
-  // paper's implementation applied it in normalized units, NOTES.md), so the stored normalized
+  // paper's implementation applied it in normalized units, ../shared/spec/NOTES.md), so the stored normalized
   // point mapped back through the lens is off the true pixel by N(0, sigma²) per axis.
   CameraSimParams cp;
   cp.pixel_noise = 1.5;

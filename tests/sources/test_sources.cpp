@@ -289,7 +289,7 @@ TEST(RosMsg, Md5MatchesRosForStandardTypes) {
   EXPECT_EQ(ros::md5OfText(""), "d41d8cd98f00b204e9800998ecf8427e");
 }
 
-/// The drivers' published message definitions, as a bag stores them (NOTES.md).
+/// The drivers' published message definitions, as a bag stores them (../shared/spec/NOTES.md).
 const std::string kSep = "================================================================================\n";
 const std::string kHeaderDef = kSep + "MSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring frame_id\n";
 const std::string kVec3Def = kSep + "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n";
