@@ -33,17 +33,20 @@ class CliOptions : public dvio::test::CliTest {
   std::string evalFiles() const { return "eval --align none --gt " + path("gt.tum") + " --est " + path("est.tum"); }
 
   static long lines(const std::string& s) { return std::count(s.begin(), s.end(), '\n'); }
+
+  /// `dvio ARGS` is a usage error (exit 2) whose whole stderr is the one line `err`.
+  void expectUsageError(const std::string& args, const std::string& err) {
+    const Result r = run(args);
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_EQ(r.err, err + "\n") << args;
+  }
 };
 
 TEST_F(CliOptions, AMistypedSubcommandIsAnsweredWithTheClosestOne) {
-  Result r = run("rn");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "dvio: unknown subcommand 'rn'; did you mean 'run'?\n");
-  r = run("evl --gt a.tum");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "dvio: unknown subcommand 'evl'; did you mean 'eval'?\n");
+  expectUsageError("rn", "dvio: unknown subcommand 'rn'; did you mean 'run'?");
+  expectUsageError("evl --gt a.tum", "dvio: unknown subcommand 'evl'; did you mean 'eval'?");
   // Nothing close: the subcommands are listed instead.
-  r = run("frobnicate");
+  Result r = run("frobnicate");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("dvio: unknown subcommand 'frobnicate' (the subcommands: run, plugins, sim, eval, matrix, "
                        "sweep, info, convert, deadreckon)."),
@@ -57,22 +60,16 @@ TEST_F(CliOptions, AMistypedSubcommandIsAnsweredWithTheClosestOne) {
 
 TEST_F(CliOptions, AMistypedOptionIsAnsweredWithTheClosestOne) {
   const std::string c = write("c.yaml", "init: { type: dvl_imu_init }\nplugins: { dvl_velocity: {} }\n");
-  Result r = run("run " + c + " --qiet");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "dvio run: unknown option '--qiet'; did you mean '--quiet'?\n");
+  expectUsageError("run " + c + " --qiet", "dvio run: unknown option '--qiet'; did you mean '--quiet'?");
   // Before the required positional too: the unknown word is the mistake, not the missing config.
-  r = run("run --qiet");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "dvio run: unknown option '--qiet'; did you mean '--quiet'?\n");
-  r = run("eval --gt a.tum --est b.tum --align-windw 60");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "dvio eval: unknown option '--align-windw'; did you mean '--align-window'?\n");
-  r = run("matrix " + c + " --out m --plot_datset seed1");  // an underscore spelling, mistyped
-  EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "dvio matrix: unknown option '--plot-datset'; did you mean '--plot-dataset'?\n");
-  r = run("sim --out ds --frobnicate");
-  EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.err, "dvio sim: unknown option '--frobnicate' (`dvio sim --help` lists the options).\n");
+  expectUsageError("run --qiet", "dvio run: unknown option '--qiet'; did you mean '--quiet'?");
+  expectUsageError("eval --gt a.tum --est b.tum --align-windw 60",
+                   "dvio eval: unknown option '--align-windw'; did you mean '--align-window'?");
+  // An underscore spelling, mistyped.
+  expectUsageError("matrix " + c + " --out m --plot_datset seed1",
+                   "dvio matrix: unknown option '--plot-datset'; did you mean '--plot-dataset'?");
+  expectUsageError("sim --out ds --frobnicate",
+                   "dvio sim: unknown option '--frobnicate' (`dvio sim --help` lists the options).");
 }
 
 TEST_F(CliOptions, DashAndUnderscoreSpellingsAreAlike) {
